@@ -1,0 +1,50 @@
+"""Shared test fixtures.
+
+The MIT walking file is looked up through the ``SKGRU_MIT_WALKING`` environment
+variable, then at ``../shared/data/motion.mat`` beside the project root. Where it
+is absent, tests that need it are skipped with a reason, unless
+``SKGRU_REQUIRE_DATA=1`` is set (CI sets it), in which case they fail.
+"""
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+# One torch thread: with another process on a small machine, more threads make
+# these tiny models many times slower, and results must not depend on it.
+torch.set_num_threads(1)
+
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_MIT_PATH = PROJECT_ROOT.parent / "shared" / "data" / "motion.mat"
+
+
+def _mit_path():
+    env = os.environ.get("SKGRU_MIT_WALKING")
+    return Path(env) if env else DEFAULT_MIT_PATH
+
+
+@pytest.fixture(scope="session")
+def mit_path():
+    """Path to the MIT walking ``motion.mat`` file, or skip."""
+    path = _mit_path()
+    if not path.is_file():
+        reason = (
+            f"MIT walking data not found at {path}; set SKGRU_MIT_WALKING to the "
+            "path of motion.mat"
+        )
+        if os.environ.get("SKGRU_REQUIRE_DATA") == "1":
+            pytest.fail(reason)
+        pytest.skip(reason)
+    return path
+
+
+@pytest.fixture(scope="session")
+def mit_raw(mit_path):
+    """The three raw MIT sequences, each a float64 array (T_i, 108)."""
+    from scipy.io import loadmat
+
+    motion = loadmat(mit_path)["Motion"]
+    return [np.asarray(motion[0, i], dtype=np.float64) for i in range(motion.shape[1])]
