@@ -1,5 +1,6 @@
 """skgru: scikit-learn estimators for gated recurrent sequence models."""
 
 from ._version import __version__
+from .regressors import GRUSequenceRegressor, TanhSequenceRegressor
 
-__all__ = ["__version__"]
+__all__ = ["GRUSequenceRegressor", "TanhSequenceRegressor", "__version__"]

@@ -1,0 +1,562 @@
+"""The shared base of skgru's recurrent regressors."""
+
+import warnings
+from numbers import Integral, Real
+
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.metrics import r2_score
+from sklearn.utils import check_random_state
+from sklearn.utils._param_validation import Interval, Options, StrOptions
+from sklearn.utils.validation import check_array, check_is_fitted, validate_data
+
+from . import _targets as targets
+from ._nn import engine
+from ._nn.network import SequenceNetwork
+from ._progress import EpochProgress
+from ._sequences import check_sequences, is_sequence_list, ndim
+from ._version import __version__
+
+# Sequences longer than this are run in chunks at inference when no
+# window_length is set, to bound torch's memory.
+_DEFAULT_CHUNK = 1000
+
+
+class VersionMismatchWarning(UserWarning):
+    """A model pickled by another version of skgru was loaded."""
+
+
+class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
+    """Base class of the recurrent regressors; subclasses choose the cell.
+
+    Not to be used directly: see :class:`~skgru.GRUSequenceRegressor` and
+    :class:`~skgru.TanhSequenceRegressor`.
+    """
+
+    _cell = None
+
+    _parameter_constraints = {
+        "hidden_size": [Interval(Integral, 1, None, closed="left")],
+        "num_layers": [Interval(Integral, 1, None, closed="left")],
+        "learning_rate_init": [Interval(Real, 0, None, closed="neither")],
+        "max_iter": [Interval(Integral, 1, None, closed="left")],
+        "batch_size": [StrOptions({"auto"}), Interval(Integral, 1, None, closed="left")],
+        "tol": [Interval(Real, 0, None, closed="left")],
+        "n_iter_no_change": [Interval(Integral, 1, None, closed="left")],
+        "early_stopping": ["boolean"],
+        "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
+        "max_grad_norm": [Interval(Real, 0, None, closed="neither"), None],
+        "alpha": [Interval(Real, 0, None, closed="left")],
+        "window_length": [Interval(Integral, 1, None, closed="left"), None],
+        "residual": ["boolean"],
+        "input_noise": [Interval(Real, 0, None, closed="left")],
+        "dtype": [StrOptions({"float32", "float64"})],
+        "device": [str],
+        "n_threads": [
+            Interval(Integral, 1, None, closed="left"),
+            Options(Integral, {-1}),
+            None,
+        ],
+        "random_state": ["random_state"],
+        "verbose": ["verbose"],
+        "warm_start": ["boolean"],
+    }
+
+    def __init__(
+        self,
+        hidden_size=32,
+        *,
+        num_layers=1,
+        learning_rate_init=0.01,
+        max_iter=200,
+        batch_size="auto",
+        tol=1e-4,
+        n_iter_no_change=10,
+        early_stopping=False,
+        validation_fraction=0.1,
+        max_grad_norm=1.0,
+        alpha=0.0,
+        window_length=100,
+        residual=False,
+        input_noise=0.0,
+        dtype="float32",
+        device="cpu",
+        n_threads=1,
+        random_state=None,
+        verbose=False,
+        warm_start=False,
+    ):
+        self.hidden_size = hidden_size
+        self.num_layers = num_layers
+        self.learning_rate_init = learning_rate_init
+        self.max_iter = max_iter
+        self.batch_size = batch_size
+        self.tol = tol
+        self.n_iter_no_change = n_iter_no_change
+        self.early_stopping = early_stopping
+        self.validation_fraction = validation_fraction
+        self.max_grad_norm = max_grad_norm
+        self.alpha = alpha
+        self.window_length = window_length
+        self.residual = residual
+        self.input_noise = input_noise
+        self.dtype = dtype
+        self.device = device
+        self.n_threads = n_threads
+        self.random_state = random_state
+        self.verbose = verbose
+        self.warm_start = warm_start
+
+    # ------------------------------------------------------------------ tags
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.three_d_array = True
+        tags.target_tags.required = False
+        tags.target_tags.multi_output = True
+        return tags
+
+    # ------------------------------------------------------------ validation
+
+    def _reset_after(self):
+        return True
+
+    def _validate_fit_input(self, X, y):
+        """Return (sequences, kind of target, targets as needed by build_samples)."""
+        name = type(self).__name__
+        if y is None:
+            if not (is_sequence_list(X) or ndim(X) == 3):
+                # Validate first so that 1D, sparse or empty X get sklearn's errors.
+                check_sequences(self, X)
+                raise ValueError(
+                    f"{name}.fit(X) with y=None trains next-step prediction, which "
+                    "needs sequences: X must be 3D (n_sequences, n_timesteps, "
+                    "n_features) or a list of 2D arrays. A 2D X means (n_samples, "
+                    "n_features), i.e. sequences of length one. Pass a single "
+                    "recording of shape (n_timesteps, n_features) as X[None] or [X]."
+                )
+            seqs = check_sequences(self, X, min_length=2)
+            return seqs, targets.NEXT_STEP, None
+        if is_sequence_list(y) or ndim(y) == 3:
+            if not (is_sequence_list(X) or ndim(X) == 3):
+                raise ValueError(
+                    "Per-step targets (3D y or a list of 2D arrays) need sequence "
+                    "input: X must be 3D or a list of 2D arrays, not 2D."
+                )
+            seqs = check_sequences(self, X)
+            return seqs, targets.PER_STEP, targets.check_step_targets(y, seqs, name)
+        if is_sequence_list(X) or ndim(X) == 3:
+            seqs = check_sequences(self, X)
+            y = check_array(
+                y, ensure_2d=False, dtype=np.float64, input_name="y", ensure_min_samples=1
+            )
+            if y.ndim > 2:
+                raise ValueError(f"y must be 1D, 2D or 3D; got shape {y.shape}.")
+            if y.shape[0] != seqs.n_sequences:
+                raise ValueError(
+                    f"X has {seqs.n_sequences} sequences but y has {y.shape[0]} "
+                    "rows; they must match."
+                )
+        else:
+            X, y = validate_data(
+                self, X, y, multi_output=True, y_numeric=True, dtype=(np.float64, np.float32)
+            )
+            seqs = check_sequences(self, X, reset=False)
+        kind = targets.LAST_1D if y.ndim == 1 else targets.LAST_2D
+        return seqs, kind, y.reshape(y.shape[0], -1).astype(np.float64, copy=False)
+
+    # ------------------------------------------------------------------- fit
+
+    def _random_seed(self):
+        if self.random_state is None:
+            # Fresh entropy, so the global numpy state is left alone.
+            return int(np.random.SeedSequence().generate_state(1)[0] >> 1)
+        return int(check_random_state(self.random_state).randint(np.iinfo(np.int32).max))
+
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y=None):
+        """Fit the network to sequences.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_sequences, n_timesteps, n_features), list of \
+                2D arrays, or array-like of shape (n_samples, n_features)
+            Input sequences; the last axis is always the features. A 2D X is
+            ``n_samples`` sequences of length one.
+        y : None or array-like, default=None
+            ``None`` trains next-step prediction (``x[:-1]`` -> ``x[1:]``);
+            1D or 2D, one target per sequence from its last step; 3D or a list
+            of 2D arrays matching X's lengths, one target per step.
+
+        Returns
+        -------
+        self : object
+            The fitted estimator.
+        """
+        seqs, kind, y_values = self._validate_fit_input(X, y)
+        with engine.torch_threads(self.n_threads):
+            self._fit(seqs, kind, y_values)
+        return self
+
+    def _fit(self, seqs, kind, y_values):
+        samples = targets.build_samples(kind, seqs, y_values)
+        if kind != targets.LAST_1D and kind != targets.LAST_2D:
+            samples = targets.cut_windows(samples, self.window_length)
+        n_outputs = samples.targets.shape[-1]
+        device = engine.resolve_device(self.device)
+        if self.residual and n_outputs != seqs.n_features:
+            raise ValueError(
+                "residual=True predicts the change from the current input, so the "
+                f"targets must have as many outputs as X has features ({seqs.n_features}); "
+                f"y has {n_outputs}."
+            )
+        seed = self._random_seed()
+        rng = np.random.default_rng(seed)
+        generator = engine.make_generator(seed)
+
+        warm = self.warm_start and hasattr(self, "module_")
+        if warm:
+            if kind != self._target_kind or n_outputs != self.n_outputs_:
+                raise ValueError(
+                    "warm_start=True continues the previous fit, so the targets must "
+                    f"have the same kind and width; got {kind} with {n_outputs} "
+                    f"output(s), the model has {self._target_kind} with "
+                    f"{self.n_outputs_}."
+                )
+            module = self.module_
+            previous_state = engine.snapshot(module)
+            optimizer_state = self._optimizer_state
+        else:
+            module = self._build_module(seqs.n_features, n_outputs, samples, generator)
+            module = module.to(device=device, dtype=engine.TORCH_DTYPES[self.dtype])
+            optimizer_state = None
+
+        train_idx, val_idx = self._split(len(samples), rng)
+        trainer = engine.Trainer(
+            module,
+            samples.inputs,
+            samples.targets,
+            samples.mask,
+            learning_rate=self.learning_rate_init,
+            alpha=self.alpha,
+            max_grad_norm=self.max_grad_norm,
+            input_noise=self.input_noise,
+            generator=generator,
+            optimizer_state=optimizer_state,
+        )
+        batch_size = (
+            min(200, len(train_idx)) if self.batch_size == "auto" else self.batch_size
+        )
+        batch_size = min(batch_size, len(train_idx))
+
+        loss_curve = list(self.loss_curve_) if warm else []
+        val_scores = list(getattr(self, "validation_scores_", []) or []) if warm else []
+        best = {"loss": np.inf, "score": -np.inf, "state": None, "stall": 0}
+        n_iter = self.n_iter_ if warm else 0
+        converged = False
+        try:
+            progress = EpochProgress(self.max_iter, self.verbose, type(self).__name__)
+            for _ in progress:
+                order = rng.permutation(train_idx)
+                loss = trainer.train_epoch(order, batch_size)
+                n_iter += 1
+                loss_curve.append(loss)
+                if self.early_stopping:
+                    score = self._validation_score(trainer, samples, val_idx, batch_size)
+                    val_scores.append(score)
+                    improved = score > best["score"] + self.tol
+                    if score > best["score"]:
+                        best["score"] = score
+                        best["state"] = engine.snapshot(module)
+                else:
+                    improved = loss < best["loss"] - self.tol
+                    best["loss"] = min(best["loss"], loss)
+                best["stall"] = 0 if improved else best["stall"] + 1
+                progress.report(loss, val_scores[-1] if val_scores else None)
+                if best["stall"] >= self.n_iter_no_change:
+                    converged = True
+                    break
+        except engine.DivergenceError:
+            if warm:
+                module.load_state_dict(previous_state)
+            raise ValueError(
+                f"Training diverged: the loss became NaN or infinite after {n_iter} "
+                f"epoch(s). The learning rate (learning_rate_init="
+                f"{self.learning_rate_init}) is likely too high"
+                + (
+                    ", and gradients are not clipped (max_grad_norm=None)"
+                    if self.max_grad_norm is None
+                    else f", or max_grad_norm={self.max_grad_norm} is too loose"
+                )
+                + "; inputs of very large magnitude can also cause this (scale them)."
+                + (" The previous fitted state was kept." if warm else "")
+            ) from None
+        except KeyboardInterrupt:
+            warnings.warn(
+                f"Training interrupted after {n_iter} complete epoch(s); the model "
+                "trained so far is kept.",
+                UserWarning,
+            )
+            n_iter = max(n_iter, 1)
+        else:
+            if not converged and self.max_iter > 0:
+                warnings.warn(
+                    f"{type(self).__name__} reached max_iter={self.max_iter} without "
+                    "converging (no n_iter_no_change epochs without improvement).",
+                    ConvergenceWarning,
+                )
+        if self.early_stopping and best["state"] is not None:
+            module.load_state_dict(best["state"])
+        module.eval()
+
+        self.module_ = module
+        self._optimizer_state = trainer.optimizer.state_dict()
+        self._target_kind = kind
+        self.n_outputs_ = n_outputs
+        self.n_iter_ = n_iter
+        self.loss_curve_ = loss_curve
+        if self.early_stopping:
+            self.validation_scores_ = val_scores
+            self.best_validation_score_ = best["score"]
+            self.best_loss_ = None
+        else:
+            self.validation_scores_ = None
+            self.best_validation_score_ = None
+            self.best_loss_ = float(np.min(loss_curve)) if loss_curve else None
+        self.residual_std_ = self._residual_std(trainer, samples, train_idx, batch_size)
+
+    def _build_module(self, n_features, n_outputs, samples, generator):
+        module = SequenceNetwork(
+            self._cell,
+            n_features,
+            self.hidden_size,
+            n_outputs,
+            num_layers=self.num_layers,
+            reset_after=self._reset_after(),
+            residual=self.residual,
+        ).reset_parameters(generator)
+        real = samples.mask.astype(bool)
+        values = samples.targets[real]
+        if self.residual:
+            values = values - samples.inputs[real]
+        offset = values.mean(axis=0)
+        scale = values.std(axis=0)
+        # Constant targets (or a single one) keep unit scale.
+        scale[scale < 10 * np.finfo(np.float64).eps * np.maximum(1.0, np.abs(offset))] = 1.0
+        module.output_offset.copy_(engine.as_tensor_like(offset, module.output_offset))
+        module.output_scale.copy_(engine.as_tensor_like(scale, module.output_scale))
+        return module
+
+    def _split(self, n_samples, rng):
+        if not self.early_stopping:
+            return np.arange(n_samples), None
+        n_val = int(round(self.validation_fraction * n_samples))
+        if n_samples < 2 or n_val < 1 or n_val >= n_samples:
+            raise ValueError(
+                f"early_stopping=True with validation_fraction={self.validation_fraction} "
+                f"leaves no training or no validation sample out of {n_samples} "
+                "training sample(s) (sequences, or windows of window_length steps); "
+                "use more data, another validation_fraction or early_stopping=False."
+            )
+        order = rng.permutation(n_samples)
+        return np.sort(order[n_val:]), np.sort(order[:n_val])
+
+    @staticmethod
+    def _masked_rows(trainer, samples, index, batch_size):
+        pred = trainer.predict_train_dtype(index, batch_size)
+        real = samples.mask[index].astype(bool)
+        return pred[real].astype(np.float64), samples.targets[index][real]
+
+    def _validation_score(self, trainer, samples, val_idx, batch_size):
+        pred, true = self._masked_rows(trainer, samples, val_idx, batch_size)
+        if true.shape[0] < 2:
+            return -float(np.mean((pred - true) ** 2))
+        return float(r2_score(true, pred))
+
+    def _residual_std(self, trainer, samples, train_idx, batch_size):
+        pred, true = self._masked_rows(trainer, samples, train_idx, batch_size)
+        return (true - pred).std(axis=0)
+
+    # --------------------------------------------------------------- predict
+
+    def _chunk_length(self):
+        return self.window_length or _DEFAULT_CHUNK
+
+    def _inference_batch(self):
+        return 256 if self.batch_size == "auto" else max(self.batch_size, 64)
+
+    def _forward(self, seqs):
+        with engine.torch_threads(self.n_threads):
+            return engine.forward_chunked(
+                engine.as_float64(self.module_),
+                seqs.padded,
+                batch_size=self._inference_batch(),
+                chunk_length=self._chunk_length(),
+            )
+
+    def predict(self, X):
+        """Predict with the fitted network, in float64.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_sequences, n_timesteps, n_features), list of \
+                2D arrays, or array-like of shape (n_samples, n_features)
+            Input sequences, as in :meth:`fit`.
+
+        Returns
+        -------
+        y_pred : ndarray or list of ndarray
+            In the structure that ``y`` had in :meth:`fit`: (n_sequences,) or
+            (n_sequences, n_outputs) for one target per sequence; one output
+            per step, (n_sequences, n_timesteps, n_outputs) or a list, for
+            per-step targets and for next-step training (``y=None``), where
+            step t holds the prediction of step t + 1. A 2D X gives
+            (n_samples, n_outputs).
+        """
+        check_is_fitted(self)
+        seqs = check_sequences(self, X, reset=False)
+        out = self._forward(seqs)
+        if self._target_kind in (targets.LAST_1D, targets.LAST_2D):
+            last = out[np.arange(seqs.n_sequences), seqs.lengths - 1]
+            return last.ravel() if self._target_kind == targets.LAST_1D else last
+        return seqs.restore(out)
+
+    def score(self, X, y=None):
+        """Return the coefficient of determination R^2 of the predictions.
+
+        Parameters
+        ----------
+        X : array-like or list of 2D arrays
+            Input sequences, as in :meth:`fit`.
+        y : None or array-like, default=None
+            True targets in the structure used in :meth:`fit`. ``None`` scores
+            next-step prediction: the output at step t against X at t + 1.
+            So GridSearchCV's default scoring works with ``y=None``.
+
+        Returns
+        -------
+        score : float
+            R^2 over all real steps, averaged over outputs (as
+            :func:`~sklearn.metrics.r2_score` with ``multioutput="uniform_average"``).
+        """
+        check_is_fitted(self)
+        seqs = check_sequences(self, X, reset=False)
+        if y is None:
+            if self.n_outputs_ != self.n_features_in_:
+                raise ValueError(
+                    "score(X) with y=None scores next-step prediction, which needs a "
+                    "model whose outputs have X's width; pass y."
+                )
+            if int(seqs.lengths.min()) < 2:
+                raise ValueError(
+                    "score(X) with y=None needs sequences of at least 2 steps (the "
+                    "output at step t is scored against X at step t + 1)."
+                )
+            out = self._forward(seqs)
+            pred = targets.flatten_real_steps(out, seqs, targets.NEXT_STEP)
+            true = np.concatenate([s[1:] for s in seqs.unpad()], axis=0)
+            return float(r2_score(true, pred))
+        if is_sequence_list(y) or ndim(y) == 3:
+            true_padded = targets.check_step_targets(y, seqs, type(self).__name__)
+            out = self._forward(seqs)
+            true = targets.flatten_real_steps(true_padded, seqs, targets.PER_STEP)
+            pred = targets.flatten_real_steps(out, seqs, targets.PER_STEP)
+            return float(r2_score(true, pred))
+        pred = self.predict(X)
+        if isinstance(pred, list) or ndim(pred) == 3:
+            raise ValueError(
+                "This model predicts one output per step; y must be 3D or a list of "
+                "2D arrays matching X, or None for next-step scoring."
+            )
+        return float(r2_score(y, pred))
+
+    # ---------------------------------------------------------------- sample
+
+    def sample(self, X, n_steps, *, noise_scale=0.0, random_state=None):
+        """Generate ``n_steps`` frames after each seed sequence in ``X``.
+
+        The seed runs through the network; then each output is fed back as
+        the next input (the paper seeds with 50 real frames).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_sequences, n_timesteps, n_features) or list \
+                of 2D arrays
+            Seed sequences. A 2D X is (n_samples, n_features): seeds of one step.
+        n_steps : int
+            Number of frames to generate, at least 1.
+        noise_scale : float, default=0.0
+            0 generates deterministically, as in the paper. A positive value adds
+            Gaussian noise of ``noise_scale * residual_std_`` (the per-output
+            residual standard deviation on the training data) to every generated
+            frame before it is fed back.
+        random_state : int, RandomState instance or None, default=None
+            Seeds the noise; unused when ``noise_scale == 0``.
+
+        Returns
+        -------
+        frames : ndarray of shape (n_sequences, n_steps, n_features), float64
+        """
+        check_is_fitted(self)
+        if isinstance(n_steps, (bool, np.bool_)) or not isinstance(n_steps, Integral):
+            raise TypeError(f"n_steps must be an integer, got {n_steps!r}.")
+        if n_steps < 1:
+            raise ValueError(f"n_steps must be at least 1, got {n_steps}.")
+        if not isinstance(noise_scale, Real) or not np.isfinite(noise_scale) or noise_scale < 0:
+            raise ValueError(
+                f"noise_scale must be a finite number >= 0, got {noise_scale!r}."
+            )
+        if self.n_outputs_ != self.n_features_in_:
+            raise ValueError(
+                "sample() feeds each output back as the next input, but this model "
+                f"has {self.n_outputs_} output(s) for {self.n_features_in_} input "
+                "feature(s); fit with y=None (next-step training) or with targets "
+                "as wide as X."
+            )
+        seqs = check_sequences(self, X, reset=False)
+        noise_std, generator = None, None
+        if noise_scale > 0:
+            noise_std = noise_scale * self.residual_std_
+            seed = check_random_state(random_state).randint(np.iinfo(np.int32).max) \
+                if random_state is not None else \
+                int(np.random.SeedSequence().generate_state(1)[0] >> 1)
+            generator = engine.make_generator(seed)
+        with engine.torch_threads(self.n_threads):
+            return engine.generate(
+                engine.as_float64(self.module_),
+                seqs.padded,
+                seqs.lengths,
+                int(n_steps),
+                noise_std=noise_std,
+                generator=generator,
+                batch_size=self._inference_batch(),
+                chunk_length=self._chunk_length(),
+            )
+
+    # ----------------------------------------------------------- persistence
+
+    def __getstate__(self):
+        state = super().__getstate__()
+        module = state.get("module_")
+        if module is not None and engine.module_device(module).type != "cpu":
+            # Pickles always hold CPU tensors, so they load without CUDA.
+            state["module_"] = engine.to_cpu_copy(module)
+            state["_optimizer_state"] = None
+        state["_skgru_version"] = __version__
+        return state
+
+    def __setstate__(self, state):
+        saved = state.pop("_skgru_version", None)
+        if saved is not None and saved != __version__:
+            warnings.warn(
+                f"This {type(self).__name__} was saved by skgru {saved} and is loaded "
+                f"by skgru {__version__}; it may not behave the same.",
+                VersionMismatchWarning,
+            )
+        super().__setstate__(state)
+        module = getattr(self, "module_", None)
+        if module is not None:
+            target = engine.device_after_load(self.device)
+            if target.type != "cpu":
+                self.module_ = module.to(target)

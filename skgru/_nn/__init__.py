@@ -1,0 +1,1 @@
+"""torch modules and loops behind the estimators; nothing here imports scikit-learn."""

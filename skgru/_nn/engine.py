@@ -1,0 +1,293 @@
+"""Training, inference and generation loops over a :class:`SequenceNetwork`.
+
+Everything here speaks numpy at its boundary and torch inside, so the
+estimators never handle tensors, optimisers or devices themselves.
+"""
+
+import copy
+import os
+from contextlib import contextmanager
+
+import numpy as np
+import torch
+
+TORCH_DTYPES = {"float32": torch.float32, "float64": torch.float64}
+
+
+class DivergenceError(ValueError):
+    """The training loss became NaN or infinite."""
+
+
+@contextmanager
+def torch_threads(n_threads):
+    """Run the block with ``n_threads`` intra-op torch threads, then restore.
+
+    ``None`` leaves torch's setting alone; ``-1`` means one per CPU core.
+    """
+    if n_threads is None:
+        yield
+        return
+    previous = torch.get_num_threads()
+    wanted = (os.cpu_count() or 1) if n_threads == -1 else int(n_threads)
+    if wanted != previous:
+        torch.set_num_threads(wanted)
+    try:
+        yield
+    finally:
+        if torch.get_num_threads() != previous:
+            torch.set_num_threads(previous)
+
+
+def resolve_device(device):
+    """Map the ``device`` parameter to a :class:`torch.device`, or raise ValueError."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        resolved = torch.device(device)
+    except (RuntimeError, TypeError) as exc:
+        raise ValueError(
+            f"Unknown device {device!r}; use 'cpu', 'cuda', 'cuda:N' or 'auto'."
+        ) from exc
+    if resolved.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(
+            f"device={device!r} was asked for, but CUDA is not available on this "
+            "machine; use device='cpu' or device='auto'."
+        )
+    if resolved.type not in ("cpu", "cuda"):
+        raise ValueError(
+            f"Unsupported device {device!r}; use 'cpu', 'cuda', 'cuda:N' or 'auto'."
+        )
+    if resolved.type == "cuda" and resolved.index is not None:
+        if resolved.index >= torch.cuda.device_count():
+            raise ValueError(
+                f"device={device!r} was asked for, but only "
+                f"{torch.cuda.device_count()} CUDA device(s) are available."
+            )
+    return resolved
+
+
+def make_generator(seed, device=None):
+    """A torch generator seeded with ``seed``, independent of global state."""
+    gen = torch.Generator(device="cpu" if device is None else device)
+    gen.manual_seed(int(seed))
+    return gen
+
+
+def module_device(module):
+    return next(module.parameters()).device
+
+
+def as_float64(module):
+    """The module itself if it already computes in float64, else a float64 copy."""
+    if next(module.parameters()).dtype == torch.float64:
+        return module
+    return copy.deepcopy(module).double()
+
+
+def as_tensor_like(values, like):
+    """``values`` (numpy) as a tensor of ``like``'s dtype and device."""
+    return torch.as_tensor(values, dtype=like.dtype, device=like.device)
+
+
+def to_cpu_copy(module):
+    """A copy of ``module`` with every tensor on the CPU; the original stays put."""
+    return copy.deepcopy(module).cpu()
+
+
+def device_after_load(device):
+    """Where a loaded model goes: the asked-for device if present, else the CPU."""
+    if device == "cpu":
+        return torch.device("cpu")
+    try:
+        return resolve_device(device)
+    except ValueError:
+        return torch.device("cpu")
+
+
+def snapshot(module):
+    """A detached copy of the module's weights, to restore later."""
+    return {k: v.detach().clone() for k, v in module.state_dict().items()}
+
+
+class Trainer:
+    """Adam with optional gradient clipping over padded, masked minibatches.
+
+    Parameters
+    ----------
+    module : SequenceNetwork
+    inputs, targets : ndarray of shape (n, length, d_in) and (n, length, d_out)
+    mask : ndarray of shape (n, length)
+        1 where a target is real, 0 on padding and on steps without a target.
+    learning_rate, alpha, max_grad_norm : float
+        Adam's step, its L2 penalty and the gradient-norm clip (None: none).
+    input_noise : float
+        Standard deviation of Gaussian noise added to the inputs while training.
+    generator : torch.Generator
+        Source of the input noise.
+    """
+
+    def __init__(
+        self,
+        module,
+        inputs,
+        targets,
+        mask,
+        *,
+        learning_rate,
+        alpha,
+        max_grad_norm,
+        input_noise,
+        generator,
+        optimizer_state=None,
+    ):
+        self.module = module
+        device = module_device(module)
+        dtype = next(module.parameters()).dtype
+        # torch.tensor copies, so read-only or memory-mapped input is fine.
+        self.inputs = torch.tensor(inputs, dtype=dtype, device=device)
+        self.targets = torch.tensor(targets, dtype=dtype, device=device)
+        self.mask = torch.tensor(mask, dtype=dtype, device=device)
+        # One past the last real target of each sample: batches are cut there.
+        has_target = mask > 0
+        self.ends = mask.shape[1] - np.argmax(has_target[:, ::-1], axis=1)
+        self.max_grad_norm = max_grad_norm
+        self.input_noise = input_noise
+        self.generator = generator
+        self.optimizer = torch.optim.Adam(
+            module.parameters(), lr=learning_rate, weight_decay=alpha
+        )
+        if optimizer_state is not None:
+            self.optimizer.load_state_dict(optimizer_state)
+
+    def _batch(self, index):
+        idx = torch.as_tensor(index, device=self.inputs.device)
+        length = int(self.ends[index].max())
+        return (
+            self.inputs[idx, :length],
+            self.targets[idx, :length],
+            self.mask[idx, :length],
+        )
+
+    def train_epoch(self, order, batch_size):
+        """One pass over the samples in ``order``; returns the mean loss."""
+        module = self.module
+        module.train()
+        total, count = 0.0, 0.0
+        for start in range(0, len(order), batch_size):
+            x, y, m = self._batch(order[start : start + batch_size])
+            if self.input_noise:
+                noise = torch.randn(
+                    x.shape, generator=self.generator, dtype=x.dtype
+                ).to(x.device)
+                x = x + self.input_noise * noise
+            out, _ = module(x)
+            weight = m.sum() * y.shape[-1]
+            # In standardised units, whatever the targets' scale.
+            error = (out - y) / module.output_scale
+            loss = (error**2 * m.unsqueeze(-1)).sum() / weight
+            if not torch.isfinite(loss):
+                raise DivergenceError("loss is not finite")
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            if self.max_grad_norm is not None:
+                torch.nn.utils.clip_grad_norm_(module.parameters(), self.max_grad_norm)
+            self.optimizer.step()
+            total += float(loss.detach()) * float(weight)
+            count += float(weight)
+        return total / count
+
+    def predict_train_dtype(self, index, batch_size):
+        """Outputs for samples ``index`` with the current weights (numpy)."""
+        self.module.eval()
+        parts = []
+        with torch.no_grad():
+            for start in range(0, len(index), batch_size):
+                x, _, _ = self._batch(index[start : start + batch_size])
+                out, _ = self.module(x)
+                full = torch.zeros(
+                    (x.shape[0], self.inputs.shape[1], out.shape[-1]),
+                    dtype=out.dtype,
+                    device=out.device,
+                )
+                full[:, : out.shape[1]] = out
+                parts.append(full.cpu().numpy())
+        return np.concatenate(parts, axis=0)
+
+
+def forward_chunked(module, X, *, batch_size, chunk_length):
+    """Outputs at every step of the padded sequences ``X`` (float64 numpy).
+
+    Sequences go through in batches of ``batch_size`` and time in chunks of
+    ``chunk_length`` with the state carried over, so torch's memory is
+    bounded by batch x chunk whatever the sequence length. Padding sits after
+    the last real step and the network is causal, so padded steps never
+    change a real step's output.
+    """
+    device = module_device(module)
+    dtype = next(module.parameters()).dtype
+    n, length, _ = X.shape
+    out = None
+    module.eval()
+    with torch.no_grad():
+        for start in range(0, n, batch_size):
+            h = None
+            stop = min(start + batch_size, n)
+            for t0 in range(0, length, chunk_length):
+                x = torch.tensor(
+                    X[start:stop, t0 : t0 + chunk_length], dtype=dtype, device=device
+                )
+                y, h = module(x, h)
+                if out is None:
+                    out = np.empty((n, length, y.shape[-1]), dtype=np.float64)
+                out[start:stop, t0 : t0 + x.shape[1]] = y.cpu().numpy()
+    return out
+
+
+def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_size,
+             chunk_length):
+    """Run each seed, then feed each output back as the next input.
+
+    Parameters
+    ----------
+    seeds : ndarray of shape (n, max_length, d)
+    lengths : ndarray of shape (n,)
+    n_steps : int
+    noise_std : ndarray of shape (d,) or None
+        Gaussian noise added to each generated frame before it is fed back.
+    generator : torch.Generator or None
+
+    Returns
+    -------
+    ndarray of shape (n, n_steps, d), float64
+    """
+    device = module_device(module)
+    dtype = next(module.parameters()).dtype
+    n = seeds.shape[0]
+    d = seeds.shape[2]
+    result = np.empty((n, n_steps, d), dtype=np.float64)
+    noise = None
+    if noise_std is not None:
+        noise = torch.as_tensor(noise_std, dtype=dtype)
+    module.eval()
+    with torch.no_grad():
+        # Seeds of one length share a batch, so each state is taken at its own end.
+        for length in np.unique(lengths):
+            members = np.flatnonzero(lengths == length)
+            for start in range(0, len(members), batch_size):
+                rows = members[start : start + batch_size]
+                h = None
+                for t0 in range(0, int(length), chunk_length):
+                    t1 = min(t0 + chunk_length, int(length))
+                    x = torch.tensor(seeds[rows, t0:t1], dtype=dtype, device=device)
+                    y, h = module(x, h)
+                frame = y[:, -1:]
+                steps = torch.empty((len(rows), n_steps, d), dtype=dtype, device=device)
+                for t in range(n_steps):
+                    if noise is not None:
+                        eps = torch.randn(frame.shape, generator=generator, dtype=dtype)
+                        frame = frame + (eps * noise).to(device)
+                    steps[:, t] = frame[:, 0]
+                    if t + 1 < n_steps:
+                        frame, h = module(frame, h)
+                result[rows] = steps.cpu().numpy()
+    return result

@@ -1,0 +1,101 @@
+"""The torch module behind every skgru regressor: a recurrent stack and a readout."""
+
+import math
+
+import torch
+from torch import nn
+
+from .paper_gru import PaperGRU
+
+CELLS = ("gru", "tanh")
+
+
+class SequenceNetwork(nn.Module):
+    """Recurrent layers followed by a linear readout at every step.
+
+    Parameters
+    ----------
+    cell : {"gru", "tanh"}
+        The recurrent cell.
+    input_size, hidden_size, output_size : int
+    num_layers : int, default=1
+    reset_after : bool, default=True
+        GRU only: True is torch's fused ``nn.GRU``; False the reset-before
+        formulation of Cho et al. (2014), :class:`PaperGRU`.
+    residual : bool, default=False
+        Add the input to the output, so the network predicts the change
+        from the current step (needs ``output_size == input_size``).
+
+    The output is ``output_offset + output_scale * readout(h_t)`` (plus
+    ``x_t`` when residual); the two buffers hold the targets' mean and scale.
+    """
+
+    def __init__(
+        self,
+        cell,
+        input_size,
+        hidden_size,
+        output_size,
+        num_layers=1,
+        reset_after=True,
+        residual=False,
+    ):
+        super().__init__()
+        if cell not in CELLS:
+            raise ValueError(f"cell must be one of {CELLS}, got {cell!r}")
+        if residual and output_size != input_size:
+            raise ValueError("residual needs output_size == input_size")
+        self.cell = cell
+        self.reset_after = reset_after
+        self.residual = residual
+        if cell == "tanh":
+            self.rnn = nn.RNN(
+                input_size, hidden_size, num_layers, nonlinearity="tanh", batch_first=True
+            )
+        elif reset_after:
+            self.rnn = nn.GRU(input_size, hidden_size, num_layers, batch_first=True)
+        else:
+            self.rnn = PaperGRU(input_size, hidden_size, num_layers)
+        self.readout = nn.Linear(hidden_size, output_size)
+        # Outputs are learnt standardised and mapped back to the targets' units
+        # here, so one learning rate suits targets of any scale and generation
+        # can feed outputs straight back as inputs.
+        self.register_buffer("output_offset", torch.zeros(output_size))
+        self.register_buffer("output_scale", torch.ones(output_size))
+
+    @property
+    def num_layers(self):
+        return self.rnn.num_layers
+
+    @property
+    def hidden_size(self):
+        return self.rnn.hidden_size
+
+    def forward(self, x, h0=None):
+        """Map ``x`` (batch, time, input) to outputs (batch, time, output) and ``h_n``."""
+        states, h_n = self.rnn(x, h0)
+        out = torch.addcmul(self.output_offset, self.readout(states), self.output_scale)
+        if self.residual:
+            out = out + x
+        return out, h_n
+
+    def reset_parameters(self, generator):
+        """Initialise every weight from ``generator`` alone.
+
+        Uniform on [-1/sqrt(fan), 1/sqrt(fan)] as torch does (fan = hidden size
+        for the recurrent layers, the input width for the readout), drawn from a
+        local generator so that the global random state is never touched.
+        """
+        bound = 1.0 / math.sqrt(self.hidden_size)
+        with torch.no_grad():
+            for p in self.rnn.parameters():
+                _fill_uniform(p, bound, generator)
+            fan_in = self.readout.in_features
+            for p in self.readout.parameters():
+                _fill_uniform(p, 1.0 / math.sqrt(fan_in), generator)
+        return self
+
+
+def _fill_uniform(param, bound, generator):
+    values = torch.rand(param.shape, generator=generator, dtype=torch.float64)
+    param.copy_((values * 2.0 - 1.0) * bound)

@@ -1,0 +1,152 @@
+"""Targets of the sequence regressors, and the training samples built from them.
+
+Three kinds of target, told apart by the structure of ``y``:
+
+* ``y=None``: next-step training, inputs ``x[:-1]`` and targets ``x[1:]`` of
+  every sequence (the paper's motion model);
+* 1D ``(n_sequences,)`` or 2D ``(n_sequences, n_outputs)``: one target per
+  sequence, read from its last real step;
+* 3D ``(n_sequences, n_timesteps, n_outputs)`` or a list of 2D arrays of the
+  same lengths as X: one target per step (the paper's memory task).
+
+Every kind becomes the same training problem: padded inputs, padded targets
+and a mask that is 1 where a target is real, so one masked loss serves all.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.utils.validation import check_array
+
+from ._sequences import Sequences, is_sequence_list
+
+NEXT_STEP = "next_step"
+LAST_1D = "last_1d"
+LAST_2D = "last_2d"
+PER_STEP = "per_step"
+
+
+@dataclass
+class TrainingSamples:
+    """Padded, masked training samples (sequences or windows of them)."""
+
+    inputs: np.ndarray  # (n, length, n_features)
+    targets: np.ndarray  # (n, length, n_outputs)
+    mask: np.ndarray  # (n, length), 1 where a target is real
+
+    def __len__(self):
+        return self.inputs.shape[0]
+
+    def take(self, index):
+        return TrainingSamples(self.inputs[index], self.targets[index], self.mask[index])
+
+
+def check_step_targets(y, X_seqs, name):
+    """Validate a 3D or list ``y`` against ``X_seqs``; return it padded like X."""
+    if is_sequence_list(y):
+        arrays = [
+            check_array(t, dtype=np.float64, ensure_min_samples=0, input_name=f"y[{i}]")
+            for i, t in enumerate(y)
+        ]
+        widths = {a.shape[1] for a in arrays}
+        if len(widths) > 1:
+            raise ValueError(
+                "All target sequences in y must have the same number of outputs; "
+                f"got {sorted(widths)}."
+            )
+        lengths = np.array([a.shape[0] for a in arrays])
+    else:
+        y = check_array(y, dtype=np.float64, allow_nd=True, input_name="y")
+        arrays = list(y)
+        lengths = np.full(y.shape[0], y.shape[1])
+    if len(arrays) != X_seqs.n_sequences:
+        raise ValueError(
+            f"X has {X_seqs.n_sequences} sequences but y has {len(arrays)}; "
+            "they must match."
+        )
+    if not np.array_equal(lengths, X_seqs.lengths):
+        bad = int(np.flatnonzero(lengths != X_seqs.lengths)[0])
+        raise ValueError(
+            "Per-step targets must have the same length as their input sequence: "
+            f"sequence {bad} has {X_seqs.lengths[bad]} steps in X but "
+            f"{lengths[bad]} in y."
+        )
+    n_outputs = arrays[0].shape[1]
+    if n_outputs == 0:
+        raise ValueError(f"y has 0 outputs; {name} needs at least 1.")
+    padded = np.zeros(X_seqs.padded.shape[:2] + (n_outputs,), dtype=np.float64)
+    for i, a in enumerate(arrays):
+        padded[i, : a.shape[0]] = a
+    return padded
+
+
+def build_samples(kind, X_seqs, y_padded):
+    """Training samples for one kind of target.
+
+    ``y_padded`` is (n, n_outputs) for the last-step kinds, (n, length,
+    n_outputs) for per-step targets and unused for next-step training.
+    """
+    X = X_seqs.padded
+    n, length, _ = X.shape
+    steps = np.arange(length)
+    if kind == NEXT_STEP:
+        inputs = X[:, :-1]
+        targets = X[:, 1:]
+        mask = steps[None, :-1] < (X_seqs.lengths[:, None] - 1)
+    elif kind == PER_STEP:
+        inputs, targets = X, y_padded
+        mask = steps[None, :] < X_seqs.lengths[:, None]
+    else:
+        inputs = X
+        last = X_seqs.lengths - 1
+        targets = np.zeros((n, length, y_padded.shape[1]), dtype=np.float64)
+        targets[np.arange(n), last] = y_padded
+        mask = steps[None, :] == last[:, None]
+    return TrainingSamples(inputs, targets, mask.astype(np.float64))
+
+
+def cut_windows(samples, window_length):
+    """Cut samples into windows of ``window_length`` steps that train together.
+
+    Each window starts from a zero state (truncated back-propagation through
+    time); windows holding no real target are dropped, and the last window of
+    a sample is zero-padded and masked.
+    """
+    length = samples.inputs.shape[1]
+    if window_length is None or length <= window_length:
+        return samples
+    n_windows = -(-length // window_length)
+    pad = n_windows * window_length - length
+
+    def split(a):
+        widths = [(0, 0), (0, pad)] + [(0, 0)] * (a.ndim - 2)
+        a = np.pad(a, widths)
+        return a.reshape((a.shape[0] * n_windows, window_length) + a.shape[2:])
+
+    windows = TrainingSamples(
+        split(samples.inputs), split(samples.targets), split(samples.mask)
+    )
+    return windows.take(np.flatnonzero(windows.mask.any(axis=1)))
+
+
+def flatten_real_steps(values, X_seqs, kind):
+    """Rows of real targets from per-step ``values`` (n, length, k) -> (m, k)."""
+    if kind == NEXT_STEP:
+        return np.concatenate(
+            [values[i, : n - 1] for i, n in enumerate(X_seqs.lengths)], axis=0
+        )
+    return np.concatenate([values[i, :n] for i, n in enumerate(X_seqs.lengths)], axis=0)
+
+
+__all__ = [
+    "NEXT_STEP",
+    "LAST_1D",
+    "LAST_2D",
+    "PER_STEP",
+    "Sequences",
+    "TrainingSamples",
+    "build_samples",
+    "check_step_targets",
+    "cut_windows",
+    "flatten_real_steps",
+]

@@ -1,0 +1,229 @@
+"""The two recurrent regressors of the paper: a GRU and a tanh RNN."""
+
+from ._base import BaseSequenceRegressor
+
+_SHARED_PARAMETERS = """
+    hidden_size : int, default=32
+        Number of hidden units of each recurrent layer.
+    num_layers : int, default=1
+        Number of stacked recurrent layers.
+    learning_rate_init : float, default=0.01
+        Adam's learning rate.
+    max_iter : int, default=200
+        Maximum number of epochs (passes over the training samples).
+    batch_size : int or "auto", default="auto"
+        Samples (sequences, or windows of them) per minibatch; "auto" is
+        ``min(200, n_samples)``.
+    tol : float, default=1e-4
+        Improvement of the training loss (or of the validation R^2 with
+        ``early_stopping``) below which an epoch counts as no progress.
+    n_iter_no_change : int, default=10
+        Training stops after this many epochs without progress.
+    early_stopping : bool, default=False
+        Hold out ``validation_fraction`` of the training samples, stop on
+        their R^2 and restore the weights of the best epoch.
+    validation_fraction : float, default=0.1
+        Share of the training samples held out for early stopping.
+    max_grad_norm : float or None, default=1.0
+        Clip the gradient's global norm to this value (the paper's remedy for
+        exploding gradients); None disables clipping.
+    alpha : float, default=0.0
+        L2 penalty (weight decay) of Adam.
+    window_length : int or None, default=100
+        Sequences with per-step targets (and next-step training) longer than
+        this are cut into windows of this many steps that train together as a
+        minibatch, each from a zero state (truncated back-propagation through
+        time); inference runs whole sequences in chunks of this length, carrying
+        the state, so memory stays bounded. None trains on whole sequences.
+    residual : bool, default=False
+        Predict the change from the current input, ``y_t = x_t + f(h_t)``; needs
+        targets as wide as X (next-step training always is).
+    input_noise : float, default=0.0
+        Standard deviation of Gaussian noise added to the inputs while training,
+        which makes generation from the model's own outputs more robust.
+    dtype : {"float32", "float64"}, default="float32"
+        Precision of the weights during training. Predictions are computed and
+        returned in float64 whatever this is.
+    device : str, default="cpu"
+        "cpu", "cuda", "cuda:N" or "auto" (CUDA when available). A pickled model
+        always holds CPU tensors and loads on machines without CUDA.
+    n_threads : int or None, default=1
+        torch intra-op threads used during fit, predict and sample, restored
+        afterwards; -1 uses one per CPU core and None leaves torch's setting.
+        One thread is fastest for small models and never oversubscribes the
+        machine when several fits run in parallel.
+    random_state : int, RandomState instance or None, default=None
+        Seeds weight initialisation, shuffling, the validation split and input
+        noise, through local generators: the global numpy and torch random
+        states are never touched.
+    verbose : bool or int, default=False
+        Show a progress bar with the loss.
+    warm_start : bool, default=False
+        Continue training the fitted network (and its optimiser state) on the
+        next call to fit.
+"""
+
+_ATTRIBUTES = """
+    Attributes
+    ----------
+    module_ : torch.nn.Module
+        The fitted network (recurrent layers and a linear readout).
+    n_features_in_ : int
+        Number of features, the size of X's last axis.
+    feature_names_in_ : ndarray of shape (n_features_in_,)
+        Column names, when fitted on a 2D DataFrame.
+    n_outputs_ : int
+        Number of outputs per prediction.
+    n_iter_ : int
+        Number of epochs run.
+    loss_curve_ : list of float
+        Mean training loss (MSE on standardised targets) of each epoch.
+    best_loss_ : float or None
+        Lowest training loss; None with early stopping.
+    validation_scores_ : list of float or None
+        Validation R^2 of each epoch with early stopping, else None.
+    best_validation_score_ : float or None
+        Best validation R^2 with early stopping, else None.
+    residual_std_ : ndarray of shape (n_outputs_,)
+        Standard deviation of each output's training residuals; scales the
+        noise of :meth:`sample`.
+"""
+
+_DATA_CONVENTION = """
+    The first axis of X indexes independent sequences and the last axis is
+    always the features: X is 3D (n_sequences, n_timesteps, n_features) or a
+    list of 2D arrays of different lengths. A 2D X keeps scikit-learn's meaning,
+    (n_samples, n_features): sequences of length one. Pass a single recording
+    of shape (n_timesteps, n_features) as ``X[None]`` or ``[X]``.
+
+    ``fit(X)`` with ``y=None`` trains next-step prediction; a 1D or 2D y gives
+    one target per sequence (from its last step); a 3D y or a list of 2D arrays
+    gives one target per step. Targets are standardised internally, and padding
+    of ragged input never changes a result.
+"""
+
+
+class GRUSequenceRegressor(BaseSequenceRegressor):
+    __doc__ = (
+        """Gated recurrent unit (GRU) network for sequence regression.
+"""
+        + _DATA_CONVENTION
+        + """
+    Parameters
+    ----------"""
+        + _SHARED_PARAMETERS
+        + """    reset_after : bool, default=True
+        True: torch's fused ``nn.GRU`` (cuDNN's variant), the reset gate applied
+        after the recurrent product, fast. False: Cho et al. (2014) as the
+        paper writes it, ``h~ = tanh(W x + U (r * h))`` and
+        ``h = (1 - z) h_prev + z h~``.
+"""
+        + _ATTRIBUTES
+        + """
+    See Also
+    --------
+    TanhSequenceRegressor : The same estimator with a tanh RNN cell.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from skgru import GRUSequenceRegressor
+    >>> rng = np.random.RandomState(0)
+    >>> X = rng.normal(size=(40, 12, 2))
+    >>> y = np.roll(X[..., :1], 2, axis=1)  # the first input, two steps back
+    >>> model = GRUSequenceRegressor(hidden_size=8, max_iter=50, random_state=0)
+    >>> model.fit(X, y).predict(X).shape
+    (40, 12, 1)
+    """
+    )
+
+    _parameter_constraints = {
+        **BaseSequenceRegressor._parameter_constraints,
+        "reset_after": ["boolean"],
+    }
+    _cell = "gru"
+
+    def __init__(
+        self,
+        hidden_size=32,
+        *,
+        num_layers=1,
+        learning_rate_init=0.01,
+        max_iter=200,
+        batch_size="auto",
+        tol=1e-4,
+        n_iter_no_change=10,
+        early_stopping=False,
+        validation_fraction=0.1,
+        max_grad_norm=1.0,
+        alpha=0.0,
+        window_length=100,
+        residual=False,
+        input_noise=0.0,
+        dtype="float32",
+        device="cpu",
+        n_threads=1,
+        random_state=None,
+        verbose=False,
+        warm_start=False,
+        reset_after=True,
+    ):
+        super().__init__(
+            hidden_size,
+            num_layers=num_layers,
+            learning_rate_init=learning_rate_init,
+            max_iter=max_iter,
+            batch_size=batch_size,
+            tol=tol,
+            n_iter_no_change=n_iter_no_change,
+            early_stopping=early_stopping,
+            validation_fraction=validation_fraction,
+            max_grad_norm=max_grad_norm,
+            alpha=alpha,
+            window_length=window_length,
+            residual=residual,
+            input_noise=input_noise,
+            dtype=dtype,
+            device=device,
+            n_threads=n_threads,
+            random_state=random_state,
+            verbose=verbose,
+            warm_start=warm_start,
+        )
+        self.reset_after = reset_after
+
+    def _reset_after(self):
+        return self.reset_after
+
+
+class TanhSequenceRegressor(BaseSequenceRegressor):
+    __doc__ = (
+        """Simple recurrent network with tanh units (Elman RNN) for sequence regression.
+
+    The paper's baseline: the same estimator as :class:`GRUSequenceRegressor`
+    with ``h_t = tanh(W x_t + U h_{t-1} + b)`` in place of the gated cell.
+"""
+        + _DATA_CONVENTION
+        + """
+    Parameters
+    ----------"""
+        + _SHARED_PARAMETERS
+        + _ATTRIBUTES
+        + """
+    See Also
+    --------
+    GRUSequenceRegressor : The gated recurrent unit.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from skgru import TanhSequenceRegressor
+    >>> rng = np.random.RandomState(0)
+    >>> walk = np.cumsum(rng.normal(size=(3, 30, 2)), axis=1)
+    >>> model = TanhSequenceRegressor(hidden_size=8, max_iter=30, random_state=0)
+    >>> model.fit(walk).sample(walk[:, :10], n_steps=5).shape
+    (3, 5, 2)
+    """
+    )
+
+    _cell = "tanh"
