@@ -13,7 +13,7 @@ from sklearn.utils.validation import check_array, check_is_fitted, validate_data
 
 from . import _targets as targets
 from ._nn import engine
-from ._nn.network import SequenceNetwork
+from ._nn.network import build_network
 from ._progress import EpochProgress
 from ._sequences import check_sequences, is_sequence_list, ndim
 from ._version import __version__
@@ -194,10 +194,23 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self : object
             The fitted estimator.
         """
-        seqs, kind, y_values = self._validate_fit_input(X, y)
-        with engine.torch_threads(self.n_threads):
-            self._fit(seqs, kind, y_values)
+        # Validation records n_features_in_ at once; a fit that fails must not
+        # leave it describing data the fitted network never saw.
+        previous = {k: self.__dict__[k] for k in ("n_features_in_", "feature_names_in_")
+                    if k in self.__dict__}
+        try:
+            seqs, kind, y_values = self._validate_fit_input(X, y)
+            with engine.torch_threads(self.n_threads):
+                self._fit(seqs, kind, y_values)
+        except Exception:
+            for key in ("n_features_in_", "feature_names_in_"):
+                self.__dict__.pop(key, None)
+            self.__dict__.update(previous)
+            raise
         return self
+
+    def __sklearn_is_fitted__(self):
+        return hasattr(self, "module_")
 
     def _fit(self, seqs, kind, y_values):
         samples = targets.build_samples(kind, seqs, y_values)
@@ -327,7 +340,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.residual_std_ = self._residual_std(trainer, samples, train_idx, batch_size)
 
     def _build_module(self, n_features, n_outputs, samples, generator):
-        module = SequenceNetwork(
+        module = build_network(
+            generator,
             self._cell,
             n_features,
             self.hidden_size,
@@ -335,7 +349,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             num_layers=self.num_layers,
             reset_after=self._reset_after(),
             residual=self.residual,
-        ).reset_parameters(generator)
+        )
         real = samples.mask.astype(bool)
         values = samples.targets[real]
         if self.residual:

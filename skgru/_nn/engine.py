@@ -157,7 +157,11 @@ class Trainer:
             module.parameters(), lr=learning_rate, weight_decay=alpha
         )
         if optimizer_state is not None:
+            # Keep Adam's moments, but honour the current hyper-parameters.
             self.optimizer.load_state_dict(optimizer_state)
+            for group in self.optimizer.param_groups:
+                group["lr"] = learning_rate
+                group["weight_decay"] = alpha
 
     def _batch(self, index):
         idx = torch.as_tensor(index, device=self.inputs.device)
@@ -168,23 +172,27 @@ class Trainer:
             self.mask[idx, :length],
         )
 
+    def batch_loss(self, index, noise=False):
+        """Masked mean squared error of samples ``index``, in standardised units.
+
+        Returns the loss tensor and the number of real target values it averages.
+        """
+        x, y, m = self._batch(index)
+        if noise and self.input_noise:
+            eps = torch.randn(x.shape, generator=self.generator, dtype=x.dtype)
+            x = x + self.input_noise * eps.to(x.device)
+        out, _ = self.module(x)
+        weight = m.sum() * y.shape[-1]
+        error = (out - y) / self.module.output_scale
+        return (error**2 * m.unsqueeze(-1)).sum() / weight, weight
+
     def train_epoch(self, order, batch_size):
         """One pass over the samples in ``order``; returns the mean loss."""
         module = self.module
         module.train()
         total, count = 0.0, 0.0
         for start in range(0, len(order), batch_size):
-            x, y, m = self._batch(order[start : start + batch_size])
-            if self.input_noise:
-                noise = torch.randn(
-                    x.shape, generator=self.generator, dtype=x.dtype
-                ).to(x.device)
-                x = x + self.input_noise * noise
-            out, _ = module(x)
-            weight = m.sum() * y.shape[-1]
-            # In standardised units, whatever the targets' scale.
-            error = (out - y) / module.output_scale
-            loss = (error**2 * m.unsqueeze(-1)).sum() / weight
+            loss, weight = self.batch_loss(order[start : start + batch_size], noise=True)
             if not torch.isfinite(loss):
                 raise DivergenceError("loss is not finite")
             self.optimizer.zero_grad(set_to_none=True)
@@ -194,6 +202,9 @@ class Trainer:
             self.optimizer.step()
             total += float(loss.detach()) * float(weight)
             count += float(weight)
+        # A finite loss can still be followed by a step to non-finite weights.
+        if not all(bool(torch.isfinite(p).all()) for p in module.parameters()):
+            raise DivergenceError("weights are not finite")
         return total / count
 
     def predict_train_dtype(self, index, batch_size):

@@ -96,6 +96,18 @@ class SequenceNetwork(nn.Module):
         return self
 
 
+def build_network(generator, *args, **kwargs):
+    """A :class:`SequenceNetwork` initialised from ``generator`` alone.
+
+    torch's layers draw their default initialisation from the global generator
+    while they are built; building under a forked state and re-initialising from
+    ``generator`` leaves the global state exactly as it was.
+    """
+    with torch.random.fork_rng(devices=[]):
+        network = SequenceNetwork(*args, **kwargs)
+    return network.reset_parameters(generator)
+
+
 def _fill_uniform(param, bound, generator):
     values = torch.rand(param.shape, generator=generator, dtype=torch.float64)
     param.copy_((values * 2.0 - 1.0) * bound)

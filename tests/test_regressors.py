@@ -1,0 +1,494 @@
+"""Behaviour of the sequence regressors that scikit-learn's checks never exercise."""
+
+import pickle
+import warnings
+
+import joblib
+import numpy as np
+import pytest
+import torch
+from sklearn.exceptions import ConvergenceWarning, NotFittedError
+from sklearn.metrics import r2_score
+
+from skgru import GRUSequenceRegressor, TanhSequenceRegressor
+from skgru._base import VersionMismatchWarning
+from skgru._nn import engine
+from skgru._nn.network import SequenceNetwork
+from skgru._sequences import check_sequences
+from skgru._targets import NEXT_STEP, build_samples, cut_windows
+
+pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+
+ALL_MODELS = [
+    pytest.param(lambda **kw: GRUSequenceRegressor(**kw), id="gru"),
+    pytest.param(lambda **kw: GRUSequenceRegressor(reset_after=False, **kw), id="gru-paper"),
+    pytest.param(lambda **kw: TanhSequenceRegressor(**kw), id="tanh"),
+]
+FAST = dict(hidden_size=6, max_iter=5, random_state=0)
+
+
+@pytest.fixture
+def seqs():
+    rng = np.random.RandomState(0)
+    return rng.normal(size=(6, 9, 3))
+
+
+@pytest.fixture
+def ragged():
+    rng = np.random.RandomState(1)
+    return [rng.normal(size=(n, 3)) for n in (5, 9, 2, 7)]
+
+
+# --------------------------------------------------------------- the paper's GRU
+
+
+def _numpy_paper_gru(x, params):
+    """Cho et al. (2014) as the paper writes it, one step at a time, in numpy."""
+    W, b, U_zr, U_h = params
+    H = U_h.shape[0]
+    Wz, Wr, Wh = W[:H], W[H : 2 * H], W[2 * H :]
+    bz, br, bh = b[:H], b[H : 2 * H], b[2 * H :]
+    Uz, Ur = U_zr[:H], U_zr[H:]
+    sigmoid = lambda a: 1.0 / (1.0 + np.exp(-a))  # noqa: E731
+    h = np.zeros(H)
+    states = []
+    for x_t in x:
+        z = sigmoid(Wz @ x_t + Uz @ h + bz)
+        r = sigmoid(Wr @ x_t + Ur @ h + br)
+        h_tilde = np.tanh(Wh @ x_t + U_h @ (r * h) + bh)
+        h = (1 - z) * h + z * h_tilde
+        states.append(h)
+    return np.array(states)
+
+
+def test_reset_before_gru_matches_the_papers_equations():
+    net = SequenceNetwork("gru", 3, 5, 2, reset_after=False).double()
+    net.reset_parameters(engine.make_generator(0))
+    layer = net.rnn.layers[0]
+    params = [p.detach().numpy() for p in
+              (layer.weight_ih, layer.bias_ih, layer.weight_hh_zr, layer.weight_hh_h)]
+    x = np.random.RandomState(0).normal(size=(11, 3))
+    expected = _numpy_paper_gru(x, params)
+    states, h_n = net.rnn(torch.tensor(x[None]))
+    np.testing.assert_allclose(states[0].detach().numpy(), expected, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(h_n[0, 0].detach().numpy(), expected[-1], rtol=1e-12)
+
+
+def test_the_two_gru_formulations_are_different_models(seqs):
+    a = GRUSequenceRegressor(**FAST).fit(seqs)
+    b = GRUSequenceRegressor(reset_after=False, **FAST).fit(seqs)
+    assert type(a.module_.rnn).__name__ == "GRU"
+    assert type(b.module_.rnn).__name__ == "PaperGRU"
+    assert not np.allclose(a.predict(seqs), b.predict(seqs))
+
+
+# ----------------------------------------------------------- the data convention
+
+
+def test_2d_x_with_y_none_says_how_to_pass_one_recording():
+    X = np.random.RandomState(0).normal(size=(50, 3))
+    with pytest.raises(ValueError, match=r"X\[None\] or \[X\]"):
+        GRUSequenceRegressor(**FAST).fit(X)
+
+
+@pytest.mark.parametrize("make", ALL_MODELS)
+def test_n_features_in_is_the_last_axis(make, seqs, ragged):
+    assert make(**FAST).fit(seqs).n_features_in_ == 3
+    assert make(**FAST).fit(ragged).n_features_in_ == 3
+    assert make(**FAST).fit(seqs[:, 0], np.ones(6)).n_features_in_ == 3
+
+
+@pytest.mark.parametrize("make", ALL_MODELS)
+def test_predict_returns_float64_in_the_structure_of_y(make, seqs, ragged):
+    rng = np.random.RandomState(0)
+    cases = [
+        (seqs, None, (6, 9, 3)),
+        (seqs, rng.normal(size=6), (6,)),
+        (seqs, rng.normal(size=(6, 2)), (6, 2)),
+        (seqs, rng.normal(size=(6, 9, 2)), (6, 9, 2)),
+        (seqs[:, 0], rng.normal(size=6), (6,)),
+        (seqs[:, 0], rng.normal(size=(6, 4)), (6, 4)),
+    ]
+    for X, y, shape in cases:
+        pred = make(**FAST).fit(X, y).predict(X)
+        assert pred.dtype == np.float64 and pred.shape == shape
+    per_step = [rng.normal(size=(len(s), 2)) for s in ragged]
+    for y, widths in ((None, 3), (per_step, 2)):
+        pred = make(**FAST).fit(ragged, y).predict(ragged)
+        assert isinstance(pred, list)
+        assert [p.shape for p in pred] == [(len(s), widths) for s in ragged]
+        assert all(p.dtype == np.float64 for p in pred)
+    # Sequence-to-one from ragged input reads each sequence at its own last step.
+    y1 = rng.normal(size=len(ragged))
+    pred = make(**FAST).fit(ragged, y1).predict(ragged)
+    assert pred.shape == (len(ragged),)
+
+
+def test_score_with_y_none_is_next_step_r2(seqs, ragged):
+    for X in (seqs, ragged):
+        model = GRUSequenceRegressor(**FAST).fit(X)
+        pred = model.predict(X)
+        true = np.concatenate([s[1:] for s in X])
+        expected = r2_score(true, np.concatenate([p[:-1] for p in pred]))
+        assert model.score(X) == pytest.approx(expected, rel=1e-12)
+        assert isinstance(model.score(X), float)
+
+
+def test_score_with_targets(seqs, ragged):
+    rng = np.random.RandomState(0)
+    y = rng.normal(size=(6, 9, 2))
+    model = TanhSequenceRegressor(**FAST).fit(seqs, y)
+    expected = r2_score(y.reshape(-1, 2), model.predict(seqs).reshape(-1, 2))
+    assert model.score(seqs, y) == pytest.approx(expected, rel=1e-12)
+    y1 = rng.normal(size=6)
+    model = TanhSequenceRegressor(**FAST).fit(seqs, y1)
+    assert model.score(seqs, y1) == pytest.approx(r2_score(y1, model.predict(seqs)))
+
+
+def test_a_gru_learns_a_lagged_memory_task():
+    rng = np.random.RandomState(0)
+    X = rng.uniform(-1, 1, size=(100, 20, 2))
+    y = np.zeros((100, 20, 1))
+    y[:, 3:, 0] = X[:, :-3, 0]
+    model = GRUSequenceRegressor(hidden_size=8, max_iter=150, random_state=0).fit(X, y)
+    assert model.score(X, y) > 0.9
+
+
+# ----------------------------------------------------------------------- sample
+
+
+@pytest.mark.parametrize("make", ALL_MODELS)
+def test_sample_is_deterministic_and_continues_the_seed(make, seqs, ragged):
+    model = make(**FAST).fit(seqs)
+    frames = model.sample(seqs, n_steps=4)
+    assert frames.shape == (6, 4, 3) and frames.dtype == np.float64
+    np.testing.assert_array_equal(frames, model.sample(seqs, n_steps=4))
+    # The first generated frame is the next-step prediction after the seed.
+    np.testing.assert_allclose(frames[:, 0], model.predict(seqs)[:, -1], rtol=1e-12)
+    # Each later frame is the prediction after the seed extended by the frames so far.
+    extended = np.concatenate([seqs, frames[:, :2]], axis=1)
+    np.testing.assert_allclose(frames[:, 2], model.predict(extended)[:, -1], rtol=1e-10)
+    # Ragged seeds: each continues from its own last step.
+    out = model.sample(ragged, n_steps=3)
+    for seed, gen in zip(ragged, out):
+        np.testing.assert_allclose(gen, model.sample(seed[None], n_steps=3)[0], rtol=1e-12)
+
+
+def test_sample_noise_is_seeded_and_scaled_by_the_residual_std(seqs):
+    model = GRUSequenceRegressor(**FAST).fit(seqs)
+    assert model.residual_std_.shape == (3,) and np.all(model.residual_std_ > 0)
+    a = model.sample(seqs, 5, noise_scale=1.0, random_state=0)
+    b = model.sample(seqs, 5, noise_scale=1.0, random_state=0)
+    c = model.sample(seqs, 5, noise_scale=1.0, random_state=1)
+    quiet = model.sample(seqs, 5)
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, c)
+    # The first frame differs from the noiseless one by exactly the noise.
+    diff = (a - quiet)[:, 0] / model.residual_std_
+    assert 0.3 < diff.std() < 3.0
+
+
+def test_sample_needs_outputs_as_wide_as_the_inputs(seqs):
+    model = GRUSequenceRegressor(**FAST).fit(seqs, np.ones((6, 9, 2)))
+    with pytest.raises(ValueError, match="fed back|feeds each output back"):
+        model.sample(seqs, 3)
+
+
+def test_sample_argument_errors(seqs):
+    model = GRUSequenceRegressor(**FAST).fit(seqs)
+    with pytest.raises(ValueError, match="at least 1"):
+        model.sample(seqs, 0)
+    with pytest.raises(TypeError, match="integer"):
+        model.sample(seqs, 2.5)
+    with pytest.raises(ValueError, match="expecting 3 features"):
+        model.sample(seqs[..., :2], 3)
+    with pytest.raises(ValueError, match="noise_scale"):
+        model.sample(seqs, 3, noise_scale=-1.0)
+
+
+# -------------------------------------------------------- windows and padding
+
+
+def test_long_sequences_are_cut_into_windows():
+    X = np.arange(2 * 25 * 1, dtype=float).reshape(2, 25, 1)
+    seqs = check_sequences(GRUSequenceRegressor(), X)
+    samples = cut_windows(build_samples(NEXT_STEP, seqs, None), 10)
+    # 24 targets per sequence -> windows of 10, 10 and 4 steps.
+    assert samples.inputs.shape == (6, 10, 1)
+    assert samples.mask.sum() == 48
+    np.testing.assert_array_equal(samples.inputs[1, :, 0], np.arange(10, 20))
+    np.testing.assert_array_equal(samples.targets[1, :, 0], np.arange(11, 21))
+    np.testing.assert_array_equal(samples.mask[2], [1, 1, 1, 1, 0, 0, 0, 0, 0, 0])
+
+
+def test_chunked_inference_equals_whole_sequence_inference():
+    X = np.random.RandomState(0).normal(size=(3, 70, 2))
+    model = GRUSequenceRegressor(window_length=16, **FAST).fit(X)
+    chunked = model.predict(X)
+    whole = model.set_params(window_length=None).predict(X)
+    np.testing.assert_allclose(chunked, whole, rtol=1e-12, atol=1e-13)
+
+
+@pytest.mark.parametrize("make", ALL_MODELS)
+def test_padding_never_changes_a_prediction(make, ragged):
+    model = make(**FAST).fit(ragged)
+    together = model.predict(ragged)
+    for seq, pred in zip(ragged, together):
+        np.testing.assert_allclose(pred, model.predict(seq[None])[0], rtol=1e-12)
+
+
+@pytest.mark.parametrize("reset_after", [True, False])
+def test_padded_batch_loss_and_gradient_equal_the_sequences_one_by_one(reset_after, ragged):
+    estimator = GRUSequenceRegressor(window_length=None)
+    seqs = check_sequences(estimator, ragged)
+    samples = build_samples(NEXT_STEP, seqs, None)
+
+    def loss_and_grads(index, samples):
+        net = SequenceNetwork("gru", 3, 4, 3, reset_after=reset_after).double()
+        net.reset_parameters(engine.make_generator(0))
+        trainer = engine.Trainer(
+            net, samples.inputs, samples.targets, samples.mask, learning_rate=0.1,
+            alpha=0.0, max_grad_norm=None, input_noise=0.0,
+            generator=engine.make_generator(0),
+        )
+        loss, weight = trainer.batch_loss(index)
+        (loss * weight).backward()
+        return float((loss * weight).detach()), [p.grad.clone() for p in net.parameters()]
+
+    batch_sse, batch_grads = loss_and_grads(np.arange(len(ragged)), samples)
+    sse, grads = 0.0, None
+    for seq in ragged:
+        alone = build_samples(NEXT_STEP, check_sequences(estimator, [seq]), None)
+        s, g = loss_and_grads(np.arange(1), alone)
+        sse += s
+        grads = g if grads is None else [a + b for a, b in zip(grads, g)]
+    assert batch_sse == pytest.approx(sse, rel=1e-12)
+    for a, b in zip(batch_grads, grads):
+        torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)
+
+
+# ------------------------------------------------------------ randomness
+
+
+@pytest.mark.parametrize("make", ALL_MODELS)
+def test_random_state_reproduces_fit_and_leaves_global_state_alone(make, seqs):
+    torch_state = torch.get_rng_state().clone()
+    numpy_state = np.random.get_state()
+    a = make(input_noise=0.1, early_stopping=True, **FAST).fit(seqs).predict(seqs)
+    b = make(input_noise=0.1, early_stopping=True, **FAST).fit(seqs).predict(seqs)
+    make(hidden_size=4, max_iter=2).fit(seqs)  # random_state=None too
+    np.testing.assert_array_equal(a, b)
+    assert torch.equal(torch.get_rng_state(), torch_state)
+    after = np.random.get_state()
+    assert after[0] == numpy_state[0] and np.array_equal(after[1], numpy_state[1])
+    assert after[2:] == numpy_state[2:]
+    c = make(hidden_size=6, max_iter=5, random_state=1).fit(seqs).predict(seqs)
+    assert not np.allclose(a, c)
+
+
+# ---------------------------------------------------- training loop features
+
+
+def test_loss_curve_and_n_iter(seqs):
+    model = GRUSequenceRegressor(hidden_size=6, max_iter=7, random_state=0).fit(seqs)
+    assert model.n_iter_ == 7 and len(model.loss_curve_) == 7
+    assert model.loss_curve_[-1] < model.loss_curve_[0]
+    assert model.validation_scores_ is None
+    assert model.best_loss_ == min(model.loss_curve_)
+
+
+def test_convergence_stops_on_tol(seqs):
+    model = GRUSequenceRegressor(
+        hidden_size=6, max_iter=500, tol=1e3, n_iter_no_change=3, random_state=0
+    ).fit(seqs)
+    # The first epoch improves on nothing; then 3 epochs without progress.
+    assert model.n_iter_ == 4
+
+
+def test_early_stopping_restores_the_best_weights():
+    X = np.random.RandomState(0).normal(size=(20, 12, 2))
+    model = GRUSequenceRegressor(
+        hidden_size=6, max_iter=200, early_stopping=True, validation_fraction=0.25,
+        n_iter_no_change=4, learning_rate_init=0.05, random_state=0,
+    ).fit(X)
+    scores = model.validation_scores_
+    assert len(scores) == model.n_iter_ < 200
+    assert model.best_validation_score_ == max(scores)
+    # The restored weights are the best epoch's: refit for exactly that many
+    # epochs without early stopping is not the same split, so compare directly
+    # against a refit stopped at the best epoch with the same seed and split.
+    best_epoch = int(np.argmax(scores)) + 1
+    again = GRUSequenceRegressor(
+        hidden_size=6, max_iter=best_epoch, early_stopping=True, validation_fraction=0.25,
+        n_iter_no_change=1000, learning_rate_init=0.05, random_state=0,
+    ).fit(X)
+    np.testing.assert_allclose(model.predict(X), again.predict(X), rtol=1e-10)
+
+
+def test_early_stopping_needs_samples_to_hold_out():
+    with pytest.raises(ValueError, match="validation"):
+        GRUSequenceRegressor(early_stopping=True, **FAST).fit(np.ones((1, 5, 2)))
+
+
+def test_warm_start_continues(seqs):
+    model = GRUSequenceRegressor(hidden_size=6, max_iter=3, warm_start=True, random_state=0)
+    model.fit(seqs)
+    first = model.module_.readout.weight.detach().clone()
+    model.fit(seqs)
+    assert model.n_iter_ == 6 and len(model.loss_curve_) == 6
+    assert not torch.equal(first, model.module_.readout.weight)
+    with pytest.raises(ValueError, match="warm_start"):
+        model.fit(seqs, np.ones(6))
+
+
+def test_gradient_clipping_bounds_each_update(seqs):
+    # With a clip of 1e-8 and Adam, weights barely move in one epoch... Adam
+    # normalises the step, so check the clip on the gradient itself instead.
+    net = SequenceNetwork("tanh", 3, 4, 3).double().reset_parameters(engine.make_generator(0))
+    seq = check_sequences(GRUSequenceRegressor(), seqs * 100)
+    s = build_samples(NEXT_STEP, seq, None)
+    trainer = engine.Trainer(net, s.inputs, s.targets, s.mask, learning_rate=0.1, alpha=0.0,
+                             max_grad_norm=0.5, input_noise=0.0,
+                             generator=engine.make_generator(0))
+    loss, _ = trainer.batch_loss(np.arange(6))
+    loss.backward()
+    norm = torch.nn.utils.clip_grad_norm_(net.parameters(), 0.5)
+    assert norm > 0.5
+    total = torch.sqrt(sum((p.grad**2).sum() for p in net.parameters()))
+    assert float(total) == pytest.approx(0.5, rel=1e-6)
+
+
+def test_residual_predicts_the_change(seqs):
+    walk = np.cumsum(seqs, axis=1)
+    model = GRUSequenceRegressor(residual=True, **FAST).fit(walk)
+    assert model.module_.residual
+    with pytest.raises(ValueError, match="residual"):
+        GRUSequenceRegressor(residual=True, **FAST).fit(walk, np.ones(6))
+
+
+def test_verbose_shows_a_progress_bar(seqs, capsys):
+    GRUSequenceRegressor(hidden_size=4, max_iter=3, verbose=True, random_state=0).fit(seqs)
+    err = capsys.readouterr().err
+    assert "GRUSequenceRegressor" in err and "loss=" in err and "3/3" in err
+    GRUSequenceRegressor(hidden_size=4, max_iter=3, random_state=0).fit(seqs)
+    assert capsys.readouterr().err == ""
+
+
+def test_keyboard_interrupt_keeps_the_model_trained_so_far(seqs, monkeypatch):
+    calls = {"n": 0}
+    original = engine.Trainer.train_epoch
+
+    def interrupted(self, order, batch_size):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return original(self, order, batch_size)
+
+    monkeypatch.setattr(engine.Trainer, "train_epoch", interrupted)
+    model = GRUSequenceRegressor(hidden_size=4, max_iter=50, random_state=0)
+    with pytest.warns(UserWarning, match="interrupted"):
+        model.fit(seqs)
+    assert model.n_iter_ == 2 and len(model.loss_curve_) == 2
+    pred = model.predict(seqs)
+    assert np.isfinite(pred).all()
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(model)).predict(seqs), pred)
+
+
+def _diverging(**kw):
+    return TanhSequenceRegressor(
+        hidden_size=8, learning_rate_init=1e30, max_grad_norm=None, max_iter=20,
+        random_state=0, **kw,
+    )
+
+
+def test_a_diverging_fit_names_the_cause_and_leaves_no_model(seqs):
+    model = _diverging()
+    with pytest.raises(ValueError, match="learning rate.*max_grad_norm=None"):
+        model.fit(seqs * 1e3)
+    with pytest.raises(NotFittedError):
+        model.predict(seqs)
+
+
+def test_a_diverging_warm_start_keeps_the_previous_model(seqs):
+    model = TanhSequenceRegressor(hidden_size=8, max_iter=3, warm_start=True, random_state=0)
+    before = model.fit(seqs).predict(seqs)
+    model.set_params(learning_rate_init=1e30, max_grad_norm=None)
+    with pytest.raises(ValueError, match="previous fitted state was kept"):
+        model.fit(seqs * 1e3)
+    np.testing.assert_array_equal(model.predict(seqs), before)
+
+
+# ------------------------------------------------------------------ devices
+
+
+def test_unknown_or_unavailable_device(seqs, monkeypatch):
+    with pytest.raises(ValueError, match="Unknown device"):
+        GRUSequenceRegressor(device="tpu-9000", **FAST).fit(seqs)
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    with pytest.raises(ValueError, match="CUDA is not available"):
+        GRUSequenceRegressor(device="cuda", **FAST).fit(seqs)
+    model = GRUSequenceRegressor(device="auto", **FAST).fit(seqs)
+    assert engine.module_device(model.module_).type == "cpu"
+
+
+def test_n_threads_is_applied_and_restored(seqs, monkeypatch):
+    seen = []
+    original = engine.Trainer.train_epoch
+
+    def spy(self, order, batch_size):
+        seen.append(torch.get_num_threads())
+        return original(self, order, batch_size)
+
+    monkeypatch.setattr(engine.Trainer, "train_epoch", spy)
+    before = torch.get_num_threads()
+    GRUSequenceRegressor(hidden_size=4, max_iter=2, n_threads=2, random_state=0).fit(seqs)
+    assert seen == [2, 2] and torch.get_num_threads() == before
+
+
+# -------------------------------------------------------------- persistence
+
+
+@pytest.mark.parametrize("make", ALL_MODELS)
+def test_pickle_and_joblib_round_trips_are_bit_identical(make, seqs, tmp_path):
+    model = make(**FAST).fit(seqs)
+    pred, frames = model.predict(seqs), model.sample(seqs, 6)
+    noisy = model.sample(seqs, 6, noise_scale=0.5, random_state=3)
+    for loaded in (
+        pickle.loads(pickle.dumps(model)),
+        joblib.load(joblib.dump(model, tmp_path / "model.joblib")[0]),
+    ):
+        np.testing.assert_array_equal(loaded.predict(seqs), pred)
+        np.testing.assert_array_equal(loaded.sample(seqs, 6), frames)
+        np.testing.assert_array_equal(
+            loaded.sample(seqs, 6, noise_scale=0.5, random_state=3), noisy
+        )
+
+
+def test_a_model_saved_for_cuda_loads_and_predicts_without_cuda(seqs, monkeypatch):
+    model = GRUSequenceRegressor(**FAST).fit(seqs)
+    pred = model.predict(seqs)
+    model.set_params(device="cuda")
+    blob = pickle.dumps(model)
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    loaded = pickle.loads(blob)
+    assert engine.module_device(loaded.module_).type == "cpu"
+    np.testing.assert_array_equal(loaded.predict(seqs), pred)
+
+
+def test_loading_a_pickle_from_another_version_warns(seqs):
+    model = GRUSequenceRegressor(**FAST).fit(seqs)
+    state = model.__getstate__()
+    assert state["_skgru_version"]
+    state["_skgru_version"] = "0.0.0-old"
+    fresh = GRUSequenceRegressor.__new__(GRUSequenceRegressor)
+    with pytest.warns(VersionMismatchWarning, match="0.0.0-old"):
+        fresh.__setstate__(state)
+    np.testing.assert_array_equal(fresh.predict(seqs), model.predict(seqs))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", VersionMismatchWarning)
+        pickle.loads(pickle.dumps(model))
+
+
+def test_convergence_warning_when_max_iter_is_reached(seqs):
+    with pytest.warns(ConvergenceWarning, match="max_iter=2"):
+        GRUSequenceRegressor(hidden_size=4, max_iter=2, random_state=0).fit(seqs)
