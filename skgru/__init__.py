@@ -1,6 +1,12 @@
 """skgru: scikit-learn estimators for gated recurrent sequence models."""
 
 from ._version import __version__
+from .preprocessing import MocapNormalizer
 from .regressors import GRUSequenceRegressor, TanhSequenceRegressor
 
-__all__ = ["GRUSequenceRegressor", "TanhSequenceRegressor", "__version__"]
+__all__ = [
+    "GRUSequenceRegressor",
+    "MocapNormalizer",
+    "TanhSequenceRegressor",
+    "__version__",
+]

@@ -1,0 +1,370 @@
+"""The MIT walking motion capture, as published in Taylor's ``motion.mat``."""
+
+import contextlib
+import hashlib
+import http.client
+import os
+import tempfile
+import urllib.error
+import urllib.request
+import warnings
+from pathlib import Path
+
+import numpy as np
+from scipy.io import loadmat
+from scipy.io.matlab import MatReadError
+from sklearn.datasets import get_data_home
+from sklearn.utils import Bunch
+
+from ..mocap.skeleton import Skeleton
+
+__all__ = ["fetch_mit_walking", "load_mit_walking"]
+
+#: Where Graham Taylor published the file with his NIPS 2006 code.
+DEFAULT_URL = "http://www.uoguelph.ca/~gwtaylor/publications/nips2006mhmublv/motion.mat"
+
+#: sha256 of Taylor's ``motion.mat``.
+MIT_WALKING_SHA256 = "378bf28e6f3ac4f9b7271bd793b4fd03f0cc406f92e6525c0026a931df38a6e9"
+
+_FILENAME = "motion.mat"
+_SUBFOLDER = "mit_walking"
+_N_CHANNELS = 108  # 18 joints x (3 rotation + 3 offset) columns
+_FRAME_RATE = 30.0
+
+# The 49 channels that vary (0-based); the other 59 are constant in the file.
+_FEATURE_COLUMNS = np.r_[
+    0:9, 13, 18:21, 25, 30:33, 37, 42:45, 49,
+    54:57, 60:63, 66:69, 72:75, 78:81, 84:87, 90:93, 96:99, 102:105,
+].astype(np.int64)
+
+_ORIGIN = (
+    "motion.mat is the file Graham Taylor published with his NIPS 2006 code "
+    f"({DEFAULT_URL}); that address may no longer answer"
+)
+
+DESCR = f"""\
+.. _mit_walking_dataset:
+
+MIT walking motion capture
+--------------------------
+
+**Data Set Characteristics:**
+
+:Number of sequences: 3
+:Frames: 438, 260 and 3128 (3826 in all)
+:Frame rate: 30 frames per second
+:Channels: 108 = 18 joints x (3 exponential-map rotation + 3 offset columns)
+:Varying channels: 49 (``feature_columns``); the other 59 are constant
+:Units: millimetres and radians; x and y horizontal, z up
+
+Walking of one subject, recorded by Eugene Hsu at MIT for "Style translation
+for human motion" (Hsu, Pulli and Popovic, SIGGRAPH 2005), in the MATLAB file
+that Graham Taylor published with "Modeling Human Motion Using Binary Latent
+Variables" (Taylor, Hinton and Roweis, NIPS 2006), from his code page:
+
+    {DEFAULT_URL}
+
+Taylor took three clips of the 120 fps recording and kept every fourth frame.
+Joint ``j`` uses columns ``6j .. 6j+2`` for its rotation (an exponential map,
+relative to its parent) and ``6j+3 .. 6j+5`` for its offset from the parent.
+The root (joint 0) is stored ground-invariant: columns 0..5 hold the tilts of
+the body's forward and left axes from straight down, the heading change to
+the next frame, the forward and rightward floor displacement to the next frame,
+and the height of the pelvis. The bone offsets and the locked degrees of
+freedom of the knees and toes are constant.
+
+Pezeshki (2015), "Sequence Modeling using Gated Recurrent Neural Networks",
+models the 49 varying channels, z-scored over all frames
+(:class:`skgru.preprocessing.MocapNormalizer`).
+
+The file's sha256 is {MIT_WALKING_SHA256}.
+"""
+
+
+def _sha256(path):
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _not_this_data(path, problem):
+    return ValueError(
+        f"{path} is not the MIT walking file: {problem}. Expected Taylor's "
+        f"motion.mat; {_ORIGIN}."
+    )
+
+
+def _read_sequences(path, contents):
+    if "Motion" not in contents:
+        found = sorted(k for k in contents if not k.startswith("__"))
+        raise _not_this_data(path, f"it has no variable 'Motion' (found {found})")
+    motion = contents["Motion"]
+    if not isinstance(motion, np.ndarray) or motion.dtype != object or motion.size == 0:
+        raise _not_this_data(
+            path,
+            "'Motion' must be a cell array of sequences, got "
+            f"{type(motion).__name__} of shape {np.shape(motion)}",
+        )
+    sequences = []
+    for i, seq in enumerate(motion.ravel()):
+        if (
+            not isinstance(seq, np.ndarray)
+            or seq.dtype.kind not in "iuf"
+            or seq.ndim != 2
+            or seq.shape[1] != _N_CHANNELS
+            or seq.shape[0] == 0
+        ):
+            dtype = getattr(seq, "dtype", type(seq).__name__)
+            raise _not_this_data(
+                path,
+                f"'Motion' sequence {i} has shape {np.shape(seq)} and dtype {dtype}; "
+                f"expected real frames of shape (n_frames, {_N_CHANNELS})",
+            )
+        seq = np.ascontiguousarray(seq, dtype=np.float64)
+        if not np.all(np.isfinite(seq)):
+            raise _not_this_data(path, f"'Motion' sequence {i} has NaN or infinite values")
+        sequences.append(seq)
+    return sequences
+
+
+def _read_skeleton(path, contents, first_frames):
+    if "skel" not in contents:
+        found = sorted(k for k in contents if not k.startswith("__"))
+        raise _not_this_data(path, f"it has no variable 'skel' (found {found})")
+    skel = np.atleast_1d(contents["skel"]).ravel()
+    if skel.size != 1 or not hasattr(skel[0], "tree"):
+        raise _not_this_data(path, "'skel' must be a struct with a field 'tree'")
+    kind = getattr(skel[0], "type", None)
+    if kind is not None and np.size(kind) and str(np.ravel(kind)[0]).lower() != "mit":
+        raise _not_this_data(path, f"'skel.type' is {np.ravel(kind)[0]!r}, not 'mit'")
+    try:
+        return Skeleton.from_mit_tree(skel[0].tree, channels=first_frames)
+    except ValueError as exc:
+        raise _not_this_data(path, f"its skeleton 'skel.tree' is unusable ({exc})") from exc
+
+
+def load_mit_walking(path, *, check_sha256=True):
+    """Load the MIT walking motion capture from Taylor's ``motion.mat``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Path to ``motion.mat``, the file Graham Taylor published with his NIPS
+        2006 code (see :func:`fetch_mit_walking` to download it).
+    check_sha256 : bool, default=True
+        Whether to verify that the file is exactly Taylor's (by its sha256).
+        Pass False to read a modified file of the same layout.
+
+    Returns
+    -------
+    data : :class:`~sklearn.utils.Bunch`
+        Dictionary-like object with the following attributes.
+
+        data : list of 3 ndarrays of shape (n_frames_i, 108), dtype float64
+            The three walking sequences (438, 260 and 3128 frames), one row
+            per frame in the file's channel layout (root already
+            ground-invariant).
+        skeleton : :class:`~skgru.mocap.skeleton.Skeleton`
+            The 18-joint skeleton, with the bone offsets of the file.
+        channel_names : list of str
+            The names of the 108 channels.
+        frame_rate : float
+            Frames per second (30.0).
+        feature_columns : ndarray of shape (49,), dtype int64
+            The 0-based indices of the channels that vary; the others are
+            constant.
+        filename : str
+            The path the data was read from.
+        DESCR : str
+            Description of the data and where it comes from.
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no file at ``path``.
+    ValueError
+        If the file is not a MATLAB file of the MIT walking layout, or if
+        ``check_sha256`` is True and its checksum differs from Taylor's.
+
+    See Also
+    --------
+    fetch_mit_walking : Download the file into a cache, then load it.
+
+    Examples
+    --------
+    >>> from skgru.datasets import load_mit_walking
+    >>> walking = load_mit_walking("motion.mat")  # doctest: +SKIP
+    >>> [seq.shape for seq in walking.data]  # doctest: +SKIP
+    [(438, 108), (260, 108), (3128, 108)]
+    """
+    path = Path(os.fspath(path)).expanduser()
+    if not path.is_file():
+        what = "is a directory, not a file" if path.is_dir() else "does not exist"
+        raise FileNotFoundError(
+            f"The MIT walking file {path} {what}. {_ORIGIN}; download it with "
+            "skgru.datasets.fetch_mit_walking(), or pass the path of your copy: "
+            "load_mit_walking('/path/to/motion.mat')."
+        )
+    with open(path, "rb") as f:
+        try:
+            contents = loadmat(f, squeeze_me=False, struct_as_record=False)
+        except (MatReadError, ValueError, TypeError, OSError, NotImplementedError) as exc:
+            raise _not_this_data(
+                path, f"scipy.io.loadmat cannot read it as a MATLAB file ({exc})"
+            ) from exc
+    sequences = _read_sequences(path, contents)
+    skeleton = _read_skeleton(path, contents, sequences[0])
+    # The layout is checked first: it says more about a wrong file than a
+    # checksum does.
+    if check_sha256:
+        actual = _sha256(path)
+        if actual != MIT_WALKING_SHA256:
+            raise ValueError(
+                f"The sha256 of {path} is {actual}, not {MIT_WALKING_SHA256}: it is "
+                f"not Taylor's motion.mat, or it is damaged. {_ORIGIN}. Pass "
+                "check_sha256=False to load a modified file anyway."
+            )
+    return Bunch(
+        data=sequences,
+        skeleton=skeleton,
+        channel_names=list(skeleton.channel_names()),
+        frame_rate=_FRAME_RATE,
+        feature_columns=_FEATURE_COLUMNS.copy(),
+        filename=str(path),
+        DESCR=DESCR,
+    )
+
+
+def _download(url, target, sha256, timeout):
+    """Download ``url`` to ``target``, atomically and only if it verifies.
+
+    The bytes go to a temporary file in the same folder, which replaces
+    ``target`` only once it is complete and its checksum matches; on any
+    failure it is removed, so no partial file is ever left behind.
+    """
+    hint = (
+        "If you have a copy of motion.mat, pass its path to "
+        "skgru.datasets.load_mit_walking(path)."
+    )
+    fd, partial = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".part")
+    complete = False
+    try:
+        with os.fdopen(fd, "wb") as out:
+            digest = hashlib.sha256()
+            received = 0
+            try:
+                with urllib.request.urlopen(url, timeout=timeout) as response:
+                    announced = response.headers.get("Content-Length")
+                    for block in iter(lambda: response.read(1 << 16), b""):
+                        out.write(block)
+                        digest.update(block)
+                        received += len(block)
+            except (OSError, http.client.HTTPException) as exc:
+                raise OSError(
+                    f"Could not download the MIT walking data from {url}: {exc}. {hint}"
+                ) from exc
+        if announced is not None and announced.strip().isdigit() and received != int(announced):
+            raise OSError(
+                f"The download from {url} was cut short: {received} of "
+                f"{int(announced)} bytes arrived. Try again later. {hint}"
+            )
+        if sha256 is not None and digest.hexdigest() != sha256:
+            raise ValueError(
+                f"The file downloaded from {url} has sha256 {digest.hexdigest()}, "
+                f"not the expected {sha256}: it is not Taylor's motion.mat, or it "
+                f"was damaged on the way. {hint}"
+            )
+        os.replace(partial, target)
+        complete = True
+    finally:
+        if not complete:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(partial)
+
+
+def fetch_mit_walking(
+    data_home=None,
+    *,
+    url=DEFAULT_URL,
+    sha256=MIT_WALKING_SHA256,
+    download_if_missing=True,
+    timeout=30.0,
+):
+    """Load the MIT walking motion capture, downloading it if needed.
+
+    The file is kept in ``<data_home>/mit_walking/motion.mat`` and downloaded
+    only when it is not there yet.
+
+    Parameters
+    ----------
+    data_home : str or path-like, default=None
+        Folder for the cached data; by default scikit-learn's data folder
+        (see :func:`sklearn.datasets.get_data_home`, ``~/scikit_learn_data``).
+    url : str, default=DEFAULT_URL
+        Where to download ``motion.mat`` from: Taylor's NIPS 2006 code page, or
+        a mirror of the same file.
+    sha256 : str or None, default=MIT_WALKING_SHA256
+        The checksum the downloaded (or cached) file must have; None accepts
+        any file of the right layout.
+    download_if_missing : bool, default=True
+        If False, raise an error instead of downloading when the file is not
+        cached.
+    timeout : float or None, default=30.0
+        Seconds to wait for the server to answer (per network operation);
+        None waits without limit.
+
+    Returns
+    -------
+    data : :class:`~sklearn.utils.Bunch`
+        As returned by :func:`load_mit_walking`.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file is not cached and ``download_if_missing`` is False.
+    OSError
+        If the download fails or is cut short.
+    ValueError
+        If the downloaded file does not have the expected checksum, or the
+        cached one does not and ``download_if_missing`` is False.
+
+    See Also
+    --------
+    load_mit_walking : Load the file from a path you give.
+
+    Examples
+    --------
+    >>> from skgru.datasets import fetch_mit_walking
+    >>> walking = fetch_mit_walking()  # doctest: +SKIP
+    >>> walking.frame_rate  # doctest: +SKIP
+    30.0
+    """
+    folder = Path(get_data_home(data_home)) / _SUBFOLDER
+    target = folder / _FILENAME
+    if target.is_file():
+        if sha256 is None or _sha256(target) == sha256:
+            return load_mit_walking(target, check_sha256=False)
+        if not download_if_missing:
+            raise ValueError(
+                f"The cached file {target} does not have the sha256 {sha256}; "
+                "delete it, or pass download_if_missing=True to download it again "
+                f"from {url}."
+            )
+        warnings.warn(
+            f"The cached file {target} does not have the sha256 {sha256}; "
+            f"downloading it again from {url}.",
+            UserWarning,
+            stacklevel=2,
+        )
+    elif not download_if_missing:
+        raise FileNotFoundError(
+            f"The MIT walking data is not in {folder} and download_if_missing is "
+            f"False. Pass download_if_missing=True to download it from {url}, or "
+            "pass the path of your copy of motion.mat to "
+            "skgru.datasets.load_mit_walking(path)."
+        )
+    folder.mkdir(parents=True, exist_ok=True)
+    _download(url, target, sha256, timeout)
+    return load_mit_walking(target, check_sha256=False)

@@ -1,0 +1,595 @@
+"""Reading and writing BVH (Biovision hierarchy) motion files.
+
+Motion is exchanged in the package's own layout (see
+:func:`~skgru.mocap.forward_kinematics`): 6 columns per joint, an
+exponential-map rotation relative to the parent followed by the joint's offset
+in the parent's frame; the root's offset columns hold its absolute position.
+The package's world frame is z up, x forward, y to the left (right-handed).
+
+Axis convention
+---------------
+BVH files are usually y up. With ``up_axis="y"`` (the default) a file's
+``(x, y, z)`` is the package's ``(y, z, x)``: the file's y is up, its z is the
+package's forward x and its x the package's left y. This is a proper rotation
+(a cyclic permutation of the axes), so handedness and rotation signs survive,
+and writing then reading with the same ``up_axis`` gives back the same motion.
+With ``up_axis="z"`` the file's axes are taken as they are.
+
+Position channels
+-----------------
+Where a joint has position channels, their values are its translation from the
+parent (they replace the OFFSET components they name, as most animation tools
+read them). Files written here put position channels on the root with an
+OFFSET of zero, so readers that add the OFFSET instead agree too.
+"""
+
+import os
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._rotations import EULER_ORDERS, axis_rotation, expmap_to_matrix, matrix_to_euler, matrix_to_expmap
+from ._root import ground_invariant_to_absolute
+from .kinematics import check_channels, forward_kinematics
+from .skeleton import Skeleton
+
+__all__ = ["BVHMotion", "read_bvh", "write_bvh"]
+
+_CHANNEL_NAMES = {
+    f"{axis}{kind}": (kind, "XYZ".index(axis))
+    for axis in "XYZ"
+    for kind in ("position", "rotation")
+}
+
+# Q maps package coordinates to file coordinates for each supported up axis.
+_AXES_TO_FILE = {
+    "z": np.eye(3),
+    "y": np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]),
+}
+
+
+def _axes(up_axis):
+    key = up_axis.lower() if isinstance(up_axis, str) else up_axis
+    if key not in _AXES_TO_FILE:
+        raise ValueError(f"up_axis must be 'y' or 'z', got {up_axis!r}")
+    return key, _AXES_TO_FILE[key]
+
+
+@dataclass
+class BVHMotion:
+    """Motion read from a BVH file.
+
+    Attributes
+    ----------
+    skeleton : Skeleton
+        Joints in the order the file lists them; offsets in the package frame
+        (z up).
+    channels : ndarray of shape (n_frames, 6 * n_joints)
+        The motion in the package layout with an absolute root (not
+        ground-invariant): per joint an exponential-map rotation and its
+        offset (the file's position channels where it has them).
+    frame_time : float
+        Seconds per frame, as in the file.
+    channel_specs : tuple of tuple of str
+        Each joint's BVH channel names, in file order (e.g. ``("Xposition",
+        "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")``).
+    end_sites : dict of int to ndarray of shape (3,)
+        ``End Site`` offsets (package frame) by the index of their joint.
+    up_axis : str
+        The file's up axis that was assumed when reading.
+
+    Notes
+    -----
+    Unpacking gives the three essentials:
+    ``skeleton, channels, frame_time = read_bvh(path)``.
+    """
+
+    skeleton: Skeleton
+    channels: np.ndarray
+    frame_time: float
+    channel_specs: tuple
+    end_sites: dict = field(default_factory=dict)
+    up_axis: str = "y"
+
+    def __iter__(self):
+        # allows ``skeleton, channels, frame_time = read_bvh(path)``
+        return iter((self.skeleton, self.channels, self.frame_time))
+
+    @property
+    def frame_rate(self):
+        """Frames per second, ``1 / frame_time``."""
+        return 1.0 / self.frame_time
+
+    @property
+    def n_frames(self):
+        """Number of frames."""
+        return self.channels.shape[0]
+
+    @property
+    def rotation_orders(self):
+        """Each joint's Euler order, as a 3-letter string such as ``"ZXY"``.
+
+        A joint with fewer than three rotation channels gets its axes first
+        and the missing ones after, in x, y, z order (so writing it back with
+        this order keeps its rotation exactly).
+        """
+        orders = []
+        for spec in self.channel_specs:
+            axes = "".join(name[0].upper() for name in spec if name.lower().endswith("rotation"))
+            axes += "".join(a for a in "XYZ" if a not in axes)
+            orders.append(axes)
+        return tuple(orders)
+
+    def positions(self):
+        """World positions of the joints, shape (n_frames, n_joints, 3)."""
+        return forward_kinematics(self.skeleton, self.channels, ground_invariant=False)
+
+    def write(self, path, **kwargs):
+        """Write the motion back as BVH with its own orders and frame rate.
+
+        Keyword arguments go to :func:`write_bvh` and override the defaults
+        taken from this motion (``order``, ``up_axis``, ``end_sites``).
+        """
+        options = dict(order=self.rotation_orders, up_axis=self.up_axis, end_sites=self.end_sites)
+        options.update(kwargs)
+        write_bvh(path, self.skeleton, self.channels, self.frame_rate, ground_invariant=False, **options)
+
+
+# --------------------------------------------------------------------------
+# reading
+
+
+class _Tokens:
+    """Whitespace tokens of the HIERARCHY section, each with its line number."""
+
+    def __init__(self, lines, first_line):
+        self.items = []
+        for offset, line in enumerate(lines):
+            for tok in re.findall(r"[{}]|[^\s{}]+", line):
+                self.items.append((tok, first_line + offset))
+        self.pos = 0
+        self.last_line = first_line + max(len(lines) - 1, 0)
+
+    def peek(self):
+        return self.items[self.pos] if self.pos < len(self.items) else (None, self.last_line)
+
+    def next(self, what):
+        tok, line = self.peek()
+        if tok is None:
+            raise ValueError(f"line {line}: the hierarchy ends early; expected {what}")
+        self.pos += 1
+        return tok, line
+
+    def expect(self, literal):
+        tok, line = self.next(repr(literal))
+        if tok != literal:
+            raise ValueError(f"line {line}: expected {literal!r}, found {tok!r}")
+        return line
+
+    def number(self, what):
+        tok, line = self.next(what)
+        try:
+            value = float(tok)
+        except ValueError:
+            raise ValueError(f"line {line}: expected a number for {what}, found {tok!r}") from None
+        if not np.isfinite(value):
+            raise ValueError(f"line {line}: {what} is not finite ({tok!r})")
+        return value
+
+    def rest_of_line(self, line):
+        """Tokens that remain on ``line`` before any brace."""
+        words = []
+        while True:
+            tok, tok_line = self.peek()
+            if tok is None or tok_line != line or tok in "{}":
+                return words
+            words.append(tok)
+            self.pos += 1
+
+
+def _parse_joint(tokens, keyword_line, parent, joints, end_sites):
+    words = tokens.rest_of_line(keyword_line)
+    if not words:
+        raise ValueError(f"line {keyword_line}: a joint needs a name")
+    index = len(joints)
+    joint = {"name": " ".join(words), "parent": parent, "offset": None, "channels": [], "line": keyword_line}
+    joints.append(joint)
+    tokens.expect("{")
+    while True:
+        tok, line = tokens.next("'}' closing joint " + repr(joint["name"]))
+        if tok == "}":
+            break
+        upper = tok.upper()
+        if upper == "OFFSET":
+            joint["offset"] = [tokens.number("OFFSET") for _ in range(3)]
+        elif upper == "CHANNELS":
+            count_tok, count_line = tokens.next("the channel count")
+            if not count_tok.isdigit():
+                raise ValueError(f"line {count_line}: expected a channel count, found {count_tok!r}")
+            names = []
+            for _ in range(int(count_tok)):
+                name, name_line = tokens.next("a channel name")
+                key = name[0].upper() + name[1:].lower() if name else name
+                if key not in _CHANNEL_NAMES:
+                    raise ValueError(
+                        f"line {name_line}: unknown channel {name!r} (expected one of "
+                        f"{sorted(_CHANNEL_NAMES)})"
+                    )
+                if key in names:
+                    raise ValueError(f"line {name_line}: channel {name!r} repeated in one joint")
+                names.append(key)
+            joint["channels"] = names
+        elif upper == "JOINT":
+            _parse_joint(tokens, line, index, joints, end_sites)
+        elif upper == "END":
+            tokens.rest_of_line(line)  # "Site" (and any label some exporters add)
+            tokens.expect("{")
+            tok, line = tokens.next("OFFSET")
+            if tok.upper() != "OFFSET":
+                raise ValueError(f"line {line}: expected OFFSET in an End Site, found {tok!r}")
+            end_sites[index] = [tokens.number("End Site OFFSET") for _ in range(3)]
+            tokens.expect("}")
+        else:
+            raise ValueError(f"line {line}: unexpected {tok!r} in joint {joint['name']!r}")
+    if joint["offset"] is None:
+        raise ValueError(f"line {joint['line']}: joint {joint['name']!r} has no OFFSET")
+
+
+def _parse_hierarchy(lines, first_line):
+    tokens = _Tokens(lines, first_line)
+    tok, line = tokens.next("HIERARCHY")
+    if tok.upper() != "HIERARCHY":
+        raise ValueError(f"line {line}: a BVH file starts with HIERARCHY, found {tok!r}")
+    tok, line = tokens.next("ROOT")
+    if tok.upper() != "ROOT":
+        raise ValueError(f"line {line}: expected ROOT, found {tok!r}")
+    joints, end_sites = [], {}
+    _parse_joint(tokens, line, -1, joints, end_sites)
+    tok, line = tokens.peek()
+    if tok is not None:
+        if tok.upper() == "ROOT":
+            raise ValueError(f"line {line}: files with several ROOTs are not supported")
+        raise ValueError(f"line {line}: unexpected {tok!r} after the ROOT joint")
+    return joints, end_sites
+
+
+def _parse_motion(lines, first_line, n_values):
+    """Parse ``Frames:``, ``Frame Time:`` and the frame lines after MOTION."""
+    numbered = [(first_line + k, line.strip()) for k, line in enumerate(lines)]
+    numbered = [(n, text) for n, text in numbered if text]
+    if len(numbered) < 2:
+        end = first_line + max(len(lines) - 1, 0)
+        raise ValueError(f"line {end}: the MOTION section needs 'Frames:' and 'Frame Time:' lines")
+
+    line_no, text = numbered[0]
+    match = re.fullmatch(r"Frames\s*:\s*(\S+)", text, flags=re.IGNORECASE)
+    if not match or not match.group(1).isdigit():
+        raise ValueError(f"line {line_no}: expected 'Frames: <count>', found {text!r}")
+    n_frames = int(match.group(1))
+
+    line_no, text = numbered[1]
+    match = re.fullmatch(r"Frame\s+Time\s*:\s*(\S+)", text, flags=re.IGNORECASE)
+    try:
+        frame_time = float(match.group(1)) if match else None
+    except ValueError:
+        frame_time = None
+    if frame_time is None or not np.isfinite(frame_time) or frame_time <= 0:
+        raise ValueError(f"line {line_no}: expected 'Frame Time: <positive seconds>', found {text!r}")
+
+    rows = numbered[2:]
+    if len(rows) != n_frames:
+        where = rows[n_frames][0] if len(rows) > n_frames else first_line + len(lines) - 1
+        raise ValueError(
+            f"line {where}: 'Frames: {n_frames}' was declared but the file has {len(rows)} frame line(s)"
+        )
+    values = np.empty((n_frames, n_values))
+    for t, (line_no, text) in enumerate(rows):
+        words = text.split()
+        if len(words) != n_values:
+            raise ValueError(
+                f"line {line_no}: expected {n_values} values (one per channel), found {len(words)}"
+            )
+        try:
+            values[t] = [float(w) for w in words]
+        except ValueError:
+            bad = next(w for w in words if not _is_float(w))
+            raise ValueError(f"line {line_no}: {bad!r} is not a number") from None
+        if not np.all(np.isfinite(values[t])):
+            raise ValueError(f"line {line_no}: NaN or infinite value in a frame")
+    return values, frame_time
+
+
+def _is_float(word):
+    try:
+        float(word)
+    except ValueError:
+        return False
+    return True
+
+
+def read_bvh(path, *, up_axis="y"):
+    """Read a BVH file into the package's channel layout.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The BVH file.
+    up_axis : {"y", "z"}, default="y"
+        The file's vertical axis; see the module notes for how axes map. The
+        result is always z up.
+
+    Returns
+    -------
+    motion : BVHMotion
+        ``motion.skeleton``, ``motion.channels`` (absolute root),
+        ``motion.frame_time``, ``motion.frame_rate``, the channel layout and
+        Euler orders of each joint (for writing back) and the End Sites.
+
+    Raises
+    ------
+    ValueError
+        For a malformed file; the message names the line (a missing MOTION
+        section, a wrong number of values on a frame line, a value that is not
+        a number, an unknown channel name, ...).
+
+    Notes
+    -----
+    Joints keep the file's order (a depth-first walk of the hierarchy).
+    Rotation channels compose in their listed order as intrinsic rotations:
+    ``Zrotation Xrotation Yrotation`` gives ``R = R_z R_x R_y`` on column
+    vectors. Any number (0 to 3) of rotation and position channels per joint
+    is accepted.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from skgru.mocap import read_bvh
+    >>> text = '''HIERARCHY
+    ... ROOT hips
+    ... {
+    ...   OFFSET 0 0 0
+    ...   CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+    ...   JOINT knee
+    ...   {
+    ...     OFFSET 0 -400 0
+    ...     CHANNELS 3 Zrotation Xrotation Yrotation
+    ...     End Site
+    ...     {
+    ...       OFFSET 0 -400 0
+    ...     }
+    ...   }
+    ... }
+    ... MOTION
+    ... Frames: 1
+    ... Frame Time: 0.0333333
+    ... 0 900 0 0 0 0 0 0 0
+    ... '''
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "tiny.bvh")
+    ...     with open(path, "w") as f:
+    ...         _ = f.write(text)
+    ...     motion = read_bvh(path)
+    >>> motion.positions()[0]   # z up after reading a y-up file
+    array([[  0.,   0., 900.],
+           [  0.,   0., 500.]])
+    """
+    up_axis, Q = _axes(up_axis)
+    with open(os.fspath(path), encoding="utf-8-sig") as f:
+        lines = f.read().splitlines()
+
+    motion_at = next(
+        (k for k, line in enumerate(lines) if line.strip().upper().startswith("MOTION")), None
+    )
+    if motion_at is None:
+        raise ValueError(
+            f"line {max(len(lines), 1)}: end of file reached without a MOTION section"
+        )
+    joints, end_sites_raw = _parse_hierarchy(lines[:motion_at], first_line=1)
+    n_values = sum(len(j["channels"]) for j in joints)
+    values, frame_time = _parse_motion(lines[motion_at + 1:], motion_at + 2, n_values)
+
+    n_frames, n_joints = values.shape[0], len(joints)
+    file_offsets = np.array([j["offset"] for j in joints])
+    to_package = Q.T
+    channels = np.empty((n_frames, n_joints, 6))
+    column = 0
+    for index, joint in enumerate(joints):
+        rotation = np.broadcast_to(np.eye(3), (n_frames, 3, 3))
+        translation = np.tile(file_offsets[index], (n_frames, 1))
+        for kind, axis in (_CHANNEL_NAMES[name] for name in joint["channels"]):
+            if kind == "rotation":
+                rotation = rotation @ axis_rotation(axis, np.deg2rad(values[:, column]))
+            else:
+                translation[:, axis] = values[:, column]
+            column += 1
+        # a rotation R in file axes is Q^T R Q in package axes
+        channels[:, index, 0:3] = matrix_to_expmap(to_package @ rotation @ Q)
+        channels[:, index, 3:6] = translation @ Q  # row-vector form of Q^T t
+
+    skeleton = Skeleton(
+        [j["name"] for j in joints], [j["parent"] for j in joints], file_offsets @ Q
+    )
+    end_sites = {k: np.asarray(v, dtype=np.float64) @ Q for k, v in end_sites_raw.items()}
+    return BVHMotion(
+        skeleton=skeleton,
+        channels=channels.reshape(n_frames, 6 * n_joints),
+        frame_time=frame_time,
+        channel_specs=tuple(tuple(j["channels"]) for j in joints),
+        end_sites=end_sites,
+        up_axis=up_axis,
+    )
+
+
+# --------------------------------------------------------------------------
+# writing
+
+
+def _depth_first(skeleton):
+    order, stack = [], [0]
+    while stack:
+        j = stack.pop()
+        order.append(j)
+        stack.extend(reversed(skeleton.children(j)))
+    return order
+
+
+def _orders_per_joint(order, n_joints):
+    if isinstance(order, str):
+        orders = [order] * n_joints
+    else:
+        orders = list(order)
+        if len(orders) != n_joints:
+            raise ValueError(
+                f"order must be one string or {n_joints} strings (one per joint), got {len(orders)}"
+            )
+    result = []
+    for o in orders:
+        if not isinstance(o, str) or o.upper() not in EULER_ORDERS:
+            raise ValueError(f"each order must be one of {EULER_ORDERS}, got {o!r}")
+        result.append(o.upper())
+    return result
+
+
+def write_bvh(
+    path,
+    skeleton,
+    channels,
+    frame_rate,
+    *,
+    ground_invariant,
+    order="ZXY",
+    up_axis="y",
+    initial_heading=0.0,
+    initial_position=(0.0, 0.0),
+    end_sites=None,
+    decimals=9,
+):
+    """Write motion in the package layout as a BVH file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Destination file (overwritten).
+    skeleton : Skeleton
+        Joint names (no whitespace) and tree.
+    channels : array-like of shape (n_frames, 6 * n_joints)
+        Motion in the package layout.
+    frame_rate : float
+        Frames per second (the file stores ``Frame Time: 1 / frame_rate``).
+    ground_invariant : bool
+        Whether columns 0..5 are the ground-invariant root
+        ``[phi, theta, dpsi, u, v, z]`` (as in the MIT file), integrated here
+        from ``initial_heading`` and ``initial_position``, or an absolute
+        exponential map and position (as :func:`read_bvh` returns). Required:
+        guessing wrong would write a different motion.
+    order : str or sequence of str, default="ZXY"
+        Euler order of the rotation channels, one for all joints or one per
+        joint (any of the six Tait-Bryan orders).
+    up_axis : {"y", "z"}, default="y"
+        The file's vertical axis (see the module notes).
+    initial_heading : float, default=0.0
+        Heading of the first frame (radians), when ``ground_invariant``.
+    initial_position : tuple of 2 floats, default=(0.0, 0.0)
+        Floor position of the first frame, when ``ground_invariant``.
+    end_sites : dict of int to array-like of shape (3,), default=None
+        ``End Site`` offsets (package frame) of leaf joints; a leaf without
+        one gets a zero offset.
+    decimals : int, default=9
+        Digits after the decimal point for angles (degrees) and positions.
+
+    Notes
+    -----
+    Every joint is written with three rotation channels, so rotations of leaf
+    joints (which move no joint) are kept; leaves close with an End Site. The
+    root has position channels; a non-root joint gets position channels only
+    if its offset columns change over time, and its OFFSET is its first
+    frame's offset.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from skgru.mocap import Skeleton, read_bvh, write_bvh
+    >>> skel = Skeleton(["hips", "knee"], [-1, 0], [[0, 0, 0], [0, 0, -400]])
+    >>> frames = skel.rest_channels(2)
+    >>> frames[:, 5] = 900.0
+    >>> frames[1, 6] = 0.5            # bend the knee about x in frame 1
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "walk.bvh")
+    ...     write_bvh(path, skel, frames, 30.0, ground_invariant=False)
+    ...     back = read_bvh(path)
+    >>> bool(np.allclose(back.channels, frames))
+    True
+    """
+    arr = check_channels(skeleton, channels)
+    if any(re.search(r"\s", name) or not name for name in skeleton.names):
+        raise ValueError("BVH joint names cannot be empty or contain whitespace")
+    try:
+        frame_rate = float(frame_rate)
+    except (TypeError, ValueError):
+        raise TypeError(f"frame_rate must be a number, got {frame_rate!r}") from None
+    if not np.isfinite(frame_rate) or frame_rate <= 0:
+        raise ValueError(f"frame_rate must be positive, got {frame_rate}")
+    if not isinstance(decimals, (int, np.integer)) or decimals < 0:
+        raise ValueError(f"decimals must be a non-negative integer, got {decimals!r}")
+    _, Q = _axes(up_axis)
+    n_joints = skeleton.n_joints
+    orders = _orders_per_joint(order, n_joints)
+    end_sites = {} if end_sites is None else dict(end_sites)
+    for key in end_sites:
+        if key not in skeleton.leaves:
+            raise ValueError(f"end_sites has joint {key!r}, which is not a leaf of the skeleton")
+
+    if ground_invariant:
+        arr = ground_invariant_to_absolute(
+            arr, initial_heading=initial_heading, initial_position=initial_position
+        )
+    n_frames = arr.shape[0]
+    per_joint = arr.reshape(n_frames, n_joints, 6)
+
+    moving = [j == 0 or bool(np.any(per_joint[:, j, 3:6] != per_joint[0, j, 3:6])) for j in range(n_joints)]
+    file_offsets = per_joint[0, :, 3:6] @ Q.T
+
+    walk = _depth_first(skeleton)
+    columns = []
+    for j in walk:
+        if moving[j]:
+            columns.append(per_joint[:, j, 3:6] @ Q.T)
+        R_file = Q @ expmap_to_matrix(per_joint[:, j, 0:3]) @ Q.T
+        columns.append(matrix_to_euler(R_file, orders[j], degrees=True))
+    values = np.concatenate(columns, axis=1) if columns else np.empty((n_frames, 0))
+
+    fmt = f"{{:.{int(decimals)}f}}"
+    out = ["HIERARCHY"]
+
+    def emit(j, depth):
+        pad = "  " * depth
+        keyword = "ROOT" if j == 0 else "JOINT"
+        out.append(f"{pad}{keyword} {skeleton.names[j]}")
+        out.append(f"{pad}{{")
+        offset = np.zeros(3) if j == 0 else file_offsets[j]
+        out.append(f"{pad}  OFFSET " + " ".join(fmt.format(x) for x in offset))
+        names = [f"{a}rotation" for a in orders[j]]
+        if moving[j]:
+            names = ["Xposition", "Yposition", "Zposition"] + names
+        out.append(f"{pad}  CHANNELS {len(names)} " + " ".join(names))
+        kids = skeleton.children(j)
+        for child in kids:
+            emit(child, depth + 1)
+        if not kids:
+            tip = np.asarray(end_sites.get(j, np.zeros(3)), dtype=np.float64).reshape(3) @ Q.T
+            out.append(f"{pad}  End Site")
+            out.append(f"{pad}  {{")
+            out.append(f"{pad}    OFFSET " + " ".join(fmt.format(x) for x in tip))
+            out.append(f"{pad}  }}")
+        out.append(f"{pad}}}")
+
+    emit(0, 0)
+    out.append("MOTION")
+    out.append(f"Frames: {n_frames}")
+    out.append(f"Frame Time: {1.0 / frame_rate:.15g}")
+    row_fmt = " ".join([f"%.{int(decimals)}f"] * values.shape[1])
+    out.extend(row_fmt % tuple(row) for row in values)
+    with open(os.fspath(path), "w", encoding="utf-8", newline="\n") as f:
+        f.write("\n".join(out) + "\n")

@@ -1,0 +1,153 @@
+"""Bad input gets a ValueError or TypeError that names the problem, one test each."""
+
+import numpy as np
+import pytest
+from sklearn.exceptions import NotFittedError
+
+from skgru import GRUSequenceRegressor, TanhSequenceRegressor
+
+pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+
+MODELS = [
+    pytest.param(GRUSequenceRegressor, {}, id="gru"),
+    pytest.param(GRUSequenceRegressor, {"reset_after": False}, id="gru-paper"),
+    pytest.param(TanhSequenceRegressor, {}, id="tanh"),
+]
+
+
+def _model(cls, extra):
+    return cls(hidden_size=3, max_iter=2, random_state=0, **extra)
+
+
+@pytest.fixture
+def X():
+    return np.random.RandomState(0).normal(size=(4, 6, 2))
+
+
+@pytest.fixture
+def fitted(X):
+    return GRUSequenceRegressor(hidden_size=3, max_iter=2, random_state=0).fit(X)
+
+
+@pytest.mark.parametrize("cls, extra", MODELS)
+@pytest.mark.parametrize("value, word", [(np.nan, "NaN"), (np.inf, "infinity")])
+def test_nan_or_inf_in_x(cls, extra, value, word, X):
+    bad = X.copy()
+    bad[1, 3, 0] = value
+    with pytest.raises(ValueError, match=f"(?i){word}"):
+        _model(cls, extra).fit(bad)
+    with pytest.raises(ValueError, match=f"(?i){word}"):
+        _model(cls, extra).fit([X[0], bad[1]])
+    fitted = _model(cls, extra).fit(X)
+    with pytest.raises(ValueError, match=f"(?i){word}"):
+        fitted.predict(bad)
+    with pytest.raises(ValueError, match=f"(?i){word}"):
+        fitted.sample(bad, 2)
+
+
+@pytest.mark.parametrize("value, word", [(np.nan, "NaN"), (np.inf, "infinity")])
+def test_nan_or_inf_in_y(value, word, X):
+    for y in (np.ones(4), np.ones((4, 6, 1)), [np.ones((6, 1))] * 4):
+        y = np.array(y) if not isinstance(y, list) else [a.copy() for a in y]
+        if isinstance(y, list):
+            y[2][1, 0] = value
+        else:
+            y.flat[2] = value
+        with pytest.raises(ValueError, match=f"(?i){word}"):
+            GRUSequenceRegressor(max_iter=1).fit(X, y)
+
+
+def test_empty_sequences(X):
+    with pytest.raises(ValueError, match="at least 1 time step"):
+        GRUSequenceRegressor(max_iter=1).fit([X[0], X[1][:0]], np.ones(2))
+    with pytest.raises(ValueError, match="at least 2 time step"):
+        GRUSequenceRegressor(max_iter=1).fit([X[0], X[1][:1]])
+    with pytest.raises(ValueError, match="at least 1 time step"):
+        GRUSequenceRegressor(max_iter=1).fit(np.zeros((3, 0, 2)), np.ones(3))
+    with pytest.raises(ValueError, match="0 sample"):
+        GRUSequenceRegressor(max_iter=1).fit(np.zeros((0, 2)), np.ones(0))
+
+
+def test_ragged_lists_whose_feature_counts_differ(X):
+    with pytest.raises(ValueError, match=r"same number of features.*\[2, 3\]"):
+        GRUSequenceRegressor(max_iter=1).fit([X[0], np.ones((4, 3))])
+
+
+def test_y_length_mismatch(X):
+    with pytest.raises(ValueError, match="4 sequences but y has 3"):
+        GRUSequenceRegressor(max_iter=1).fit(X, np.ones(3))
+    with pytest.raises(ValueError, match="4 sequences but y has 3"):
+        GRUSequenceRegressor(max_iter=1).fit(X, np.ones((3, 6, 1)))
+    with pytest.raises(ValueError, match="inconsistent numbers of samples"):
+        GRUSequenceRegressor(max_iter=1).fit(X[:, 0], np.ones(3))
+
+
+def test_3d_y_whose_lengths_differ_from_x(X):
+    with pytest.raises(ValueError, match="same length as their input sequence"):
+        GRUSequenceRegressor(max_iter=1).fit(X, np.ones((4, 5, 1)))
+    ragged = [X[0], X[1][:4]]
+    with pytest.raises(ValueError, match="sequence 1 has 4 steps in X but 6 in y"):
+        GRUSequenceRegressor(max_iter=1).fit(ragged, [np.ones((6, 1))] * 2)
+
+
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (np.array([[["a", "b"]] * 3] * 2), "(?i)could not convert|string|dtype"),
+        (np.ones((2, 3, 2)) + 1j, "(?i)complex"),
+        (np.array([[[object(), object()]] * 3] * 2, dtype=object), "(?i)float|object"),
+    ],
+    ids=["str", "complex", "object"],
+)
+def test_bad_dtypes(bad, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        GRUSequenceRegressor(max_iter=1).fit(bad)
+    with pytest.raises((ValueError, TypeError), match=match):
+        GRUSequenceRegressor(max_iter=1).fit([b for b in bad])
+
+
+def test_numeric_object_and_int_input_work(X):
+    ints = (X * 10).astype(int)
+    GRUSequenceRegressor(max_iter=1).fit(ints)
+    GRUSequenceRegressor(max_iter=1).fit(X.astype(object))
+
+
+def test_predict_score_or_sample_before_fit(X):
+    model = GRUSequenceRegressor()
+    for call in (lambda: model.predict(X), lambda: model.sample(X, 3), lambda: model.score(X)):
+        with pytest.raises(NotFittedError, match="not fitted"):
+            call()
+
+
+def test_a_seed_with_the_wrong_feature_count(fitted, X):
+    with pytest.raises(ValueError, match="X has 3 features, but GRUSequenceRegressor is expecting 2"):
+        fitted.sample(np.ones((1, 5, 3)), 4)
+    with pytest.raises(ValueError, match="expecting 2 features"):
+        fitted.predict([np.ones((5, 3))])
+
+
+@pytest.mark.parametrize("n_steps", [0, -3])
+def test_n_steps_below_one(fitted, X, n_steps):
+    with pytest.raises(ValueError, match="n_steps must be at least 1"):
+        fitted.sample(X, n_steps)
+
+
+def test_unknown_or_unavailable_device(X, monkeypatch):
+    import torch
+
+    with pytest.raises(ValueError, match="Unknown device 'gpu0'"):
+        GRUSequenceRegressor(device="gpu0", max_iter=1).fit(X)
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    with pytest.raises(ValueError, match="CUDA is not available"):
+        GRUSequenceRegressor(device="cuda:0", max_iter=1).fit(X)
+
+
+def test_per_step_targets_need_sequence_input(X):
+    with pytest.raises(ValueError, match="need sequence input"):
+        GRUSequenceRegressor(max_iter=1).fit(X[:, 0], np.ones((4, 1, 1)))
+
+
+def test_score_with_y_none_needs_a_next_step_model(X):
+    model = GRUSequenceRegressor(hidden_size=3, max_iter=1).fit(X, np.ones(4))
+    with pytest.raises(ValueError, match="pass y"):
+        model.score(X)

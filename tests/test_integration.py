@@ -1,0 +1,111 @@
+"""The estimators inside scikit-learn's tools: Pipeline, GridSearchCV, cross_val_score,
+clone and joblib persistence, with 3D and ragged sequences and y=None."""
+
+import joblib
+import numpy as np
+import pytest
+from sklearn.base import clone
+from sklearn.model_selection import GridSearchCV, KFold, cross_val_score
+from sklearn.pipeline import Pipeline
+
+from skgru import GRUSequenceRegressor, MocapNormalizer, TanhSequenceRegressor
+from skgru.datasets import make_memory_task
+
+pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+
+
+@pytest.fixture(scope="module")
+def walk_windows(mit_raw):
+    """Real MIT frames: 12 windows of 40 frames (3D) and 3 ragged sequences."""
+    seq = mit_raw[2]
+    windows = np.stack([seq[i * 40 : (i + 1) * 40] for i in range(12)])
+    ragged = [mit_raw[0][:50], mit_raw[1][:35], mit_raw[2][:60]]
+    return windows, ragged
+
+
+def _pipeline(**kw):
+    params = dict(hidden_size=8, max_iter=3, random_state=0)
+    params.update(kw)
+    return Pipeline([("norm", MocapNormalizer()), ("gru", GRUSequenceRegressor(**params))])
+
+
+def test_pipeline_next_step_on_3d_and_ragged_mocap(walk_windows):
+    windows, ragged = walk_windows
+    for X in (windows, ragged):
+        pipe = _pipeline().fit(X)
+        assert pipe["norm"].n_features_out_ == 49
+        assert pipe["gru"].n_features_in_ == 49
+        pred = pipe.predict(X)
+        if isinstance(X, list):
+            assert [p.shape for p in pred] == [(len(s), 49) for s in X]
+        else:
+            assert pred.shape == (12, 40, 49)
+        score = pipe.score(X)
+        assert isinstance(score, float) and np.isfinite(score)
+        # Generation in feature space, mapped back to all 108 channels.
+        frames = pipe["gru"].sample(pipe["norm"].transform(X), n_steps=5)
+        channels = pipe["norm"].inverse_transform(frames)
+        assert channels.shape == (len(X), 5, 108)
+        np.testing.assert_allclose(channels[..., 9:12], np.broadcast_to(
+            windows[0, 0, 9:12], (len(X), 5, 3)))  # L hip offset stays constant
+
+
+def test_grid_search_with_y_none_uses_next_step_r2(walk_windows):
+    windows, _ = walk_windows
+    search = GridSearchCV(
+        _pipeline(max_iter=4),
+        {"gru__hidden_size": [4, 8], "gru__learning_rate_init": [0.001, 0.02]},
+        cv=KFold(3),
+    ).fit(windows)
+    scores = search.cv_results_["mean_test_score"]
+    assert np.all(np.isfinite(scores)) and len(np.unique(scores)) == 4
+    assert search.best_params_ == search.cv_results_["params"][int(np.argmax(scores))]
+    assert search.best_estimator_.predict(windows[:2]).shape == (2, 40, 49)
+
+
+def test_grid_search_with_3d_y():
+    X, y = make_memory_task(n_sequences=30, n_timesteps=12, random_state=0)
+    search = GridSearchCV(
+        GRUSequenceRegressor(max_iter=10, random_state=0),
+        {"hidden_size": [3, 6], "learning_rate_init": [0.003, 0.03]},
+        cv=3,
+    ).fit(X, y)
+    assert np.all(np.isfinite(search.cv_results_["mean_test_score"]))
+    assert search.best_estimator_.predict(X).shape == (30, 12, 1)
+    # The best candidate is best by the same R^2 that score() reports.
+    best = search.best_estimator_
+    assert best.score(X, y) == pytest.approx(
+        GRUSequenceRegressor(**{**best.get_params()}).fit(X, y).score(X, y)
+    )
+
+
+def test_cross_val_score_on_sequences():
+    X, y = make_memory_task(n_sequences=24, n_timesteps=10, random_state=0)
+    for y_arg in (y, None):
+        scores = cross_val_score(
+            TanhSequenceRegressor(hidden_size=4, max_iter=5, random_state=0), X, y_arg, cv=3
+        )
+        assert scores.shape == (3,) and np.all(np.isfinite(scores))
+
+
+def test_joblib_round_trip_of_a_fitted_pipeline(walk_windows, tmp_path):
+    windows, ragged = walk_windows
+    pipe = _pipeline().fit(ragged)
+    path = tmp_path / "pipe.joblib"
+    joblib.dump(pipe, path)
+    loaded = joblib.load(path)
+    for a, b in zip(loaded.predict(ragged), pipe.predict(ragged)):
+        np.testing.assert_array_equal(a, b)
+    seed = pipe["norm"].transform(windows[:2])
+    np.testing.assert_array_equal(
+        loaded["gru"].sample(seed, 7), pipe["gru"].sample(seed, 7)
+    )
+
+
+def test_clone_gives_an_unfitted_copy_with_the_same_parameters(walk_windows):
+    windows, _ = walk_windows
+    pipe = _pipeline(reset_after=False).fit(windows)
+    copy = clone(pipe)
+    assert copy.get_params()["gru__reset_after"] is False
+    assert not hasattr(copy["gru"], "module_")
+    np.testing.assert_array_equal(copy.fit(windows).predict(windows), pipe.predict(windows))
