@@ -1,6 +1,7 @@
 """skgru: scikit-learn estimators for gated recurrent sequence models."""
 
 from ._version import __version__
+from .persistence import load, save
 from .preprocessing import MocapNormalizer
 from .regressors import GRUSequenceRegressor, TanhSequenceRegressor
 
@@ -9,4 +10,6 @@ __all__ = [
     "MocapNormalizer",
     "TanhSequenceRegressor",
     "__version__",
+    "load",
+    "save",
 ]

@@ -1,5 +1,6 @@
 """The shared base of skgru's recurrent regressors."""
 
+import copy
 import warnings
 from numbers import Integral, Real
 
@@ -23,6 +24,49 @@ from ._version import __version__
 _DEFAULT_CHUNK = 1000
 
 
+def _seed_from(random_state):
+    """An int seed drawn from ``random_state``, leaving global RNGs alone.
+
+    None draws fresh entropy rather than from numpy's global generator.
+    """
+    if random_state is None:
+        return int(np.random.SeedSequence().generate_state(1)[0] >> 1)
+    return int(check_random_state(random_state).randint(np.iinfo(np.int32).max))
+
+
+def _r2_score(y_true, y_pred):
+    """R^2 as a float, refusing fewer than two targets, where it is undefined.
+
+    scikit-learn returns NaN there with a warning; a search would then rank
+    the candidate silently, so the cause is raised instead.
+    """
+    y_true = check_array(y_true, ensure_2d=False, dtype=np.float64, input_name="y")
+    y_pred = np.asarray(y_pred, dtype=np.float64)
+    if len(y_pred) < 2:
+        raise ValueError(
+            f"R^2 needs at least 2 target values to score, got {len(y_pred)}: "
+            "score more sequences, or longer ones."
+        )
+    if y_true.shape == y_pred.shape:
+        # R^2 is unchanged when an output and its prediction are scaled alike;
+        # scaling each output by its largest magnitude keeps the sums of
+        # squares from overflowing for huge values (or vanishing for tiny ones).
+        # A power of two scales exactly, so ordinary scores stay bit for bit.
+        largest = np.atleast_1d(np.maximum(np.max(np.abs(y_true), axis=0),
+                                           np.max(np.abs(y_pred), axis=0)))
+        scale = np.ldexp(1.0, np.frexp(largest)[1])
+        scale[~(np.isfinite(largest) & (largest > 0))] = 1.0
+        y_true, y_pred = y_true / scale, y_pred / scale
+    with np.errstate(over="ignore", divide="ignore"):
+        score = float(r2_score(y_true, y_pred))
+    if not np.isfinite(score):
+        raise ValueError(
+            "R^2 cannot be represented: the targets vary far too little compared "
+            "with the errors of the predictions (their ratio overflows float64)."
+        )
+    return score
+
+
 class VersionMismatchWarning(UserWarning):
     """A model pickled by another version of skgru was loaded."""
 
@@ -40,6 +84,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "hidden_size": [Interval(Integral, 1, None, closed="left")],
         "num_layers": [Interval(Integral, 1, None, closed="left")],
         "learning_rate_init": [Interval(Real, 0, None, closed="neither")],
+        "solver": [StrOptions({"adam", "sgd"})],
+        "momentum": [Interval(Real, 0, 1, closed="both")],
         "max_iter": [Interval(Integral, 1, None, closed="left")],
         "batch_size": [StrOptions({"auto"}), Interval(Integral, 1, None, closed="left")],
         "tol": [Interval(Real, 0, None, closed="left")],
@@ -49,8 +95,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "max_grad_norm": [Interval(Real, 0, None, closed="neither"), None],
         "alpha": [Interval(Real, 0, None, closed="left")],
         "window_length": [Interval(Integral, 1, None, closed="left"), None],
+        "window_stride": [Interval(Integral, 1, None, closed="left"), None],
         "residual": ["boolean"],
         "input_noise": [Interval(Real, 0, None, closed="left")],
+        "rollout_steps": [Interval(Integral, 0, None, closed="left")],
         "dtype": [StrOptions({"float32", "float64"})],
         "device": [str],
         "n_threads": [
@@ -69,6 +117,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         *,
         num_layers=1,
         learning_rate_init=0.01,
+        solver="adam",
+        momentum=0.9,
         max_iter=200,
         batch_size="auto",
         tol=1e-4,
@@ -78,8 +128,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         max_grad_norm=1.0,
         alpha=0.0,
         window_length=100,
+        window_stride=None,
         residual=False,
         input_noise=0.0,
+        rollout_steps=0,
         dtype="float32",
         device="cpu",
         n_threads=1,
@@ -90,6 +142,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.hidden_size = hidden_size
         self.num_layers = num_layers
         self.learning_rate_init = learning_rate_init
+        self.solver = solver
+        self.momentum = momentum
         self.max_iter = max_iter
         self.batch_size = batch_size
         self.tol = tol
@@ -99,8 +153,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.max_grad_norm = max_grad_norm
         self.alpha = alpha
         self.window_length = window_length
+        self.window_stride = window_stride
         self.residual = residual
         self.input_noise = input_noise
+        self.rollout_steps = rollout_steps
         self.dtype = dtype
         self.device = device
         self.n_threads = n_threads
@@ -169,10 +225,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     # ------------------------------------------------------------------- fit
 
     def _random_seed(self):
-        if self.random_state is None:
-            # Fresh entropy, so the global numpy state is left alone.
-            return int(np.random.SeedSequence().generate_state(1)[0] >> 1)
-        return int(check_random_state(self.random_state).randint(np.iinfo(np.int32).max))
+        return _seed_from(self.random_state)
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y=None):
@@ -202,7 +255,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             seqs, kind, y_values = self._validate_fit_input(X, y)
             with engine.torch_threads(self.n_threads):
                 self._fit(seqs, kind, y_values)
-        except Exception:
+        except BaseException:
+            # KeyboardInterrupt too: an interrupt outside the epochs propagates.
             for key in ("n_features_in_", "feature_names_in_"):
                 self.__dict__.pop(key, None)
             self.__dict__.update(previous)
@@ -215,7 +269,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     def _fit(self, seqs, kind, y_values):
         samples = targets.build_samples(kind, seqs, y_values)
         if kind != targets.LAST_1D and kind != targets.LAST_2D:
-            samples = targets.cut_windows(samples, self.window_length)
+            samples = targets.cut_windows(samples, self.window_length, self.window_stride)
         n_outputs = samples.targets.shape[-1]
         device = engine.resolve_device(self.device)
         if self.residual and n_outputs != seqs.n_features:
@@ -223,6 +277,12 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 "residual=True predicts the change from the current input, so the "
                 f"targets must have as many outputs as X has features ({seqs.n_features}); "
                 f"y has {n_outputs}."
+            )
+        if self.rollout_steps and kind != targets.NEXT_STEP:
+            raise ValueError(
+                f"rollout_steps={self.rollout_steps} feeds the model's outputs back as "
+                "its next inputs, which only next-step training (fit(X) with y=None) "
+                "allows; use rollout_steps=0 with targets y."
             )
         seed = self._random_seed()
         rng = np.random.default_rng(seed)
@@ -239,7 +299,11 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 )
             module = self.module_
             previous_state = engine.snapshot(module)
-            optimizer_state = self._optimizer_state
+            # Moments of another optimiser do not carry over to this one.
+            same_solver = getattr(self, "_optimizer_solver", "adam") == self.solver
+            # A copy: the optimiser updates its state in place, and a fit that
+            # diverges must leave the fitted model's state as it was.
+            optimizer_state = copy.deepcopy(self._optimizer_state) if same_solver else None
         else:
             module = self._build_module(seqs.n_features, n_outputs, samples, generator)
             module = module.to(device=device, dtype=engine.TORCH_DTYPES[self.dtype])
@@ -252,9 +316,12 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             samples.targets,
             samples.mask,
             learning_rate=self.learning_rate_init,
+            solver=self.solver,
+            momentum=self.momentum,
             alpha=self.alpha,
             max_grad_norm=self.max_grad_norm,
             input_noise=self.input_noise,
+            rollout_steps=self.rollout_steps,
             generator=generator,
             optimizer_state=optimizer_state,
         )
@@ -322,9 +389,14 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         if self.early_stopping and best["state"] is not None:
             module.load_state_dict(best["state"])
         module.eval()
+        # Computed before any attribute is set, so that an interrupt here
+        # leaves the previous fit whole rather than half replaced.
+        # A forward pass only: the inference batch, larger, is faster.
+        residual_std = self._residual_std(trainer, samples, train_idx, self._inference_batch())
 
         self.module_ = module
         self._optimizer_state = trainer.optimizer.state_dict()
+        self._optimizer_solver = self.solver
         self._target_kind = kind
         self.n_outputs_ = n_outputs
         self.n_iter_ = n_iter
@@ -337,7 +409,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             self.validation_scores_ = None
             self.best_validation_score_ = None
             self.best_loss_ = float(np.min(loss_curve)) if loss_curve else None
-        self.residual_std_ = self._residual_std(trainer, samples, train_idx, batch_size)
+        self.residual_std_ = residual_std
 
     def _build_module(self, n_features, n_outputs, samples, generator):
         module = build_network(
@@ -354,8 +426,15 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         values = samples.targets[real]
         if self.residual:
             values = values - samples.inputs[real]
-        offset = values.mean(axis=0)
-        scale = values.std(axis=0)
+        with np.errstate(over="ignore", invalid="ignore"):
+            offset = values.mean(axis=0)
+            scale = values.std(axis=0)
+        if not (np.isfinite(offset).all() and np.isfinite(scale).all()):
+            raise ValueError(
+                "The targets are too large to be standardised in float64 (values up "
+                f"to {float(np.max(np.abs(values))):.3g} in magnitude; with y=None the "
+                "targets are X's next steps); scale them first."
+            )
         # Constant targets (or a single one) keep unit scale.
         scale[scale < 10 * np.finfo(np.float64).eps * np.maximum(1.0, np.abs(offset))] = 1.0
         module.output_offset.copy_(engine.as_tensor_like(offset, module.output_offset))
@@ -470,20 +549,20 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             out = self._forward(seqs)
             pred = targets.flatten_real_steps(out, seqs, targets.NEXT_STEP)
             true = np.concatenate([s[1:] for s in seqs.unpad()], axis=0)
-            return float(r2_score(true, pred))
+            return _r2_score(true, pred)
         if is_sequence_list(y) or ndim(y) == 3:
             true_padded = targets.check_step_targets(y, seqs, type(self).__name__)
             out = self._forward(seqs)
             true = targets.flatten_real_steps(true_padded, seqs, targets.PER_STEP)
             pred = targets.flatten_real_steps(out, seqs, targets.PER_STEP)
-            return float(r2_score(true, pred))
+            return _r2_score(true, pred)
         pred = self.predict(X)
         if isinstance(pred, list) or ndim(pred) == 3:
             raise ValueError(
                 "This model predicts one output per step; y must be 3D or a list of "
                 "2D arrays matching X, or None for next-step scoring."
             )
-        return float(r2_score(y, pred))
+        return _r2_score(y, pred)
 
     # ---------------------------------------------------------------- sample
 
@@ -532,10 +611,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         noise_std, generator = None, None
         if noise_scale > 0:
             noise_std = noise_scale * self.residual_std_
-            seed = check_random_state(random_state).randint(np.iinfo(np.int32).max) \
-                if random_state is not None else \
-                int(np.random.SeedSequence().generate_state(1)[0] >> 1)
-            generator = engine.make_generator(seed)
+            generator = engine.make_generator(_seed_from(random_state))
         with engine.torch_threads(self.n_threads):
             return engine.generate(
                 engine.as_float64(self.module_),
@@ -551,7 +627,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     # ----------------------------------------------------------- persistence
 
     def __getstate__(self):
-        state = super().__getstate__()
+        # A copy: BaseEstimator hands back the instance's own __dict__, and the
+        # edits below must not move the live model to the CPU.
+        state = dict(super().__getstate__())
         module = state.get("module_")
         if module is not None and engine.module_device(module).type != "cpu":
             # Pickles always hold CPU tensors, so they load without CUDA.

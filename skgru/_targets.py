@@ -105,16 +105,20 @@ def build_samples(kind, X_seqs, y_padded):
     return TrainingSamples(inputs, targets, mask.astype(np.float64))
 
 
-def cut_windows(samples, window_length):
+def cut_windows(samples, window_length, stride=None):
     """Cut samples into windows of ``window_length`` steps that train together.
 
     Each window starts from a zero state (truncated back-propagation through
     time); windows holding no real target are dropped, and the last window of
-    a sample is zero-padded and masked.
+    a sample is zero-padded and masked. Windows start every ``stride`` steps
+    (None: ``window_length``, so they do not overlap); a shorter stride gives
+    overlapping windows, whose zero-state starts fall at different steps.
     """
     length = samples.inputs.shape[1]
     if window_length is None or length <= window_length:
         return samples
+    if stride is not None and stride != window_length:
+        return _overlapping_windows(samples, window_length, stride)
     n_windows = -(-length // window_length)
     pad = n_windows * window_length - length
 
@@ -122,6 +126,23 @@ def cut_windows(samples, window_length):
         widths = [(0, 0), (0, pad)] + [(0, 0)] * (a.ndim - 2)
         a = np.pad(a, widths)
         return a.reshape((a.shape[0] * n_windows, window_length) + a.shape[2:])
+
+    windows = TrainingSamples(
+        split(samples.inputs), split(samples.targets), split(samples.mask)
+    )
+    return windows.take(np.flatnonzero(windows.mask.any(axis=1)))
+
+
+def _overlapping_windows(samples, window_length, stride):
+    length = samples.inputs.shape[1]
+    n_windows = -(-max(length - window_length, 0) // stride) + 1
+    pad = (n_windows - 1) * stride + window_length - length
+    steps = stride * np.arange(n_windows)[:, None] + np.arange(window_length)
+
+    def split(a):
+        a = np.pad(a, [(0, 0), (0, pad)] + [(0, 0)] * (a.ndim - 2))
+        a = a[:, steps]  # (n, n_windows, window_length, ...)
+        return a.reshape((a.shape[0] * n_windows, window_length) + a.shape[3:])
 
     windows = TrainingSamples(
         split(samples.inputs), split(samples.targets), split(samples.mask)

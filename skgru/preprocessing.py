@@ -24,6 +24,25 @@ from .mocap._root import absolute_to_ground_invariant, ground_invariant_to_absol
 __all__ = ["MocapNormalizer"]
 
 
+def _finite_result(values, data, method):
+    """``values`` in the input's dtype, or a ValueError if they overflowed.
+
+    The input is finite (it was validated), so a non-finite result means the
+    values were too large for the arithmetic or for the input's dtype.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        values = values.astype(data.padded.dtype, copy=False)
+    real = np.arange(values.shape[1])[None, :] < data.lengths[:, None]
+    if not np.isfinite(values[real]).all():
+        largest = float(np.max(np.abs(data.padded[real]))) if real.any() else 0.0
+        raise ValueError(
+            f"MocapNormalizer.{method} overflowed: X holds values too large "
+            f"(up to {largest:.3g} in magnitude) for the result to be represented "
+            f"in {values.dtype}. Scale the data, or pass float64 input."
+        )
+    return values
+
+
 class _TableOutputFor2DMixin:
     """``transform`` and ``fit_transform`` honouring ``set_output`` for 2D input.
 
@@ -120,8 +139,8 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
     Attributes
     ----------
     n_features_in_ : int
-        Number of input channels seen during :term:`fit`.
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+        Number of input channels seen during :meth:`fit`.
+    feature_names_in_ : ndarray of shape (`n_features_in_`,)
         Names of the input channels, when ``X`` was a 2D table with string
         column names.
     constant_columns_ : ndarray of shape (n_constant,), dtype int64
@@ -130,11 +149,11 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
     constant_values_ : ndarray of shape (n_constant,)
         Their values: the middle of their range, so a channel that repeats one
         value gets that value back exactly.
-    feature_columns_ : ndarray of shape (n_features_out_,), dtype int64
+    feature_columns_ : ndarray of shape (`n_features_out_`,), dtype int64
         Indices of the kept channels, in the order of the output features.
-    mean_ : ndarray of shape (n_features_out_,)
+    mean_ : ndarray of shape (`n_features_out_`,)
         Mean of each kept channel over all frames.
-    scale_ : ndarray of shape (n_features_out_,)
+    scale_ : ndarray of shape (`n_features_out_`,)
         Standard deviation of each kept channel over all frames (divided by the
         number of frames, not one less), or 1 for a constant kept channel.
     n_features_out_ : int
@@ -287,7 +306,10 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
                 f"{self.initial_position!r}."
             )
 
-        data = check_sequences(self, X, reset=True)
+        # The width and names are recorded on a copy and given to self only
+        # once fit succeeds: a failed fit must not leave a half-fitted object.
+        recorder = copy.copy(self)
+        data = check_sequences(recorder, X, reset=True)
         self._check_root_input(data)
         work = self._ground_invariant(data)
         frames = np.concatenate([work[i, :n] for i, n in enumerate(data.lengths)])
@@ -312,19 +334,32 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
         else:
             dropped = np.zeros_like(constant)
 
+        kept = frames[:, ~dropped]
+        with np.errstate(over="ignore", invalid="ignore"):
+            mean, scale = kept.mean(axis=0), kept.std(axis=0)
+            middle = (low[dropped] + high[dropped]) / 2.0
+        # Checked before any attribute is set: a failed fit leaves nothing behind.
+        if not all(np.isfinite(a).all() for a in (mean, scale, middle)):
+            raise ValueError(
+                "MocapNormalizer.fit overflowed: X holds values too large (up to "
+                f"{float(np.max(np.abs(frames))):.3g} in magnitude) for their mean and "
+                "standard deviation to be computed in float64. Scale the data first."
+            )
+
         self.constant_columns_ = np.flatnonzero(dropped).astype(np.int64)
         self.feature_columns_ = np.flatnonzero(~dropped).astype(np.int64)
-        self.constant_values_ = (low[dropped] + high[dropped]) / 2.0
-
-        kept = frames[:, self.feature_columns_]
-        self.mean_ = kept.mean(axis=0)
-        scale = kept.std(axis=0)
+        self.constant_values_ = middle
+        self.mean_ = mean
         # A constant channel kept on request is only centred: dividing by a
         # zero (or rounding-level) deviation would blow it up.
         scale[constant[self.feature_columns_]] = 1.0
         self.scale_ = scale
         self.n_features_out_ = int(self.feature_columns_.size)
         self.n_frames_seen_ = int(frames.shape[0])
+        self.n_features_in_ = recorder.n_features_in_
+        self.__dict__.pop("feature_names_in_", None)
+        if hasattr(recorder, "feature_names_in_"):
+            self.feature_names_in_ = recorder.feature_names_in_
         return self
 
     def _transform(self, X):
@@ -333,7 +368,7 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
         self._check_root_input(data)
         work = self._ground_invariant(data)
         Xt = (work[..., self.feature_columns_] - self.mean_) / self.scale_
-        return data.restore(Xt.astype(data.padded.dtype, copy=False))
+        return data.restore(_finite_result(Xt, data, "transform"))
 
     def _check_inverse_input(self, X):
         """Validate features given to inverse_transform.
@@ -343,7 +378,8 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
         """
         checker = copy.copy(self)
         checker.n_features_in_ = self.n_features_out_
-        if _get_feature_names(X) is not None:
+        # Names are checked only against names seen in fit, as in transform.
+        if _get_feature_names(X) is not None and hasattr(self, "feature_names_in_"):
             checker.feature_names_in_ = self.get_feature_names_out()
         elif hasattr(checker, "feature_names_in_"):
             del checker.feature_names_in_
@@ -354,8 +390,8 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (n_samples, n_features_out_) or \
-                (n_sequences, n_timesteps, n_features_out_), or list of 2D arrays
+        X : array-like of shape (n_samples, `n_features_out_`) or \
+                (n_sequences, n_timesteps, `n_features_out_`), or list of 2D arrays
             Features, as produced by :meth:`transform`.
 
         Returns
@@ -381,7 +417,7 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
                     initial_heading=self.initial_heading,
                     initial_position=self.initial_position,
                 )
-        return data.restore(out.astype(data.padded.dtype, copy=False))
+        return data.restore(_finite_result(out, data, "inverse_transform"))
 
     def get_feature_names_out(self, input_features=None):
         """Names of the output features: those of the kept channels.

@@ -8,7 +8,14 @@ _SHARED_PARAMETERS = """
     num_layers : int, default=1
         Number of stacked recurrent layers.
     learning_rate_init : float, default=0.01
-        Adam's learning rate.
+        The optimiser's learning rate.
+    solver : {"adam", "sgd"}, default="adam"
+        The optimiser: "adam" (Kingma and Ba, 2015), or "sgd", stochastic
+        gradient descent with ``momentum``, the optimiser of the paper's era.
+        Both use ``alpha`` as weight decay and ``max_grad_norm`` as clip.
+    momentum : float, default=0.9
+        Momentum of "sgd", in [0, 1]; 0 is plain gradient descent. Unused by
+        "adam".
     max_iter : int, default=200
         Maximum number of epochs (passes over the training samples).
     batch_size : int or "auto", default="auto"
@@ -28,19 +35,31 @@ _SHARED_PARAMETERS = """
         Clip the gradient's global norm to this value (the paper's remedy for
         exploding gradients); None disables clipping.
     alpha : float, default=0.0
-        L2 penalty (weight decay) of Adam.
+        L2 penalty (weight decay) of the optimiser.
     window_length : int or None, default=100
         Sequences with per-step targets (and next-step training) longer than
         this are cut into windows of this many steps that train together as a
         minibatch, each from a zero state (truncated back-propagation through
         time); inference runs whole sequences in chunks of this length, carrying
         the state, so memory stays bounded. None trains on whole sequences.
+    window_stride : int or None, default=None
+        Steps between the starts of consecutive training windows. None is
+        ``window_length``: windows do not overlap. A shorter stride gives
+        overlapping windows (more of them per epoch), so every step is also
+        learnt far from a window's zero-state start, which can generalise
+        better on small data sets.
     residual : bool, default=False
         Predict the change from the current input, ``y_t = x_t + f(h_t)``; needs
         targets as wide as X (next-step training always is).
     input_noise : float, default=0.0
         Standard deviation of Gaussian noise added to the inputs while training,
         which makes generation from the model's own outputs more robust.
+    rollout_steps : int, default=0
+        Next-step training only (``fit(X)`` with ``y=None``): each minibatch
+        also generates this many steps from the model's own outputs, from a
+        random step of its windows, and adds their error to the loss, so the
+        model learns to recover from its own mistakes when it generates. 0
+        trains with teacher forcing alone (the real previous frame as input).
     dtype : {"float32", "float64"}, default="float32"
         Precision of the weights during training. Predictions are computed and
         returned in float64 whatever this is.
@@ -70,7 +89,7 @@ _ATTRIBUTES = """
         The fitted network (recurrent layers and a linear readout).
     n_features_in_ : int
         Number of features, the size of X's last axis.
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape (`n_features_in_`,)
         Column names, when fitted on a 2D DataFrame.
     n_outputs_ : int
         Number of outputs per prediction.
@@ -84,7 +103,7 @@ _ATTRIBUTES = """
         Validation R^2 of each epoch with early stopping, else None.
     best_validation_score_ : float or None
         Best validation R^2 with early stopping, else None.
-    residual_std_ : ndarray of shape (n_outputs_,)
+    residual_std_ : ndarray of shape (`n_outputs_`,)
         Standard deviation of each output's training residuals; scales the
         noise of :meth:`sample`.
 """
@@ -149,6 +168,8 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         *,
         num_layers=1,
         learning_rate_init=0.01,
+        solver="adam",
+        momentum=0.9,
         max_iter=200,
         batch_size="auto",
         tol=1e-4,
@@ -158,8 +179,10 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         max_grad_norm=1.0,
         alpha=0.0,
         window_length=100,
+        window_stride=None,
         residual=False,
         input_noise=0.0,
+        rollout_steps=0,
         dtype="float32",
         device="cpu",
         n_threads=1,
@@ -172,6 +195,8 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
             hidden_size,
             num_layers=num_layers,
             learning_rate_init=learning_rate_init,
+            solver=solver,
+            momentum=momentum,
             max_iter=max_iter,
             batch_size=batch_size,
             tol=tol,
@@ -181,8 +206,10 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
             max_grad_norm=max_grad_norm,
             alpha=alpha,
             window_length=window_length,
+            window_stride=window_stride,
             residual=residual,
             input_noise=input_noise,
+            rollout_steps=rollout_steps,
             dtype=dtype,
             device=device,
             n_threads=n_threads,

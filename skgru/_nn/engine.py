@@ -5,11 +5,14 @@ estimators never handle tensors, optimisers or devices themselves.
 """
 
 import copy
+import math
 import os
 from contextlib import contextmanager
 
 import numpy as np
 import torch
+
+from .stepper import Stepper
 
 TORCH_DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
@@ -110,7 +113,7 @@ def snapshot(module):
 
 
 class Trainer:
-    """Adam with optional gradient clipping over padded, masked minibatches.
+    """Adam or SGD with optional gradient clipping over padded, masked minibatches.
 
     Parameters
     ----------
@@ -119,11 +122,19 @@ class Trainer:
     mask : ndarray of shape (n, length)
         1 where a target is real, 0 on padding and on steps without a target.
     learning_rate, alpha, max_grad_norm : float
-        Adam's step, its L2 penalty and the gradient-norm clip (None: none).
+        The optimiser's step, its L2 penalty and the gradient-norm clip (None: none).
+    solver : {"adam", "sgd"}
+        The optimiser; "sgd" uses ``momentum``.
+    momentum : float
     input_noise : float
         Standard deviation of Gaussian noise added to the inputs while training.
     generator : torch.Generator
-        Source of the input noise.
+        Source of the input noise and of the rollouts' starting steps.
+    rollout_steps : int
+        Next-step training only (targets are the inputs one step ahead): each
+        training batch also generates this many steps from the model's own
+        outputs, from a random step of the window, and adds their error to
+        the loss. 0 trains with teacher forcing alone.
     """
 
     def __init__(
@@ -139,8 +150,12 @@ class Trainer:
         input_noise,
         generator,
         optimizer_state=None,
+        solver="adam",
+        momentum=0.9,
+        rollout_steps=0,
     ):
         self.module = module
+        self.rollout_steps = int(rollout_steps)
         device = module_device(module)
         dtype = next(module.parameters()).dtype
         # torch.tensor copies, so read-only or memory-mapped input is fine.
@@ -150,18 +165,31 @@ class Trainer:
         # One past the last real target of each sample: batches are cut there.
         has_target = mask > 0
         self.ends = mask.shape[1] - np.argmax(has_target[:, ::-1], axis=1)
+        # Samples with a target at every step (the usual case) batch without
+        # the mask and without a cut: the same loss in fewer operations.
+        self.complete = has_target.all(axis=1)
+        self.all_complete = bool(self.complete.all())
+        self.n_targets = has_target.sum(axis=1)
+        self._standardised = None  # see _standardised_targets
         self.max_grad_norm = max_grad_norm
         self.input_noise = input_noise
         self.generator = generator
-        self.optimizer = torch.optim.Adam(
-            module.parameters(), lr=learning_rate, weight_decay=alpha
-        )
+        if solver == "sgd":
+            self.optimizer = torch.optim.SGD(
+                module.parameters(), lr=learning_rate, momentum=momentum, weight_decay=alpha
+            )
+        else:
+            self.optimizer = torch.optim.Adam(
+                module.parameters(), lr=learning_rate, weight_decay=alpha
+            )
         if optimizer_state is not None:
-            # Keep Adam's moments, but honour the current hyper-parameters.
+            # Keep the optimiser's moments, but honour the current hyper-parameters.
             self.optimizer.load_state_dict(optimizer_state)
             for group in self.optimizer.param_groups:
                 group["lr"] = learning_rate
                 group["weight_decay"] = alpha
+                if solver == "sgd":
+                    group["momentum"] = momentum
 
     def _batch(self, index):
         idx = torch.as_tensor(index, device=self.inputs.device)
@@ -177,14 +205,84 @@ class Trainer:
 
         Returns the loss tensor and the number of real target values it averages.
         """
+        if not (noise and self.rollout_steps) and (
+            self.all_complete or self.complete[index].all()
+        ):
+            return self._complete_batch_loss(index, noise)
         x, y, m = self._batch(index)
         if noise and self.input_noise:
             eps = torch.randn(x.shape, generator=self.generator, dtype=x.dtype)
             x = x + self.input_noise * eps.to(x.device)
+        if noise and self.rollout_steps and x.shape[1] > 1:
+            return self._rollout_loss(x, y, m)
         out, _ = self.module(x)
         weight = m.sum() * y.shape[-1]
         error = (out - y) / self.module.output_scale
         return (error**2 * m.unsqueeze(-1)).sum() / weight, weight
+
+    def _complete_batch_loss(self, index, noise):
+        """:meth:`batch_loss` of samples whose every step has a target.
+
+        The network's output is ``offset + scale * readout(h)`` (``+ x`` with
+        residual), so the standardised error ``(out - y) / scale`` is the
+        readout's own output less standardised targets: the loss is a plain
+        mean squared error there, without mapping the outputs to the targets'
+        units and back, in the operations of a hand-written loop.
+        """
+        idx = torch.as_tensor(index, device=self.inputs.device)
+        x, y = self.inputs[idx], self.targets[idx]
+        if noise and self.input_noise:
+            eps = torch.randn(x.shape, generator=self.generator, dtype=x.dtype)
+            x = x + self.input_noise * eps.to(x.device)
+        network = self.module
+        states, _ = network.rnn(x)
+        if network.residual:
+            with torch.no_grad():
+                target = (y - network.output_offset - x) / network.output_scale
+        else:
+            target = self._standardised_targets()[idx]
+        # Every value is real here, so the mean is over the weight's count.
+        loss = torch.nn.functional.mse_loss(network.readout(states), target)
+        if self.all_complete:
+            return loss, float(y.numel())
+        return loss, float(self.n_targets[index].sum()) * y.shape[-1]
+
+    def _standardised_targets(self):
+        """``(targets - output_offset) / output_scale``, redone if a buffer changed."""
+        offset, scale = self.module.output_offset, self.module.output_scale
+        seen = self._standardised
+        # The buffers themselves are kept, so "is" cannot match a new tensor.
+        if not (seen and seen[0] is offset and seen[1] == offset._version
+                and seen[2] is scale and seen[3] == scale._version):
+            with torch.no_grad():
+                standardised = (self.targets - offset) / scale
+            self._standardised = (offset, offset._version, scale, scale._version,
+                                  standardised)
+        return self._standardised[4]
+
+    def _rollout_loss(self, x, y, m):
+        """Teacher-forced loss plus the loss of a rollout from a random step.
+
+        The rollout starts at step ``p``: its first input is the prediction of
+        ``x[p]`` made from the real frames before it, and each output is fed
+        back, so the model learns to correct its own errors rather than only
+        the real frames' (exposure bias).
+        """
+        length = x.shape[1]
+        k = min(self.rollout_steps, length - 1)
+        p = int(torch.randint(1, length - k + 1, (1,), generator=self.generator))
+        head, h = self.module(x[:, :p])
+        tail, _ = self.module(x[:, p:], h)
+        frame, free = head[:, -1:], []
+        for _ in range(k):
+            frame, h = self.module(frame, h)
+            free.append(frame)
+        out = torch.cat([head, tail, *free], dim=1)
+        target = torch.cat([y, y[:, p : p + k]], dim=1)
+        mask = torch.cat([m, m[:, p : p + k]], dim=1)
+        weight = mask.sum() * y.shape[-1]
+        error = (out - target) / self.module.output_scale
+        return (error**2 * mask.unsqueeze(-1)).sum() / weight, weight
 
     def train_epoch(self, order, batch_size):
         """One pass over the samples in ``order``; returns the mean loss."""
@@ -193,17 +291,20 @@ class Trainer:
         total, count = 0.0, 0.0
         for start in range(0, len(order), batch_size):
             loss, weight = self.batch_loss(order[start : start + batch_size], noise=True)
-            if not torch.isfinite(loss):
+            value = loss.item()
+            if not math.isfinite(value):
                 raise DivergenceError("loss is not finite")
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
             if self.max_grad_norm is not None:
                 torch.nn.utils.clip_grad_norm_(module.parameters(), self.max_grad_norm)
             self.optimizer.step()
-            total += float(loss.detach()) * float(weight)
+            total += value * float(weight)
             count += float(weight)
-        # A finite loss can still be followed by a step to non-finite weights.
-        if not all(bool(torch.isfinite(p).all()) for p in module.parameters()):
+        # A finite loss can still be followed by a step to non-finite weights;
+        # one check over all of them costs three operations, not two a tensor.
+        weights = torch.cat([p.detach().reshape(-1) for p in module.parameters()])
+        if not bool(torch.isfinite(weights).all()):
             raise DivergenceError("weights are not finite")
         return total / count
 
@@ -258,6 +359,10 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
              chunk_length):
     """Run each seed, then feed each output back as the next input.
 
+    The seeds run through ``module`` in chunks; the generated steps run in
+    :class:`~skgru._nn.stepper.Stepper`, which folds the readout into the
+    next step's input projection.
+
     Parameters
     ----------
     seeds : ndarray of shape (n, max_length, d)
@@ -276,10 +381,11 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
     n = seeds.shape[0]
     d = seeds.shape[2]
     result = np.empty((n, n_steps, d), dtype=np.float64)
-    noise = None
+    noise_scale = None
     if noise_std is not None:
-        noise = torch.as_tensor(noise_std, dtype=dtype)
+        noise_scale = torch.as_tensor(noise_std, dtype=dtype)
     module.eval()
+    stepper = Stepper(module)
     with torch.no_grad():
         # Seeds of one length share a batch, so each state is taken at its own end.
         for length in np.unique(lengths):
@@ -291,14 +397,17 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
                     t1 = min(t0 + chunk_length, int(length))
                     x = torch.tensor(seeds[rows, t0:t1], dtype=dtype, device=device)
                     y, h = module(x, h)
-                frame = y[:, -1:]
-                steps = torch.empty((len(rows), n_steps, d), dtype=dtype, device=device)
-                for t in range(n_steps):
-                    if noise is not None:
-                        eps = torch.randn(frame.shape, generator=generator, dtype=dtype)
-                        frame = frame + (eps * noise).to(device)
-                    steps[:, t] = frame[:, 0]
-                    if t + 1 < n_steps:
-                        frame, h = module(frame, h)
-                result[rows] = steps.cpu().numpy()
+                noise = None
+                if noise_scale is not None:
+                    def noise(k, batch=len(rows)):
+                        eps = torch.randn((k, batch, d), generator=generator, dtype=dtype)
+                        return (eps * noise_scale).to(device)
+                contiguous = rows[-1] - rows[0] + 1 == len(rows)
+                frames = stepper.run(
+                    h, y[:, -1], n_steps, noise=noise, chunk_length=chunk_length,
+                    # Written in place where the rows are a slice: no second copy.
+                    out=result[rows[0] : rows[-1] + 1] if contiguous else None,
+                )
+                if not contiguous:
+                    result[rows] = frames
     return result

@@ -137,6 +137,10 @@ def ground_invariant_to_absolute(channels, initial_heading=0.0, initial_position
         ``dpsi``, ``u``, ``v`` are not used (they would describe a step past
         the end).
 
+    See Also
+    --------
+    absolute_to_ground_invariant : The forward transform.
+
     Notes
     -----
     The heading is ``psi_t = psi_0 + sum_{s<t} dpsi_s``, and the floor
@@ -146,10 +150,6 @@ def ground_invariant_to_absolute(channels, initial_heading=0.0, initial_position
     heading's vertical plane, and ``l`` is the unit vector orthogonal to ``f``
     that makes angle ``theta`` with straight down, choosing the solution whose
     ``up = f x l`` points upward.
-
-    See Also
-    --------
-    absolute_to_ground_invariant : The forward transform.
 
     Examples
     --------

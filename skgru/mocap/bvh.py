@@ -128,8 +128,13 @@ class BVHMotion:
     def write(self, path, **kwargs):
         """Write the motion back as BVH with its own orders and frame rate.
 
-        Keyword arguments go to :func:`write_bvh` and override the defaults
-        taken from this motion (``order``, ``up_axis``, ``end_sites``).
+        Parameters
+        ----------
+        path : str or os.PathLike
+            Destination ``.bvh`` file.
+        **kwargs
+            Keyword arguments of :func:`write_bvh`; they override the defaults
+            taken from this motion (``order``, ``up_axis``, ``end_sites``).
         """
         options = dict(order=self.rotation_orders, up_axis=self.up_axis, end_sites=self.end_sites)
         options.update(kwargs)

@@ -180,7 +180,17 @@ class Skeleton:
         return 6 * self.n_joints
 
     def children(self, j):
-        """Indices of the children of joint ``j``."""
+        """Indices of the children of joint ``j``.
+
+        Parameters
+        ----------
+        j : int
+            Index of a joint.
+
+        Returns
+        -------
+        children : list of int
+        """
         return [int(c) for c in np.nonzero(self.parents == j)[0]]
 
     @property
@@ -203,7 +213,17 @@ class Skeleton:
         return lengths
 
     def index(self, name):
-        """Index of the joint called ``name``."""
+        """Index of the joint called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A joint name, one of :attr:`names`.
+
+        Returns
+        -------
+        index : int
+        """
         try:
             return self.names.index(name)
         except ValueError:

@@ -1,0 +1,233 @@
+"""Training options: ``solver`` and ``momentum`` (Adam or SGD) and ``rollout_steps``."""
+
+import copy
+import warnings
+
+import numpy as np
+import pytest
+import torch
+from sklearn.exceptions import ConvergenceWarning
+
+from skgru import GRUSequenceRegressor, TanhSequenceRegressor
+from skgru._nn import engine
+from skgru.datasets import make_memory_task
+
+ESTIMATORS = [GRUSequenceRegressor, TanhSequenceRegressor]
+
+
+@pytest.mark.parametrize("Estimator", ESTIMATORS)
+def test_defaults_and_get_params(Estimator):
+    params = Estimator().get_params()
+    assert params["solver"] == "adam"
+    assert params["momentum"] == 0.9
+    assert Estimator(solver="sgd", momentum=0.5).get_params()["momentum"] == 0.5
+
+
+@pytest.mark.parametrize(
+    "params, name",
+    [({"solver": "rmsprop"}, "solver"), ({"solver": "sgd", "momentum": 1.5}, "momentum"),
+     ({"momentum": -0.1}, "momentum")],
+)
+def test_bad_values_raise_naming_the_parameter(params, name):
+    X, y = make_memory_task(n_sequences=4, n_timesteps=8, random_state=0)
+    with pytest.raises(ValueError, match=name):
+        GRUSequenceRegressor(hidden_size=2, max_iter=1, **params).fit(X, y)
+
+
+def _trainer(solver, momentum=0.9):
+    module = torch.nn.Linear(2, 1)
+    module.output_scale = torch.ones(1)
+    zeros = np.zeros((2, 3, 2))
+    return engine.Trainer(
+        module, zeros, zeros[..., :1], np.ones((2, 3)), learning_rate=0.1, alpha=0.0,
+        max_grad_norm=None, input_noise=0.0, generator=engine.make_generator(0),
+        solver=solver, momentum=momentum,
+    )
+
+
+def test_trainer_builds_the_chosen_optimiser():
+    sgd = _trainer("sgd", momentum=0.3).optimizer
+    assert isinstance(sgd, torch.optim.SGD)
+    assert sgd.param_groups[0]["momentum"] == 0.3
+    assert isinstance(_trainer("adam").optimizer, torch.optim.Adam)
+
+
+def test_one_plain_sgd_epoch_is_one_gradient_step():
+    """Full batch, momentum 0, no clipping: the weights move by -lr * gradient."""
+    X, y = make_memory_task(n_sequences=6, n_timesteps=10, random_state=0)
+    lr = 0.05
+    model = GRUSequenceRegressor(
+        hidden_size=3, max_iter=1, batch_size=6, max_grad_norm=None, dtype="float64",
+        random_state=0, solver="sgd", momentum=0.0, learning_rate_init=lr, warm_start=True,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(X, y)
+        before = copy.deepcopy(model.module_)
+        model.fit(X, y)
+
+    trainer = engine.Trainer(
+        before, X, y, np.ones(X.shape[:2]), learning_rate=lr, alpha=0.0,
+        max_grad_norm=None, input_noise=0.0, generator=engine.make_generator(0),
+    )
+    before.train()
+    loss, _ = trainer.batch_loss(np.arange(6))
+    loss.backward()
+    for (name, old), new in zip(before.named_parameters(), model.module_.parameters()):
+        expected = old.detach() - lr * old.grad
+        np.testing.assert_allclose(new.detach().numpy(), expected.numpy(), rtol=1e-9,
+                                   atol=1e-12, err_msg=name)
+
+
+def test_sgd_and_adam_train_differently_and_both_learn():
+    X, y = make_memory_task(n_sequences=30, n_timesteps=8, lags=(1, 2), random_state=0)
+    scores = {}
+    for solver, lr in (("adam", 0.02), ("sgd", 0.2)):
+        model = GRUSequenceRegressor(
+            hidden_size=6, max_iter=40, batch_size=10, solver=solver, learning_rate_init=lr,
+            random_state=0,
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            model.fit(X, y)
+        scores[solver] = (model.score(X, y), model.loss_curve_)
+    assert scores["adam"][1] != scores["sgd"][1]
+    for solver, (r2, curve) in scores.items():
+        assert curve[-1] < 0.5 * curve[0], solver
+        assert r2 > 0.8, solver
+
+
+def test_warm_start_may_switch_solver():
+    X, y = make_memory_task(n_sequences=8, n_timesteps=8, random_state=0)
+    model = TanhSequenceRegressor(hidden_size=3, max_iter=2, random_state=0, warm_start=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(X, y)
+        model.set_params(solver="sgd", momentum=0.5).fit(X, y)
+        # SGD's momentum buffers now carry over between warm fits.
+        state = model._optimizer_state["state"]
+        assert state and all("momentum_buffer" in s for s in state.values())
+        model.fit(X, y)
+    assert model.n_iter_ == 6
+    assert np.all(np.isfinite(model.predict(X)))
+
+
+# ------------------------------------------------------------ rollout_steps
+
+
+def _walks(n=6, length=30, d=3, seed=0):
+    return np.cumsum(np.random.default_rng(seed).normal(scale=0.3, size=(n, length, d)), axis=1)
+
+
+@pytest.mark.parametrize("Estimator", ESTIMATORS)
+def test_rollout_steps_defaults_to_teacher_forcing(Estimator):
+    assert Estimator().get_params()["rollout_steps"] == 0
+
+
+def test_rollout_steps_needs_next_step_training():
+    X, y = make_memory_task(n_sequences=4, n_timesteps=8, random_state=0)
+    with pytest.raises(ValueError, match="rollout_steps"):
+        GRUSequenceRegressor(hidden_size=2, max_iter=1, rollout_steps=3).fit(X, y)
+    with pytest.raises(ValueError, match="rollout_steps"):
+        GRUSequenceRegressor(rollout_steps=-1).fit(_walks())
+
+
+@pytest.mark.parametrize("reset_after", [True, False])
+def test_rollout_loss_matches_a_step_by_step_computation(reset_after):
+    """Teacher-forced error on every step plus the error of k steps fed back from p."""
+    X = _walks()
+    model = GRUSequenceRegressor(hidden_size=4, max_iter=1, dtype="float64", random_state=0,
+                                 reset_after=reset_after, residual=True, window_length=None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(X)
+    module = model.module_
+    inputs, targets = X[:, :-1], X[:, 1:]
+    k, seed = 5, 3
+    trainer = engine.Trainer(
+        module, inputs, targets, np.ones(inputs.shape[:2]), learning_rate=0.01, alpha=0.0,
+        max_grad_norm=None, input_noise=0.0, generator=engine.make_generator(seed),
+        rollout_steps=k,
+    )
+    loss, weight = trainer.batch_loss(np.arange(len(X)), noise=True)
+
+    length = inputs.shape[1]
+    p = int(torch.randint(1, length - k + 1, (1,), generator=engine.make_generator(seed)))
+    scale = module.output_scale.detach().numpy()
+    with torch.no_grad():
+        x = torch.tensor(inputs)
+        teacher, _ = module(x)
+        h, frame, free = None, None, []
+        for t in range(p + k):
+            step = x[:, t : t + 1] if t < p else frame
+            frame, h = module(step, h)
+            if t >= p:
+                free.append(frame)
+    errors = np.concatenate([
+        ((teacher.numpy() - targets) / scale).reshape(-1),
+        # Outputs at steps p .. p+k-1 predict frames p+1 .. p+k, i.e. targets p .. p+k-1.
+        ((torch.cat(free, 1).numpy() - targets[:, p : p + k]) / scale).reshape(-1),
+    ])
+    assert float(weight) == errors.size
+    np.testing.assert_allclose(float(loss.detach()), np.mean(errors**2), rtol=1e-10)
+
+
+def test_rollout_training_is_deterministic_and_tolerates_long_rollouts():
+    X = _walks(length=20)
+    models = [
+        TanhSequenceRegressor(hidden_size=5, max_iter=3, window_length=6, rollout_steps=50,
+                              input_noise=0.05, random_state=1)
+        for _ in range(2)
+    ]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        preds = [m.fit(X).predict(X) for m in models]
+    np.testing.assert_array_equal(preds[0], preds[1])
+    assert np.all(np.isfinite(models[0].loss_curve_))
+    plain = TanhSequenceRegressor(hidden_size=5, max_iter=3, window_length=6,
+                                  input_noise=0.05, random_state=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        plain.fit(X)
+    assert plain.loss_curve_ != models[0].loss_curve_
+
+
+# ------------------------------------------------------------ window_stride
+
+
+def test_window_stride_cuts_overlapping_windows():
+    from skgru import _targets
+    from skgru._sequences import check_sequences
+
+    X = np.arange(2 * 23 * 1, dtype=float).reshape(2, 23, 1)
+    seqs = check_sequences(GRUSequenceRegressor(), X)
+    samples = _targets.build_samples(_targets.NEXT_STEP, seqs, None)  # 22 steps each
+    plain = _targets.cut_windows(samples, 10)
+    same = _targets.cut_windows(samples, 10, 10)
+    for a, b in zip((plain.inputs, plain.targets, plain.mask), (same.inputs, same.targets,
+                                                                 same.mask)):
+        np.testing.assert_array_equal(a, b)
+    windows = _targets.cut_windows(samples, 10, 4)
+    # Starts 0, 4, 8 and 12 (the last padded past step 22) for each sequence.
+    assert windows.inputs.shape == (8, 10, 1)
+    np.testing.assert_array_equal(windows.inputs[1, :, 0], X[0, 4:14, 0])
+    np.testing.assert_array_equal(windows.targets[5, :, 0], X[1, 5:15, 0])
+    np.testing.assert_array_equal(windows.mask[3], [1] * 10)
+    np.testing.assert_array_equal(windows.mask[7], [1] * 10)
+    short = _targets.cut_windows(samples, 10, 8)  # starts 0, 8, 16: the last half padded
+    np.testing.assert_array_equal(short.mask[2], [1] * 6 + [0] * 4)
+    np.testing.assert_array_equal(short.inputs[2, :6, 0], X[0, 16:22, 0])
+
+
+def test_window_stride_reaches_the_estimator():
+    X = _walks(n=2, length=40)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        plain = GRUSequenceRegressor(hidden_size=3, max_iter=2, window_length=10,
+                                     random_state=0).fit(X)
+        strided = GRUSequenceRegressor(hidden_size=3, max_iter=2, window_length=10,
+                                       window_stride=5, random_state=0).fit(X)
+    assert GRUSequenceRegressor().get_params()["window_stride"] is None
+    assert plain.loss_curve_ != strided.loss_curve_
+    with pytest.raises(ValueError, match="window_stride"):
+        GRUSequenceRegressor(window_stride=0).fit(X)
