@@ -1,0 +1,120 @@
+"""Baselines for next-frame prediction: zero velocity and ridge AR(k).
+
+Both expose the interface of :mod:`skgru.reproduce.metrics`: ``next_step``
+for one sequence and ``rollout`` for a batch of seeds.
+"""
+
+import itertools
+
+import numpy as np
+from sklearn.linear_model import Ridge
+
+from .metrics import rollout_mse, teacher_forced_mse
+
+
+class ZeroVelocity:
+    """Predict that the next frame repeats the last one."""
+
+    name = "zero velocity"
+
+    def fit(self, sequences):
+        return self
+
+    def next_step(self, frames):
+        return np.asarray(frames, dtype=np.float64).copy()
+
+    def rollout(self, seeds, n_steps):
+        seeds = np.asarray(seeds, dtype=np.float64)
+        return np.repeat(seeds[:, -1:], n_steps, axis=1)
+
+
+class RidgeAR:
+    """Linear autoregression on the last ``order`` frames, fitted by ridge.
+
+    Parameters
+    ----------
+    order : int
+        Number of past frames the next frame is regressed on.
+    alpha : float
+        Ridge penalty.
+    """
+
+    def __init__(self, order, alpha):
+        self.order = int(order)
+        self.alpha = float(alpha)
+
+    @property
+    def name(self):
+        return f"ridge AR({self.order}), lambda={self.alpha:g}"
+
+    def _lagged(self, frames):
+        """Rows ``[x_{t-k}, ..., x_{t-1}]`` for t = k .. T (the last row has no target)."""
+        k = self.order
+        n = frames.shape[0]
+        return np.concatenate([frames[i : n - k + i + 1] for i in range(k)], axis=1)
+
+    def fit(self, sequences):
+        inputs, targets = [], []
+        for frames in sequences:
+            frames = np.asarray(frames, dtype=np.float64)
+            if frames.shape[0] <= self.order:
+                continue
+            inputs.append(self._lagged(frames)[:-1])
+            targets.append(frames[self.order :])
+        if not inputs:
+            raise ValueError(f"No training sequence is longer than order={self.order}.")
+        self.model_ = Ridge(alpha=self.alpha).fit(np.concatenate(inputs), np.concatenate(targets))
+        return self
+
+    def next_step(self, frames):
+        frames = np.asarray(frames, dtype=np.float64)
+        # Steps with fewer than ``order`` frames behind them see the first
+        # frame repeated; the protocol never scores them (50 frames of context).
+        padded = np.concatenate([np.repeat(frames[:1], self.order - 1, axis=0), frames])
+        return self.model_.predict(self._lagged(padded))
+
+    def rollout(self, seeds, n_steps):
+        seeds = np.asarray(seeds, dtype=np.float64)
+        n, _, d = seeds.shape
+        history = seeds[:, -self.order :].reshape(n, -1)
+        out = np.empty((n, n_steps, d))
+        for t in range(n_steps):
+            frame = self.model_.predict(history)
+            out[:, t] = frame
+            history = np.concatenate([history[:, d:], frame], axis=1)
+        return out
+
+
+def select_ridge_ar(train, validation, *, orders=(1, 2, 3, 5, 10), alphas=(0.01, 0.1, 1.0, 10.0),
+                    criterion="rollout"):
+    """Choose the order and penalty of a ridge AR on a validation sequence.
+
+    Parameters
+    ----------
+    train : list of ndarray of shape (n_frames_i, n_features)
+        The sequences the candidates are fitted on.
+    validation : ndarray of shape (n_frames, n_features)
+        The held-out tail the candidates are scored on.
+    criterion : {"rollout", "next_step"}, default="rollout"
+        Score by the mean rollout error over horizons 1..25, or by the
+        teacher-forced next-step error.
+
+    Returns
+    -------
+    best : tuple of (order, alpha)
+    scores : list of dict
+        One entry per candidate: ``order``, ``alpha``, ``next_step`` and
+        ``rollout_mean`` (validation errors).
+    """
+    scores = []
+    for order, alpha in itertools.product(orders, alphas):
+        model = RidgeAR(order, alpha).fit(train)
+        scores.append({
+            "order": order,
+            "alpha": alpha,
+            "next_step": teacher_forced_mse(model.next_step, validation),
+            "rollout_mean": float(np.mean(rollout_mse(model.rollout, validation))),
+        })
+    key = "rollout_mean" if criterion == "rollout" else "next_step"
+    best = min(scores, key=lambda s: s[key])
+    return (best["order"], best["alpha"]), scores

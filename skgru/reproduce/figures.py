@@ -1,0 +1,120 @@
+"""The reproduction's figures: the paper's figure 4, the lag sweep, and motion.
+
+matplotlib is needed (``pip install skgru[plot]``); figures are drawn on an Agg
+canvas, so no display or pyplot state is involved.
+"""
+
+import os
+
+import numpy as np
+
+from ..mocap.kinematics import forward_kinematics
+from ..mocap.plotting import plot_feature_means, plot_filmstrip, save_gif
+from .memory import MODELS, SOLVERS
+
+_COLOURS = {"gru_reset_after": "#1f77b4", "gru_reset_before": "#2ca02c", "tanh": "#d62728"}
+
+
+def _figure(figsize):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, dpi=100)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig, path):
+    fig.savefig(os.fspath(path), dpi=100, bbox_inches="tight")
+    return os.fspath(path)
+
+
+def memory_figure(paper, path):
+    """The paper's figure 4: the two inputs, then target against output per cell.
+
+    One column per solver; rows: the inputs, the tanh RNN, the GRU (both
+    formulations) on the first held-out sequence.
+    """
+    example = paper["example"]
+    solvers = list(paper["scores"])
+    fig = _figure((5.0 * len(solvers), 7.5))
+    axes = fig.subplots(3, len(solvers), sharex=True, squeeze=False)
+    steps = np.arange(example["target"].shape[0])
+    for col, solver in enumerate(solvers):
+        scores = paper["scores"][solver]
+        ax = axes[0, col]
+        ax.plot(steps, example["inputs"][:, 0], "o-", color="#444444", ms=3, label="input 1")
+        ax.plot(steps, example["inputs"][:, 1], "s--", color="#999999", ms=3, label="input 2")
+        ax.set_title(f"{SOLVERS[solver][0]}\ninputs of a held-out sequence", fontsize="small")
+        ax.legend(fontsize="x-small", frameon=False, loc="upper right")
+        rows = [("tanh",), ("gru_reset_before", "gru_reset_after")]
+        for row, models in enumerate(rows, start=1):
+            ax = axes[row, col]
+            ax.plot(steps, example["target"], "k-", lw=2.0, label="target")
+            for model in models:
+                if (solver, model) not in example["outputs"]:
+                    continue
+                r2 = scores[model]["heldout_r2"]
+                ax.plot(steps, example["outputs"][(solver, model)], "--", lw=1.5,
+                        color=_COLOURS[model], label=f"{MODELS[model][0]} (R² {r2:.3f})")
+            ax.legend(fontsize="x-small", frameon=False, loc="upper left")
+        axes[1, col].set_ylabel("tanh RNN")
+        axes[2, col].set_ylabel("GRU")
+        axes[2, col].set_xlabel("time step")
+    fig.suptitle("Memory task: y_t = x_{t-3}[0] + x_{t-5}[1], 7 hidden units", fontsize="medium")
+    return _save(fig, path)
+
+
+def lag_sweep_figure(sweep, path):
+    """Held-out R^2 (mean and spread over seeds) against the lag, per solver."""
+    from matplotlib.ticker import NullLocator
+
+    solvers = list(sweep)
+    fig = _figure((5.0 * len(solvers), 3.8))
+    axes = fig.subplots(1, len(solvers), sharey=True, squeeze=False)[0]
+    for ax, solver in zip(axes, solvers):
+        for model, by_lag in sweep[solver].items():
+            lags = sorted(int(k) for k in by_lag)
+            mean = np.array([by_lag[str(k)]["mean"] for k in lags])
+            std = np.array([by_lag[str(k)]["std"] for k in lags])
+            ax.errorbar(lags, mean, yerr=std, marker="o", capsize=3, color=_COLOURS[model],
+                        label=MODELS[model][0])
+        ax.set_xscale("log")
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.set_xticks(lags)
+        ax.set_xticklabels([str(k) for k in lags])
+        ax.axhline(0.99, color="0.6", lw=0.8, ls=":")
+        ax.set_xlabel("lag of the second input (steps back)")
+        ax.set_title(SOLVERS[solver][0], fontsize="small")
+        ax.set_ylim(min(-0.05, ax.get_ylim()[0]), 1.02)
+    axes[0].set_ylabel("held-out R²")
+    axes[0].legend(fontsize="x-small", frameon=False, loc="lower left")
+    fig.suptitle("How far back each cell remembers (7 hidden units, mean ± std over seeds)",
+                 fontsize="medium")
+    return _save(fig, path)
+
+
+def feature_means_figure(real, generated, seed_length, path, *, frame_rate, title):
+    """Figures 6 and 7: the mean feature over time, real solid, generated dashed."""
+    fig = plot_feature_means(real, generated, seed_length, generated_start=seed_length,
+                             frame_rate=frame_rate, labels=("real", "generated (GRU)"),
+                             title=title, figsize=(9.0, 3.0))
+    return _save(fig, path)
+
+
+def generated_positions(generated, protocol, skeleton):
+    """Joint positions (mm) of frames generated in protocol units."""
+    channels = protocol.inverse_transform(np.asarray(generated))
+    return forward_kinematics(skeleton, channels)
+
+
+def filmstrip_figure(positions, skeleton, frames, path, *, frame_rate, title):
+    """Stick figures of the chosen frames (those past the end are left out)."""
+    frames = [f for f in frames if f < positions.shape[0]] or [0]
+    fig = plot_filmstrip(positions, skeleton, frames, frame_rate=frame_rate, title=title)
+    return _save(fig, path)
+
+
+def walking_gif(positions, skeleton, path, *, frame_rate, step):
+    """An animated GIF of every ``step``-th frame, playing in real time."""
+    return save_gif(positions, skeleton, path, frame_rate=frame_rate, step=step)

@@ -1,0 +1,185 @@
+"""The motion metrics of the benchmark protocol, for any next-frame model.
+
+Every metric is a per-feature mean squared error in z-units (the mean over
+frames and features) or a summary of a long generation. A model enters as
+two callables, so the same code scores the recurrent networks and the
+baselines:
+
+* ``next_step(frames)`` maps one sequence ``(T, d)`` to ``(T, d)`` where row
+  ``t`` predicts frame ``t + 1`` from frames ``0 .. t``;
+* ``rollout(seeds, n_steps)`` maps seeds ``(n, L, d)`` to ``(n, n_steps, d)``,
+  each generated frame fed back as the next input.
+"""
+
+import numpy as np
+
+#: Real frames a prediction sees before its first scored target.
+CONTEXT = 50
+#: Rollout horizons reported on their own (the mean over 1..25 is reported too).
+HORIZONS = (1, 5, 10, 25)
+#: Where the long generation's statistics start and end (in generated frames).
+LONG_WINDOW = (300, 1000)
+#: A generated value outside [-BLOW_UP, BLOW_UP] z-units counts as a blow-up.
+BLOW_UP = 10.0
+
+
+def _check_frames(frames, name="frames"):
+    frames = np.asarray(frames, dtype=np.float64)
+    if frames.ndim != 2:
+        raise ValueError(f"{name} must be 2D (n_frames, n_features), got shape {frames.shape}.")
+    return frames
+
+
+def teacher_forced_mse(next_step, frames, *, context=CONTEXT):
+    """Mean squared error of next-frame predictions that see the real past.
+
+    Parameters
+    ----------
+    next_step : callable
+        ``next_step(frames)`` -> predictions of shape ``frames.shape``, row
+        ``t`` predicting frame ``t + 1``.
+    frames : ndarray of shape (n_frames, n_features)
+        The real sequence (the test part).
+    context : int, default=50
+        Targets are the frames ``t >= context``.
+
+    Returns
+    -------
+    mse : float
+    """
+    frames = _check_frames(frames)
+    if frames.shape[0] <= context:
+        raise ValueError(
+            f"frames has {frames.shape[0]} frames; more than context={context} are needed."
+        )
+    pred = np.asarray(next_step(frames), dtype=np.float64)
+    if pred.shape != frames.shape:
+        raise ValueError(f"next_step returned shape {pred.shape}, expected {frames.shape}.")
+    return float(np.mean((pred[context - 1 : -1] - frames[context:]) ** 2))
+
+
+def rollout_windows(frames, *, context=CONTEXT, horizon=25):
+    """Seeds and real continuations for every seed point (stride 1).
+
+    Returns
+    -------
+    seeds : ndarray of shape (n_points, context, n_features)
+    truth : ndarray of shape (n_points, horizon, n_features)
+    """
+    frames = _check_frames(frames)
+    n_points = frames.shape[0] - context - horizon + 1
+    if n_points < 1:
+        raise ValueError(
+            f"frames has {frames.shape[0]} frames; context + horizon = "
+            f"{context + horizon} are needed."
+        )
+    starts = np.arange(context, context + n_points)
+    offsets = np.arange(-context, horizon)
+    windows = frames[starts[:, None] + offsets[None, :]]
+    return windows[:, :context], windows[:, context:]
+
+
+def rollout_mse(rollout, frames, *, context=CONTEXT, horizon=25):
+    """Open-loop rollout error at each horizon 1..``horizon``.
+
+    For every seed point ``s`` of ``frames`` (stride 1), the model sees the
+    ``context`` real frames before ``s`` and generates ``horizon`` frames from
+    its own outputs.
+
+    Returns
+    -------
+    mse : ndarray of shape (horizon,)
+        ``mse[h - 1]`` is the mean squared error of the h-th generated frame,
+        over seed points and features.
+    """
+    seeds, truth = rollout_windows(frames, context=context, horizon=horizon)
+    generated = np.asarray(rollout(seeds, horizon), dtype=np.float64)
+    if generated.shape != truth.shape:
+        raise ValueError(f"rollout returned shape {generated.shape}, expected {truth.shape}.")
+    return np.mean((generated - truth) ** 2, axis=(0, 2))
+
+
+def dominant_period(signal, *, min_lag=8, max_lag=120):
+    """The dominant period of a signal, in frames, from its autocorrelation.
+
+    The period is the lag of the highest local maximum of the autocorrelation
+    between ``min_lag`` and ``max_lag``, refined to a fraction of a frame by a
+    parabola through the peak and its two neighbours.
+
+    Parameters
+    ----------
+    signal : array-like of shape (n_frames,)
+    min_lag, max_lag : int, default=8 and 120
+        The lags searched (30 fps walking strides are 32-34 frames).
+
+    Returns
+    -------
+    period : float
+        NaN when the signal is (nearly) constant or the autocorrelation has no
+        peak in the range: there is no rhythm to measure.
+    """
+    x = np.asarray(signal, dtype=np.float64).ravel()
+    x = x - x.mean()
+    energy = float(np.dot(x, x))
+    if x.size < 2 * min_lag or energy <= 1e-12 * x.size:
+        return float("nan")
+    n_fft = 1 << int(np.ceil(np.log2(2 * x.size)))
+    spectrum = np.fft.rfft(x, n_fft)
+    acf = np.fft.irfft(spectrum * np.conj(spectrum), n_fft)[: x.size] / energy
+    top = min(max_lag, x.size - 2)
+    lags = np.arange(max(min_lag, 1), top + 1)
+    if lags.size == 0:
+        return float("nan")
+    peaks = lags[(acf[lags] > acf[lags - 1]) & (acf[lags] >= acf[lags + 1])]
+    # A peak of a weak correlation is noise, not a gait.
+    peaks = peaks[acf[peaks] > 0.1]
+    if peaks.size == 0:
+        return float("nan")
+    k = int(peaks[np.argmax(acf[peaks])])
+    left, mid, right = acf[k - 1], acf[k], acf[k + 1]
+    curvature = left - 2.0 * mid + right
+    shift = 0.5 * (left - right) / curvature if curvature < 0 else 0.0
+    return float(k + shift)
+
+
+def long_generation_stats(generated, real_std, gait_feature, *, window=LONG_WINDOW,
+                          blow_up=BLOW_UP):
+    """Summaries of a long generation: amplitude, rhythm, and blow-ups.
+
+    Parameters
+    ----------
+    generated : ndarray of shape (n_generated, n_features)
+        The generated frames (after the seed), in z-units.
+    real_std : ndarray of shape (n_features,)
+        Each feature's standard deviation in the real data.
+    gait_feature : int
+        Index of the knee or hip feature whose period is measured.
+    window : tuple of 2 int, default=(300, 1000)
+        Generated frames the amplitude and period are measured on.
+    blow_up : float, default=10.0
+        A value outside ``[-blow_up, blow_up]`` is a blow-up.
+
+    Returns
+    -------
+    stats : dict
+        ``std_ratio_median`` (median over features of the generated std in
+        ``window`` over the real std), ``gait_period`` (frames, NaN if there is
+        no rhythm), ``blow_up`` (bool), ``max_abs`` (largest magnitude).
+    """
+    generated = _check_frames(generated, "generated")
+    start, stop = window
+    part = generated[start:stop]
+    if part.shape[0] < 2:
+        raise ValueError(
+            f"generated has {generated.shape[0]} frames; the window {window} needs more."
+        )
+    real_std = np.asarray(real_std, dtype=np.float64)
+    finite = bool(np.all(np.isfinite(generated)))
+    ratio = part.std(axis=0) / real_std if finite else np.full(real_std.shape, np.nan)
+    max_abs = float(np.max(np.abs(generated))) if finite else float("inf")
+    return {
+        "std_ratio_median": float(np.median(ratio)),
+        "gait_period": dominant_period(part[:, gait_feature]) if finite else float("nan"),
+        "blow_up": bool(not finite or max_abs > blow_up),
+        "max_abs": max_abs,
+    }
