@@ -48,3 +48,20 @@ def mit_raw(mit_path):
 
     motion = loadmat(mit_path)["Motion"]
     return [np.asarray(motion[0, i], dtype=np.float64) for i in range(motion.shape[1])]
+
+
+@pytest.fixture(scope="session")
+def readme_columns():
+    """The 49 varying columns, as the data README lists them (0-based)."""
+    return np.r_[
+        0:6, 6:9, 13, 18:21, 25, 30:33, 37, 42:45, 49, 54:57, 60:63, 66:69,
+        72:75, 78:81, 84:87, 90:93, 96:99, 102:105,
+    ]
+
+
+@pytest.fixture(scope="session")
+def walking(mit_path):
+    """The MIT walking data as :func:`skgru.datasets.load_mit_walking` returns it."""
+    from skgru.datasets import load_mit_walking
+
+    return load_mit_walking(mit_path)

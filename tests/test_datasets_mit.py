@@ -8,18 +8,6 @@ from skgru.datasets import load_mit_walking
 from skgru.datasets._mit_walking import DEFAULT_URL, MIT_WALKING_SHA256
 from skgru.mocap.skeleton import Skeleton
 
-# The 49 varying columns, as listed in the data README (0-based, end-exclusive).
-README_COLUMNS = np.r_[
-    0:6, 6:9, 13, 18:21, 25, 30:33, 37, 42:45, 49, 54:57, 60:63, 66:69,
-    72:75, 78:81, 84:87, 90:93, 96:99, 102:105,
-]
-
-
-@pytest.fixture(scope="module")
-def walking(mit_path):
-    return load_mit_walking(mit_path)
-
-
 @pytest.fixture(scope="module")
 def mit_contents(mit_path):
     """The file's variables, to write altered copies with savemat."""
@@ -41,9 +29,9 @@ def test_real_file_sequences(walking, mit_raw):
     assert walking.frame_rate == 30.0
 
 
-def test_real_file_feature_columns(walking):
+def test_real_file_feature_columns(walking, readme_columns):
     assert walking.feature_columns.dtype == np.int64
-    np.testing.assert_array_equal(walking.feature_columns, README_COLUMNS)
+    np.testing.assert_array_equal(walking.feature_columns, readme_columns)
     varying = np.flatnonzero(np.ptp(np.concatenate(walking.data), axis=0) > 0)
     np.testing.assert_array_equal(varying, walking.feature_columns)
 

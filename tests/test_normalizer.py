@@ -9,20 +9,8 @@ from sklearn.exceptions import NotFittedError
 from sklearn.utils.estimator_checks import check_param_validation, parametrize_with_checks
 
 import skgru.preprocessing
-from skgru.datasets import load_mit_walking
 from skgru.mocap import expmap_to_matrix, ground_invariant_to_absolute, matrix_to_expmap
 from skgru.preprocessing import MocapNormalizer
-
-README_COLUMNS = np.r_[
-    0:6, 6:9, 13, 18:21, 25, 30:33, 37, 42:45, 49, 54:57, 60:63, 66:69,
-    72:75, 78:81, 84:87, 90:93, 96:99, 102:105,
-]
-
-
-@pytest.fixture(scope="module")
-def walking(mit_path):
-    return load_mit_walking(mit_path)
-
 
 @pytest.fixture(scope="module")
 def fitted(walking):
@@ -36,22 +24,22 @@ def _max_error(a, b):
 # ---------------------------------------------------------------- real file
 
 
-def test_real_file_keeps_the_49_columns(fitted):
-    np.testing.assert_array_equal(fitted.feature_columns_, README_COLUMNS)
+def test_real_file_keeps_the_49_columns(fitted, readme_columns):
+    np.testing.assert_array_equal(fitted.feature_columns_, readme_columns)
     assert fitted.n_features_out_ == 49
     assert fitted.n_features_in_ == 108
     assert fitted.n_frames_seen_ == 3826
     np.testing.assert_array_equal(
-        fitted.constant_columns_, np.setdiff1d(np.arange(108), README_COLUMNS)
+        fitted.constant_columns_, np.setdiff1d(np.arange(108), readme_columns)
     )
 
 
-def test_real_file_z_scores(fitted, walking):
+def test_real_file_z_scores(fitted, walking, readme_columns):
     Z = np.concatenate(fitted.transform(walking.data))
     assert Z.shape == (3826, 49)
     np.testing.assert_allclose(Z.mean(axis=0), 0.0, atol=1e-10)
     np.testing.assert_allclose(Z.std(axis=0), 1.0, rtol=1e-10)
-    frames = np.concatenate(walking.data)[:, README_COLUMNS]
+    frames = np.concatenate(walking.data)[:, readme_columns]
     np.testing.assert_allclose(fitted.mean_, frames.mean(axis=0), rtol=1e-12)
     np.testing.assert_allclose(fitted.scale_, frames.std(axis=0), rtol=1e-12)
 
@@ -66,12 +54,12 @@ def test_real_file_round_trip(fitted, walking):
         np.testing.assert_array_equal(b[:, constant], x[:, constant])
 
 
-def test_feature_names_are_the_kept_channels(fitted, walking):
+def test_feature_names_are_the_kept_channels(fitted, walking, readme_columns):
     names = fitted.get_feature_names_out(walking.channel_names)
-    assert list(names) == [walking.channel_names[c] for c in README_COLUMNS]
+    assert list(names) == [walking.channel_names[c] for c in readme_columns]
     assert names[0] == "root_rx"
     default = fitted.get_feature_names_out()
-    assert list(default) == [f"x{c}" for c in README_COLUMNS]
+    assert list(default) == [f"x{c}" for c in readme_columns]
 
 
 # ---------------------------------------------------------------- structures
@@ -148,16 +136,16 @@ def test_float32_is_preserved(kind):
     assert _max_error(back if kind == "list" else [back], X if kind == "list" else [X]) < 1e-5
 
 
-def test_drop_constant_false_keeps_every_channel(fitted, walking):
+def test_drop_constant_false_keeps_every_channel(fitted, walking, readme_columns):
     norm = MocapNormalizer(drop_constant=False).fit(walking.data)
     np.testing.assert_array_equal(norm.feature_columns_, np.arange(108))
     assert norm.constant_columns_.size == 0
-    constant = np.setdiff1d(np.arange(108), README_COLUMNS)
+    constant = np.setdiff1d(np.arange(108), readme_columns)
     np.testing.assert_array_equal(norm.scale_[constant], 1.0)
     Z = np.concatenate(norm.transform(walking.data))
     np.testing.assert_allclose(Z[:, constant], 0.0, atol=1e-12)
     expected = np.concatenate(fitted.transform(walking.data))
-    np.testing.assert_allclose(Z[:, README_COLUMNS], expected, atol=1e-12)
+    np.testing.assert_allclose(Z[:, readme_columns], expected, atol=1e-12)
     assert _max_error(norm.inverse_transform(norm.transform(walking.data)), walking.data) <= 1e-9
 
 
@@ -230,14 +218,14 @@ def absolute_walks(walking):
     ]
 
 
-def test_root_transform_is_ground_invariant(absolute_walks):
+def test_root_transform_is_ground_invariant(absolute_walks, readme_columns):
     moved = [
         _turn_and_shift(w, 1.1 + i, (1234.0, -567.0 * i)) for i, w in enumerate(absolute_walks)
     ]
     # The roots really differ.
     assert np.max(np.abs(moved[2][:, 3:5] - absolute_walks[2][:, 3:5])) > 1000.0
     norm = MocapNormalizer(root_transform=True).fit(absolute_walks)
-    np.testing.assert_array_equal(norm.feature_columns_, README_COLUMNS)
+    np.testing.assert_array_equal(norm.feature_columns_, readme_columns)
     error = _max_error(norm.transform(absolute_walks), norm.transform(moved))
     assert error <= 1e-9
     other = MocapNormalizer(root_transform=True).fit(moved)
