@@ -38,22 +38,23 @@ RECURRENT = {
 }
 
 # Chosen on the validation tail (frames [2002, 2502) of sequence 3), by the
-# mean rollout error over h = 1..25 (two seeds), with the next-step error and
-# the long generation's amplitude as checks: predict the change from the last
-# frame, noise on the inputs, 25 steps of every minibatch generated from the
-# model's own outputs, weight decay, windows of 100 steps starting every 50,
-# and 40 epochs.
+# mean rollout error over h = 1..25 and the next-step error (three seeds),
+# with the long generation's amplitude as a check: predict the change from the
+# last frame, noise on the inputs, 25 steps of every minibatch generated from
+# the model's own outputs, weight decay, windows of 100 steps starting every
+# 50, and 80 epochs at a learning rate of 0.001 (better on every seed than 40
+# epochs at 0.003).
 _RECURRENT_PARAMS = {
     "hidden_size": 120,
     "residual": True,
     "input_noise": 0.1,
     "rollout_steps": 25,
     "alpha": 1e-3,
-    "learning_rate_init": 0.003,
+    "learning_rate_init": 0.001,
     "batch_size": 8,
     "window_length": 100,
     "window_stride": 50,
-    "max_iter": 40,
+    "max_iter": 80,
     "n_iter_no_change": 1000,
 }
 
