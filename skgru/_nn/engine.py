@@ -170,6 +170,8 @@ class Trainer:
         self.complete = has_target.all(axis=1)
         self.all_complete = bool(self.complete.all())
         self.n_targets = has_target.sum(axis=1)
+        # The loss in standardised units (below) takes a mask of ones and zeros.
+        self.binary_mask = bool(np.isin(mask, (0.0, 1.0)).all())
         self._standardised = None  # see _standardised_targets
         self.max_grad_norm = max_grad_norm
         self.input_noise = input_noise
@@ -205,10 +207,8 @@ class Trainer:
 
         Returns the loss tensor and the number of real target values it averages.
         """
-        if not (noise and self.rollout_steps) and (
-            self.all_complete or self.complete[index].all()
-        ):
-            return self._complete_batch_loss(index, noise)
+        if self.binary_mask and not (noise and self.rollout_steps):
+            return self._standardised_batch_loss(index, noise)
         x, y, m = self._batch(index)
         if noise and self.input_noise:
             eps = torch.randn(x.shape, generator=self.generator, dtype=x.dtype)
@@ -220,42 +220,54 @@ class Trainer:
         error = (out - y) / self.module.output_scale
         return (error**2 * m.unsqueeze(-1)).sum() / weight, weight
 
-    def _complete_batch_loss(self, index, noise):
-        """:meth:`batch_loss` of samples whose every step has a target.
+    def _standardised_batch_loss(self, index, noise):
+        """:meth:`batch_loss` in the readout's own units.
 
         The network's output is ``offset + scale * readout(h)`` (``+ x`` with
         residual), so the standardised error ``(out - y) / scale`` is the
-        readout's own output less standardised targets: the loss is a plain
-        mean squared error there, without mapping the outputs to the targets'
-        units and back, in the operations of a hand-written loop.
+        readout's own output less standardised targets: the loss is a mean
+        squared error there, without mapping the outputs to the targets' units
+        and back, in the operations of a hand-written loop. Batches with a
+        target at every step (the usual case) need no mask at all.
         """
         idx = torch.as_tensor(index, device=self.inputs.device)
-        x, y = self.inputs[idx], self.targets[idx]
+        complete = self.all_complete or bool(self.complete[index].all())
+        length = self.inputs.shape[1] if complete else int(self.ends[index].max())
+        x = self.inputs[idx, :length]
         if noise and self.input_noise:
             eps = torch.randn(x.shape, generator=self.generator, dtype=x.dtype)
             x = x + self.input_noise * eps.to(x.device)
         network = self.module
         states, _ = network.rnn(x)
+        output = network.readout(states)
         if network.residual:
             with torch.no_grad():
-                target = (y - network.output_offset - x) / network.output_scale
+                target = self.targets[idx, :length] - network.output_offset - x
+                target /= network.output_scale
         else:
-            target = self._standardised_targets()[idx]
-        # Every value is real here, so the mean is over the weight's count.
-        loss = torch.nn.functional.mse_loss(network.readout(states), target)
-        if self.all_complete:
-            return loss, float(y.numel())
-        return loss, float(self.n_targets[index].sum()) * y.shape[-1]
+            target = self._standardised_targets()[idx, :length]
+        if complete:
+            return torch.nn.functional.mse_loss(output, target), float(target.numel())
+        mask = self.mask[idx, :length].unsqueeze(-1)
+        if network.residual:
+            target *= mask
+        # Padded steps count zero: the standardised targets are zero there.
+        weight = float(self.n_targets[index].sum()) * target.shape[-1]
+        squared = torch.nn.functional.mse_loss(output * mask, target, reduction="sum")
+        return squared / weight, weight
 
     def _standardised_targets(self):
-        """``(targets - output_offset) / output_scale``, redone if a buffer changed."""
+        """``(targets - output_offset) / output_scale``, zero where the mask is.
+
+        Made once and redone only if a buffer changed.
+        """
         offset, scale = self.module.output_offset, self.module.output_scale
         seen = self._standardised
         # The buffers themselves are kept, so "is" cannot match a new tensor.
         if not (seen and seen[0] is offset and seen[1] == offset._version
                 and seen[2] is scale and seen[3] == scale._version):
             with torch.no_grad():
-                standardised = (self.targets - offset) / scale
+                standardised = (self.targets - offset) / scale * self.mask.unsqueeze(-1)
             self._standardised = (offset, offset._version, scale, scale._version,
                                   standardised)
         return self._standardised[4]
@@ -399,9 +411,7 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
                     y, h = module(x, h)
                 noise = None
                 if noise_scale is not None:
-                    def noise(k, batch=len(rows)):
-                        eps = torch.randn((k, batch, d), generator=generator, dtype=dtype)
-                        return (eps * noise_scale).to(device)
+                    noise = _frame_noise(noise_scale, len(rows), generator, device)
                 contiguous = rows[-1] - rows[0] + 1 == len(rows)
                 frames = stepper.run(
                     h, y[:, -1], n_steps, noise=noise, chunk_length=chunk_length,
@@ -411,3 +421,13 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
                 if not contiguous:
                     result[rows] = frames
     return result
+
+
+def _frame_noise(scale, batch, generator, device):
+    """``noise(k)``: Gaussian noise of ``k`` frames, shape (k, batch, d), times ``scale``."""
+
+    def noise(k):
+        eps = torch.randn((k, batch, scale.shape[0]), generator=generator, dtype=scale.dtype)
+        return (eps * scale).to(device)
+
+    return noise

@@ -125,6 +125,8 @@ class Stepper:
         else:
             weight = A + rec["w"]
             bias = c + rec["b"]
+        # Both layouts: h @ W.t() for a batch, W @ h for a single sequence.
+        self.fused_weight = weight.contiguous()
         self.fused_weight_t = weight.t().contiguous()
         self.fused_bias = bias
         # Noise enters only the columns that come from the input.
@@ -218,37 +220,44 @@ class Stepper:
             cols = self.fused_noise_columns
             shifted[..., :cols] += torch.matmul(eps, layer.weight_ih.t())
             inputs = shifted.unbind(0)
-        pre = h.new_empty((batch, width))
-        weight_t = self.fused_weight_t
         outputs = tops.unbind(0)
+        vector = batch == 1
+        if vector:
+            # One sequence: matrix-vector products, a little cheaper per call.
+            h, outputs = h[0], tops[:, 0].unbind(0)
+            inputs = [bias[0] for bias in inputs]
+        fused = _product(self.fused_weight, self.fused_weight_t, vector)
+        if layer.kind == "paper":
+            weight_h = layer.recurrent["h"]
+            recurrent_h = _product(weight_h, weight_h.t(), vector)
+        pre = h.new_empty(h.shape[:-1] + (width,))
         if layer.kind == "tanh":
             for bias, h_new in zip(inputs, outputs):
-                torch.addmm(bias, h, weight_t, out=h_new).tanh_()
+                fused(bias, h, h_new).tanh_()
                 h = h_new
             return
         if layer.kind == "gru":
             # pre: [r, z] pre-activations | input part of n | recurrent part of n
-            gates, r = pre[:, : 2 * H], pre[:, :H]
-            z, n_in, n_rec = pre[:, H : 2 * H], pre[:, 2 * H : 3 * H], pre[:, 3 * H :]
-            n = h.new_empty((batch, H))
+            gates, r = pre[..., : 2 * H], pre[..., :H]
+            z, n_in, n_rec = pre[..., H : 2 * H], pre[..., 2 * H : 3 * H], pre[..., 3 * H :]
+            n = torch.empty_like(h)
             for bias, h_new in zip(inputs, outputs):
-                torch.addmm(bias, h, weight_t, out=pre)
+                fused(bias, h, pre)
                 gates.sigmoid_()
                 torch.addcmul(n_in, r, n_rec, out=n).tanh_()
                 torch.lerp(n, h, z, out=h_new)  # (1 - z) n + z h
                 h = h_new
             return
         # The paper's GRU: pre is [z, r] pre-activations | input part of h~.
-        rec_h_t = layer.recurrent["h"].t()
-        gates, z, r = pre[:, : 2 * H], pre[:, :H], pre[:, H : 2 * H]
-        cand_in = pre[:, 2 * H :]
-        rh = h.new_empty((batch, H))
-        cand = h.new_empty((batch, H))
+        gates, z, r = pre[..., : 2 * H], pre[..., :H], pre[..., H : 2 * H]
+        cand_in = pre[..., 2 * H :]
+        rh = torch.empty_like(h)
+        cand = torch.empty_like(h)
         for bias, h_new in zip(inputs, outputs):
-            torch.addmm(bias, h, weight_t, out=pre)
+            fused(bias, h, pre)
             gates.sigmoid_()
             torch.mul(r, h, out=rh)
-            torch.addmm(cand_in, rh, rec_h_t, out=cand).tanh_()
+            recurrent_h(cand_in, rh, cand).tanh_()
             torch.lerp(h, cand, z, out=h_new)  # (1 - z) h + z h~
             h = h_new
 
@@ -280,6 +289,18 @@ class Stepper:
                 carried.addmm_(state[-1], fold_t).add_(self.fold_bias)
                 if noise_in is not None:
                     carried += noise_in[j]
+
+
+def _product(weight, weight_t, vector):
+    """``product(bias, h, out)``: ``out = bias + h @ weight.t()``.
+
+    ``weight_t`` is ``weight.t()``, each in the layout its product reads
+    fastest. ``vector``: ``h`` has shape (H,), a matrix-vector product;
+    otherwise ``h`` is (batch, H).
+    """
+    if vector:
+        return lambda bias, h, out: torch.addmv(bias, weight, h, out=out)
+    return lambda bias, h, out: torch.addmm(bias, h, weight_t, out=out)
 
 
 def _cell_step(layer, projected, h):
