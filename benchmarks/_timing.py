@@ -3,7 +3,8 @@
 Running the cases of a comparison in turn, rather than each one's repeats in a
 block, spreads drifts of the machine (another process starting, frequency
 changes) over all of them, so their ratio stays fair even when the absolute
-times move. Wall-clock time is what the targets use; the process's CPU time is
+times move. The order rotates from round to round, so that no case always
+runs first, or always after the same other case. Wall-clock time is what the targets use; the process's CPU time is
 kept beside it, since on a shared machine it is less disturbed by others.
 """
 
@@ -19,7 +20,8 @@ def interleaved(cases, repeats, warmup=True):
     cases : dict of str to callable
         Each is called with no argument; what it returns is ignored.
     repeats : int
-        Rounds; every round calls every case once, in the given order.
+        Rounds; every round calls every case once, round r starting with the
+        r-th case (modulo their number) and going on in the given order.
     warmup : bool, default=True
         Call every case once before the first round, so one-off costs (lazy
         imports, worker start-up, allocator growth) stay out of the medians;
@@ -35,8 +37,10 @@ def interleaved(cases, repeats, warmup=True):
     if warmup:
         for name, run in cases.items():
             times[name]["first_wall"], times[name]["first_cpu"] = once(run)
-    for _ in range(repeats):
-        for name, run in cases.items():
+    items = list(cases.items())
+    for round_ in range(repeats):
+        shift = round_ % len(items)
+        for name, run in items[shift:] + items[:shift]:
             cpu0, wall0 = time.process_time(), time.perf_counter()
             run()
             wall = time.perf_counter() - wall0
