@@ -2,6 +2,7 @@
 
 import copy
 import warnings
+from dataclasses import dataclass
 from numbers import Integral, Real
 
 import numpy as np
@@ -9,14 +10,22 @@ from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import r2_score
 from sklearn.utils import check_random_state
-from sklearn.utils._param_validation import Interval, Options, StrOptions
+from sklearn.utils._param_validation import Interval, Options, StrOptions, validate_params
 from sklearn.utils.validation import check_array, check_is_fitted, validate_data
 
 from . import _targets as targets
-from ._nn import engine
+from ._monitor import StoppingMonitor, TrainingHistory
+from ._nn import devices, inference, training
 from ._nn.network import build_network
 from ._progress import EpochProgress
-from ._sequences import check_sequences, is_sequence_list, ndim
+from ._sequences import (
+    adopt_input_attributes,
+    check_sequences,
+    is_sequence_input,
+    ndim,
+    validate_on_copy,
+)
+from ._validation import FiniteInterval, StrictInterval
 from ._version import __version__
 
 # Sequences longer than this are run in chunks at inference when no
@@ -65,6 +74,42 @@ def _r2_score(y_true, y_pred):
             "with the errors of the predictions (their ratio overflows float64)."
         )
     return score
+
+
+def _target_standardisation(samples, residual):
+    """The targets' mean and standard deviation, which the network's output maps to.
+
+    With ``residual`` these are the statistics of the change from the input.
+    """
+    real = samples.mask.astype(bool)
+    values = samples.targets[real]
+    if residual:
+        values = values - samples.inputs[real]
+    with np.errstate(over="ignore", invalid="ignore"):
+        offset = values.mean(axis=0)
+        scale = values.std(axis=0)
+    if not (np.isfinite(offset).all() and np.isfinite(scale).all()):
+        raise ValueError(
+            "The targets are too large to be standardised in float64 (values up "
+            f"to {float(np.max(np.abs(values))):.3g} in magnitude; with y=None the "
+            "targets are X's next steps); scale them first."
+        )
+    # Constant targets (or a single one) keep unit scale.
+    scale[scale < 10 * np.finfo(np.float64).eps * np.maximum(1.0, np.abs(offset))] = 1.0
+    return offset, scale
+
+
+@dataclass
+class _TrainingStart:
+    """Where a fit starts: a new network, or the fitted one with its optimiser state.
+
+    ``previous_weights`` (warm start only) are restored if the fit diverges.
+    """
+
+    module: object
+    optimizer_state: object
+    previous_weights: object
+    history: TrainingHistory
 
 
 class VersionMismatchWarning(UserWarning):
@@ -175,14 +220,15 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
 
     # ------------------------------------------------------------ validation
 
-    def _reset_after(self):
-        return True
+    def _cell_options(self):
+        """Keyword arguments of the network that only some cells have."""
+        return {}
 
     def _validate_fit_input(self, X, y):
-        """Return (sequences, kind of target, targets as needed by build_samples)."""
+        """Return (sequences, type of target, targets as needed by build_samples)."""
         name = type(self).__name__
         if y is None:
-            if not (is_sequence_list(X) or ndim(X) == 3):
+            if not is_sequence_input(X):
                 # Validate first so that 1D, sparse or empty X get sklearn's errors.
                 check_sequences(self, X)
                 raise ValueError(
@@ -192,17 +238,16 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                     "n_features), i.e. sequences of length one. Pass a single "
                     "recording of shape (n_timesteps, n_features) as X[None] or [X]."
                 )
-            seqs = check_sequences(self, X, min_length=2)
-            return seqs, targets.NEXT_STEP, None
-        if is_sequence_list(y) or ndim(y) == 3:
-            if not (is_sequence_list(X) or ndim(X) == 3):
+            return check_sequences(self, X, min_length=2), targets.NEXT_STEP, None
+        if is_sequence_input(y):
+            if not is_sequence_input(X):
                 raise ValueError(
                     "Per-step targets (3D y or a list of 2D arrays) need sequence "
                     "input: X must be 3D or a list of 2D arrays, not 2D."
                 )
             seqs = check_sequences(self, X)
             return seqs, targets.PER_STEP, targets.check_step_targets(y, seqs, name)
-        if is_sequence_list(X) or ndim(X) == 3:
+        if is_sequence_input(X):
             seqs = check_sequences(self, X)
             y = check_array(
                 y, ensure_2d=False, dtype=np.float64, input_name="y", ensure_min_samples=1
@@ -219,8 +264,23 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 self, X, y, multi_output=True, y_numeric=True, dtype=(np.float64, np.float32)
             )
             seqs = check_sequences(self, X, reset=False)
-        kind = targets.LAST_1D if y.ndim == 1 else targets.LAST_2D
-        return seqs, kind, y.reshape(y.shape[0], -1).astype(np.float64, copy=False)
+        target_type = targets.LAST_1D if y.ndim == 1 else targets.LAST_2D
+        return seqs, target_type, y.reshape(y.shape[0], -1).astype(np.float64, copy=False)
+
+    def _check_training_options(self, seqs, target_type, n_outputs):
+        """Refuse options that cannot apply to these targets."""
+        if self.residual and n_outputs != seqs.n_features:
+            raise ValueError(
+                "residual=True predicts the change from the current input, so the "
+                f"targets must have as many outputs as X has features ({seqs.n_features}); "
+                f"y has {n_outputs}."
+            )
+        if self.rollout_steps and target_type != targets.NEXT_STEP:
+            raise ValueError(
+                f"rollout_steps={self.rollout_steps} feeds the model's outputs back as "
+                "its next inputs, which only next-step training (fit(X) with y=None) "
+                "allows; use rollout_steps=0 with targets y."
+            )
 
     # ------------------------------------------------------------------- fit
 
@@ -247,169 +307,144 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self : object
             The fitted estimator.
         """
-        # Validation records n_features_in_ at once; a fit that fails must not
-        # leave it describing data the fitted network never saw.
-        previous = {k: self.__dict__[k] for k in ("n_features_in_", "feature_names_in_")
-                    if k in self.__dict__}
-        try:
-            seqs, kind, y_values = self._validate_fit_input(X, y)
-            with engine.torch_threads(self.n_threads):
-                self._fit(seqs, kind, y_values)
-        except BaseException:
-            # KeyboardInterrupt too: an interrupt outside the epochs propagates.
-            for key in ("n_features_in_", "feature_names_in_"):
-                self.__dict__.pop(key, None)
-            self.__dict__.update(previous)
-            raise
+        (seqs, target_type, y_values), recorder = validate_on_copy(
+            self, type(self)._validate_fit_input, X, y
+        )
+        with devices.torch_threads(self.n_threads):
+            self._fit(seqs, target_type, y_values)
+        adopt_input_attributes(self, recorder)
         return self
 
     def __sklearn_is_fitted__(self):
         return hasattr(self, "module_")
 
-    def _fit(self, seqs, kind, y_values):
-        samples = targets.build_samples(kind, seqs, y_values)
-        if kind != targets.LAST_1D and kind != targets.LAST_2D:
+    def _fit(self, seqs, target_type, y_values):
+        """Train on validated input, then store every fitted attribute at once.
+
+        Nothing is stored before the end, so that an error or an interrupt
+        outside the epochs leaves a previous fit whole; an interrupt during the
+        epochs keeps the model trained so far.
+        """
+        samples = targets.build_samples(target_type, seqs, y_values)
+        if target_type not in targets.ONE_PER_SEQUENCE:
             samples = targets.cut_windows(samples, self.window_length, self.window_stride)
         n_outputs = samples.targets.shape[-1]
-        device = engine.resolve_device(self.device)
-        if self.residual and n_outputs != seqs.n_features:
-            raise ValueError(
-                "residual=True predicts the change from the current input, so the "
-                f"targets must have as many outputs as X has features ({seqs.n_features}); "
-                f"y has {n_outputs}."
-            )
-        if self.rollout_steps and kind != targets.NEXT_STEP:
-            raise ValueError(
-                f"rollout_steps={self.rollout_steps} feeds the model's outputs back as "
-                "its next inputs, which only next-step training (fit(X) with y=None) "
-                "allows; use rollout_steps=0 with targets y."
-            )
+        self._check_training_options(seqs, target_type, n_outputs)
         seed = self._random_seed()
-        rng = np.random.default_rng(seed)
-        generator = engine.make_generator(seed)
-
-        warm = self.warm_start and hasattr(self, "module_")
-        if warm:
-            if kind != self._target_kind or n_outputs != self.n_outputs_:
-                raise ValueError(
-                    "warm_start=True continues the previous fit, so the targets must "
-                    f"have the same kind and width; got {kind} with {n_outputs} "
-                    f"output(s), the model has {self._target_kind} with "
-                    f"{self.n_outputs_}."
-                )
-            module = self.module_
-            previous_state = engine.snapshot(module)
-            # Moments of another optimiser do not carry over to this one.
-            same_solver = getattr(self, "_optimizer_solver", "adam") == self.solver
-            # A copy: the optimiser updates its state in place, and a fit that
-            # diverges must leave the fitted model's state as it was.
-            optimizer_state = copy.deepcopy(self._optimizer_state) if same_solver else None
-        else:
-            module = self._build_module(seqs.n_features, n_outputs, samples, generator)
-            module = module.to(device=device, dtype=engine.TORCH_DTYPES[self.dtype])
-            optimizer_state = None
-
+        rng, generator = np.random.default_rng(seed), devices.make_generator(seed)
+        start = self._start_training(seqs, samples, target_type, generator)
         train_idx, val_idx = self._split(len(samples), rng)
-        trainer = engine.Trainer(
-            module,
-            samples.inputs,
-            samples.targets,
-            samples.mask,
-            learning_rate=self.learning_rate_init,
-            solver=self.solver,
-            momentum=self.momentum,
-            alpha=self.alpha,
-            max_grad_norm=self.max_grad_norm,
-            input_noise=self.input_noise,
-            rollout_steps=self.rollout_steps,
-            generator=generator,
-            optimizer_state=optimizer_state,
-        )
-        batch_size = (
-            min(200, len(train_idx)) if self.batch_size == "auto" else self.batch_size
-        )
-        batch_size = min(batch_size, len(train_idx))
+        trainer = self._make_trainer(start, samples, generator)
+        monitor = StoppingMonitor(tol=self.tol, n_iter_no_change=self.n_iter_no_change,
+                                  early_stopping=self.early_stopping)
+        self._run_epochs(trainer, start, monitor, rng, train_idx, val_idx)
+        if monitor.best_weights is not None:
+            start.module.load_state_dict(monitor.best_weights)
+        start.module.eval()
+        # A forward pass only: the inference batch, larger, is faster.
+        residual_std = self._residual_std(trainer, train_idx, self._inference_batch())
 
-        loss_curve = list(self.loss_curve_) if warm else []
-        val_scores = list(getattr(self, "validation_scores_", []) or []) if warm else []
-        best = {"loss": np.inf, "score": -np.inf, "state": None, "stall": 0}
-        n_iter = self.n_iter_ if warm else 0
-        converged = False
+        self.module_ = start.module
+        self._optimizer_state = trainer.optimizer.state_dict()
+        self._optimizer_solver = self.solver
+        self._target_type = target_type
+        self.n_outputs_ = n_outputs
+        self.n_iter_ = start.history.n_iter
+        self.loss_curve_ = start.history.loss_curve
+        self.validation_scores_ = start.history.validation_scores if self.early_stopping else None
+        self.best_validation_score_ = monitor.best_score if self.early_stopping else None
+        self.best_loss_ = (float(np.min(self.loss_curve_))
+                           if not self.early_stopping and self.loss_curve_ else None)
+        self.residual_std_ = residual_std
+
+    def _start_training(self, seqs, samples, target_type, generator):
+        """The network, optimiser state and history a fit starts from: new or continued."""
+        n_outputs = samples.targets.shape[-1]
+        if not (self.warm_start and hasattr(self, "module_")):
+            module = self._build_module(seqs.n_features, n_outputs, samples, generator)
+            module = module.to(device=devices.resolve_device(self.device),
+                               dtype=devices.TORCH_DTYPES[self.dtype])
+            return _TrainingStart(module, None, None, TrainingHistory())
+        if target_type != self._target_type or n_outputs != self.n_outputs_:
+            raise ValueError(
+                "warm_start=True continues the previous fit, so the targets must "
+                f"have the same type and width; got {target_type} with {n_outputs} "
+                f"output(s), the model has {self._target_type} with "
+                f"{self.n_outputs_}."
+            )
+        # Moments of another optimiser do not carry over to this one. A copy:
+        # the optimiser updates its state in place, and a fit that diverges
+        # must leave the fitted model's state as it was.
+        same_solver = getattr(self, "_optimizer_solver", "adam") == self.solver
+        optimizer_state = copy.deepcopy(self._optimizer_state) if same_solver else None
+        history = TrainingHistory(list(self.loss_curve_),
+                                  list(getattr(self, "validation_scores_", None) or []),
+                                  self.n_iter_)
+        return _TrainingStart(self.module_, optimizer_state, devices.snapshot(self.module_),
+                              history)
+
+    def _make_trainer(self, start, samples, generator):
+        optimizer = training.make_optimizer(
+            start.module, solver=self.solver, learning_rate=self.learning_rate_init,
+            momentum=self.momentum, alpha=self.alpha, state=start.optimizer_state,
+        )
+        return training.Trainer(
+            start.module, samples.inputs, samples.targets, samples.mask,
+            optimizer=optimizer, generator=generator, max_grad_norm=self.max_grad_norm,
+            input_noise=self.input_noise, rollout_steps=self.rollout_steps,
+        )
+
+    def _train_batch_size(self, n_train):
+        size = min(200, n_train) if self.batch_size == "auto" else self.batch_size
+        return min(size, n_train)
+
+    def _run_epochs(self, trainer, start, monitor, rng, train_idx, val_idx):
+        """Train epoch after epoch until the monitor stops it or max_iter is reached."""
+        history = start.history
+        batch_size = self._train_batch_size(len(train_idx))
         try:
             progress = EpochProgress(self.max_iter, self.verbose, type(self).__name__)
             for _ in progress:
-                order = rng.permutation(train_idx)
-                loss = trainer.train_epoch(order, batch_size)
-                n_iter += 1
-                loss_curve.append(loss)
-                if self.early_stopping:
-                    score = self._validation_score(trainer, samples, val_idx, batch_size)
-                    val_scores.append(score)
-                    improved = score > best["score"] + self.tol
-                    if score > best["score"]:
-                        best["score"] = score
-                        best["state"] = engine.snapshot(module)
-                else:
-                    improved = loss < best["loss"] - self.tol
-                    best["loss"] = min(best["loss"], loss)
-                best["stall"] = 0 if improved else best["stall"] + 1
-                progress.report(loss, val_scores[-1] if val_scores else None)
-                if best["stall"] >= self.n_iter_no_change:
-                    converged = True
+                loss = trainer.train_epoch(rng.permutation(train_idx), batch_size)
+                score = (self._validation_score(trainer, val_idx, batch_size)
+                         if self.early_stopping else None)
+                history.record(loss, score)
+                progress.report(loss, score)
+                if monitor.update(loss, score, lambda: devices.snapshot(trainer.module)):
                     break
-        except engine.DivergenceError:
-            if warm:
-                module.load_state_dict(previous_state)
-            raise ValueError(
-                f"Training diverged: the loss became NaN or infinite after {n_iter} "
-                f"epoch(s). The learning rate (learning_rate_init="
-                f"{self.learning_rate_init}) is likely too high"
-                + (
-                    ", and gradients are not clipped (max_grad_norm=None)"
-                    if self.max_grad_norm is None
-                    else f", or max_grad_norm={self.max_grad_norm} is too loose"
-                )
-                + "; inputs of very large magnitude can also cause this (scale them)."
-                + (" The previous fitted state was kept." if warm else "")
-            ) from None
+        except training.DivergenceError:
+            if start.previous_weights is not None:
+                start.module.load_state_dict(start.previous_weights)
+            raise ValueError(self._divergence_message(
+                history.n_iter, kept=start.previous_weights is not None)) from None
         except KeyboardInterrupt:
             warnings.warn(
-                f"Training interrupted after {n_iter} complete epoch(s); the model "
-                "trained so far is kept.",
+                f"Training interrupted after {history.n_iter} complete epoch(s); the "
+                "model trained so far is kept.",
                 UserWarning,
             )
-            n_iter = max(n_iter, 1)
+            history.n_iter = max(history.n_iter, 1)
         else:
-            if not converged and self.max_iter > 0:
+            if not monitor.converged:
                 warnings.warn(
                     f"{type(self).__name__} reached max_iter={self.max_iter} without "
                     "converging (no n_iter_no_change epochs without improvement).",
                     ConvergenceWarning,
                 )
-        if self.early_stopping and best["state"] is not None:
-            module.load_state_dict(best["state"])
-        module.eval()
-        # Computed before any attribute is set, so that an interrupt here
-        # leaves the previous fit whole rather than half replaced.
-        # A forward pass only: the inference batch, larger, is faster.
-        residual_std = self._residual_std(trainer, samples, train_idx, self._inference_batch())
 
-        self.module_ = module
-        self._optimizer_state = trainer.optimizer.state_dict()
-        self._optimizer_solver = self.solver
-        self._target_kind = kind
-        self.n_outputs_ = n_outputs
-        self.n_iter_ = n_iter
-        self.loss_curve_ = loss_curve
-        if self.early_stopping:
-            self.validation_scores_ = val_scores
-            self.best_validation_score_ = best["score"]
-            self.best_loss_ = None
-        else:
-            self.validation_scores_ = None
-            self.best_validation_score_ = None
-            self.best_loss_ = float(np.min(loss_curve)) if loss_curve else None
-        self.residual_std_ = residual_std
+    def _divergence_message(self, n_iter, *, kept):
+        """Why training diverged, and what to change."""
+        clip = (
+            ", and gradients are not clipped (max_grad_norm=None)"
+            if self.max_grad_norm is None
+            else f", or max_grad_norm={self.max_grad_norm} is too loose"
+        )
+        return (
+            f"Training diverged: the loss became NaN or infinite after {n_iter} "
+            f"epoch(s). The learning rate (learning_rate_init={self.learning_rate_init}) "
+            f"is likely too high{clip}; inputs of very large magnitude can also cause "
+            "this (scale them)." + (" The previous fitted state was kept." if kept else "")
+        )
 
     def _build_module(self, n_features, n_outputs, samples, generator):
         module = build_network(
@@ -419,26 +454,12 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             self.hidden_size,
             n_outputs,
             num_layers=self.num_layers,
-            reset_after=self._reset_after(),
             residual=self.residual,
+            **self._cell_options(),
         )
-        real = samples.mask.astype(bool)
-        values = samples.targets[real]
-        if self.residual:
-            values = values - samples.inputs[real]
-        with np.errstate(over="ignore", invalid="ignore"):
-            offset = values.mean(axis=0)
-            scale = values.std(axis=0)
-        if not (np.isfinite(offset).all() and np.isfinite(scale).all()):
-            raise ValueError(
-                "The targets are too large to be standardised in float64 (values up "
-                f"to {float(np.max(np.abs(values))):.3g} in magnitude; with y=None the "
-                "targets are X's next steps); scale them first."
-            )
-        # Constant targets (or a single one) keep unit scale.
-        scale[scale < 10 * np.finfo(np.float64).eps * np.maximum(1.0, np.abs(offset))] = 1.0
-        module.output_offset.copy_(engine.as_tensor_like(offset, module.output_offset))
-        module.output_scale.copy_(engine.as_tensor_like(scale, module.output_scale))
+        offset, scale = _target_standardisation(samples, self.residual)
+        module.output_offset.copy_(devices.as_tensor_like(offset, module.output_offset))
+        module.output_scale.copy_(devices.as_tensor_like(scale, module.output_scale))
         return module
 
     def _split(self, n_samples, rng):
@@ -455,20 +476,14 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         order = rng.permutation(n_samples)
         return np.sort(order[n_val:]), np.sort(order[:n_val])
 
-    @staticmethod
-    def _masked_rows(trainer, samples, index, batch_size):
-        pred = trainer.predict_train_dtype(index, batch_size)
-        real = samples.mask[index].astype(bool)
-        return pred[real].astype(np.float64), samples.targets[index][real]
-
-    def _validation_score(self, trainer, samples, val_idx, batch_size):
-        pred, true = self._masked_rows(trainer, samples, val_idx, batch_size)
+    def _validation_score(self, trainer, val_idx, batch_size):
+        pred, true = trainer.predict_real_steps(val_idx, batch_size)
         if true.shape[0] < 2:
             return -float(np.mean((pred - true) ** 2))
         return float(r2_score(true, pred))
 
-    def _residual_std(self, trainer, samples, train_idx, batch_size):
-        pred, true = self._masked_rows(trainer, samples, train_idx, batch_size)
+    def _residual_std(self, trainer, train_idx, batch_size):
+        pred, true = trainer.predict_real_steps(train_idx, batch_size)
         return (true - pred).std(axis=0)
 
     # --------------------------------------------------------------- predict
@@ -480,9 +495,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         return 256 if self.batch_size == "auto" else max(self.batch_size, 64)
 
     def _forward(self, seqs):
-        with engine.torch_threads(self.n_threads):
-            return engine.forward_chunked(
-                engine.as_float64(self.module_),
+        with devices.torch_threads(self.n_threads):
+            return inference.forward_chunked(
+                devices.as_float64(self.module_),
                 seqs.padded,
                 batch_size=self._inference_batch(),
                 chunk_length=self._chunk_length(),
@@ -510,9 +525,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         check_is_fitted(self)
         seqs = check_sequences(self, X, reset=False)
         out = self._forward(seqs)
-        if self._target_kind in (targets.LAST_1D, targets.LAST_2D):
+        if self._target_type in targets.ONE_PER_SEQUENCE:
             last = out[np.arange(seqs.n_sequences), seqs.lengths - 1]
-            return last.ravel() if self._target_kind == targets.LAST_1D else last
+            return last.ravel() if self._target_type == targets.LAST_1D else last
         return seqs.restore(out)
 
     def score(self, X, y=None):
@@ -550,7 +565,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             pred = targets.flatten_real_steps(out, seqs, targets.NEXT_STEP)
             true = np.concatenate([s[1:] for s in seqs.unpad()], axis=0)
             return _r2_score(true, pred)
-        if is_sequence_list(y) or ndim(y) == 3:
+        if is_sequence_input(y):
             true_padded = targets.check_step_targets(y, seqs, type(self).__name__)
             out = self._forward(seqs)
             true = targets.flatten_real_steps(true_padded, seqs, targets.PER_STEP)
@@ -566,6 +581,15 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
 
     # ---------------------------------------------------------------- sample
 
+    @validate_params(
+        {
+            "X": ["array-like"],
+            "n_steps": [StrictInterval(Integral, 1, None, closed="left")],
+            "noise_scale": [FiniteInterval(Real, 0, None, closed="left")],
+            "random_state": ["random_state"],
+        },
+        prefer_skip_nested_validation=True,
+    )
     def sample(self, X, n_steps, *, noise_scale=0.0, random_state=None):
         """Generate ``n_steps`` frames after each seed sequence in ``X``.
 
@@ -592,14 +616,6 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         frames : ndarray of shape (n_sequences, n_steps, n_features), float64
         """
         check_is_fitted(self)
-        if isinstance(n_steps, (bool, np.bool_)) or not isinstance(n_steps, Integral):
-            raise TypeError(f"n_steps must be an integer, got {n_steps!r}.")
-        if n_steps < 1:
-            raise ValueError(f"n_steps must be at least 1, got {n_steps}.")
-        if not isinstance(noise_scale, Real) or not np.isfinite(noise_scale) or noise_scale < 0:
-            raise ValueError(
-                f"noise_scale must be a finite number >= 0, got {noise_scale!r}."
-            )
         if self.n_outputs_ != self.n_features_in_:
             raise ValueError(
                 "sample() feeds each output back as the next input, but this model "
@@ -611,10 +627,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         noise_std, generator = None, None
         if noise_scale > 0:
             noise_std = noise_scale * self.residual_std_
-            generator = engine.make_generator(_seed_from(random_state))
-        with engine.torch_threads(self.n_threads):
-            return engine.generate(
-                engine.as_float64(self.module_),
+            generator = devices.make_generator(_seed_from(random_state))
+        with devices.torch_threads(self.n_threads):
+            return inference.generate(
+                devices.as_float64(self.module_),
                 seqs.padded,
                 seqs.lengths,
                 int(n_steps),
@@ -631,9 +647,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         # edits below must not move the live model to the CPU.
         state = dict(super().__getstate__())
         module = state.get("module_")
-        if module is not None and engine.module_device(module).type != "cpu":
+        if module is not None and devices.module_device(module).type != "cpu":
             # Pickles always hold CPU tensors, so they load without CUDA.
-            state["module_"] = engine.to_cpu_copy(module)
+            state["module_"] = devices.to_cpu_copy(module)
             state["_optimizer_state"] = None
         state["_skgru_version"] = __version__
         return state
@@ -646,9 +662,12 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 f"by skgru {__version__}; it may not behave the same.",
                 VersionMismatchWarning,
             )
+        # Models saved before the attribute was renamed.
+        if "_target_kind" in state:
+            state["_target_type"] = state.pop("_target_kind")
         super().__setstate__(state)
         module = getattr(self, "module_", None)
         if module is not None:
-            target = engine.device_after_load(self.device)
+            target = devices.device_after_load(self.device)
             if target.type != "cpu":
                 self.module_ = module.to(target)

@@ -20,6 +20,9 @@ from sklearn.utils.validation import check_array, validate_data
 
 FLOAT_DTYPES = (np.float64, np.float32)
 
+# What validating fit's input records on an estimator.
+INPUT_ATTRIBUTES = ("n_features_in_", "feature_names_in_")
+
 
 @dataclass
 class Sequences:
@@ -31,13 +34,13 @@ class Sequences:
         The sequences, zero-padded after their last real step.
     lengths : ndarray of shape (n_sequences,), dtype int64
         The number of real steps of each sequence.
-    kind : {"2d", "3d", "list"}
+    structure : {"2d", "3d", "list"}
         The structure the data came in.
     """
 
     padded: np.ndarray
     lengths: np.ndarray
-    kind: str
+    structure: str
 
     @property
     def n_sequences(self):
@@ -49,7 +52,7 @@ class Sequences:
 
     @property
     def ragged(self):
-        return self.kind == "list"
+        return self.structure == "list"
 
     def unpad(self):
         """Return the sequences as a list of 2D arrays of their true length."""
@@ -61,9 +64,9 @@ class Sequences:
         2D input gives ``(n_sequences, k)``, 3D input ``(n_sequences,
         n_timesteps, k)`` and list input a list of ``(n_timesteps_i, k)``.
         """
-        if self.kind == "2d":
+        if self.structure == "2d":
             return values[:, 0, :]
-        if self.kind == "3d":
+        if self.structure == "3d":
             return values
         return [values[i, :n] for i, n in enumerate(self.lengths)]
 
@@ -77,6 +80,15 @@ def is_sequence_list(X):
     if not isinstance(X, (list, tuple)) or len(X) == 0:
         return False
     return all(ndim(x) == 2 for x in X)
+
+
+def is_sequence_input(X):
+    """Whether ``X`` holds sequences: a 3D array-like or a list of 2D arrays.
+
+    A 2D array (or a pandas frame) is not: it keeps scikit-learn's meaning,
+    ``(n_samples, n_features)``.
+    """
+    return is_sequence_list(X) or (ndim(X) == 3 and not hasattr(X, "iloc"))
 
 
 def ndim(X):
@@ -109,13 +121,64 @@ def _check_width(estimator, n_features, reset):
         )
 
 
-def _pad(arrays, dtype):
+def pad(arrays, dtype=None):
+    """Stack 2D arrays of different lengths, zero-padded after their last row.
+
+    Returns the padded (n, max_length, width) array and the lengths.
+    """
     lengths = np.array([a.shape[0] for a in arrays], dtype=np.int64)
-    n_features = arrays[0].shape[1]
-    padded = np.zeros((len(arrays), int(lengths.max()), n_features), dtype=dtype)
+    dtype = np.result_type(*[a.dtype for a in arrays]) if dtype is None else dtype
+    padded = np.zeros((len(arrays), int(lengths.max()), arrays[0].shape[1]), dtype=dtype)
     for i, a in enumerate(arrays):
         padded[i, : a.shape[0]] = a
     return padded, lengths
+
+
+def check_sequence_list(arrays, *, name, what="X", dtype=FLOAT_DTYPES, ensure_all_finite=True):
+    """Validate a list of 2D arrays (``X`` or per-step ``y``) of one common width.
+
+    Each array goes through :func:`~sklearn.utils.check_array` as
+    ``what[i]``; ``name`` is the estimator's name for the messages. Returns
+    the checked arrays.
+    """
+    arrays = [
+        check_array(a, dtype=dtype, ensure_all_finite=ensure_all_finite,
+                    ensure_min_samples=0, input_name=f"{what}[{i}]")
+        for i, a in enumerate(arrays)
+    ]
+    widths = {a.shape[1] for a in arrays}
+    if len(widths) > 1:
+        noun, width = (("sequences in a list", "features") if what == "X"
+                       else (f"target sequences in {what}", "outputs"))
+        raise ValueError(
+            f"All {noun} must have the same number of {width} "
+            f"(the size of their last axis); got {sorted(widths)} in {name}."
+        )
+    return arrays
+
+
+def validate_on_copy(estimator, check, *args, **kwargs):
+    """Run ``check(recorder, *args, **kwargs)`` on a shallow copy of ``estimator``.
+
+    Validation records ``n_features_in_`` (and ``feature_names_in_``) on the
+    estimator it is given. A fit that fails afterwards must not leave them
+    describing data the fitted model never saw, so they are recorded on a copy
+    and handed over by :func:`adopt_input_attributes` once the fit succeeded.
+    Returns ``check``'s result and the copy.
+    """
+    # Not copy.copy, which would go through __getstate__ (and copy a GPU
+    # network to the CPU): validation needs the parameters alone.
+    recorder = object.__new__(type(estimator))
+    recorder.__dict__.update(estimator.__dict__)
+    return check(recorder, *args, **kwargs), recorder
+
+
+def adopt_input_attributes(estimator, recorder):
+    """Give ``estimator`` the input attributes that validation recorded on ``recorder``."""
+    for key in INPUT_ATTRIBUTES:
+        estimator.__dict__.pop(key, None)
+        if key in recorder.__dict__:
+            estimator.__dict__[key] = recorder.__dict__[key]
 
 
 def check_sequences(
@@ -155,25 +218,11 @@ def check_sequences(
     """
     name = type(estimator).__name__
     if is_sequence_list(X):
-        arrays = [
-            check_array(
-                x,
-                dtype=dtype,
-                ensure_all_finite=ensure_all_finite,
-                ensure_min_samples=0,
-                input_name=f"X[{i}]",
-            )
-            for i, x in enumerate(X)
-        ]
-        widths = {a.shape[1] for a in arrays}
-        if len(widths) > 1:
-            raise ValueError(
-                "All sequences in a list must have the same number of features "
-                f"(the size of their last axis); got {sorted(widths)} in {name}."
-            )
+        arrays = check_sequence_list(
+            X, name=name, dtype=dtype, ensure_all_finite=ensure_all_finite
+        )
         # Mixed float32/float64 sequences: keep the widest.
-        common = np.result_type(*[a.dtype for a in arrays])
-        data = Sequences(*_pad(arrays, common), kind="list")
+        data = Sequences(*pad(arrays), structure="list")
         _check_width(estimator, data.n_features, reset)
     elif ndim(X) == 3 and not hasattr(X, "iloc"):
         X = check_array(
@@ -191,7 +240,7 @@ def check_sequences(
                 f"of 1 is required by {name}."
             )
         lengths = np.full(X.shape[0], X.shape[1], dtype=np.int64)
-        data = Sequences(X, lengths, kind="3d")
+        data = Sequences(X, lengths, structure="3d")
         _check_width(estimator, data.n_features, reset)
     else:
         X = validate_data(
@@ -203,7 +252,7 @@ def check_sequences(
             copy=copy,
         )
         data = Sequences(
-            X[:, None, :], np.ones(X.shape[0], dtype=np.int64), kind="2d"
+            X[:, None, :], np.ones(X.shape[0], dtype=np.int64), structure="2d"
         )
     too_short = np.flatnonzero(data.lengths < min_length)
     if too_short.size:

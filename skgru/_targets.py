@@ -1,6 +1,6 @@
 """Targets of the sequence regressors, and the training samples built from them.
 
-Three kinds of target, told apart by the structure of ``y``:
+Three types of target, told apart by the structure of ``y``:
 
 * ``y=None``: next-step training, inputs ``x[:-1]`` and targets ``x[1:]`` of
   every sequence (the paper's motion model);
@@ -9,7 +9,7 @@ Three kinds of target, told apart by the structure of ``y``:
 * 3D ``(n_sequences, n_timesteps, n_outputs)`` or a list of 2D arrays of the
   same lengths as X: one target per step (the paper's memory task).
 
-Every kind becomes the same training problem: padded inputs, padded targets
+Every type becomes the same training problem: padded inputs, padded targets
 and a mask that is 1 where a target is real, so one masked loss serves all.
 """
 
@@ -18,12 +18,14 @@ from dataclasses import dataclass
 import numpy as np
 from sklearn.utils.validation import check_array
 
-from ._sequences import Sequences, is_sequence_list
+from ._sequences import Sequences, check_sequence_list, is_sequence_list, pad
 
 NEXT_STEP = "next_step"
 LAST_1D = "last_1d"
 LAST_2D = "last_2d"
 PER_STEP = "per_step"
+# The types whose target is read from the last step of each sequence.
+ONE_PER_SEQUENCE = (LAST_1D, LAST_2D)
 
 
 @dataclass
@@ -44,26 +46,15 @@ class TrainingSamples:
 def check_step_targets(y, X_seqs, name):
     """Validate a 3D or list ``y`` against ``X_seqs``; return it padded like X."""
     if is_sequence_list(y):
-        arrays = [
-            check_array(t, dtype=np.float64, ensure_min_samples=0, input_name=f"y[{i}]")
-            for i, t in enumerate(y)
-        ]
-        widths = {a.shape[1] for a in arrays}
-        if len(widths) > 1:
-            raise ValueError(
-                "All target sequences in y must have the same number of outputs; "
-                f"got {sorted(widths)}."
-            )
-        lengths = np.array([a.shape[0] for a in arrays])
+        arrays = check_sequence_list(y, name=name, what="y", dtype=np.float64)
     else:
-        y = check_array(y, dtype=np.float64, allow_nd=True, input_name="y")
-        arrays = list(y)
-        lengths = np.full(y.shape[0], y.shape[1])
+        arrays = list(check_array(y, dtype=np.float64, allow_nd=True, input_name="y"))
     if len(arrays) != X_seqs.n_sequences:
         raise ValueError(
             f"X has {X_seqs.n_sequences} sequences but y has {len(arrays)}; "
             "they must match."
         )
+    lengths = np.array([a.shape[0] for a in arrays])
     if not np.array_equal(lengths, X_seqs.lengths):
         bad = int(np.flatnonzero(lengths != X_seqs.lengths)[0])
         raise ValueError(
@@ -71,29 +62,25 @@ def check_step_targets(y, X_seqs, name):
             f"sequence {bad} has {X_seqs.lengths[bad]} steps in X but "
             f"{lengths[bad]} in y."
         )
-    n_outputs = arrays[0].shape[1]
-    if n_outputs == 0:
+    if arrays[0].shape[1] == 0:
         raise ValueError(f"y has 0 outputs; {name} needs at least 1.")
-    padded = np.zeros(X_seqs.padded.shape[:2] + (n_outputs,), dtype=np.float64)
-    for i, a in enumerate(arrays):
-        padded[i, : a.shape[0]] = a
-    return padded
+    return pad(arrays, np.float64)[0]
 
 
-def build_samples(kind, X_seqs, y_padded):
-    """Training samples for one kind of target.
+def build_samples(target_type, X_seqs, y_padded):
+    """Training samples for one type of target.
 
-    ``y_padded`` is (n, n_outputs) for the last-step kinds, (n, length,
+    ``y_padded`` is (n, n_outputs) for the last-step types, (n, length,
     n_outputs) for per-step targets and unused for next-step training.
     """
     X = X_seqs.padded
     n, length, _ = X.shape
     steps = np.arange(length)
-    if kind == NEXT_STEP:
+    if target_type == NEXT_STEP:
         inputs = X[:, :-1]
         targets = X[:, 1:]
         mask = steps[None, :-1] < (X_seqs.lengths[:, None] - 1)
-    elif kind == PER_STEP:
+    elif target_type == PER_STEP:
         inputs, targets = X, y_padded
         mask = steps[None, :] < X_seqs.lengths[:, None]
     else:
@@ -150,9 +137,9 @@ def _overlapping_windows(samples, window_length, stride):
     return windows.take(np.flatnonzero(windows.mask.any(axis=1)))
 
 
-def flatten_real_steps(values, X_seqs, kind):
+def flatten_real_steps(values, X_seqs, target_type):
     """Rows of real targets from per-step ``values`` (n, length, k) -> (m, k)."""
-    if kind == NEXT_STEP:
+    if target_type == NEXT_STEP:
         return np.concatenate(
             [values[i, : n - 1] for i, n in enumerate(X_seqs.lengths)], axis=0
         )
@@ -164,6 +151,7 @@ __all__ = [
     "LAST_1D",
     "LAST_2D",
     "PER_STEP",
+    "ONE_PER_SEQUENCE",
     "Sequences",
     "TrainingSamples",
     "build_samples",

@@ -18,7 +18,7 @@ from sklearn.utils.validation import (
     check_is_fitted,
 )
 
-from ._sequences import check_sequences
+from ._sequences import adopt_input_attributes, check_sequences, validate_on_copy
 from .mocap._root import absolute_to_ground_invariant, ground_invariant_to_absolute
 
 __all__ = ["MocapNormalizer"]
@@ -250,7 +250,7 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
         """Refuse input that the root transform cannot be applied to."""
         if not self.root_transform:
             return
-        if data.kind == "2d":
+        if data.structure == "2d":
             raise ValueError(
                 "root_transform=True needs sequences: the heading change and "
                 "the floor displacement are differences between consecutive "
@@ -308,8 +308,7 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
 
         # The width and names are recorded on a copy and given to self only
         # once fit succeeds: a failed fit must not leave a half-fitted object.
-        recorder = copy.copy(self)
-        data = check_sequences(recorder, X, reset=True)
+        data, recorder = validate_on_copy(self, check_sequences, X, reset=True)
         self._check_root_input(data)
         work = self._ground_invariant(data)
         frames = np.concatenate([work[i, :n] for i, n in enumerate(data.lengths)])
@@ -356,10 +355,7 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
         self.scale_ = scale
         self.n_features_out_ = int(self.feature_columns_.size)
         self.n_frames_seen_ = int(frames.shape[0])
-        self.n_features_in_ = recorder.n_features_in_
-        self.__dict__.pop("feature_names_in_", None)
-        if hasattr(recorder, "feature_names_in_"):
-            self.feature_names_in_ = recorder.feature_names_in_
+        adopt_input_attributes(self, recorder)
         return self
 
     def _transform(self, X):

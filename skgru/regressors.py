@@ -219,8 +219,8 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         )
         self.reset_after = reset_after
 
-    def _reset_after(self):
-        return self.reset_after
+    def _cell_options(self):
+        return {"reset_after": self.reset_after}
 
 
 class TanhSequenceRegressor(BaseSequenceRegressor):

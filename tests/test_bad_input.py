@@ -128,7 +128,7 @@ def test_a_seed_with_the_wrong_feature_count(fitted, X):
 
 @pytest.mark.parametrize("n_steps", [0, -3])
 def test_n_steps_below_one(fitted, X, n_steps):
-    with pytest.raises(ValueError, match="n_steps must be at least 1"):
+    with pytest.raises(ValueError, match=r"n_steps.* in the range \[1, inf\)"):
         fitted.sample(X, n_steps)
 
 

@@ -20,7 +20,7 @@ from sklearn.exceptions import NotFittedError
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
 from skgru._base import VersionMismatchWarning
-from skgru._nn import engine
+from skgru._nn import devices, training
 from skgru.persistence import FORMAT_VERSION, MAGIC, load, save
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
@@ -104,7 +104,7 @@ def test_a_diverging_warm_start_keeps_the_previous_state_and_can_continue(
 def _interrupt_batch(monkeypatch, at_call):
     """Make the ``at_call``-th training batch raise KeyboardInterrupt."""
     calls = {"n": 0}
-    original = engine.Trainer.batch_loss
+    original = training.Trainer.batch_loss
 
     def interrupted(self, index, noise=False):
         if noise:
@@ -113,7 +113,7 @@ def _interrupt_batch(monkeypatch, at_call):
                 raise KeyboardInterrupt
         return original(self, index, noise)
 
-    monkeypatch.setattr(engine.Trainer, "batch_loss", interrupted)
+    monkeypatch.setattr(training.Trainer, "batch_loss", interrupted)
 
 
 @pytest.mark.parametrize("cls, extra", MODELS)
@@ -166,7 +166,7 @@ def test_an_interrupt_outside_the_epochs_leaves_the_previous_model_whole(
         raise KeyboardInterrupt
 
     if where == "Trainer.__init__":
-        monkeypatch.setattr(engine.Trainer, "__init__", interrupt)
+        monkeypatch.setattr(training.Trainer, "__init__", interrupt)
     else:
         monkeypatch.setattr(GRUSequenceRegressor, "_residual_std", interrupt)
     wider = np.concatenate([seqs, seqs], axis=2)

@@ -19,7 +19,7 @@ import torch
 from sklearn.model_selection import GridSearchCV
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
-from skgru._nn import engine
+from skgru._nn import devices, training
 from skgru.persistence import load, save
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
@@ -54,7 +54,7 @@ def _make(cls, extra, **params):
 
 
 def _on(model, device_type):
-    return engine.module_device(model.module_).type == device_type
+    return devices.module_device(model.module_).type == device_type
 
 
 # ----------------------------------------------------------------- on CUDA
@@ -156,7 +156,7 @@ def test_device_auto_and_explicit_indices(seqs, cuda):
     assert _on(auto, "cuda")
     indexed = GRUSequenceRegressor(hidden_size=4, max_iter=2, device=f"cuda:{cuda.index}",
                                    random_state=0).fit(seqs)
-    assert engine.module_device(indexed.module_) == cuda
+    assert devices.module_device(indexed.module_) == cuda
     with pytest.raises(ValueError, match="CUDA device"):
         GRUSequenceRegressor(device=f"cuda:{torch.cuda.device_count()}").fit(seqs)
 
@@ -184,14 +184,14 @@ def test_the_pickled_state_of_a_gpu_model_holds_cpu_tensors(seqs, monkeypatch):
     model = GRUSequenceRegressor(hidden_size=4, max_iter=2, random_state=0).fit(seqs)
     module, moments = model.module_, model._optimizer_state
     copies = []
-    real_copy = engine.to_cpu_copy
+    real_copy = devices.to_cpu_copy
 
     def spy(m):
         copies.append(m)
         return real_copy(m)
 
-    monkeypatch.setattr(engine, "module_device", lambda m: torch.device("cuda", 0))
-    monkeypatch.setattr(engine, "to_cpu_copy", spy)
+    monkeypatch.setattr(devices, "module_device", lambda m: torch.device("cuda", 0))
+    monkeypatch.setattr(devices, "to_cpu_copy", spy)
     state = model.__getstate__()
     monkeypatch.undo()
 
@@ -224,7 +224,7 @@ def test_the_pickled_state_of_a_gpu_model_holds_cpu_tensors(seqs, monkeypatch):
 def test_where_a_loaded_model_goes(device, available, count, expected, monkeypatch):
     monkeypatch.setattr(torch.cuda, "is_available", lambda: available)
     monkeypatch.setattr(torch.cuda, "device_count", lambda: count)
-    assert engine.device_after_load(device) == torch.device(expected)
+    assert devices.device_after_load(device) == torch.device(expected)
 
 
 def test_a_model_saved_for_cuda_loads_on_the_cpu_without_warnings(seqs, monkeypatch,

@@ -12,7 +12,7 @@ from sklearn.metrics import r2_score
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
 from skgru._base import VersionMismatchWarning
-from skgru._nn import engine
+from skgru._nn import devices, training
 from skgru._nn.network import SequenceNetwork
 from skgru._sequences import check_sequences
 from skgru._targets import NEXT_STEP, build_samples, cut_windows
@@ -63,7 +63,7 @@ def _numpy_paper_gru(x, params):
 
 def test_reset_before_gru_matches_the_papers_equations():
     net = SequenceNetwork("gru", 3, 5, 2, reset_after=False).double()
-    net.reset_parameters(engine.make_generator(0))
+    net.reset_parameters(devices.make_generator(0))
     layer = net.rnn.layers[0]
     params = [p.detach().numpy() for p in
               (layer.weight_ih, layer.bias_ih, layer.weight_hh_zr, layer.weight_hh_h)]
@@ -196,10 +196,12 @@ def test_sample_needs_outputs_as_wide_as_the_inputs(seqs):
 
 def test_sample_argument_errors(seqs):
     model = GRUSequenceRegressor(**FAST).fit(seqs)
-    with pytest.raises(ValueError, match="at least 1"):
+    with pytest.raises(ValueError, match=r"n_steps.*an int in the range \[1, inf\)"):
         model.sample(seqs, 0)
-    with pytest.raises(TypeError, match="integer"):
+    with pytest.raises(TypeError, match=r"n_steps.*an int .*Got 2.5"):
         model.sample(seqs, 2.5)
+    with pytest.raises(TypeError, match=r"n_steps.*Got True"):
+        model.sample(seqs, True)
     with pytest.raises(ValueError, match="expecting 3 features"):
         model.sample(seqs[..., :2], 3)
     with pytest.raises(ValueError, match="noise_scale"):
@@ -245,11 +247,12 @@ def test_padded_batch_loss_and_gradient_equal_the_sequences_one_by_one(reset_aft
 
     def loss_and_grads(index, samples):
         net = SequenceNetwork("gru", 3, 4, 3, reset_after=reset_after).double()
-        net.reset_parameters(engine.make_generator(0))
-        trainer = engine.Trainer(
-            net, samples.inputs, samples.targets, samples.mask, learning_rate=0.1,
-            alpha=0.0, max_grad_norm=None, input_noise=0.0,
-            generator=engine.make_generator(0),
+        net.reset_parameters(devices.make_generator(0))
+        trainer = training.Trainer(
+            net, samples.inputs, samples.targets, samples.mask,
+            optimizer=training.make_optimizer(net, learning_rate=0.1),
+            max_grad_norm=None, input_noise=0.0,
+            generator=devices.make_generator(0),
         )
         loss, weight = trainer.batch_loss(index)
         (loss * weight).backward()
@@ -344,12 +347,13 @@ def test_warm_start_continues(seqs):
 def test_gradient_clipping_bounds_each_update(seqs):
     # With a clip of 1e-8 and Adam, weights barely move in one epoch... Adam
     # normalises the step, so check the clip on the gradient itself instead.
-    net = SequenceNetwork("tanh", 3, 4, 3).double().reset_parameters(engine.make_generator(0))
+    net = SequenceNetwork("tanh", 3, 4, 3).double().reset_parameters(devices.make_generator(0))
     seq = check_sequences(GRUSequenceRegressor(), seqs * 100)
     s = build_samples(NEXT_STEP, seq, None)
-    trainer = engine.Trainer(net, s.inputs, s.targets, s.mask, learning_rate=0.1, alpha=0.0,
-                             max_grad_norm=0.5, input_noise=0.0,
-                             generator=engine.make_generator(0))
+    trainer = training.Trainer(net, s.inputs, s.targets, s.mask,
+                               optimizer=training.make_optimizer(net, learning_rate=0.1),
+                               max_grad_norm=0.5, input_noise=0.0,
+                               generator=devices.make_generator(0))
     loss, _ = trainer.batch_loss(np.arange(6))
     loss.backward()
     norm = torch.nn.utils.clip_grad_norm_(net.parameters(), 0.5)
@@ -376,7 +380,7 @@ def test_verbose_shows_a_progress_bar(seqs, capsys):
 
 def test_keyboard_interrupt_keeps_the_model_trained_so_far(seqs, monkeypatch):
     calls = {"n": 0}
-    original = engine.Trainer.train_epoch
+    original = training.Trainer.train_epoch
 
     def interrupted(self, order, batch_size):
         calls["n"] += 1
@@ -384,7 +388,7 @@ def test_keyboard_interrupt_keeps_the_model_trained_so_far(seqs, monkeypatch):
             raise KeyboardInterrupt
         return original(self, order, batch_size)
 
-    monkeypatch.setattr(engine.Trainer, "train_epoch", interrupted)
+    monkeypatch.setattr(training.Trainer, "train_epoch", interrupted)
     model = GRUSequenceRegressor(hidden_size=4, max_iter=50, random_state=0)
     with pytest.warns(UserWarning, match="interrupted"):
         model.fit(seqs)
@@ -428,18 +432,18 @@ def test_unknown_or_unavailable_device(seqs, monkeypatch):
     with pytest.raises(ValueError, match="CUDA is not available"):
         GRUSequenceRegressor(device="cuda", **FAST).fit(seqs)
     model = GRUSequenceRegressor(device="auto", **FAST).fit(seqs)
-    assert engine.module_device(model.module_).type == "cpu"
+    assert devices.module_device(model.module_).type == "cpu"
 
 
 def test_n_threads_is_applied_and_restored(seqs, monkeypatch):
     seen = []
-    original = engine.Trainer.train_epoch
+    original = training.Trainer.train_epoch
 
     def spy(self, order, batch_size):
         seen.append(torch.get_num_threads())
         return original(self, order, batch_size)
 
-    monkeypatch.setattr(engine.Trainer, "train_epoch", spy)
+    monkeypatch.setattr(training.Trainer, "train_epoch", spy)
     before = torch.get_num_threads()
     GRUSequenceRegressor(hidden_size=4, max_iter=2, n_threads=2, random_state=0).fit(seqs)
     assert seen == [2, 2] and torch.get_num_threads() == before
@@ -471,7 +475,7 @@ def test_a_model_saved_for_cuda_loads_and_predicts_without_cuda(seqs, monkeypatc
     blob = pickle.dumps(model)
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     loaded = pickle.loads(blob)
-    assert engine.module_device(loaded.module_).type == "cpu"
+    assert devices.module_device(loaded.module_).type == "cpu"
     np.testing.assert_array_equal(loaded.predict(seqs), pred)
 
 

@@ -9,7 +9,7 @@ import torch
 from sklearn.exceptions import ConvergenceWarning
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
-from skgru._nn import engine
+from skgru._nn import devices, training
 from skgru.datasets import make_memory_task
 
 ESTIMATORS = [GRUSequenceRegressor, TanhSequenceRegressor]
@@ -34,22 +34,16 @@ def test_bad_values_raise_naming_the_parameter(params, name):
         GRUSequenceRegressor(hidden_size=2, max_iter=1, **params).fit(X, y)
 
 
-def _trainer(solver, momentum=0.9):
+def _optimizer(solver, momentum=0.9):
     module = torch.nn.Linear(2, 1)
-    module.output_scale = torch.ones(1)
-    zeros = np.zeros((2, 3, 2))
-    return engine.Trainer(
-        module, zeros, zeros[..., :1], np.ones((2, 3)), learning_rate=0.1, alpha=0.0,
-        max_grad_norm=None, input_noise=0.0, generator=engine.make_generator(0),
-        solver=solver, momentum=momentum,
-    )
+    return training.make_optimizer(module, learning_rate=0.1, solver=solver, momentum=momentum)
 
 
 def test_trainer_builds_the_chosen_optimiser():
-    sgd = _trainer("sgd", momentum=0.3).optimizer
+    sgd = _optimizer("sgd", momentum=0.3)
     assert isinstance(sgd, torch.optim.SGD)
     assert sgd.param_groups[0]["momentum"] == 0.3
-    assert isinstance(_trainer("adam").optimizer, torch.optim.Adam)
+    assert isinstance(_optimizer("adam"), torch.optim.Adam)
 
 
 def test_one_plain_sgd_epoch_is_one_gradient_step():
@@ -66,9 +60,10 @@ def test_one_plain_sgd_epoch_is_one_gradient_step():
         before = copy.deepcopy(model.module_)
         model.fit(X, y)
 
-    trainer = engine.Trainer(
-        before, X, y, np.ones(X.shape[:2]), learning_rate=lr, alpha=0.0,
-        max_grad_norm=None, input_noise=0.0, generator=engine.make_generator(0),
+    trainer = training.Trainer(
+        before, X, y, np.ones(X.shape[:2]),
+        optimizer=training.make_optimizer(before, learning_rate=lr),
+        max_grad_norm=None, input_noise=0.0, generator=devices.make_generator(0),
     )
     before.train()
     loss, _ = trainer.batch_loss(np.arange(6))
@@ -144,15 +139,16 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after):
     module = model.module_
     inputs, targets = X[:, :-1], X[:, 1:]
     k, seed = 5, 3
-    trainer = engine.Trainer(
-        module, inputs, targets, np.ones(inputs.shape[:2]), learning_rate=0.01, alpha=0.0,
-        max_grad_norm=None, input_noise=0.0, generator=engine.make_generator(seed),
+    trainer = training.Trainer(
+        module, inputs, targets, np.ones(inputs.shape[:2]),
+        optimizer=training.make_optimizer(module, learning_rate=0.01),
+        max_grad_norm=None, input_noise=0.0, generator=devices.make_generator(seed),
         rollout_steps=k,
     )
     loss, weight = trainer.batch_loss(np.arange(len(X)), noise=True)
 
     length = inputs.shape[1]
-    p = int(torch.randint(1, length - k + 1, (1,), generator=engine.make_generator(seed)))
+    p = int(torch.randint(1, length - k + 1, (1,), generator=devices.make_generator(seed)))
     scale = module.output_scale.detach().numpy()
     with torch.no_grad():
         x = torch.tensor(inputs)

@@ -71,13 +71,43 @@ class SequenceNetwork(nn.Module):
     def hidden_size(self):
         return self.rnn.hidden_size
 
+    @property
+    def config(self):
+        """The constructor's arguments, read back from the built layers.
+
+        ``SequenceNetwork(**network.config)`` builds a network of the same
+        shape (with fresh weights), so that files can store the arguments
+        and the weights as plain data; an argument added to ``__init__``
+        is added here too.
+        """
+        return {
+            "cell": self.cell,
+            "input_size": self.rnn.input_size,
+            "hidden_size": self.hidden_size,
+            "output_size": self.readout.out_features,
+            "num_layers": self.num_layers,
+            "reset_after": self.reset_after,
+            "residual": self.residual,
+        }
+
     def forward(self, x, h0=None):
         """Map ``x`` (batch, time, input) to outputs (batch, time, output) and ``h_n``."""
+        standardised, h_n = self.standardised(x, h0)
+        return self.from_standardised(standardised, x), h_n
+
+    def standardised(self, x, h0=None):
+        """The readout's own output, before it is mapped to the targets' units.
+
+        Training compares it with standardised targets: the loss is then the
+        same for targets of any scale, and costs no mapping back and forth.
+        """
         states, h_n = self.rnn(x, h0)
-        out = torch.addcmul(self.output_offset, self.readout(states), self.output_scale)
-        if self.residual:
-            out = out + x
-        return out, h_n
+        return self.readout(states), h_n
+
+    def from_standardised(self, standardised, x):
+        """Outputs in the targets' units from :meth:`standardised` ones at inputs ``x``."""
+        out = torch.addcmul(self.output_offset, standardised, self.output_scale)
+        return out + x if self.residual else out
 
     def reset_parameters(self, generator):
         """Initialise every weight from ``generator`` alone.

@@ -45,8 +45,8 @@ class _Layer:
     weights; G is 3H for both GRUs and H for the tanh cell.
     """
 
-    def __init__(self, kind, hidden_size, weight_ih, bias_ih, recurrent):
-        self.kind = kind
+    def __init__(self, cell, hidden_size, weight_ih, bias_ih, recurrent):
+        self.cell = cell
         self.hidden_size = hidden_size
         self.weight_ih = weight_ih
         self.bias_ih = bias_ih
@@ -65,14 +65,14 @@ def _layers_of(network):
                 {"zr": layer.weight_hh_zr.detach(), "h": layer.weight_hh_h.detach()},
             ))
         return layers
-    kind = "gru" if network.cell == "gru" else "tanh"
-    rows = 3 * H if kind == "gru" else H
+    cell = network.cell
+    rows = 3 * H if cell == "gru" else H
     for i in range(network.num_layers):
         w_ih, b_ih = _affine(getattr(rnn, f"weight_ih_l{i}"),
                              getattr(rnn, f"bias_ih_l{i}", None), rows)
         w_hh, b_hh = _affine(getattr(rnn, f"weight_hh_l{i}"),
                              getattr(rnn, f"bias_hh_l{i}", None), rows)
-        layers.append(_Layer(kind, H, w_ih, b_ih, {"w": w_hh, "b": b_hh}))
+        layers.append(_Layer(cell, H, w_ih, b_ih, {"w": w_hh, "b": b_hh}))
     return layers
 
 
@@ -114,11 +114,11 @@ class Stepper:
         H = layer.hidden_size
         A, c = self.fold_weight, self.fold_bias
         rec = layer.recurrent
-        if layer.kind == "gru":
+        if layer.cell == "gru":
             # Columns: r and z summed | input part of n | recurrent part of n.
             weight = torch.cat([A[: 2 * H] + rec["w"][: 2 * H], A[2 * H :], rec["w"][2 * H :]])
             bias = torch.cat([c[: 2 * H] + rec["b"][: 2 * H], c[2 * H :], rec["b"][2 * H :]])
-        elif layer.kind == "paper":
+        elif layer.cell == "paper":
             # Columns: z and r summed | input part of the candidate.
             weight = torch.cat([A[: 2 * H] + rec["zr"], A[2 * H :]])
             bias = c
@@ -130,7 +130,7 @@ class Stepper:
         self.fused_weight_t = weight.t().contiguous()
         self.fused_bias = bias
         # Noise enters only the columns that come from the input.
-        self.fused_noise_columns = {"gru": 3 * H, "paper": 3 * H, "tanh": H}[layer.kind]
+        self.fused_noise_columns = {"gru": 3 * H, "paper": 3 * H, "tanh": H}[layer.cell]
 
     # ----------------------------------------------------------------- run
 
@@ -227,16 +227,16 @@ class Stepper:
             h, outputs = h[0], tops[:, 0].unbind(0)
             inputs = [bias[0] for bias in inputs]
         fused = _product(self.fused_weight, self.fused_weight_t, vector)
-        if layer.kind == "paper":
+        if layer.cell == "paper":
             weight_h = layer.recurrent["h"]
             recurrent_h = _product(weight_h, weight_h.t(), vector)
         pre = h.new_empty(h.shape[:-1] + (width,))
-        if layer.kind == "tanh":
+        if layer.cell == "tanh":
             for bias, h_new in zip(inputs, outputs):
                 fused(bias, h, h_new).tanh_()
                 h = h_new
             return
-        if layer.kind == "gru":
+        if layer.cell == "gru":
             # pre: [r, z] pre-activations | input part of n | recurrent part of n
             gates, r = pre[..., : 2 * H], pre[..., :H]
             z, n_in, n_rec = pre[..., H : 2 * H], pre[..., 2 * H : 3 * H], pre[..., 3 * H :]
@@ -307,9 +307,9 @@ def _cell_step(layer, projected, h):
     """One step of ``layer`` from its input projection (biases included)."""
     H = layer.hidden_size
     rec = layer.recurrent
-    if layer.kind == "tanh":
+    if layer.cell == "tanh":
         return torch.tanh(torch.addmm(rec["b"], h, rec["w"].t()).add_(projected))
-    if layer.kind == "gru":
+    if layer.cell == "gru":
         recurrent = torch.addmm(rec["b"], h, rec["w"].t())
         rz = torch.sigmoid(projected[:, : 2 * H] + recurrent[:, : 2 * H])
         n = torch.tanh(torch.addcmul(projected[:, 2 * H :], rz[:, :H], recurrent[:, 2 * H :]))

@@ -1,0 +1,69 @@
+"""The bookkeeping of a training run: its history, and when to stop it."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class TrainingHistory:
+    """What the epochs of a fit (and of the fits it continues) recorded.
+
+    Attributes
+    ----------
+    loss_curve : list of float
+        The mean training loss of each epoch.
+    validation_scores : list of float
+        The validation R^2 of each epoch, with early stopping.
+    n_iter : int
+        The number of completed epochs.
+    """
+
+    loss_curve: list = field(default_factory=list)
+    validation_scores: list = field(default_factory=list)
+    n_iter: int = 0
+
+    def record(self, loss, validation_score=None):
+        self.n_iter += 1
+        self.loss_curve.append(loss)
+        if validation_score is not None:
+            self.validation_scores.append(validation_score)
+
+
+class StoppingMonitor:
+    """Stops training after ``n_iter_no_change`` epochs without progress.
+
+    Progress is a training loss lower than the best so far by more than
+    ``tol`` or, with ``early_stopping``, a validation score higher than the
+    best by more than ``tol`` (scikit-learn's rule in ``MLPRegressor``). With
+    early stopping, the weights of the best-scoring epoch are kept so that the
+    fit can end on them.
+    """
+
+    def __init__(self, *, tol, n_iter_no_change, early_stopping):
+        self.tol = tol
+        self.n_iter_no_change = n_iter_no_change
+        self.early_stopping = early_stopping
+        self.best_loss = np.inf
+        self.best_score = -np.inf
+        self.best_weights = None
+        self.n_stalled = 0
+        self.converged = False
+
+    def update(self, loss, validation_score=None, weights=None):
+        """Take one epoch's results; return whether to stop.
+
+        ``weights`` is a callable returning a copy of the current weights,
+        called only when the validation score is the best so far.
+        """
+        if self.early_stopping:
+            improved = validation_score > self.best_score + self.tol
+            if validation_score > self.best_score:
+                self.best_score = validation_score
+                self.best_weights = weights()
+        else:
+            improved = loss < self.best_loss - self.tol
+            self.best_loss = min(self.best_loss, loss)
+        self.n_stalled = 0 if improved else self.n_stalled + 1
+        self.converged = self.n_stalled >= self.n_iter_no_change
+        return self.converged

@@ -1,0 +1,104 @@
+"""Devices, dtypes, threads and random generators for the torch side.
+
+Everything the estimators need to know about where a network lives and in
+which precision it computes, without handling torch objects themselves.
+"""
+
+import copy
+import os
+from contextlib import contextmanager
+
+import torch
+
+TORCH_DTYPES = {"float32": torch.float32, "float64": torch.float64}
+
+
+@contextmanager
+def torch_threads(n_threads):
+    """Run the block with ``n_threads`` intra-op torch threads, then restore.
+
+    ``None`` leaves torch's setting alone; ``-1`` means one per CPU core.
+    """
+    if n_threads is None:
+        yield
+        return
+    previous = torch.get_num_threads()
+    wanted = (os.cpu_count() or 1) if n_threads == -1 else int(n_threads)
+    if wanted != previous:
+        torch.set_num_threads(wanted)
+    try:
+        yield
+    finally:
+        if torch.get_num_threads() != previous:
+            torch.set_num_threads(previous)
+
+
+def resolve_device(device):
+    """Map the ``device`` parameter to a :class:`torch.device`, or raise ValueError."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        resolved = torch.device(device)
+    except (RuntimeError, TypeError) as exc:
+        raise ValueError(
+            f"Unknown device {device!r}; use 'cpu', 'cuda', 'cuda:N' or 'auto'."
+        ) from exc
+    if resolved.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(
+            f"device={device!r} was asked for, but CUDA is not available on this "
+            "machine; use device='cpu' or device='auto'."
+        )
+    if resolved.type not in ("cpu", "cuda"):
+        raise ValueError(
+            f"Unsupported device {device!r}; use 'cpu', 'cuda', 'cuda:N' or 'auto'."
+        )
+    if resolved.type == "cuda" and resolved.index is not None:
+        if resolved.index >= torch.cuda.device_count():
+            raise ValueError(
+                f"device={device!r} was asked for, but only "
+                f"{torch.cuda.device_count()} CUDA device(s) are available."
+            )
+    return resolved
+
+
+def make_generator(seed, device=None):
+    """A torch generator seeded with ``seed``, independent of global state."""
+    gen = torch.Generator(device="cpu" if device is None else device)
+    gen.manual_seed(int(seed))
+    return gen
+
+
+def module_device(module):
+    return next(module.parameters()).device
+
+
+def as_float64(module):
+    """The module itself if it already computes in float64, else a float64 copy."""
+    if next(module.parameters()).dtype == torch.float64:
+        return module
+    return copy.deepcopy(module).double()
+
+
+def as_tensor_like(values, like):
+    """``values`` (numpy) as a tensor of ``like``'s dtype and device."""
+    return torch.as_tensor(values, dtype=like.dtype, device=like.device)
+
+
+def to_cpu_copy(module):
+    """A copy of ``module`` with every tensor on the CPU; the original stays put."""
+    return copy.deepcopy(module).cpu()
+
+
+def device_after_load(device):
+    """Where a loaded model goes: the asked-for device if present, else the CPU."""
+    if device == "cpu":
+        return torch.device("cpu")
+    try:
+        return resolve_device(device)
+    except ValueError:
+        return torch.device("cpu")
+
+
+def snapshot(module):
+    """A detached copy of the module's weights, to restore later."""
+    return {k: v.detach().clone() for k, v in module.state_dict().items()}

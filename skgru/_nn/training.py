@@ -1,0 +1,211 @@
+"""Minibatch training of a :class:`~skgru._nn.network.SequenceNetwork`.
+
+The loss is a masked mean squared error in standardised units: the network's
+output is ``offset + scale * z`` (plus the input with ``residual``), so the
+error ``(output - target) / scale`` is ``z`` less the standardised target, and
+one learning rate suits targets of any scale.
+"""
+
+import math
+
+import numpy as np
+import torch
+
+
+class DivergenceError(ValueError):
+    """The training loss became NaN or infinite."""
+
+
+def make_optimizer(module, *, learning_rate, solver="adam", momentum=0.9, alpha=0.0,
+                   state=None):
+    """Adam or SGD (with ``momentum``) over ``module``'s parameters.
+
+    ``alpha`` is the L2 penalty (weight decay). ``state``, an optimiser state
+    dict of the same solver, restores the moments of an earlier fit while the
+    hyper-parameters given here take effect.
+    """
+    if solver == "sgd":
+        optimizer = torch.optim.SGD(
+            module.parameters(), lr=learning_rate, momentum=momentum, weight_decay=alpha
+        )
+    else:
+        optimizer = torch.optim.Adam(module.parameters(), lr=learning_rate, weight_decay=alpha)
+    if state is not None:
+        optimizer.load_state_dict(state)
+        for group in optimizer.param_groups:
+            group["lr"] = learning_rate
+            group["weight_decay"] = alpha
+            if solver == "sgd":
+                group["momentum"] = momentum
+    return optimizer
+
+
+class Trainer:
+    """Gradient steps over padded, masked minibatches of training samples.
+
+    Parameters
+    ----------
+    module : SequenceNetwork
+        Its output buffers (the targets' offset and scale) are read once, here.
+    inputs, targets : ndarray of shape (n, length, d_in) and (n, length, d_out)
+    mask : ndarray of shape (n, length)
+        1 where a target is real, 0 on padding and on steps without a target.
+    optimizer : torch.optim.Optimizer
+        Over ``module``'s parameters (see :func:`make_optimizer`).
+    generator : torch.Generator
+        Source of the input noise and of the rollouts' starting steps.
+    max_grad_norm : float or None, default=None
+        Clip of the gradient's global norm; None does not clip.
+    input_noise : float, default=0.0
+        Standard deviation of Gaussian noise added to the inputs while training.
+    rollout_steps : int, default=0
+        Next-step training only (targets are the inputs one step ahead): each
+        training batch also generates this many steps from the model's own
+        outputs, from a random step of the window, and adds their error to
+        the loss. 0 trains with teacher forcing alone.
+    """
+
+    def __init__(self, module, inputs, targets, mask, *, optimizer, generator,
+                 max_grad_norm=None, input_noise=0.0, rollout_steps=0):
+        self.module = module
+        self.optimizer = optimizer
+        self.generator = generator
+        self.max_grad_norm = max_grad_norm
+        self.input_noise = float(input_noise)
+        self.rollout_steps = int(rollout_steps)
+        param = next(module.parameters())
+        as_tensor = lambda a: torch.tensor(a, dtype=param.dtype, device=param.device)  # noqa: E731
+        # torch.tensor copies, so read-only or memory-mapped input is fine.
+        self.inputs = as_tensor(inputs)
+        self.mask = as_tensor(mask)
+        with torch.no_grad():
+            self.standardised_targets = (
+                (as_tensor(targets) - module.output_offset) / module.output_scale
+                * self.mask.unsqueeze(-1)
+            )
+        # The float64 targets and the mask as given, for the scores of predictions.
+        self._targets = np.asarray(targets)
+        self._real = np.asarray(mask) > 0
+        # One past the last real target of each sample: batches are cut there.
+        self.ends = mask.shape[1] - np.argmax(self._real[:, ::-1], axis=1)
+        # Samples with a target at every step (the usual case) batch without a mask.
+        self.complete = self._real.all(axis=1)
+
+    def _batch(self, index):
+        """Inputs, standardised targets and mask (None when every step has a target)."""
+        idx = torch.as_tensor(index, device=self.inputs.device)
+        if bool(self.complete[index].all()):
+            return self.inputs[idx], self.standardised_targets[idx], None
+        length = int(self.ends[index].max())
+        return (self.inputs[idx, :length], self.standardised_targets[idx, :length],
+                self.mask[idx, :length])
+
+    def _noisy(self, x):
+        if not self.input_noise:
+            return x
+        eps = torch.randn(x.shape, generator=self.generator, dtype=x.dtype)
+        return x + self.input_noise * eps.to(x.device)
+
+    def _relative_to(self, standardised_target, x):
+        """The standardised target of a residual network, whose output adds ``x``."""
+        if not self.module.residual:
+            return standardised_target
+        return standardised_target - x / self.module.output_scale
+
+    def batch_loss(self, index, noise=False):
+        """Masked mean squared error of samples ``index``, in standardised units.
+
+        ``noise`` marks a training batch: input noise and rollouts apply.
+        Returns the loss tensor and the number of target values it averages.
+        """
+        x, target, mask = self._batch(index)
+        if noise:
+            x = self._noisy(x)
+        if noise and self.rollout_steps and x.shape[1] > 1:
+            output, target, mask = self._with_rollout(x, target, mask)
+        else:
+            output = self.module.standardised(x)[0]
+            target = self._relative_to(target, x)
+        return _masked_mean_squared_error(output, target, mask)
+
+    def _with_rollout(self, x, target, mask):
+        """Teacher-forced outputs, then a rollout from a random step, with their targets.
+
+        The rollout starts at step ``p``: its first input is the prediction of
+        ``x[p]`` made from the real frames before it, and each output is fed
+        back, so the model learns to correct its own errors rather than only
+        the real frames' (exposure bias).
+        """
+        network = self.module
+        length = x.shape[1]
+        k = min(self.rollout_steps, length - 1)
+        p = int(torch.randint(1, length - k + 1, (1,), generator=self.generator))
+        head, h = network.standardised(x[:, :p])
+        tail, _ = network.standardised(x[:, p:], h)
+        outputs = [head, tail]
+        targets = [self._relative_to(target, x)]
+        frame = network.from_standardised(head[:, -1:], x[:, p - 1 : p])
+        for step in range(p, p + k):
+            output, h = network.standardised(frame, h)
+            outputs.append(output)
+            targets.append(self._relative_to(target[:, step : step + 1], frame))
+            frame = network.from_standardised(output, frame)
+        if mask is not None:
+            mask = torch.cat([mask, mask[:, p : p + k]], dim=1)
+        return torch.cat(outputs, dim=1), torch.cat(targets, dim=1), mask
+
+    def train_epoch(self, order, batch_size):
+        """One pass over the samples in ``order``; returns the mean loss."""
+        module = self.module
+        module.train()
+        total, count = 0.0, 0.0
+        for start in range(0, len(order), batch_size):
+            loss, weight = self.batch_loss(order[start : start + batch_size], noise=True)
+            value = loss.item()
+            if not math.isfinite(value):
+                raise DivergenceError("loss is not finite")
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            if self.max_grad_norm is not None:
+                torch.nn.utils.clip_grad_norm_(module.parameters(), self.max_grad_norm)
+            self.optimizer.step()
+            total += value * weight
+            count += weight
+        # A finite loss can still be followed by a step to non-finite weights;
+        # one check over all of them costs three operations, not two a tensor.
+        weights = torch.cat([p.detach().reshape(-1) for p in module.parameters()])
+        if not bool(torch.isfinite(weights).all()):
+            raise DivergenceError("weights are not finite")
+        return total / count
+
+    def predict_real_steps(self, index, batch_size):
+        """Predictions and targets at the real steps of samples ``index``.
+
+        Returns two float64 arrays of shape (n_real_steps, d_out), in the order
+        of ``index`` and of the steps: the outputs of the current weights (in
+        the training dtype, without noise) and the targets as given.
+        """
+        self.module.eval()
+        predictions = []
+        with torch.no_grad():
+            for start in range(0, len(index), batch_size):
+                rows = index[start : start + batch_size]
+                length = int(self.ends[rows].max())
+                x = self.inputs[torch.as_tensor(rows, device=self.inputs.device), :length]
+                out = self.module(x)[0].cpu().numpy()
+                predictions.append(out[self._real[rows, :length]])
+        real = self._real[index]
+        return np.concatenate(predictions).astype(np.float64), self._targets[index][real]
+
+
+def _masked_mean_squared_error(output, target, mask):
+    """The mean of ``(output - target) ** 2`` over the steps where ``mask`` is set.
+
+    Targets are zero where the mask is, so padded steps add nothing once the
+    outputs there are masked. Returns the loss and the number of values.
+    """
+    if mask is None:
+        return torch.nn.functional.mse_loss(output, target), float(target.numel())
+    squared = ((output - target) ** 2 * mask.unsqueeze(-1)).sum()
+    weight = float(mask.sum()) * target.shape[-1]
+    return squared / weight, weight
