@@ -10,11 +10,12 @@ from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import r2_score
 from sklearn.utils import check_random_state
+from sklearn.utils._available_if import available_if
 from sklearn.utils._param_validation import Interval, Options, StrOptions, validate_params
 from sklearn.utils.validation import check_array, check_is_fitted, validate_data
 
 from . import _targets as targets
-from ._monitor import StoppingMonitor, TrainingHistory
+from ._monitor import LearningRateSchedule, StoppingMonitor, TrainingHistory
 from ._nn import devices, inference, training
 from ._nn.network import build_network
 from ._progress import EpochProgress
@@ -27,6 +28,8 @@ from ._sequences import (
 )
 from ._validation import FiniteInterval, StrictInterval
 from ._version import __version__
+
+_HALF_LOG_TWO_PI = 0.5 * np.log(2.0 * np.pi)
 
 # Sequences longer than this are run in chunks at inference when no
 # window_length is set, to bound torch's memory.
@@ -129,6 +132,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "hidden_size": [Interval(Integral, 1, None, closed="left")],
         "num_layers": [Interval(Integral, 1, None, closed="left")],
         "learning_rate_init": [Interval(Real, 0, None, closed="neither")],
+        "learning_rate": [StrOptions({"constant", "cosine", "adaptive"})],
         "solver": [StrOptions({"adam", "sgd"})],
         "momentum": [Interval(Real, 0, 1, closed="both")],
         "max_iter": [Interval(Integral, 1, None, closed="left")],
@@ -141,9 +145,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "alpha": [Interval(Real, 0, None, closed="left")],
         "window_length": [Interval(Integral, 1, None, closed="left"), None],
         "window_stride": [Interval(Integral, 1, None, closed="left"), None],
-        "residual": ["boolean"],
+        "residual": ["boolean", StrOptions({"auto"})],
         "input_noise": [Interval(Real, 0, None, closed="left")],
         "rollout_steps": [Interval(Integral, 0, None, closed="left")],
+        "loss": [StrOptions({"squared_error", "gaussian"})],
         "dtype": [StrOptions({"float32", "float64"})],
         "device": [str],
         "n_threads": [
@@ -162,6 +167,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         *,
         num_layers=1,
         learning_rate_init=0.01,
+        learning_rate="constant",
         solver="adam",
         momentum=0.9,
         max_iter=200,
@@ -177,6 +183,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         residual=False,
         input_noise=0.0,
         rollout_steps=0,
+        loss="squared_error",
         dtype="float32",
         device="cpu",
         n_threads=1,
@@ -187,6 +194,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.hidden_size = hidden_size
         self.num_layers = num_layers
         self.learning_rate_init = learning_rate_init
+        self.learning_rate = learning_rate
         self.solver = solver
         self.momentum = momentum
         self.max_iter = max_iter
@@ -202,6 +210,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.residual = residual
         self.input_noise = input_noise
         self.rollout_steps = rollout_steps
+        self.loss = loss
         self.dtype = dtype
         self.device = device
         self.n_threads = n_threads
@@ -269,7 +278,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
 
     def _check_training_options(self, seqs, target_type, n_outputs):
         """Refuse options that cannot apply to these targets."""
-        if self.residual and n_outputs != seqs.n_features:
+        if self.residual is True and n_outputs != seqs.n_features:
             raise ValueError(
                 "residual=True predicts the change from the current input, so the "
                 f"targets must have as many outputs as X has features ({seqs.n_features}); "
@@ -361,10 +370,20 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         """The network, optimiser state and history a fit starts from: new or continued."""
         n_outputs = samples.targets.shape[-1]
         if not (self.warm_start and hasattr(self, "module_")):
-            module = self._build_module(seqs.n_features, n_outputs, samples, generator)
+            residual = (target_type == targets.NEXT_STEP if self.residual == "auto"
+                        else self.residual)
+            module = self._build_module(seqs.n_features, n_outputs, samples, generator,
+                                        residual)
             module = module.to(device=devices.resolve_device(self.device),
                                dtype=devices.TORCH_DTYPES[self.dtype])
             return _TrainingStart(module, None, None, TrainingHistory())
+        if self._is_gaussian() != (self.loss == "gaussian"):
+            raise ValueError(
+                f"warm_start=True continues the previous fit, so loss={self.loss!r} "
+                "cannot change the network's output; the model was fitted with loss="
+                f"{'gaussian' if self._is_gaussian() else 'squared_error'!r}. Refit "
+                "with warm_start=False."
+            )
         if target_type != self._target_type or n_outputs != self.n_outputs_:
             raise ValueError(
                 "warm_start=True continues the previous fit, so the targets must "
@@ -402,16 +421,22 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         """Train epoch after epoch until the monitor stops it or max_iter is reached."""
         history = start.history
         batch_size = self._train_batch_size(len(train_idx))
+        schedule = LearningRateSchedule(self.learning_rate, self.learning_rate_init,
+                                        self.max_iter)
         try:
             progress = EpochProgress(self.max_iter, self.verbose, type(self).__name__)
-            for _ in progress:
+            for epoch in progress:
+                trainer.set_learning_rate(schedule.rate(epoch))
                 loss = trainer.train_epoch(rng.permutation(train_idx), batch_size)
                 score = (self._validation_score(trainer, val_idx, batch_size)
                          if self.early_stopping else None)
                 history.record(loss, score)
                 progress.report(loss, score)
-                if monitor.update(loss, score, lambda: devices.snapshot(trainer.module)):
+                stalled = monitor.update(loss, score, lambda: devices.snapshot(trainer.module))
+                if stalled and not schedule.reduce_on_plateau():
                     break
+                if stalled:
+                    monitor.restart()
         except training.DivergenceError:
             if start.previous_weights is not None:
                 start.module.load_state_dict(start.previous_weights)
@@ -446,7 +471,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             "this (scale them)." + (" The previous fitted state was kept." if kept else "")
         )
 
-    def _build_module(self, n_features, n_outputs, samples, generator):
+    def _build_module(self, n_features, n_outputs, samples, generator, residual):
         module = build_network(
             generator,
             self._cell,
@@ -454,10 +479,11 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             self.hidden_size,
             n_outputs,
             num_layers=self.num_layers,
-            residual=self.residual,
+            residual=residual,
+            gaussian=self.loss == "gaussian",
             **self._cell_options(),
         )
-        offset, scale = _target_standardisation(samples, self.residual)
+        offset, scale = _target_standardisation(samples, residual)
         module.output_offset.copy_(devices.as_tensor_like(offset, module.output_offset))
         module.output_scale.copy_(devices.as_tensor_like(scale, module.output_scale))
         return module
@@ -494,16 +520,42 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     def _inference_batch(self):
         return 256 if self.batch_size == "auto" else max(self.batch_size, 64)
 
-    def _forward(self, seqs):
+    def _is_gaussian(self):
+        return self.module_.gaussian
+
+    def _forward(self, seqs, with_std=False):
+        """Outputs at every step (n, max_length, n_outputs), and with ``with_std`` their stds.
+
+        A model trained with the squared error has one standard deviation per
+        output, that of its training residuals.
+        """
+        gaussian = with_std and self._is_gaussian()
         with devices.torch_threads(self.n_threads):
-            return inference.forward_chunked(
+            out = inference.forward_chunked(
                 devices.as_float64(self.module_),
                 seqs.padded,
                 batch_size=self._inference_batch(),
                 chunk_length=self._chunk_length(),
+                with_std=gaussian,
             )
+        if not with_std:
+            return out
+        mean, std = out if gaussian else (out, np.broadcast_to(self.residual_std_, out.shape))
+        if not np.isfinite(std[seqs.real_steps()]).all():
+            raise ValueError(
+                "The predicted standard deviations are not finite: X holds values too "
+                "large for the network (scale the inputs as the training data were)."
+            )
+        return mean, std
 
-    def predict(self, X):
+    def _in_target_structure(self, seqs, values):
+        """Per-step ``values`` in the structure that ``y`` had in :meth:`fit`."""
+        if self._target_type in targets.ONE_PER_SEQUENCE:
+            last = values[np.arange(seqs.n_sequences), seqs.lengths - 1]
+            return last.ravel() if self._target_type == targets.LAST_1D else last
+        return seqs.restore(values)
+
+    def predict(self, X, return_std=False):
         """Predict with the fitted network, in float64.
 
         Parameters
@@ -511,6 +563,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         X : array-like of shape (n_sequences, n_timesteps, n_features), list of \
                 2D arrays, or array-like of shape (n_samples, n_features)
             Input sequences, as in :meth:`fit`.
+        return_std : bool, default=False
+            Also return the standard deviation of each prediction: the one the
+            network outputs with ``loss="gaussian"``, and the training
+            residuals' (:attr:`residual_std_`) with ``loss="squared_error"``.
 
         Returns
         -------
@@ -521,14 +577,52 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             per-step targets and for next-step training (``y=None``), where
             step t holds the prediction of step t + 1. A 2D X gives
             (n_samples, n_outputs).
+        y_std : ndarray or list of ndarray
+            The standard deviations, in the structure of ``y_pred``. Only
+            returned when ``return_std`` is True.
         """
         check_is_fitted(self)
         seqs = check_sequences(self, X, reset=False)
-        out = self._forward(seqs)
-        if self._target_type in targets.ONE_PER_SEQUENCE:
-            last = out[np.arange(seqs.n_sequences), seqs.lengths - 1]
-            return last.ravel() if self._target_type == targets.LAST_1D else last
-        return seqs.restore(out)
+        if not return_std:
+            return self._in_target_structure(seqs, self._forward(seqs))
+        mean, std = self._forward(seqs, with_std=True)
+        return self._in_target_structure(seqs, mean), self._in_target_structure(seqs, std)
+
+    def _check_next_step_scoring(self, seqs, method):
+        if self.n_outputs_ != self.n_features_in_:
+            raise ValueError(
+                f"{method}(X) with y=None scores next-step prediction, which needs a "
+                "model whose outputs have X's width; pass y."
+            )
+        if int(seqs.lengths.min()) < 2:
+            raise ValueError(
+                f"{method}(X) with y=None needs sequences of at least 2 steps (the "
+                "output at step t is scored against X at step t + 1)."
+            )
+
+    def _paired_rows(self, seqs, y, method, with_std=False):
+        """Targets and outputs (and stds) at every scored step, and the sequence of each.
+
+        Returns a tuple ``(true, pred[, std], owner)`` of row arrays.
+        """
+        n = seqs.n_sequences
+        if y is None:
+            self._check_next_step_scoring(seqs, method)
+            true = np.concatenate([s[1:] for s in seqs.unpad()], axis=0)
+            target_type, counts = targets.NEXT_STEP, seqs.lengths - 1
+        elif is_sequence_input(y):
+            true_padded = targets.check_step_targets(y, seqs, type(self).__name__)
+            true = targets.flatten_real_steps(true_padded, seqs, targets.PER_STEP)
+            target_type, counts = targets.PER_STEP, seqs.lengths
+        else:
+            raise ValueError(
+                "This model predicts one output per step; y must be 3D or a list of "
+                "2D arrays matching X, or None for next-step scoring."
+            )
+        outputs = self._forward(seqs, with_std)
+        outputs = outputs if with_std else (outputs,)
+        rows = [targets.flatten_real_steps(o, seqs, target_type) for o in outputs]
+        return (true, *rows, np.repeat(np.arange(n), counts))
 
     def score(self, X, y=None):
         """Return the coefficient of determination R^2 of the predictions.
@@ -550,26 +644,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self)
         seqs = check_sequences(self, X, reset=False)
-        if y is None:
-            if self.n_outputs_ != self.n_features_in_:
-                raise ValueError(
-                    "score(X) with y=None scores next-step prediction, which needs a "
-                    "model whose outputs have X's width; pass y."
-                )
-            if int(seqs.lengths.min()) < 2:
-                raise ValueError(
-                    "score(X) with y=None needs sequences of at least 2 steps (the "
-                    "output at step t is scored against X at step t + 1)."
-                )
-            out = self._forward(seqs)
-            pred = targets.flatten_real_steps(out, seqs, targets.NEXT_STEP)
-            true = np.concatenate([s[1:] for s in seqs.unpad()], axis=0)
-            return _r2_score(true, pred)
-        if is_sequence_input(y):
-            true_padded = targets.check_step_targets(y, seqs, type(self).__name__)
-            out = self._forward(seqs)
-            true = targets.flatten_real_steps(true_padded, seqs, targets.PER_STEP)
-            pred = targets.flatten_real_steps(out, seqs, targets.PER_STEP)
+        if y is None or is_sequence_input(y):
+            true, pred, _ = self._paired_rows(seqs, y, "score")
             return _r2_score(true, pred)
         pred = self.predict(X)
         if isinstance(pred, list) or ndim(pred) == 3:
@@ -578,6 +654,51 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 "2D arrays matching X, or None for next-step scoring."
             )
         return _r2_score(y, pred)
+
+    def _check_score_samples(self):
+        if getattr(self, "_target_type", None) in targets.ONE_PER_SEQUENCE:
+            raise AttributeError(
+                "score_samples is offered for models of sequences (next-step training "
+                "or one target per step); with one target per sequence, the "
+                "log-density of each target follows from predict(X, return_std=True)."
+            )
+        return True
+
+    @available_if(_check_score_samples)
+    def score_samples(self, X, y=None):
+        """Log-likelihood of each sequence under the model's Gaussian, in nats.
+
+        The density of each target is that of a Gaussian with the predicted
+        mean and standard deviation (see ``predict(X, return_std=True)``),
+        independent across outputs and steps given the past; a sequence's
+        log-likelihood is the sum over its scored steps and outputs. Divide by
+        the number of scored steps for a figure per frame. Offered for models
+        of sequences: next-step training (``y=None``) and one target per step.
+
+        Parameters
+        ----------
+        X : array-like or list of 2D arrays
+            Input sequences, as in :meth:`fit`.
+        y : None or array-like, default=None
+            True targets in the structure used in :meth:`fit`. ``None`` scores
+            next-step prediction: each step's prediction against X's next step.
+
+        Returns
+        -------
+        log_likelihood : ndarray of shape (n_sequences,)
+        """
+        check_is_fitted(self)
+        seqs = check_sequences(self, X, reset=False)
+        true, mean, std, owner = self._paired_rows(seqs, y, "score_samples", with_std=True)
+        if not (std > 0).all():
+            raise ValueError(
+                "The Gaussian log-likelihood needs standard deviations above 0, but the "
+                "training residuals of some output are exactly 0 (a perfect fit): "
+                "refit with loss='gaussian', which learns a standard deviation."
+            )
+        z = (true - mean) / std
+        per_row = (-0.5 * z**2 - np.log(std) - _HALF_LOG_TWO_PI).sum(axis=1)
+        return np.bincount(owner, weights=per_row, minlength=seqs.n_sequences)
 
     # ---------------------------------------------------------------- sample
 
@@ -604,10 +725,13 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         n_steps : int
             Number of frames to generate, at least 1.
         noise_scale : float, default=0.0
-            0 generates deterministically, as in the paper. A positive value adds
-            Gaussian noise of ``noise_scale * residual_std_`` (the per-output
-            residual standard deviation on the training data) to every generated
-            frame before it is fed back.
+            0 generates deterministically, as in the paper: each frame is the
+            predicted mean. A positive value draws every generated frame from
+            a Gaussian around the mean before it is fed back, with the
+            network's predicted standard deviation times ``noise_scale`` for
+            ``loss="gaussian"``, and ``noise_scale * residual_std_`` (the
+            per-output residual standard deviation on the training data) for
+            ``loss="squared_error"``.
         random_state : int, RandomState instance or None, default=None
             Seeds the noise; unused when ``noise_scale == 0``.
 
@@ -624,20 +748,19 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 "as wide as X."
             )
         seqs = check_sequences(self, X, reset=False)
-        noise_std, generator = None, None
-        if noise_scale > 0:
-            noise_std = noise_scale * self.residual_std_
-            generator = devices.make_generator(_seed_from(random_state))
+        shape = dict(batch_size=self._inference_batch(), chunk_length=self._chunk_length())
+        module = devices.as_float64(self.module_)
+        generator = devices.make_generator(_seed_from(random_state)) if noise_scale else None
         with devices.torch_threads(self.n_threads):
+            if noise_scale and self._is_gaussian():
+                return inference.generate_sampled(
+                    module, seqs.padded, seqs.lengths, int(n_steps),
+                    noise_scale=float(noise_scale), generator=generator, **shape,
+                )
+            noise_std = noise_scale * self.residual_std_ if noise_scale else None
             return inference.generate(
-                devices.as_float64(self.module_),
-                seqs.padded,
-                seqs.lengths,
-                int(n_steps),
-                noise_std=noise_std,
-                generator=generator,
-                batch_size=self._inference_batch(),
-                chunk_length=self._chunk_length(),
+                module, seqs.padded, seqs.lengths, int(n_steps),
+                noise_std=noise_std, generator=generator, **shape,
             )
 
     # ----------------------------------------------------------- persistence

@@ -1,5 +1,6 @@
 """The bookkeeping of a training run: its history, and when to stop it."""
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -67,3 +68,37 @@ class StoppingMonitor:
         self.n_stalled = 0 if improved else self.n_stalled + 1
         self.converged = self.n_stalled >= self.n_iter_no_change
         return self.converged
+
+    def restart(self):
+        """Count stalled epochs afresh (after the learning rate was lowered)."""
+        self.n_stalled = 0
+        self.converged = False
+
+
+class LearningRateSchedule:
+    """The learning rate of each epoch.
+
+    ``"constant"`` keeps ``initial``; ``"cosine"`` decays it along half a
+    cosine over ``n_epochs`` epochs, so that the last epochs take small steps
+    that settle the weights; ``"adaptive"`` keeps it while training makes
+    progress and divides it by 5 each time it stalls (as scikit-learn's
+    ``MLPRegressor`` does), until it falls below 1e-6 of its initial value.
+    """
+
+    def __init__(self, schedule, initial, n_epochs):
+        self.schedule = schedule
+        self.initial = initial
+        self.n_epochs = n_epochs
+        self.current = initial
+
+    def rate(self, epoch):
+        if self.schedule == "cosine":
+            self.current = self.initial * 0.5 * (1.0 + math.cos(math.pi * epoch / self.n_epochs))
+        return self.current
+
+    def reduce_on_plateau(self):
+        """Lower the rate where the schedule says so; False means stop training."""
+        if self.schedule != "adaptive" or self.current / 5.0 < 1e-6 * self.initial:
+            return False
+        self.current /= 5.0
+        return True

@@ -54,6 +54,10 @@ class Sequences:
     def ragged(self):
         return self.structure == "list"
 
+    def real_steps(self):
+        """Boolean (n_sequences, max_length): True at each real (not padded) step."""
+        return np.arange(self.padded.shape[1])[None, :] < self.lengths[:, None]
+
     def unpad(self):
         """Return the sequences as a list of 2D arrays of their true length."""
         return [self.padded[i, :n] for i, n in enumerate(self.lengths)]

@@ -8,7 +8,14 @@ _SHARED_PARAMETERS = """
     num_layers : int, default=1
         Number of stacked recurrent layers.
     learning_rate_init : float, default=0.01
-        The optimiser's learning rate.
+        The optimiser's initial learning rate.
+    learning_rate : {"constant", "cosine", "adaptive"}, default="constant"
+        The schedule of the learning rate over the epochs: "constant" keeps
+        ``learning_rate_init``; "cosine" decays it along half a cosine to
+        nearly 0 at ``max_iter``, so the last epochs settle the weights;
+        "adaptive" divides it by 5 each time ``n_iter_no_change`` epochs make
+        no progress (as scikit-learn's ``MLPRegressor``), and training stops
+        when it falls below 1e-6 times its initial value.
     solver : {"adam", "sgd"}, default="adam"
         The optimiser: "adam" (Kingma and Ba, 2015), or "sgd", stochastic
         gradient descent with ``momentum``, the optimiser of the paper's era.
@@ -48,9 +55,11 @@ _SHARED_PARAMETERS = """
         overlapping windows (more of them per epoch), so every step is also
         learnt far from a window's zero-state start, which can generalise
         better on small data sets.
-    residual : bool, default=False
+    residual : bool or "auto", default=False
         Predict the change from the current input, ``y_t = x_t + f(h_t)``; needs
-        targets as wide as X (next-step training always is).
+        targets as wide as X (next-step training always is). "auto" is True for
+        next-step training (``fit(X)`` with ``y=None``), where a frame is best
+        predicted as the previous one plus a change, and False with targets.
     input_noise : float, default=0.0
         Standard deviation of Gaussian noise added to the inputs while training,
         which makes generation from the model's own outputs more robust.
@@ -60,6 +69,14 @@ _SHARED_PARAMETERS = """
         random step of its windows, and adds their error to the loss, so the
         model learns to recover from its own mistakes when it generates. 0
         trains with teacher forcing alone (the real previous frame as input).
+    loss : {"squared_error", "gaussian"}, default="squared_error"
+        "squared_error" trains point predictions by their mean squared error.
+        "gaussian" makes the network output a mean and a standard deviation
+        for every output at every step (a diagonal Gaussian; the deviation is
+        a softplus of its readout plus a small floor, so it stays positive),
+        trained by the negative log-likelihood: ``predict(X, return_std=True)``
+        then gives a deviation that varies with the input, and :meth:`sample`
+        draws each generated frame from the predicted distribution.
     dtype : {"float32", "float64"}, default="float32"
         Precision of the weights during training. Predictions are computed and
         returned in float64 whatever this is.
@@ -96,7 +113,9 @@ _ATTRIBUTES = """
     n_iter_ : int
         Number of epochs run.
     loss_curve_ : list of float
-        Mean training loss (MSE on standardised targets) of each epoch.
+        Mean training loss of each epoch, on standardised targets: the mean
+        squared error, or with ``loss="gaussian"`` the mean negative
+        log-likelihood per value (which can be negative).
     best_loss_ : float or None
         Lowest training loss; None with early stopping.
     validation_scores_ : list of float or None
@@ -104,8 +123,9 @@ _ATTRIBUTES = """
     best_validation_score_ : float or None
         Best validation R^2 with early stopping, else None.
     residual_std_ : ndarray of shape (`n_outputs_`,)
-        Standard deviation of each output's training residuals; scales the
-        noise of :meth:`sample`.
+        Standard deviation of each output's training residuals: the standard
+        deviation of ``predict(X, return_std=True)`` and the noise scale of
+        :meth:`sample` with ``loss="squared_error"``.
 """
 
 _DATA_CONVENTION = """
@@ -168,6 +188,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         *,
         num_layers=1,
         learning_rate_init=0.01,
+        learning_rate="constant",
         solver="adam",
         momentum=0.9,
         max_iter=200,
@@ -183,6 +204,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         residual=False,
         input_noise=0.0,
         rollout_steps=0,
+        loss="squared_error",
         dtype="float32",
         device="cpu",
         n_threads=1,
@@ -195,6 +217,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
             hidden_size,
             num_layers=num_layers,
             learning_rate_init=learning_rate_init,
+            learning_rate=learning_rate,
             solver=solver,
             momentum=momentum,
             max_iter=max_iter,
@@ -210,6 +233,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
             residual=residual,
             input_noise=input_noise,
             rollout_steps=rollout_steps,
+            loss=loss,
             dtype=dtype,
             device=device,
             n_threads=n_threads,

@@ -9,6 +9,8 @@ ESTIMATORS = [
     GRUSequenceRegressor(),
     GRUSequenceRegressor(reset_after=False),
     TanhSequenceRegressor(),
+    GRUSequenceRegressor(loss="gaussian"),
+    TanhSequenceRegressor(loss="gaussian"),
 ]
 
 

@@ -11,19 +11,20 @@ from .devices import module_device
 from .stepper import Stepper
 
 
-def forward_chunked(module, X, *, batch_size, chunk_length):
+def forward_chunked(module, X, *, batch_size, chunk_length, with_std=False):
     """Outputs at every step of the padded sequences ``X`` (float64 numpy).
 
     Sequences go through in batches of ``batch_size`` and time in chunks of
     ``chunk_length`` with the state carried over, so torch's memory is
     bounded by batch x chunk whatever the sequence length. Padding sits after
     the last real step and the network is causal, so padded steps never
-    change a real step's output.
+    change a real step's output. ``with_std`` (Gaussian networks) returns the
+    means and the standard deviations.
     """
     device = module_device(module)
     dtype = next(module.parameters()).dtype
     n, length, _ = X.shape
-    out = None
+    outputs = None
     module.eval()
     with torch.no_grad():
         for start in range(0, n, batch_size):
@@ -33,11 +34,37 @@ def forward_chunked(module, X, *, batch_size, chunk_length):
                 x = torch.tensor(
                     X[start:stop, t0 : t0 + chunk_length], dtype=dtype, device=device
                 )
-                y, h = module(x, h)
-                if out is None:
-                    out = np.empty((n, length, y.shape[-1]), dtype=np.float64)
-                out[start:stop, t0 : t0 + x.shape[1]] = y.cpu().numpy()
-    return out
+                if with_std:
+                    *parts, h = module.forward_distribution(x, h)
+                else:
+                    out, h = module(x, h)
+                    parts = [out]
+                if outputs is None:
+                    outputs = [np.empty((n, length, p.shape[-1]), dtype=np.float64)
+                               for p in parts]
+                for full, part in zip(outputs, parts):
+                    full[start:stop, t0 : t0 + x.shape[1]] = part.cpu().numpy()
+    return tuple(outputs) if with_std else outputs[0]
+
+
+def _run_seed(module, seeds, rows, length, chunk_length):
+    """The state after seeds ``rows`` (all ``length`` steps long), their last output and input."""
+    device = module_device(module)
+    dtype = next(module.parameters()).dtype
+    h = None
+    for t0 in range(0, int(length), chunk_length):
+        t1 = min(t0 + chunk_length, int(length))
+        x = torch.tensor(seeds[rows, t0:t1], dtype=dtype, device=device)
+        standardised, h = module.standardised(x, h)
+    return h, standardised[:, -1:], x[:, -1:]
+
+
+def _seed_groups(lengths, batch_size):
+    """Rows of seeds of one length, in batches: each state is taken at its own end."""
+    for length in np.unique(lengths):
+        members = np.flatnonzero(lengths == length)
+        for start in range(0, len(members), batch_size):
+            yield int(length), members[start : start + batch_size]
 
 
 def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_size,
@@ -46,7 +73,7 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
 
     The seeds run through ``module`` in chunks; the generated steps run in
     :class:`~skgru._nn.stepper.Stepper`, which folds the readout into the
-    next step's input projection.
+    next step's input projection. A Gaussian network feeds back its means.
 
     Parameters
     ----------
@@ -63,8 +90,7 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
     """
     device = module_device(module)
     dtype = next(module.parameters()).dtype
-    n = seeds.shape[0]
-    d = seeds.shape[2]
+    n, _, d = seeds.shape
     result = np.empty((n, n_steps, d), dtype=np.float64)
     noise_scale = None
     if noise_std is not None:
@@ -72,27 +98,46 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
     module.eval()
     stepper = Stepper(module)
     with torch.no_grad():
-        # Seeds of one length share a batch, so each state is taken at its own end.
-        for length in np.unique(lengths):
-            members = np.flatnonzero(lengths == length)
-            for start in range(0, len(members), batch_size):
-                rows = members[start : start + batch_size]
-                h = None
-                for t0 in range(0, int(length), chunk_length):
-                    t1 = min(t0 + chunk_length, int(length))
-                    x = torch.tensor(seeds[rows, t0:t1], dtype=dtype, device=device)
-                    y, h = module(x, h)
-                noise = None
-                if noise_scale is not None:
-                    noise = _frame_noise(noise_scale, len(rows), generator, device)
-                contiguous = rows[-1] - rows[0] + 1 == len(rows)
-                frames = stepper.run(
-                    h, y[:, -1], n_steps, noise=noise, chunk_length=chunk_length,
-                    # Written in place where the rows are a slice: no second copy.
-                    out=result[rows[0] : rows[-1] + 1] if contiguous else None,
-                )
-                if not contiguous:
-                    result[rows] = frames
+        for length, rows in _seed_groups(lengths, batch_size):
+            h, last, x_last = _run_seed(module, seeds, rows, length, chunk_length)
+            first_frame = module.from_standardised(last, x_last)[:, -1]
+            noise = None
+            if noise_scale is not None:
+                noise = _frame_noise(noise_scale, len(rows), generator, device)
+            contiguous = rows[-1] - rows[0] + 1 == len(rows)
+            frames = stepper.run(
+                h, first_frame, n_steps, noise=noise, chunk_length=chunk_length,
+                # Written in place where the rows are a slice: no second copy.
+                out=result[rows[0] : rows[-1] + 1] if contiguous else None,
+            )
+            if not contiguous:
+                result[rows] = frames
+    return result
+
+
+def generate_sampled(module, seeds, lengths, n_steps, *, noise_scale, generator, batch_size,
+                     chunk_length):
+    """Like :func:`generate`, drawing each frame from a Gaussian network's distribution.
+
+    Each generated frame is ``mean + noise_scale * std * eps`` with ``eps``
+    standard normal from ``generator``, and is fed back as the next input. The
+    standard deviation depends on the state, so the steps run one by one.
+    """
+    device = module_device(module)
+    n, _, d = seeds.shape
+    result = np.empty((n, n_steps, d), dtype=np.float64)
+    module.eval()
+    with torch.no_grad():
+        for length, rows in _seed_groups(lengths, batch_size):
+            h, standardised, x = _run_seed(module, seeds, rows, length, chunk_length)
+            for step in range(n_steps):
+                mean = module.from_standardised(standardised, x)
+                std = module.standardised_std(standardised) * module.output_scale
+                eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
+                x = mean + noise_scale * std * eps.to(device)
+                result[rows, step] = x[:, 0].cpu().numpy()
+                if step + 1 < n_steps:
+                    standardised, h = module.standardised(x, h)
     return result
 
 

@@ -8,6 +8,11 @@ from torch import nn
 from .paper_gru import PaperGRU
 
 CELLS = ("gru", "tanh")
+#: The smallest standard deviation of a Gaussian output, in standardised units:
+#: a floor keeps the log-likelihood and its gradient finite.
+MIN_STD = 1e-3
+# softplus(_STD_BIAS) = 1: a Gaussian output starts at the targets' own scale.
+_STD_BIAS = math.log(math.expm1(1.0))
 
 
 class SequenceNetwork(nn.Module):
@@ -25,9 +30,14 @@ class SequenceNetwork(nn.Module):
     residual : bool, default=False
         Add the input to the output, so the network predicts the change
         from the current step (needs ``output_size == input_size``).
+    gaussian : bool, default=False
+        Also output a standard deviation for every output: the readout has
+        ``2 * output_size`` units, the means' and the standard deviations'.
 
     The output is ``output_offset + output_scale * readout(h_t)`` (plus
     ``x_t`` when residual); the two buffers hold the targets' mean and scale.
+    A Gaussian output's standard deviation is
+    ``output_scale * (softplus(s_t) + MIN_STD)``, ``s_t`` its readout units.
     """
 
     def __init__(
@@ -39,6 +49,7 @@ class SequenceNetwork(nn.Module):
         num_layers=1,
         reset_after=True,
         residual=False,
+        gaussian=False,
     ):
         super().__init__()
         if cell not in CELLS:
@@ -48,6 +59,8 @@ class SequenceNetwork(nn.Module):
         self.cell = cell
         self.reset_after = reset_after
         self.residual = residual
+        self.gaussian = gaussian
+        self.output_size = output_size
         if cell == "tanh":
             self.rnn = nn.RNN(
                 input_size, hidden_size, num_layers, nonlinearity="tanh", batch_first=True
@@ -56,12 +69,19 @@ class SequenceNetwork(nn.Module):
             self.rnn = nn.GRU(input_size, hidden_size, num_layers, batch_first=True)
         else:
             self.rnn = PaperGRU(input_size, hidden_size, num_layers)
-        self.readout = nn.Linear(hidden_size, output_size)
+        self.readout = nn.Linear(hidden_size, 2 * output_size if gaussian else output_size)
         # Outputs are learnt standardised and mapped back to the targets' units
         # here, so one learning rate suits targets of any scale and generation
         # can feed outputs straight back as inputs.
         self.register_buffer("output_offset", torch.zeros(output_size))
         self.register_buffer("output_scale", torch.ones(output_size))
+
+    def __setstate__(self, state):
+        super().__setstate__(state)
+        # Networks pickled before Gaussian outputs existed.
+        if "gaussian" not in self.__dict__:
+            self.gaussian = False
+            self.output_size = self.readout.out_features
 
     @property
     def num_layers(self):
@@ -84,10 +104,11 @@ class SequenceNetwork(nn.Module):
             "cell": self.cell,
             "input_size": self.rnn.input_size,
             "hidden_size": self.hidden_size,
-            "output_size": self.readout.out_features,
+            "output_size": self.output_size,
             "num_layers": self.num_layers,
             "reset_after": self.reset_after,
             "residual": self.residual,
+            "gaussian": self.gaussian,
         }
 
     def forward(self, x, h0=None):
@@ -100,14 +121,35 @@ class SequenceNetwork(nn.Module):
 
         Training compares it with standardised targets: the loss is then the
         same for targets of any scale, and costs no mapping back and forth.
+        A Gaussian output's last ``output_size`` columns are its deviations'
+        units (see :meth:`standardised_std`).
         """
         states, h_n = self.rnn(x, h0)
         return self.readout(states), h_n
 
     def from_standardised(self, standardised, x):
-        """Outputs in the targets' units from :meth:`standardised` ones at inputs ``x``."""
+        """Outputs (means) in the targets' units from :meth:`standardised` ones at inputs ``x``."""
+        if self.gaussian:
+            standardised = standardised[..., : self.output_size]
         out = torch.addcmul(self.output_offset, standardised, self.output_scale)
         return out + x if self.residual else out
+
+    def standardised_std(self, standardised):
+        """A Gaussian output's standard deviation, in standardised units."""
+        raw = standardised[..., self.output_size :]
+        return torch.nn.functional.softplus(raw) + MIN_STD
+
+    def forward_distribution(self, x, h0=None):
+        """Means and standard deviations (batch, time, output) in the targets' units, and ``h_n``."""
+        standardised, h_n = self.standardised(x, h0)
+        std = self.standardised_std(standardised) * self.output_scale
+        return self.from_standardised(standardised, x), std, h_n
+
+    def mean_readout(self):
+        """Weight and bias of the readout units that give the means."""
+        rows = slice(0, self.output_size)
+        bias = None if self.readout.bias is None else self.readout.bias[rows]
+        return self.readout.weight[rows], bias
 
     def reset_parameters(self, generator):
         """Initialise every weight from ``generator`` alone.
@@ -123,6 +165,8 @@ class SequenceNetwork(nn.Module):
             fan_in = self.readout.in_features
             for p in self.readout.parameters():
                 _fill_uniform(p, 1.0 / math.sqrt(fan_in), generator)
+            if self.gaussian:
+                self.readout.bias[self.output_size :] += _STD_BIAS
         return self
 
 

@@ -89,12 +89,12 @@ class Stepper:
     def __init__(self, network):
         self.residual = network.residual
         self.layers = _layers_of(network)
-        readout = network.readout
+        weight, bias = network.mean_readout()
         scale = network.output_scale.detach()
         offset = network.output_offset.detach()
         # Frames are M h + m (plus the previous frame with residual).
-        self.readout_weight = scale[:, None] * readout.weight.detach()
-        bias = readout.bias.detach() if readout.bias is not None else 0.0
+        self.readout_weight = scale[:, None] * weight.detach()
+        bias = bias.detach() if bias is not None else 0.0
         self.readout_bias = offset + scale * bias
         first = self.layers[0]
         # The next step's input projection, as a map of the top state.

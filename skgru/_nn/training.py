@@ -1,15 +1,19 @@
 """Minibatch training of a :class:`~skgru._nn.network.SequenceNetwork`.
 
-The loss is a masked mean squared error in standardised units: the network's
-output is ``offset + scale * z`` (plus the input with ``residual``), so the
-error ``(output - target) / scale`` is ``z`` less the standardised target, and
-one learning rate suits targets of any scale.
+The loss is computed in standardised units: the network's output is
+``offset + scale * z`` (plus the input with ``residual``), so the error
+``(output - target) / scale`` is ``z`` less the standardised target, and one
+learning rate suits targets of any scale. It is the mean squared error, or
+for a Gaussian output the mean negative log-likelihood, which in these units
+differs from the one in the targets' units by a constant only.
 """
 
 import math
 
 import numpy as np
 import torch
+
+_HALF_LOG_TWO_PI = 0.5 * math.log(2.0 * math.pi)
 
 
 class DivergenceError(ValueError):
@@ -126,7 +130,11 @@ class Trainer:
         else:
             output = self.module.standardised(x)[0]
             target = self._relative_to(target, x)
-        return _masked_mean_squared_error(output, target, mask)
+        if self.module.gaussian:
+            return _masked_mean(_gaussian_nll(self.module, output, target), mask)
+        if mask is None:
+            return torch.nn.functional.mse_loss(output, target), float(target.numel())
+        return _masked_mean((output - target) ** 2, mask)
 
     def _with_rollout(self, x, target, mask):
         """Teacher-forced outputs, then a rollout from a random step, with their targets.
@@ -153,6 +161,10 @@ class Trainer:
         if mask is not None:
             mask = torch.cat([mask, mask[:, p : p + k]], dim=1)
         return torch.cat(outputs, dim=1), torch.cat(targets, dim=1), mask
+
+    def set_learning_rate(self, learning_rate):
+        for group in self.optimizer.param_groups:
+            group["lr"] = learning_rate
 
     def train_epoch(self, order, batch_size):
         """One pass over the samples in ``order``; returns the mean loss."""
@@ -198,14 +210,19 @@ class Trainer:
         return np.concatenate(predictions).astype(np.float64), self._targets[index][real]
 
 
-def _masked_mean_squared_error(output, target, mask):
-    """The mean of ``(output - target) ** 2`` over the steps where ``mask`` is set.
+def _gaussian_nll(network, output, target):
+    """Negative log-density of each standardised target under the network's Gaussian."""
+    mean = output[..., : network.output_size]
+    std = network.standardised_std(output)
+    return 0.5 * ((target - mean) / std) ** 2 + torch.log(std) + _HALF_LOG_TWO_PI
 
-    Targets are zero where the mask is, so padded steps add nothing once the
-    outputs there are masked. Returns the loss and the number of values.
+
+def _masked_mean(values, mask):
+    """The mean of per-value ``values`` over the steps where ``mask`` is set.
+
+    ``mask`` None means every step. Returns the mean and the number of values.
     """
     if mask is None:
-        return torch.nn.functional.mse_loss(output, target), float(target.numel())
-    squared = ((output - target) ** 2 * mask.unsqueeze(-1)).sum()
-    weight = float(mask.sum()) * target.shape[-1]
-    return squared / weight, weight
+        return values.mean(), float(values.numel())
+    weight = float(mask.sum()) * values.shape[-1]
+    return (values * mask.unsqueeze(-1)).sum() / weight, weight
