@@ -1,12 +1,13 @@
 """
 ===========================================
-Saving and loading a model with joblib
+Saving and loading a model
 ===========================================
 
-A fitted skgru estimator pickles like any scikit-learn estimator, its torch
-network included. This example saves a model with :func:`joblib.dump`, loads
-it back, and checks that the loaded model predicts and generates exactly as
-the original.
+A fitted skgru estimator can be saved in two ways. :func:`skgru.save` writes
+it, by default, in a safe format that holds only data, so a file from anyone
+can be opened; joblib (or pickle) writes any object, for files one trusts.
+This example saves a model both ways, loads it back, and checks that the
+loaded model predicts and generates exactly as the original.
 """
 
 # %%
@@ -40,19 +41,22 @@ print(f"next-step R^2: {model.score(X):.4f}")
 # %%
 # Save and load
 # -------------
-# ``joblib.dump`` writes the whole estimator: its parameters, the fitted
-# network and the attributes such as ``residual_std_``.
+# :func:`skgru.save` writes the estimator as data: its parameters, the
+# fitted network and its optimiser's state, attributes such as
+# ``residual_std_``, and any metadata to keep with it. :func:`skgru.load`
+# rebuilds it without unpickling anything.
 import tempfile
 from pathlib import Path
 
-import joblib
+import skgru
+from skgru.persistence import read_metadata
 
 folder = Path(tempfile.mkdtemp(prefix="skgru-example-"))
-path = folder / "oscillation_gru.joblib"
-joblib.dump(model, path)
-print(f"wrote {path.name}: {path.stat().st_size / 1024:.0f} KiB")
+path = skgru.save(model, folder / "oscillation_gru.skgru", metadata={"period": 2 * np.pi / 0.3})
+print(f"wrote {Path(path).name}: {Path(path).stat().st_size / 1024:.0f} KiB")
+print(f"metadata: {read_metadata(path)}")
 
-loaded = joblib.load(path)
+loaded = skgru.load(path)
 print(loaded)
 
 # %%
@@ -89,26 +93,41 @@ ax.legend(loc="lower left", fontsize="small")
 fig.tight_layout()
 
 # %%
+# joblib, and pickles
+# -------------------
+# ``joblib.dump`` writes any object, as for every scikit-learn estimator; so
+# does ``skgru.save(..., format="pickle")``, with the same checks as the safe
+# format. Opening a pickle runs the code it carries, so :func:`skgru.load`
+# opens one only when told that the file is trusted.
+import joblib
+
+joblib.dump(model, folder / "oscillation_gru.joblib")
+from_joblib = joblib.load(folder / "oscillation_gru.joblib")
+print(f"identical predictions (joblib): {np.array_equal(from_joblib.predict(X), model.predict(X))}")
+
+pickled = skgru.save(model, folder / "pickled.skgru", format="pickle")
+try:
+    skgru.load(pickled)
+except ValueError as error:
+    print(f"ValueError: {error}")
+trusted = skgru.load(pickled, allow_pickle=True)
+print(f"identical predictions (trusted pickle): {np.array_equal(trusted.predict(X), model.predict(X))}")
+
+# %%
 # Files that are checked on loading
 # ---------------------------------
 # A truncated pickle fails deep inside the unpickler, and a save that crashes
-# half-way destroys the file it replaced. :func:`skgru.persistence.save`
-# writes atomically with a checksum, and :func:`skgru.persistence.load`
-# verifies it before unpickling (see the user guide's page on persistence).
-from skgru.persistence import load, save
-
-checked = load(save(model, folder / "oscillation_gru.skgru"))
-print(f"identical predictions: {np.array_equal(checked.predict(X), model.predict(X))}")
-
+# half-way destroys the file it replaced. :func:`skgru.save` writes
+# atomically with checksums, and :func:`skgru.load` verifies them before it
+# uses the file (see the user guide's page on persistence).
 damaged = folder / "damaged.skgru"
-damaged.write_bytes((folder / "oscillation_gru.skgru").read_bytes()[:-100])
+damaged.write_bytes(Path(path).read_bytes()[:-100])
 try:
-    load(damaged)
+    skgru.load(damaged)
 except ValueError as error:
     print(f"ValueError: {error}")
 
 # %%
-# Only load files from a source you trust: unpickling runs code.
 import shutil
 
 shutil.rmtree(folder)

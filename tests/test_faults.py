@@ -1,27 +1,20 @@
-"""The faults that actually happen: divergence, Ctrl-C, damaged files, new processes.
+"""The faults that actually happen in training: divergence and Ctrl-C.
 
 Each test drives a real failure (a learning rate that really blows the loss
-up, an interrupt raised from inside training, bytes cut off a saved file)
-and checks that the estimator is left in a state it can be used from.
+up, an interrupt raised from inside training) and checks that the estimator
+is left in a state it can be used from. Damaged model files are the subject
+of test_persistence.py.
 """
 
-import os
 import pickle
-import subprocess
-import sys
-import textwrap
-import warnings
-from pathlib import Path
 
-import joblib
 import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
-from skgru._base import VersionMismatchWarning
 from skgru._nn import devices, training
-from skgru.persistence import FORMAT_VERSION, MAGIC, load, save
+from skgru.persistence import load, save
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 
@@ -179,193 +172,3 @@ def test_an_interrupt_outside_the_epochs_leaves_the_previous_model_whole(
     for key, value in fitted.items():
         assert getattr(model, key) is value, key
     np.testing.assert_array_equal(model.predict(seqs), before)
-
-
-# ------------------------------------------------------------- damaged files
-
-
-@pytest.fixture
-def saved(seqs, tmp_path):
-    model = _small(GRUSequenceRegressor, {}).fit(seqs)
-    path = save(model, tmp_path / "model.skgru")
-    return model, path
-
-
-def _cut_points(size):
-    header_end = len(MAGIC) + 4
-    return sorted({0, 3, len(MAGIC), header_end - 1, header_end + 5, size // 2, size - 1})
-
-
-def test_load_gives_back_the_saved_model(saved, seqs):
-    model, path = saved
-    loaded = load(path)
-    assert type(loaded) is type(model) and loaded is not model
-    np.testing.assert_array_equal(loaded.predict(seqs), model.predict(seqs))
-    np.testing.assert_array_equal(loaded.sample(seqs, 5), model.sample(seqs, 5))
-
-
-def test_a_truncated_file_raises_a_clear_error_naming_the_path(saved, tmp_path):
-    _, path = saved
-    data = open(path, "rb").read()
-    for cut in _cut_points(len(data)):
-        damaged = tmp_path / f"cut{cut}.skgru"
-        damaged.write_bytes(data[:cut])
-        with pytest.raises(ValueError, match="is truncated") as info:
-            load(damaged)
-        assert str(damaged) in str(info.value)
-
-
-def test_a_corrupt_file_raises_instead_of_loading(saved, tmp_path):
-    _, path = saved
-    data = bytearray(open(path, "rb").read())
-    flipped = bytearray(data)
-    flipped[-10] ^= 0xFF
-    cases = {
-        "flipped": bytes(flipped),
-        "extra": bytes(data) + b"\x00",
-        "header": bytes(data[: len(MAGIC)]) + (10**6).to_bytes(4, "big")
-        + bytes(data[len(MAGIC) + 4 :]),
-    }
-    for name, blob in cases.items():
-        damaged = tmp_path / f"{name}.skgru"
-        damaged.write_bytes(blob)
-        with pytest.raises(ValueError, match="corrupt") as info:
-            load(damaged)
-        assert str(damaged) in str(info.value)
-
-
-def test_files_that_are_not_skgru_model_files_are_refused(saved, tmp_path):
-    model, _ = saved
-    pickled = tmp_path / "model.pkl"
-    pickled.write_bytes(pickle.dumps(model))
-    dumped = joblib.dump(model, tmp_path / "model.joblib")[0]
-    for path in (pickled, dumped):
-        with pytest.raises(ValueError, match="not a model file written by skgru.save"):
-            load(path)
-    with pytest.raises(ValueError, match="no such file"):
-        load(tmp_path / "missing.skgru")
-    with pytest.raises(TypeError, match="path must be a str or os.PathLike"):
-        load(3)
-    with pytest.raises(ValueError, match="folder .* does not exist"):
-        save(model, tmp_path / "nowhere" / "model.skgru")
-
-
-def test_a_file_from_a_newer_format_asks_for_an_upgrade(saved, tmp_path):
-    _, path = saved
-    data = open(path, "rb").read()
-    newer = data.replace(
-        f'"format": {FORMAT_VERSION}'.encode(), f'"format": {FORMAT_VERSION + 1}'.encode()
-    )
-    assert newer != data
-    (tmp_path / "newer.skgru").write_bytes(newer)
-    with pytest.raises(ValueError, match="Upgrade skgru"):
-        load(tmp_path / "newer.skgru")
-
-
-def test_an_intact_file_that_cannot_be_rebuilt_says_so(seqs, tmp_path, monkeypatch):
-    path = save(_small(GRUSequenceRegressor, {}).fit(seqs), tmp_path / "m.skgru")
-
-    def broken(self, state):
-        raise AttributeError("no attribute 'module_' in this version")
-
-    monkeypatch.setattr(GRUSequenceRegressor, "__setstate__", broken)
-    with pytest.raises(ValueError, match="intact but .* cannot rebuild"):
-        load(path)
-
-
-def _leftovers(folder):
-    return sorted(p.name for p in folder.iterdir() if p.name.endswith(".tmp"))
-
-
-def test_a_failed_save_leaves_the_previous_file_untouched(saved, seqs, monkeypatch):
-    model, path = saved
-    good = open(path, "rb").read()
-    folder = Path(path).parent
-
-    # The model cannot be pickled: nothing is written at all.
-    model.unpicklable_ = lambda: None
-    with pytest.raises((pickle.PicklingError, AttributeError, TypeError)):
-        save(model, path)
-    del model.unpicklable_
-
-    # The process dies while the new file is being flushed, or at the rename.
-    for name in ("fsync", "replace"):
-        def crash(*args, **kwargs):
-            raise KeyboardInterrupt
-
-        monkeypatch.setattr(os, name, crash)
-        with pytest.raises(KeyboardInterrupt):
-            save(model, path)
-        monkeypatch.undo()
-        assert open(path, "rb").read() == good
-        assert _leftovers(folder) == []
-    np.testing.assert_array_equal(load(path).predict(seqs), model.predict(seqs))
-
-
-def test_save_keeps_the_usual_file_permissions(saved, tmp_path):
-    _, path = saved
-    umask = os.umask(0)
-    os.umask(umask)
-    assert os.stat(path).st_mode & 0o777 == 0o666 & ~umask
-
-
-# ------------------------------------------------------------- fresh process
-
-
-LOADER = textwrap.dedent(
-    """
-    import pickle, sys, warnings
-    import joblib, numpy as np
-    from skgru.persistence import load
-    warnings.simplefilter("error", category=Warning)
-    warnings.filterwarnings("ignore", category=DeprecationWarning)
-    folder = sys.argv[1]
-    X = np.load(folder + "/X.npy")
-    out = {}
-    for name in sys.argv[2:]:
-        out[name + "-skgru"] = load(f"{folder}/{name}.skgru").predict(X)
-        out[name + "-joblib"] = joblib.load(f"{folder}/{name}.joblib").predict(X)
-        with open(f"{folder}/{name}.pkl", "rb") as f:
-            out[name + "-pickle"] = pickle.load(f).predict(X)
-    np.savez(folder + "/predictions.npz", **out)
-    """
-)
-
-
-def test_a_saved_model_loads_in_a_fresh_process_with_identical_predictions(seqs, tmp_path):
-    expected = {}
-    names = []
-    for param in MODELS:
-        cls, extra = param.values
-        name = param.id
-        names.append(name)
-        model = _small(cls, extra).fit(seqs)
-        save(model, tmp_path / f"{name}.skgru")
-        joblib.dump(model, tmp_path / f"{name}.joblib")
-        (tmp_path / f"{name}.pkl").write_bytes(pickle.dumps(model))
-        for fmt in ("skgru", "joblib", "pickle"):
-            expected[f"{name}-{fmt}"] = model.predict(seqs)
-    np.save(tmp_path / "X.npy", seqs)
-
-    env = dict(os.environ, PYTHONHASHSEED="0")
-    result = subprocess.run(
-        [sys.executable, "-c", LOADER, str(tmp_path), *names],
-        capture_output=True, text=True, env=env, timeout=300,
-    )
-    assert result.returncode == 0, result.stderr
-    got = np.load(tmp_path / "predictions.npz")
-    assert sorted(got.files) == sorted(expected)
-    for key, value in expected.items():
-        np.testing.assert_array_equal(got[key], value, err_msg=key)
-
-
-def test_loading_a_file_saved_by_another_version_warns(saved, seqs, monkeypatch):
-    model, path = saved
-    monkeypatch.setattr("skgru._base.__version__", "9.9.9")
-    with pytest.warns(VersionMismatchWarning, match="9.9.9"):
-        loaded = load(path)
-    np.testing.assert_array_equal(loaded.predict(seqs), model.predict(seqs))
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", VersionMismatchWarning)
-        monkeypatch.undo()
-        load(path)

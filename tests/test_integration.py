@@ -1,7 +1,6 @@
-"""The estimators inside scikit-learn's tools: Pipeline, GridSearchCV, cross_val_score,
-clone and joblib persistence, with 3D and ragged sequences and y=None."""
+"""The estimators inside scikit-learn's tools: Pipeline, GridSearchCV, cross_val_score
+and clone, with 3D and ragged sequences and y=None (persistence: test_persistence.py)."""
 
-import joblib
 import numpy as np
 import pytest
 from sklearn.base import clone
@@ -86,20 +85,6 @@ def test_cross_val_score_on_sequences():
             TanhSequenceRegressor(hidden_size=4, max_iter=5, random_state=0), X, y_arg, cv=3
         )
         assert scores.shape == (3,) and np.all(np.isfinite(scores))
-
-
-def test_joblib_round_trip_of_a_fitted_pipeline(walk_windows, tmp_path):
-    windows, ragged = walk_windows
-    pipe = _pipeline().fit(ragged)
-    path = tmp_path / "pipe.joblib"
-    joblib.dump(pipe, path)
-    loaded = joblib.load(path)
-    for a, b in zip(loaded.predict(ragged), pipe.predict(ragged)):
-        np.testing.assert_array_equal(a, b)
-    seed = pipe["norm"].transform(windows[:2])
-    np.testing.assert_array_equal(
-        loaded["gru"].sample(seed, 7), pipe["gru"].sample(seed, 7)
-    )
 
 
 def test_clone_gives_an_unfitted_copy_with_the_same_parameters(walk_windows):

@@ -3,7 +3,6 @@
 import pickle
 import warnings
 
-import joblib
 import numpy as np
 import pytest
 import torch
@@ -11,7 +10,6 @@ from sklearn.exceptions import ConvergenceWarning, NotFittedError
 from sklearn.metrics import r2_score
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
-from skgru._base import VersionMismatchWarning
 from skgru._nn import devices, training
 from skgru._nn.network import SequenceNetwork
 from skgru._sequences import check_sequences
@@ -329,8 +327,51 @@ def test_early_stopping_restores_the_best_weights():
 
 
 def test_early_stopping_needs_samples_to_hold_out():
+    # Next-step targets of 2-step sequences: one target each, none to hold out.
     with pytest.raises(ValueError, match="validation"):
-        GRUSequenceRegressor(early_stopping=True, **FAST).fit(np.ones((1, 5, 2)))
+        GRUSequenceRegressor(early_stopping=True, **FAST).fit(np.ones((3, 2, 2)))
+    # One target per sequence holds out whole sequences: one is not enough.
+    with pytest.raises(ValueError, match="validation"):
+        GRUSequenceRegressor(early_stopping=True, **FAST).fit(np.ones((1, 5, 2)), [1.0])
+
+
+def test_early_stopping_holds_out_the_end_of_every_sequence():
+    from skgru._targets import hold_out_tails
+
+    seqs = check_sequences(GRUSequenceRegressor(), [np.zeros((11, 1)), np.zeros((3, 1))])
+    train, held = hold_out_tails(build_samples(NEXT_STEP, seqs, None), 0.2)
+    # 10 targets: the last 2 held out; 2 targets: the last one.
+    np.testing.assert_array_equal(held.mask[0], [0] * 8 + [1, 1])
+    np.testing.assert_array_equal(held.mask[1], [0, 1] + [0] * 8)
+    np.testing.assert_array_equal(train.mask + held.mask, build_samples(
+        NEXT_STEP, seqs, None).mask)
+
+
+def test_auto_early_stopping_validates_only_with_enough_held_out_steps(seqs):
+    small = GRUSequenceRegressor(early_stopping="auto", **FAST).fit(np.ones((3, 2, 2)))
+    assert small.validation_scores_ is None and small.best_loss_ is not None
+    large = GRUSequenceRegressor(early_stopping="auto", **FAST).fit(
+        np.random.RandomState(0).normal(size=(10, 30, 2)))
+    assert len(large.validation_scores_) == large.n_iter_ and large.best_loss_ is None
+
+
+def test_early_stopping_keeps_the_starting_weights_when_no_epoch_beats_them():
+    rng = np.random.RandomState(0)
+    X = np.cumsum(rng.normal(size=(4, 40, 2)), axis=1)
+    # A learning rate this high makes every epoch worse than repeating the last frame.
+    model = GRUSequenceRegressor(hidden_size=4, max_iter=3, residual=True, early_stopping=True,
+                                 learning_rate_init=5.0, max_grad_norm=None,
+                                 n_iter_no_change=5, random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model.fit(X)
+    assert model.best_validation_score_ > max(model.validation_scores_)
+    # The starting network of a residual model predicts the last frame plus the
+    # mean change of the training targets (the output offset).
+    mean_change = model.module_.output_offset.double().numpy()
+    held_back = np.diff(X[:, :-4], axis=1).reshape(-1, 2).mean(axis=0)  # 10% of 39 held out
+    np.testing.assert_allclose(mean_change, held_back, rtol=1e-5)
+    np.testing.assert_allclose(model.predict(X), X + mean_change, atol=1e-5)
 
 
 def test_warm_start_continues(seqs):
@@ -447,50 +488,6 @@ def test_n_threads_is_applied_and_restored(seqs, monkeypatch):
     before = torch.get_num_threads()
     GRUSequenceRegressor(hidden_size=4, max_iter=2, n_threads=2, random_state=0).fit(seqs)
     assert seen == [2, 2] and torch.get_num_threads() == before
-
-
-# -------------------------------------------------------------- persistence
-
-
-@pytest.mark.parametrize("make", ALL_MODELS)
-def test_pickle_and_joblib_round_trips_are_bit_identical(make, seqs, tmp_path):
-    model = make(**FAST).fit(seqs)
-    pred, frames = model.predict(seqs), model.sample(seqs, 6)
-    noisy = model.sample(seqs, 6, noise_scale=0.5, random_state=3)
-    for loaded in (
-        pickle.loads(pickle.dumps(model)),
-        joblib.load(joblib.dump(model, tmp_path / "model.joblib")[0]),
-    ):
-        np.testing.assert_array_equal(loaded.predict(seqs), pred)
-        np.testing.assert_array_equal(loaded.sample(seqs, 6), frames)
-        np.testing.assert_array_equal(
-            loaded.sample(seqs, 6, noise_scale=0.5, random_state=3), noisy
-        )
-
-
-def test_a_model_saved_for_cuda_loads_and_predicts_without_cuda(seqs, monkeypatch):
-    model = GRUSequenceRegressor(**FAST).fit(seqs)
-    pred = model.predict(seqs)
-    model.set_params(device="cuda")
-    blob = pickle.dumps(model)
-    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
-    loaded = pickle.loads(blob)
-    assert devices.module_device(loaded.module_).type == "cpu"
-    np.testing.assert_array_equal(loaded.predict(seqs), pred)
-
-
-def test_loading_a_pickle_from_another_version_warns(seqs):
-    model = GRUSequenceRegressor(**FAST).fit(seqs)
-    state = model.__getstate__()
-    assert state["_skgru_version"]
-    state["_skgru_version"] = "0.0.0-old"
-    fresh = GRUSequenceRegressor.__new__(GRUSequenceRegressor)
-    with pytest.warns(VersionMismatchWarning, match="0.0.0-old"):
-        fresh.__setstate__(state)
-    np.testing.assert_array_equal(fresh.predict(seqs), model.predict(seqs))
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", VersionMismatchWarning)
-        pickle.loads(pickle.dumps(model))
 
 
 def test_convergence_warning_when_max_iter_is_reached(seqs):
