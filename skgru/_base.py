@@ -31,6 +31,9 @@ from ._version import __version__
 
 _HALF_LOG_TWO_PI = 0.5 * np.log(2.0 * np.pi)
 
+# The fewest held-out targets with which early_stopping="auto" validates.
+_MIN_HELD_OUT = 10
+
 # Sequences longer than this are run in chunks at inference when no
 # window_length is set, to bound torch's memory.
 _DEFAULT_CHUNK = 1000
@@ -139,7 +142,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "batch_size": [StrOptions({"auto"}), Interval(Integral, 1, None, closed="left")],
         "tol": [Interval(Real, 0, None, closed="left")],
         "n_iter_no_change": [Interval(Integral, 1, None, closed="left")],
-        "early_stopping": ["boolean"],
+        "early_stopping": ["boolean", StrOptions({"auto"})],
         "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
         "max_grad_norm": [Interval(Real, 0, None, closed="neither"), None],
         "alpha": [Interval(Real, 0, None, closed="left")],
@@ -334,24 +337,24 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         outside the epochs leaves a previous fit whole; an interrupt during the
         epochs keeps the model trained so far.
         """
-        samples = targets.build_samples(target_type, seqs, y_values)
-        if target_type not in targets.ONE_PER_SEQUENCE:
-            samples = targets.cut_windows(samples, self.window_length, self.window_stride)
-        n_outputs = samples.targets.shape[-1]
+        n_outputs = y_values.shape[-1] if y_values is not None else seqs.n_features
         self._check_training_options(seqs, target_type, n_outputs)
         seed = self._random_seed()
         rng, generator = np.random.default_rng(seed), devices.make_generator(seed)
+        samples, held_out = self._training_samples(seqs, target_type, y_values, rng)
         start = self._start_training(seqs, samples, target_type, generator)
-        train_idx, val_idx = self._split(len(samples), rng)
         trainer = self._make_trainer(start, samples, generator)
+        validation = (None if held_out is None else training.RealSteps(
+            start.module, held_out.inputs, held_out.targets, held_out.mask))
         monitor = StoppingMonitor(tol=self.tol, n_iter_no_change=self.n_iter_no_change,
-                                  early_stopping=self.early_stopping)
-        self._run_epochs(trainer, start, monitor, rng, train_idx, val_idx)
+                                  early_stopping=validation is not None)
+        self._run_epochs(trainer, start, monitor, rng, validation)
         if monitor.best_weights is not None:
             start.module.load_state_dict(monitor.best_weights)
         start.module.eval()
         # A forward pass only: the inference batch, larger, is faster.
-        residual_std = self._residual_std(trainer, train_idx, self._inference_batch())
+        residual_std = self._residual_std(trainer, np.arange(len(samples)),
+                                          self._inference_batch())
 
         self.module_ = start.module
         self._optimizer_state = trainer.optimizer.state_dict()
@@ -360,10 +363,11 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.n_outputs_ = n_outputs
         self.n_iter_ = start.history.n_iter
         self.loss_curve_ = start.history.loss_curve
-        self.validation_scores_ = start.history.validation_scores if self.early_stopping else None
-        self.best_validation_score_ = monitor.best_score if self.early_stopping else None
+        validating = validation is not None
+        self.validation_scores_ = start.history.validation_scores if validating else None
+        self.best_validation_score_ = monitor.best_score if validating else None
         self.best_loss_ = (float(np.min(self.loss_curve_))
-                           if not self.early_stopping and self.loss_curve_ else None)
+                           if not validating and self.loss_curve_ else None)
         self.residual_std_ = residual_std
 
     def _start_training(self, seqs, samples, target_type, generator):
@@ -414,22 +418,33 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         )
 
     def _train_batch_size(self, n_train):
-        size = min(200, n_train) if self.batch_size == "auto" else self.batch_size
-        return min(size, n_train)
+        if self.batch_size == "auto":
+            # Sequences, not rows: a few dozen windows of a recording are a
+            # typical training set, and an epoch of one update learns little.
+            # The square root keeps both the updates per epoch and the batch
+            # growing with the data.
+            return int(np.clip(round(np.sqrt(n_train)), 1, 32))
+        return min(self.batch_size, n_train)
 
-    def _run_epochs(self, trainer, start, monitor, rng, train_idx, val_idx):
+    def _run_epochs(self, trainer, start, monitor, rng, validation):
         """Train epoch after epoch until the monitor stops it or max_iter is reached."""
         history = start.history
-        batch_size = self._train_batch_size(len(train_idx))
+        n_train = len(trainer.real_steps)
+        batch_size = self._train_batch_size(n_train)
         schedule = LearningRateSchedule(self.learning_rate, self.learning_rate_init,
                                         self.max_iter)
+        if validation is not None:
+            # The starting weights are the first candidate: a fit that never
+            # improves on them on held-out steps keeps them.
+            monitor.start(self._validation_score(validation, batch_size),
+                          devices.snapshot(trainer.module))
         try:
             progress = EpochProgress(self.max_iter, self.verbose, type(self).__name__)
             for epoch in progress:
                 trainer.set_learning_rate(schedule.rate(epoch))
-                loss = trainer.train_epoch(rng.permutation(train_idx), batch_size)
-                score = (self._validation_score(trainer, val_idx, batch_size)
-                         if self.early_stopping else None)
+                loss = trainer.train_epoch(rng.permutation(n_train), batch_size)
+                score = (self._validation_score(validation, batch_size)
+                         if validation is not None else None)
                 history.record(loss, score)
                 progress.report(loss, score)
                 stalled = monitor.update(loss, score, lambda: devices.snapshot(trainer.module))
@@ -488,22 +503,49 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         module.output_scale.copy_(devices.as_tensor_like(scale, module.output_scale))
         return module
 
-    def _split(self, n_samples, rng):
-        if not self.early_stopping:
-            return np.arange(n_samples), None
-        n_val = int(round(self.validation_fraction * n_samples))
-        if n_samples < 2 or n_val < 1 or n_val >= n_samples:
+    def _training_samples(self, seqs, target_type, y_values, rng):
+        """The training samples, and the held-out ones (None without early stopping).
+
+        Sequence targets hold out the end of every sequence; one target per
+        sequence holds out whole sequences. "auto" validates when at least
+        ``_MIN_HELD_OUT`` targets can be held out, else trains on them all.
+        """
+        samples = targets.build_samples(target_type, seqs, y_values)
+        per_sequence = target_type in targets.ONE_PER_SEQUENCE
+        if self.early_stopping is False:
+            train, held_out = samples, None
+        elif per_sequence:
+            n_val = int(round(self.validation_fraction * len(samples)))
+            order = rng.permutation(len(samples))
+            train, held_out = samples.take(np.sort(order[n_val:])), samples.take(np.sort(order[:n_val]))
+        else:
+            train, held_out = targets.hold_out_tails(samples, self.validation_fraction)
+        if not per_sequence:
+            train = targets.cut_windows(train, self.window_length, self.window_stride)
+            if held_out is not None:
+                held_out = targets.cut_windows(held_out, self.window_length, self.window_stride)
+        if held_out is None:
+            return train, None
+        n_held, n_train = int(held_out.mask.sum()), int(train.mask.sum())
+        if self.early_stopping == "auto" and (n_held < _MIN_HELD_OUT or n_train < n_held):
+            return self._unsplit(samples, per_sequence), None
+        if n_held < 1 or n_train < 1:
             raise ValueError(
                 f"early_stopping=True with validation_fraction={self.validation_fraction} "
-                f"leaves no training or no validation sample out of {n_samples} "
-                "training sample(s) (sequences, or windows of window_length steps); "
-                "use more data, another validation_fraction or early_stopping=False."
+                f"leaves no training or no validation target out of {n_train + n_held} "
+                "(the last steps of each sequence are held out; with one target per "
+                "sequence, whole sequences): use more data, another "
+                "validation_fraction or early_stopping=False."
             )
-        order = rng.permutation(n_samples)
-        return np.sort(order[n_val:]), np.sort(order[:n_val])
+        return train, held_out
 
-    def _validation_score(self, trainer, val_idx, batch_size):
-        pred, true = trainer.predict_real_steps(val_idx, batch_size)
+    def _unsplit(self, samples, per_sequence):
+        if per_sequence:
+            return samples
+        return targets.cut_windows(samples, self.window_length, self.window_stride)
+
+    def _validation_score(self, validation, batch_size):
+        pred, true = validation.predict(np.arange(len(validation)), batch_size)
         if true.shape[0] < 2:
             return -float(np.mean((pred - true) ** 2))
         return float(r2_score(true, pred))

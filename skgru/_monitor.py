@@ -51,6 +51,11 @@ class StoppingMonitor:
         self.n_stalled = 0
         self.converged = False
 
+    def start(self, validation_score, weights):
+        """Take the score and the weights that training starts from as the best so far."""
+        self.best_score = validation_score
+        self.best_weights = weights
+
     def update(self, loss, validation_score=None, weights=None):
         """Take one epoch's results; return whether to stop.
 

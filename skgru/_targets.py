@@ -92,6 +92,29 @@ def build_samples(target_type, X_seqs, y_padded):
     return TrainingSamples(inputs, targets, mask.astype(np.float64))
 
 
+def hold_out_tails(samples, fraction):
+    """Hold out the last ``fraction`` of each sample's real target steps.
+
+    A sample with two or more steps keeps at least one for training and holds
+    out at least one; a sample with one step keeps it for training.
+
+    The samples are whole sequences, before they are cut into windows: the
+    held-out steps are the end of each sequence, so that validation scores
+    predictions of a stretch the training never saw. Returns the training and
+    the validation samples, which share inputs and targets and split the mask.
+    """
+    real = samples.mask > 0
+    counts = real.sum(axis=1)
+    # At least one step of every sequence that has two, and never all of them.
+    n_held = np.clip(np.round(fraction * counts), 1, np.maximum(counts - 1, 0)).astype(np.int64)
+    # 1 at each sequence's last real step, 2 at the one before, ...
+    from_end = np.cumsum(real[:, ::-1], axis=1)[:, ::-1]
+    held = real & (from_end <= n_held[:, None])
+    train = TrainingSamples(samples.inputs, samples.targets, samples.mask * ~held)
+    validation = TrainingSamples(samples.inputs, samples.targets, samples.mask * held)
+    return train, validation
+
+
 def cut_windows(samples, window_length, stride=None):
     """Cut samples into windows of ``window_length`` steps that train together.
 
@@ -157,5 +180,6 @@ __all__ = [
     "build_samples",
     "check_step_targets",
     "cut_windows",
+    "hold_out_tails",
     "flatten_real_steps",
 ]

@@ -156,7 +156,8 @@ class SequenceNetwork(nn.Module):
 
         Uniform on [-1/sqrt(fan), 1/sqrt(fan)] as torch does (fan = hidden size
         for the recurrent layers, the input width for the readout), drawn from a
-        local generator so that the global random state is never touched.
+        local generator so that the global random state is never touched. The
+        readout of the means starts at zero for a residual network.
         """
         bound = 1.0 / math.sqrt(self.hidden_size)
         with torch.no_grad():
@@ -165,6 +166,13 @@ class SequenceNetwork(nn.Module):
             fan_in = self.readout.in_features
             for p in self.readout.parameters():
                 _fill_uniform(p, 1.0 / math.sqrt(fan_in), generator)
+            if self.residual:
+                # A residual network starts by predicting no change from the
+                # input (the targets' mean change, through the output offset):
+                # training starts from that baseline instead of random noise.
+                mean_rows = slice(0, self.output_size)
+                self.readout.weight[mean_rows] = 0.0
+                self.readout.bias[mean_rows] = 0.0
             if self.gaussian:
                 self.readout.bias[self.output_size :] += _STD_BIAS
         return self

@@ -80,20 +80,18 @@ class Trainer:
         param = next(module.parameters())
         as_tensor = lambda a: torch.tensor(a, dtype=param.dtype, device=param.device)  # noqa: E731
         # torch.tensor copies, so read-only or memory-mapped input is fine.
-        self.inputs = as_tensor(inputs)
+        self.real_steps = RealSteps(module, inputs, targets, mask)
+        self.inputs = self.real_steps.inputs
         self.mask = as_tensor(mask)
         with torch.no_grad():
             self.standardised_targets = (
                 (as_tensor(targets) - module.output_offset) / module.output_scale
                 * self.mask.unsqueeze(-1)
             )
-        # The float64 targets and the mask as given, for the scores of predictions.
-        self._targets = np.asarray(targets)
-        self._real = np.asarray(mask) > 0
-        # One past the last real target of each sample: batches are cut there.
-        self.ends = mask.shape[1] - np.argmax(self._real[:, ::-1], axis=1)
+        # Batches are cut after their last real target.
+        self.ends = self.real_steps.ends
         # Samples with a target at every step (the usual case) batch without a mask.
-        self.complete = self._real.all(axis=1)
+        self.complete = self.real_steps.real.all(axis=1)
 
     def _batch(self, index):
         """Inputs, standardised targets and mask (None when every step has a target)."""
@@ -191,11 +189,35 @@ class Trainer:
         return total / count
 
     def predict_real_steps(self, index, batch_size):
-        """Predictions and targets at the real steps of samples ``index``.
+        """:meth:`RealSteps.predict` on the training samples ``index``."""
+        return self.real_steps.predict(index, batch_size)
+
+
+class RealSteps:
+    """A network's predictions at the real target steps of fixed samples.
+
+    For the validation score and the training residuals: a forward pass in
+    the training dtype, without noise, in batches cut after their last target.
+    """
+
+    def __init__(self, module, inputs, targets, mask):
+        param = next(module.parameters())
+        self.module = module
+        self.inputs = torch.tensor(inputs, dtype=param.dtype, device=param.device)
+        self.targets = np.asarray(targets)
+        self.real = np.asarray(mask) > 0
+        # One past the last real target of each sample.
+        self.ends = self.real.shape[1] - np.argmax(self.real[:, ::-1], axis=1)
+
+    def __len__(self):
+        return self.real.shape[0]
+
+    def predict(self, index, batch_size):
+        """Outputs and targets at the real steps of samples ``index``.
 
         Returns two float64 arrays of shape (n_real_steps, d_out), in the order
-        of ``index`` and of the steps: the outputs of the current weights (in
-        the training dtype, without noise) and the targets as given.
+        of ``index`` and of the steps: the outputs of the current weights and
+        the targets as given.
         """
         self.module.eval()
         predictions = []
@@ -205,9 +227,9 @@ class Trainer:
                 length = int(self.ends[rows].max())
                 x = self.inputs[torch.as_tensor(rows, device=self.inputs.device), :length]
                 out = self.module(x)[0].cpu().numpy()
-                predictions.append(out[self._real[rows, :length]])
-        real = self._real[index]
-        return np.concatenate(predictions).astype(np.float64), self._targets[index][real]
+                predictions.append(out[self.real[rows, :length]])
+        real = self.real[index]
+        return np.concatenate(predictions).astype(np.float64), self.targets[index][real]
 
 
 def _gaussian_nll(network, output, target):
