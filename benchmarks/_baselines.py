@@ -33,7 +33,7 @@ class EagerResetBeforeGRU(nn.Module):
     """The reset-before GRU as a plain per-step loop recorded by autograd.
 
     The reference that skgru's hand-written backward is measured against:
-    the same equations as :class:`skgru._nn.paper_gru.PaperGRULayer`, with
+    the same equations as skgru's ``reset_after=False`` GRU, with
     the input projections of all steps in one product but every step of the
     recurrence an autograd graph node per operation.
     """

@@ -4,9 +4,10 @@ Run as ``python -m benchmarks._memory MODEL.pkl --kind predict --n 10 --length
 10000``, where MODEL.pkl is a fitted GRUSequenceRegressor (see
 :func:`save_model`); prints one JSON object. A fresh process per measurement
 keeps the peaks of earlier calls out, and loading a pickled model keeps
-training, and its imports, out of that process. The resident set size is read from ``/proc/self/statm``
-just before the call and polled every millisecond during it; the process's
-lifetime peak (``getrusage``) is used too where it rose during the call.
+training, and its imports, out of that process. The resident set size is
+read from ``/proc/self/statm`` just before the call and polled every
+millisecond during it; the process's lifetime peak (``getrusage``) is used
+too where it rose during the call.
 """
 
 import argparse
@@ -103,7 +104,6 @@ def measure(model, kind, n, length):
         "working_bytes": int(max(extra - result.nbytes, 0)),
         # What holding the hidden states of whole sequences alone would take.
         "whole_sequence_states_bytes": int(n * length * hidden_size * 8),
-        "inference_batch": int(model._inference_batch()),
         "window_length": window_length,
     }
 

@@ -4,8 +4,9 @@ Running the cases of a comparison in turn, rather than each one's repeats in a
 block, spreads drifts of the machine (another process starting, frequency
 changes) over all of them, so their ratio stays fair even when the absolute
 times move. The order rotates from round to round, so that no case always
-runs first, or always after the same other case. Wall-clock time is what the targets use; the process's CPU time is
-kept beside it, since on a shared machine it is less disturbed by others.
+runs first, or always after the same other case. Wall-clock time is what
+the targets use; the process's CPU time is kept beside it, since on a shared
+machine it is less disturbed by others.
 """
 
 import statistics
@@ -17,8 +18,9 @@ def interleaved(cases, repeats, warmup=True):
 
     Parameters
     ----------
-    cases : dict of str to callable
-        Each is called with no argument; what it returns is ignored.
+    cases : dict of hashable to callable
+        Each callable, keyed by its :class:`benchmarks._results.Case`, is
+        called with no argument; what it returns is ignored.
     repeats : int
         Rounds; every round calls every case once, round r starting with the
         r-th case (modulo their number) and going on in the given order.
@@ -29,8 +31,8 @@ def interleaved(cases, repeats, warmup=True):
 
     Returns
     -------
-    dict of str to dict
-        ``{"wall": [...], "cpu": [...]}`` in seconds per case, one value per
+    dict of hashable to dict
+        ``{"wall": [...], "cpu": [...]}`` in seconds per key, one value per
         round, plus their medians ``wall_median`` and ``cpu_median``.
     """
     times = {name: {"wall": [], "cpu": []} for name in cases}

@@ -8,8 +8,11 @@
   on the values, and the benchmark needs no data file.
 * W3, generation: seed 50 frames, then generate 1,000 (120 hidden units, 49
   features), at batch 1 and 64.
+
+skgru runs every fit configured like the hand loop (:func:`skgru_regressor`).
 """
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -124,3 +127,33 @@ def next_step_windows(recording, window_length):
         return a.reshape(n_windows, window_length, a.shape[-1])
 
     return cut(inputs), cut(targets)
+
+
+def skgru_regressor(cls, hidden_size, batch_size, epochs, **params):
+    """A regressor that runs exactly ``epochs`` epochs, configured like the hand loop.
+
+    No gradient clipping (the hand loop has none), no early stop, one thread.
+    """
+    return cls(
+        hidden_size=hidden_size,
+        batch_size=batch_size,
+        max_iter=epochs,
+        n_iter_no_change=epochs,
+        tol=0.0,
+        max_grad_norm=None,
+        learning_rate_init=0.01,
+        random_state=0,
+        **params,
+    )
+
+
+def quiet(run):
+    """``run`` with its warnings silenced."""
+
+    def call():
+        with warnings.catch_warnings():
+            # Fixed epoch counts never converge by the estimator's criterion.
+            warnings.simplefilter("ignore")
+            return run()
+
+    return call

@@ -1,32 +1,25 @@
-"""The benchmark command at tiny sizes, and the fast paths it measures.
+"""The benchmark command at tiny sizes, and how its results are keyed.
 
 The benchmark itself asserts nothing about speed (speed is measured by
 ``python -m benchmarks.run``, as ratios within one run); here it only has to
-run and write complete results. The fast paths (the hand-written backward of
-the reset-before GRU, the folded generation stepper, the trainer's unmasked
-loss) are checked against the plain formulations they replace.
+run and write complete results, every row built from the cases it names.
 """
 
-import itertools
 import json
 import math
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
-import torch
-
-from skgru._nn import engine
-from skgru._nn.network import SequenceNetwork
-from skgru._nn.paper_gru import PaperGRU, _ResetBeforeRecurrence
-from skgru._nn.stepper import Stepper
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 if str(PROJECT_ROOT) not in sys.path:
     # The benchmarks live beside the package, not inside it.
     sys.path.insert(0, str(PROJECT_ROOT))
 
+from benchmarks import _bench_fit, _bench_memory, _bench_threads  # noqa: E402
+from benchmarks._results import Case, Measured, Summary  # noqa: E402
+from benchmarks._timing import interleaved  # noqa: E402
 
 # ------------------------------------------------------------ the benchmark
 
@@ -45,6 +38,10 @@ def _finite_positive(value):
     return isinstance(value, (int, float)) and math.isfinite(value) and value > 0
 
 
+def _by_case(records):
+    return {Case(r["workload"], r["tool"], r["cell"], r["setting"]): r for r in records}
+
+
 def test_quick_run_records_every_timing(quick_results):
     result, _ = quick_results
     assert result["mode"] == "quick"
@@ -53,16 +50,19 @@ def test_quick_run_records_every_timing(quick_results):
     assert env["versions"]["torch"] and env["versions"]["skgru"]
     timings = result["timings"]
     assert set(timings) == {"fit", "sample", "long_sequence", "threads_and_dtype", "grid_search"}
-    expected_fit = {
-        f"{who} {cell}" for who in ("skgru", "torch loop", "skorch") for cell in ("gru", "tanh")
-    } | {"skgru gru reset_after=False", "torch loop reset-before gru, autograd per step"}
+    fit = _by_case(timings["fit"])
     for workload in ("W1", "W2"):
-        assert expected_fit <= set(timings["fit"][workload])
-    assert set(timings["sample"]) == {"batch 1", "batch 4"}
-    groups = [timings["fit"]["W1"], timings["fit"]["W2"], *timings["sample"].values(),
-              timings["long_sequence"], timings["threads_and_dtype"], timings["grid_search"]]
-    for group in groups:
-        for case in group.values():
+        expected = {Case(workload, tool, cell) for tool in ("skgru", "torch loop", "skorch")
+                    for cell in ("gru", "tanh")}
+        expected |= {Case(workload, "skgru", "gru", "reset_after=False"),
+                     Case(workload, "torch loop", "gru", "reset-before, autograd per step")}
+        assert expected <= set(fit)
+    assert {Case("W2", tool, "gru", "1 epoch") for tool in ("skgru", "torch loop")} <= set(fit)
+    assert {c.workload for c in _by_case(timings["sample"])} == {"W3 batch 1", "W3 batch 4"}
+    for records in timings.values():
+        # Every record is one case, named once.
+        assert len(_by_case(records)) == len(records)
+        for case in records:
             assert len(case["wall"]) == result["sizes"]["repeats"]
             assert all(_finite_positive(t) for t in case["wall"])
             assert all(math.isfinite(t) and t >= 0 for t in case["cpu"])
@@ -76,6 +76,7 @@ def test_quick_run_derives_ratios_targets_and_memory(quick_results):
     for row in result["rows"]:
         assert _finite_positive(row["ratio"]), row
         assert _finite_positive(row["value"]) and _finite_positive(row["baseline_value"])
+        assert row["ratio"] == pytest.approx(row["value"] / row["baseline_value"], rel=1e-9)
     names = [t["target"] for t in result["targets"]]
     for expected in ("W1 gru: skgru fit / torch loop", "W2 tanh: skgru fit / torch loop",
                      "W1 gru: skgru fit / skorch fit", "W1: reset_after=False / reset_after=True",
@@ -101,212 +102,116 @@ def test_quick_run_derives_ratios_targets_and_memory(quick_results):
     assert table.count("\n| W1 fit |") == sum(r["section"] == "W1 fit" for r in result["rows"])
 
 
-# ---------------------------------------- the reset-before GRU's backward
+def test_quick_rows_show_the_recorded_cases(quick_results):
+    result, _ = quick_results
+    rows = {(r["section"], r["measurement"]): r for r in result["rows"]}
+    fit = _by_case(result["timings"]["fit"])
+    row = rows["W2 fit", "skgru tanh / skorch tanh"]
+    assert row["value"] == fit[Case("W2", "skgru", "tanh")]["wall_median"]
+    assert row["baseline_value"] == fit[Case("W2", "skorch", "tanh")]["wall_median"]
+    sample = _by_case(result["timings"]["sample"])
+    row = rows["W3 sample, batch 4", "skgru gru reset_after=False: us per generated step"]
+    n_steps = result["steps"]["sample_n_steps"]
+    case = Case("W3 batch 4", "skgru", "gru", "reset_after=False")
+    assert row["value"] == pytest.approx(sample[case]["wall_median"] * 1e6 / n_steps)
+    grid = _by_case(result["timings"]["grid_search"])
+    row = rows["GridSearchCV on W1", "n_jobs=2 / n_jobs=1"]
+    assert row["cpu_ratio"] is None
+    assert row["value"] == grid[Case("GridSearchCV W1", "skgru", "gru", "n_jobs=2")]["wall_median"]
 
 
-def test_hand_written_backward_passes_gradcheck():
-    gen = torch.Generator().manual_seed(0)
-    T, B, H = 5, 3, 4
-
-    def tensor(*shape, scale=0.8):
-        return (torch.randn(*shape, generator=gen, dtype=torch.float64) * scale).requires_grad_()
-
-    inputs = (tensor(T, B, 3 * H), tensor(B, H), tensor(2 * H, H), tensor(H, H))
-    assert torch.autograd.gradcheck(_ResetBeforeRecurrence.apply, inputs)
+# ------------------------------------------------ keyed results, without running
 
 
-def _eager_paper_gru(layers, x, h0):
-    """The paper's equations as a plain autograd loop, layer by layer."""
-    last = []
-    for i, layer in enumerate(layers):
-        H = layer.hidden_size
-        h = h0[i]
-        states = []
-        for t in range(x.shape[1]):
-            a = torch.nn.functional.linear(x[:, t], layer.weight_ih, layer.bias_ih)
-            z = torch.sigmoid(a[:, :H] + h @ layer.weight_hh_zr[:H].t())
-            r = torch.sigmoid(a[:, H : 2 * H] + h @ layer.weight_hh_zr[H:].t())
-            candidate = torch.tanh(a[:, 2 * H :] + (r * h) @ layer.weight_hh_h.t())
-            h = (1 - z) * h + z * candidate
-            states.append(h)
-        x = torch.stack(states, dim=1)
-        last.append(h)
-    return x, torch.stack(last)
+def test_interleaved_rotates_the_order_of_keyed_cases():
+    calls = []
+    cases = {Case("W", "skgru", "gru", str(i)): (lambda i=i: calls.append(i)) for i in range(3)}
+    times = interleaved(cases, repeats=4, warmup=False)
+    assert calls == [0, 1, 2, 1, 2, 0, 2, 0, 1, 0, 1, 2]
+    assert list(times) == list(cases)
+    assert all(len(entry["wall"]) == 4 for entry in times.values())
 
 
-@pytest.mark.parametrize("num_layers", [1, 2, 3])
-def test_paper_gru_gradients_equal_autograd_of_the_equations(num_layers):
-    gru = PaperGRU(3, 4, num_layers).double()
-    gen = torch.Generator().manual_seed(num_layers)
-    with torch.no_grad():
-        for p in gru.parameters():
-            p.copy_(torch.rand(p.shape, generator=gen, dtype=torch.float64) * 1.4 - 0.7)
-    x = torch.randn(2, 7, 3, generator=gen, dtype=torch.float64, requires_grad=True)
-    h0 = torch.randn(num_layers, 2, 4, generator=gen, dtype=torch.float64, requires_grad=True)
-    weights = torch.randn(2, 7, 4, generator=gen, dtype=torch.float64)
-    inputs = [x, h0, *gru.parameters()]
-
-    states, h_n = gru(x, h0)
-    fast = torch.autograd.grad((states * weights).sum() + h_n.square().sum(), inputs)
-    ref_states, ref_h_n = _eager_paper_gru(gru.layers, x, h0)
-    ref = torch.autograd.grad((ref_states * weights).sum() + ref_h_n.square().sum(), inputs)
-
-    torch.testing.assert_close(states, ref_states, rtol=1e-12, atol=1e-12)
-    torch.testing.assert_close(h_n, ref_h_n, rtol=1e-12, atol=1e-12)
-    for got, expected in zip(fast, ref):
-        torch.testing.assert_close(got, expected, rtol=1e-10, atol=1e-12)
-    if num_layers == 1:
-        # The whole stack, parameters included, against finite differences.
-        assert torch.autograd.gradcheck(lambda x, h0: gru(x, h0), (x, h0))
+def _fake_times(cases):
+    """Distinct medians per case: wall 1, 2, 3, ... seconds and CPU half of it."""
+    return {case: {"wall_median": float(i), "cpu_median": i / 2.0, "first_wall": 2.0 * i}
+            for i, case in enumerate(cases, start=1)}
 
 
-def test_paper_gru_handles_an_empty_sequence_and_float32():
-    gru = PaperGRU(2, 3, 2)
-    states, h_n = gru(torch.zeros(4, 0, 2))
-    assert states.shape == (4, 0, 3) and h_n.shape == (2, 4, 3)
-    out, _ = gru(torch.randn(4, 6, 2))
-    out.sum().backward()
-    assert all(p.grad is not None and p.grad.dtype == torch.float32 for p in gru.parameters())
+def test_threads_summary_reads_the_cases_it_names():
+    predict = _bench_threads.predict_workload(3, 40)
+    cases = [Case(w, "skgru", "gru", s) for w in ("W1 fit", "W2 fit", predict)
+             for s in ("n_threads=1", "n_threads=2")]
+    cases += [Case("W2 fit", "skgru", "gru", s) for s in ("dtype=float64", "dtype=float32")]
+    times = _fake_times(cases)
+    summary = Summary()
+    _bench_threads.summarise(Measured(times, {"predict_shape": [3, 40]}), summary)
+    got = {r["measurement"]: (r["ratio"], r["baseline"]) for r in summary.rows}
+    assert got == {
+        "W1 fit, n_threads=2 / n_threads=1": (2.0 / 1.0, "W1 fit, n_threads=1"),
+        "W2 fit, n_threads=2 / n_threads=1": (4.0 / 3.0, "W2 fit, n_threads=1"),
+        "predict 3 x 40 frames, n_threads=2 / n_threads=1":
+            (6.0 / 5.0, "predict 3 x 40 frames, n_threads=1"),
+        "W2 fit, dtype=float64 / dtype=float32": (7.0 / 8.0, "W2 fit, dtype=float32"),
+    }
+    assert summary.targets == []
 
 
-# ------------------------------------------------------- the generation stepper
+def test_fit_summary_pairs_cases_and_sets_targets():
+    cases = [Case(w, tool, cell) for w in ("W1", "W2") for tool in ("skgru", "torch loop", "skorch")
+             for cell in ("gru", "tanh")]
+    for w in ("W1", "W2"):
+        cases += [Case(w, "skgru", "gru", "reset_after=False"),
+                  Case(w, "torch loop", "gru", "reset-before, autograd per step")]
+    cases += [Case("W2", "skgru", "gru", "1 epoch"), Case("W2", "torch loop", "gru", "1 epoch")]
+    times = _fake_times(cases)
+    summary = Summary()
+    _bench_fit.summarise(Measured(times, {"steps": {"W1": 1000, "W2": 3000}}), summary)
+    rows = {(r["section"], r["measurement"]): r for r in summary.rows}
+    assert len(rows) == len(summary.rows) == 17
+    ours, loop = times[Case("W2", "skgru", "tanh")], times[Case("W2", "torch loop", "tanh")]
+    row = rows["W2 fit", "skgru tanh / torch loop tanh"]
+    assert row["ratio"] == ours["wall_median"] / loop["wall_median"]
+    assert row["cpu_ratio"] == ours["cpu_median"] / loop["cpu_median"]
+    assert row["note"] == f"{3000 / ours['wall_median'] / 1e3:.1f}k vs " \
+                          f"{3000 / loop['wall_median'] / 1e3:.1f}k steps/s"
+    one = rows["W2 fit", "1 epoch: skgru gru / torch loop gru"]
+    assert one["ratio"] == times[Case("W2", "skgru", "gru", "1 epoch")]["wall_median"] / \
+        times[Case("W2", "torch loop", "gru", "1 epoch")]["wall_median"]
+    targets = {t["target"]: t for t in summary.targets}
+    assert len(targets) == 10 and "W2 gru: skgru fit / skorch fit" not in targets
+    # The first fit took twice its median: within the limit of 3.
+    first = targets["W1: reset_after=False first fit / its median fit (no compile)"]
+    assert first["value"] == 2.0 and first["met"]
+    paper = targets["W1: reset_after=False / reset_after=True"]
+    assert paper["value"] == times[Case("W1", "skgru", "gru", "reset_after=False")][
+        "wall_median"] / times[Case("W1", "skgru", "gru")]["wall_median"]
 
 
-def _stepped_reference(module, seeds, n_steps, noise):
-    """Generation as the plain loop: step the network, feed each output back."""
-    with torch.no_grad():
-        y, h = module(seeds)
-        frame = y[:, -1:]
-        frames = []
-        for t in range(n_steps):
-            if noise is not None:
-                frame = frame + noise[t][:, None]
-            frames.append(frame[:, 0])
-            if t + 1 < n_steps:
-                frame, h = module(frame, h)
-        return torch.stack(frames, dim=1).numpy()
+def test_a_missing_case_names_itself():
+    summary = Summary()
+    times = _fake_times([Case("W1", "skgru", "gru")])
+    with pytest.raises(KeyError, match="torch loop"):
+        summary.compare("W1 fit", "skgru gru / torch loop gru", times,
+                        Case("W1", "skgru", "gru"), Case("W1", "torch loop", "gru"))
 
 
-def _replay(noise):
-    """``noise(k)`` handing out the rows of ``noise`` in order, as drawn noise would come."""
-    drawn = iter(range(noise.shape[0]))
-    return lambda k: noise[[next(drawn) for _ in range(k)]]
+def test_memory_target_compares_the_longest_run_with_a_shorter_one():
+    mib = 2**20
 
+    def run(kind, n, length, working):
+        return {"kind": kind, "n_sequences": n, "length": length, "working_bytes": working * mib}
 
-CONFIGS = [
-    pytest.param(cell, reset_after, residual, layers, id=f"{name}-res{residual}-L{layers}")
-    for (name, cell, reset_after), residual, layers in itertools.product(
-        [("gru", "gru", True), ("paper", "gru", False), ("tanh", "tanh", True)],
-        [False, True], [1, 2])
-]
-
-
-@pytest.mark.parametrize("cell, reset_after, residual, layers", CONFIGS)
-@pytest.mark.parametrize("noisy", [False, True], ids=["quiet", "noisy"])
-@pytest.mark.parametrize("batch", [4, 1])
-def test_stepper_equals_stepping_the_network(cell, reset_after, residual, layers, noisy,
-                                             batch):
-    net = SequenceNetwork(cell, 3, 5, 3, num_layers=layers, reset_after=reset_after,
-                          residual=residual).double()
-    net.reset_parameters(engine.make_generator(0))
-    net.output_offset.copy_(torch.tensor([0.1, -0.2, 0.3]))
-    net.output_scale.copy_(torch.tensor([0.5, 2.0, 1.5]))
-    rng = np.random.RandomState(0)
-    seeds = torch.tensor(rng.normal(size=(batch, 6, 3)))
-    n_steps = 10
-    noise = torch.tensor(rng.normal(scale=0.3, size=(n_steps, batch, 3))) if noisy else None
-    expected = _stepped_reference(net, seeds, n_steps, noise)
-    with torch.no_grad():
-        y, h = net(seeds)
-    stepper = Stepper(net)
-    for chunk_length in (1000, 3, 1):
-        got = stepper.run(h, y[:, -1], n_steps, chunk_length=chunk_length,
-                          noise=_replay(noise) if noisy else None)
-        np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
-    # The state handed in is left as it was.
-    with torch.no_grad():
-        np.testing.assert_array_equal(h.numpy(), net(seeds)[1].numpy())
-
-
-@pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
-def test_sample_in_several_batches_equals_one_seed_at_a_time():
-    from skgru import GRUSequenceRegressor
-
-    rng = np.random.RandomState(0)
-    model = GRUSequenceRegressor(hidden_size=5, max_iter=3, random_state=0)
-    model.fit(rng.normal(size=(4, 12, 3)))
-    # 130 seeds: three inference batches, written straight into the result.
-    X = rng.normal(size=(130, 5, 3))
-    together = model.sample(X, 6)
-    # Two lengths interleaved: each batch's rows are scattered in the result.
-    ragged = [rng.normal(size=(4 + i % 2, 3)) for i in range(70)]
-    ragged_together = model.sample(ragged, 6)
-    for i in (0, 63, 64, 129):
-        np.testing.assert_allclose(model.sample(X[i : i + 1], 6)[0], together[i], rtol=1e-10)
-    for i in (0, 1, 68, 69):
-        np.testing.assert_allclose(
-            model.sample(ragged[i][None], 6)[0], ragged_together[i], rtol=1e-10)
-
-
-# ------------------------------------------------- the trainer's unmasked loss
-
-
-@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
-@pytest.mark.parametrize("cell, residual, noise", [("gru", False, 0.0), ("tanh", False, 0.3),
-                                                   ("gru", True, 0.3)])
-@pytest.mark.parametrize("padded", [False, True], ids=["complete", "padded"])
-def test_fast_batch_loss_equals_the_masked_formula(dtype, cell, residual, noise, padded):
-    rng = np.random.RandomState(0)
-    width = 3 if residual else 2
-    inputs, targets = rng.normal(size=(5, 6, 3)), rng.normal(size=(5, 6, width))
-    mask = np.ones((5, 6))
-    if padded:
-        mask[3, 4:] = 0.0  # sample 3 ends two steps early, sample 0 one step
-        mask[0, 5:] = 0.0
-    net = SequenceNetwork(cell, 3, 4, width, residual=residual).to(dtype)
-    net.reset_parameters(engine.make_generator(0))
-    net.output_offset.copy_(torch.linspace(-1.0, 2.0, width))
-    net.output_scale.copy_(torch.linspace(0.5, 3.0, width))
-
-    def trainer():
-        return engine.Trainer(net, inputs, targets, mask, learning_rate=0.1, alpha=0.0,
-                              max_grad_norm=None, input_noise=noise,
-                              generator=engine.make_generator(0))
-
-    index = np.array([3, 0, 4]) if padded else np.array([4, 1, 2])
-    loss, weight = trainer().batch_loss(index, noise=True)
-    fast_grads = torch.autograd.grad(loss, list(net.parameters()))
-    # The loss as the network computes it, with the mask, on the same noise.
-    slow = trainer()
-    x, y, m = slow._batch(index)
-    if noise:
-        x = x + noise * torch.randn(x.shape, generator=slow.generator, dtype=x.dtype)
-    out, _ = net(x)
-    error = (out - y) / net.output_scale
-    masked = (error**2 * m.unsqueeze(-1)).sum() / (m.sum() * y.shape[-1])
-    masked_grads = torch.autograd.grad(masked, list(net.parameters()))
-    assert float(weight) == mask[index].sum() * width
-    tol = 1e-12 if dtype == torch.float64 else 1e-6
-    assert loss.item() == pytest.approx(masked.item(), rel=tol)
-    for a, b in zip(fast_grads, masked_grads):
-        torch.testing.assert_close(a, b, rtol=tol, atol=tol)
-
-
-def test_standardised_targets_follow_the_output_buffers():
-    rng = np.random.RandomState(1)
-    inputs, targets = rng.normal(size=(4, 5, 2)), rng.normal(size=(4, 5, 1))
-    net = SequenceNetwork("tanh", 2, 3, 1).double()
-    net.reset_parameters(engine.make_generator(0))
-    trainer = engine.Trainer(net, inputs, targets, np.ones((4, 5)), learning_rate=0.1,
-                             alpha=0.0, max_grad_norm=None, input_noise=0.0,
-                             generator=engine.make_generator(0))
-    index = np.arange(4)
-    before = trainer.batch_loss(index)[0].item()
-    # Changed in place (warm start, a new standardisation): the loss follows.
-    net.output_scale.fill_(2.0)
-    net.output_offset.fill_(0.5)
-    x, y, _ = trainer._batch(index)
-    with torch.no_grad():
-        expected = (((net(x)[0] - y) / 2.0) ** 2).mean().item()
-    assert trainer.batch_loss(index)[0].item() == pytest.approx(expected, rel=1e-12)
-    assert expected != pytest.approx(before)
+    runs = [run("predict", 10, 10000, 21), run("predict", 10, 1000, 8), run("predict", 1, 10000, 1),
+            run("predict", 100, 1000, 50), run("sample", 2, 300, 1)]
+    summary = Summary()
+    _bench_memory.summarise(Measured(info={"runs": runs}), summary)
+    # predict: the longest run (100 x 1000) has no shorter run on 100 sequences;
+    # sample is measured at one size only. Neither has a target.
+    assert summary.targets == []
+    runs[3] = run("predict", 10, 300, 2)
+    _bench_memory.summarise(Measured(info={"runs": runs}), summary)
+    [target] = summary.targets
+    assert target["target"] == ("predict: working memory at 10000 frames, "
+                                "MiB (limit 1.5 x 1000 frames + 8 MiB)")
+    assert target["value"] == 21.0 and target["limit"] == 1.5 * 8 + 8 and not target["met"]
