@@ -33,6 +33,9 @@ _HALF_LOG_TWO_PI = 0.5 * np.log(2.0 * np.pi)
 
 # The fewest held-out targets with which early_stopping="auto" validates.
 _MIN_HELD_OUT = 10
+# Steps generated from the model's own outputs in each minibatch of next-step
+# training with rollout_steps="auto".
+_AUTO_ROLLOUT_STEPS = 10
 
 # Sequences longer than this are run in chunks at inference when no
 # window_length is set, to bound torch's memory.
@@ -150,7 +153,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "window_stride": [Interval(Integral, 1, None, closed="left"), None],
         "residual": ["boolean", StrOptions({"auto"})],
         "input_noise": [Interval(Real, 0, None, closed="left")],
-        "rollout_steps": [Interval(Integral, 0, None, closed="left")],
+        "rollout_steps": [Interval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
         "loss": [StrOptions({"squared_error", "gaussian"})],
         "dtype": [StrOptions({"float32", "float64"})],
         "device": [str],
@@ -287,7 +290,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 f"targets must have as many outputs as X has features ({seqs.n_features}); "
                 f"y has {n_outputs}."
             )
-        if self.rollout_steps and target_type != targets.NEXT_STEP:
+        if self.rollout_steps not in (0, "auto") and target_type != targets.NEXT_STEP:
             raise ValueError(
                 f"rollout_steps={self.rollout_steps} feeds the model's outputs back as "
                 "its next inputs, which only next-step training (fit(X) with y=None) "
@@ -343,7 +346,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         rng, generator = np.random.default_rng(seed), devices.make_generator(seed)
         samples, held_out = self._training_samples(seqs, target_type, y_values, rng)
         start = self._start_training(seqs, samples, target_type, generator)
-        trainer = self._make_trainer(start, samples, generator)
+        trainer = self._make_trainer(start, samples, generator, target_type)
         validation = (None if held_out is None else training.RealSteps(
             start.module, held_out.inputs, held_out.targets, held_out.mask))
         monitor = StoppingMonitor(tol=self.tol, n_iter_no_change=self.n_iter_no_change,
@@ -406,7 +409,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         return _TrainingStart(self.module_, optimizer_state, devices.snapshot(self.module_),
                               history)
 
-    def _make_trainer(self, start, samples, generator):
+    def _make_trainer(self, start, samples, generator, target_type):
         optimizer = training.make_optimizer(
             start.module, solver=self.solver, learning_rate=self.learning_rate_init,
             momentum=self.momentum, alpha=self.alpha, state=start.optimizer_state,
@@ -414,8 +417,14 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         return training.Trainer(
             start.module, samples.inputs, samples.targets, samples.mask,
             optimizer=optimizer, generator=generator, max_grad_norm=self.max_grad_norm,
-            input_noise=self.input_noise, rollout_steps=self.rollout_steps,
+            input_noise=self.input_noise, rollout_steps=self._rollout_steps(target_type),
         )
+
+    def _rollout_steps(self, target_type):
+        """The rollout length, with "auto" resolved (next-step training only)."""
+        if self.rollout_steps != "auto":
+            return self.rollout_steps
+        return _AUTO_ROLLOUT_STEPS if target_type == targets.NEXT_STEP else 0
 
     def _train_batch_size(self, n_train):
         if self.batch_size == "auto":

@@ -13,9 +13,23 @@ import numpy as np
 import pytest
 import torch
 
+from skgru import GRUSequenceRegressor, TanhSequenceRegressor
+
 # One torch thread: with another process on a small machine, more threads make
 # these tiny models many times slower, and results must not depend on it.
 torch.set_num_threads(1)
+
+#: The three recurrent models, as (class, extra parameters), for parametrize.
+MODELS = [
+    pytest.param(GRUSequenceRegressor, {}, id="gru"),
+    pytest.param(GRUSequenceRegressor, {"reset_after": False}, id="gru-paper"),
+    pytest.param(TanhSequenceRegressor, {}, id="tanh"),
+]
+#: The same three, as factories taking the other parameters.
+MODEL_FACTORIES = [
+    pytest.param(lambda cls=p.values[0], extra=p.values[1], **kw: cls(**extra, **kw), id=p.id)
+    for p in MODELS
+]
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_MIT_PATH = PROJECT_ROOT.parent / "shared" / "data" / "motion.mat"
@@ -24,6 +38,12 @@ DEFAULT_MIT_PATH = PROJECT_ROOT.parent / "shared" / "data" / "motion.mat"
 def _mit_path():
     env = os.environ.get("SKGRU_MIT_WALKING")
     return Path(env) if env else DEFAULT_MIT_PATH
+
+
+@pytest.fixture
+def seqs():
+    """Six sequences of 9 steps and 3 features, standard normal."""
+    return np.random.RandomState(0).normal(size=(6, 9, 3))
 
 
 @pytest.fixture(scope="session")

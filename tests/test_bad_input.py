@@ -4,15 +4,11 @@ import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
-from skgru import GRUSequenceRegressor, TanhSequenceRegressor
+from conftest import MODELS
+from skgru import GRUSequenceRegressor
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 
-MODELS = [
-    pytest.param(GRUSequenceRegressor, {}, id="gru"),
-    pytest.param(GRUSequenceRegressor, {"reset_after": False}, id="gru-paper"),
-    pytest.param(TanhSequenceRegressor, {}, id="tanh"),
-]
 
 
 def _model(cls, extra):

@@ -12,22 +12,15 @@ import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
+from conftest import MODELS
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
-from skgru._nn import devices, training
+from skgru._nn import training
 from skgru.persistence import load, save
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 
-MODELS = [
-    pytest.param(GRUSequenceRegressor, {}, id="gru"),
-    pytest.param(GRUSequenceRegressor, {"reset_after": False}, id="gru-paper"),
-    pytest.param(TanhSequenceRegressor, {}, id="tanh"),
-]
 
 
-@pytest.fixture
-def seqs():
-    return np.random.RandomState(0).normal(size=(6, 9, 3))
 
 
 def _small(cls, extra, **params):
@@ -171,4 +164,51 @@ def test_an_interrupt_outside_the_epochs_leaves_the_previous_model_whole(
     assert {k for k in vars(model) if k.endswith("_")} == set(fitted)
     for key, value in fitted.items():
         assert getattr(model, key) is value, key
+    np.testing.assert_array_equal(model.predict(seqs), before)
+
+
+# -------------------------------------------- from the regressor tests
+
+
+def test_keyboard_interrupt_keeps_the_model_trained_so_far(seqs, monkeypatch):
+    calls = {"n": 0}
+    original = training.Trainer.train_epoch
+
+    def interrupted(self, order, batch_size):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return original(self, order, batch_size)
+
+    monkeypatch.setattr(training.Trainer, "train_epoch", interrupted)
+    model = GRUSequenceRegressor(hidden_size=4, max_iter=50, random_state=0)
+    with pytest.warns(UserWarning, match="interrupted"):
+        model.fit(seqs)
+    assert model.n_iter_ == 2 and len(model.loss_curve_) == 2
+    pred = model.predict(seqs)
+    assert np.isfinite(pred).all()
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(model)).predict(seqs), pred)
+
+
+def _diverging(**kw):
+    return TanhSequenceRegressor(
+        hidden_size=8, learning_rate_init=1e30, max_grad_norm=None, max_iter=20,
+        random_state=0, **kw,
+    )
+
+
+def test_a_diverging_fit_names_the_cause_and_leaves_no_model(seqs):
+    model = _diverging()
+    with pytest.raises(ValueError, match="learning rate.*max_grad_norm=None"):
+        model.fit(seqs * 1e3)
+    with pytest.raises(NotFittedError):
+        model.predict(seqs)
+
+
+def test_a_diverging_warm_start_keeps_the_previous_model(seqs):
+    model = TanhSequenceRegressor(hidden_size=8, max_iter=3, warm_start=True, random_state=0)
+    before = model.fit(seqs).predict(seqs)
+    model.set_params(learning_rate_init=1e30, max_grad_norm=None)
+    with pytest.raises(ValueError, match="previous fitted state was kept"):
+        model.fit(seqs * 1e3)
     np.testing.assert_array_equal(model.predict(seqs), before)

@@ -18,17 +18,13 @@ import pytest
 import torch
 from sklearn.model_selection import GridSearchCV
 
+from conftest import MODELS
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
-from skgru._nn import devices, training
+from skgru._nn import devices
 from skgru.persistence import load, save
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 
-MODELS = [
-    pytest.param(GRUSequenceRegressor, {}, id="gru"),
-    pytest.param(GRUSequenceRegressor, {"reset_after": False}, id="gru-paper"),
-    pytest.param(TanhSequenceRegressor, {}, id="tanh"),
-]
 
 
 @pytest.fixture

@@ -37,7 +37,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from sklearn.exceptions import NotFittedError
 
-from skgru import GRUSequenceRegressor, TanhSequenceRegressor
+from conftest import MODEL_FACTORIES
 from skgru.preprocessing import MocapNormalizer
 
 SETTINGS = dict(
@@ -47,11 +47,7 @@ SETTINGS = dict(
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 
-CELLS = {
-    "gru": lambda **kw: GRUSequenceRegressor(**kw),
-    "gru-paper": lambda **kw: GRUSequenceRegressor(reset_after=False, **kw),
-    "tanh": lambda **kw: TanhSequenceRegressor(**kw),
-}
+CELLS = {p.id: p.values[0] for p in MODEL_FACTORIES}
 TINY = dict(hidden_size=2, max_iter=1, random_state=0)
 N_FEATURES = 3
 

@@ -1,14 +1,14 @@
 """Behaviour of the sequence regressors that scikit-learn's checks never exercise."""
 
-import pickle
 import warnings
 
 import numpy as np
 import pytest
 import torch
-from sklearn.exceptions import ConvergenceWarning, NotFittedError
+from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import r2_score
 
+from conftest import MODEL_FACTORIES
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
 from skgru._nn import devices, training
 from skgru._nn.network import SequenceNetwork
@@ -17,18 +17,8 @@ from skgru._targets import NEXT_STEP, build_samples, cut_windows
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 
-ALL_MODELS = [
-    pytest.param(lambda **kw: GRUSequenceRegressor(**kw), id="gru"),
-    pytest.param(lambda **kw: GRUSequenceRegressor(reset_after=False, **kw), id="gru-paper"),
-    pytest.param(lambda **kw: TanhSequenceRegressor(**kw), id="tanh"),
-]
+ALL_MODELS = MODEL_FACTORIES
 FAST = dict(hidden_size=6, max_iter=5, random_state=0)
-
-
-@pytest.fixture
-def seqs():
-    rng = np.random.RandomState(0)
-    return rng.normal(size=(6, 9, 3))
 
 
 @pytest.fixture
@@ -417,50 +407,6 @@ def test_verbose_shows_a_progress_bar(seqs, capsys):
     assert "GRUSequenceRegressor" in err and "loss=" in err and "3/3" in err
     GRUSequenceRegressor(hidden_size=4, max_iter=3, random_state=0).fit(seqs)
     assert capsys.readouterr().err == ""
-
-
-def test_keyboard_interrupt_keeps_the_model_trained_so_far(seqs, monkeypatch):
-    calls = {"n": 0}
-    original = training.Trainer.train_epoch
-
-    def interrupted(self, order, batch_size):
-        calls["n"] += 1
-        if calls["n"] == 3:
-            raise KeyboardInterrupt
-        return original(self, order, batch_size)
-
-    monkeypatch.setattr(training.Trainer, "train_epoch", interrupted)
-    model = GRUSequenceRegressor(hidden_size=4, max_iter=50, random_state=0)
-    with pytest.warns(UserWarning, match="interrupted"):
-        model.fit(seqs)
-    assert model.n_iter_ == 2 and len(model.loss_curve_) == 2
-    pred = model.predict(seqs)
-    assert np.isfinite(pred).all()
-    np.testing.assert_array_equal(pickle.loads(pickle.dumps(model)).predict(seqs), pred)
-
-
-def _diverging(**kw):
-    return TanhSequenceRegressor(
-        hidden_size=8, learning_rate_init=1e30, max_grad_norm=None, max_iter=20,
-        random_state=0, **kw,
-    )
-
-
-def test_a_diverging_fit_names_the_cause_and_leaves_no_model(seqs):
-    model = _diverging()
-    with pytest.raises(ValueError, match="learning rate.*max_grad_norm=None"):
-        model.fit(seqs * 1e3)
-    with pytest.raises(NotFittedError):
-        model.predict(seqs)
-
-
-def test_a_diverging_warm_start_keeps_the_previous_model(seqs):
-    model = TanhSequenceRegressor(hidden_size=8, max_iter=3, warm_start=True, random_state=0)
-    before = model.fit(seqs).predict(seqs)
-    model.set_params(learning_rate_init=1e30, max_grad_norm=None)
-    with pytest.raises(ValueError, match="previous fitted state was kept"):
-        model.fit(seqs * 1e3)
-    np.testing.assert_array_equal(model.predict(seqs), before)
 
 
 # ------------------------------------------------------------------ devices
