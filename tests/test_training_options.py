@@ -227,3 +227,104 @@ def test_window_stride_reaches_the_estimator():
     assert plain.loss_curve_ != strided.loss_curve_
     with pytest.raises(ValueError, match="window_stride"):
         GRUSequenceRegressor(window_stride=0).fit(X)
+
+
+# ------------------------------------------------------ learning-rate schedules
+
+
+def _rates(schedule, monkeypatch, **params):
+    """The learning rate of every epoch of a fit, read from the trainer."""
+    seen = []
+    original = training.Trainer.train_epoch
+
+    def spy(self, order, batch_size):
+        seen.append(self.optimizer.param_groups[0]["lr"])
+        return original(self, order, batch_size)
+
+    monkeypatch.setattr(training.Trainer, "train_epoch", spy)
+    X = _walks(length=12)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        TanhSequenceRegressor(hidden_size=3, learning_rate=schedule, learning_rate_init=0.01,
+                              random_state=0, **params).fit(X)
+    return np.array(seen)
+
+
+def test_a_constant_schedule_keeps_the_learning_rate(monkeypatch):
+    rates = _rates("constant", monkeypatch, max_iter=5, n_iter_no_change=100)
+    np.testing.assert_array_equal(rates, 0.01)
+
+
+def test_the_cosine_schedule_lowers_the_learning_rate_to_nearly_zero(monkeypatch):
+    rates = _rates("cosine", monkeypatch, max_iter=10, n_iter_no_change=100)
+    assert rates[0] == 0.01 and np.all(np.diff(rates) < 0)
+    np.testing.assert_allclose(rates, 0.005 * (1 + np.cos(np.pi * np.arange(10) / 10)))
+    assert rates[-1] < 0.0003
+
+
+def test_the_adaptive_schedule_divides_by_5_when_training_stalls(monkeypatch):
+    # tol this large: no epoch counts as progress, so each stall of 2 epochs
+    # divides the rate by 5, until it falls below 1e-6 of the initial rate.
+    rates = _rates("adaptive", monkeypatch, max_iter=100, n_iter_no_change=2, tol=1e6)
+    levels = np.unique(rates)[::-1]
+    np.testing.assert_allclose(levels, 0.01 / 5.0 ** np.arange(len(levels)))
+    assert levels[-1] >= 1e-8 and levels[-1] / 5 < 1e-8
+    assert len(rates) < 100
+
+
+# ------------------------------------------------------------- defaults for sequences
+
+
+def test_auto_batches_grow_as_the_square_root_of_the_samples(monkeypatch):
+    sizes = []
+    original = training.Trainer.train_epoch
+
+    def spy(self, order, batch_size):
+        sizes.append((len(order), batch_size))
+        return original(self, order, batch_size)
+
+    monkeypatch.setattr(training.Trainer, "train_epoch", spy)
+    for n in (1, 9, 100):
+        X = np.random.RandomState(0).normal(size=(n, 5, 2))
+        TanhSequenceRegressor(hidden_size=2, max_iter=1, early_stopping=False,
+                              random_state=0).fit(X)
+    assert sizes == [(1, 1), (9, 3), (100, 10)]
+
+
+def test_auto_residual_applies_to_next_step_training_only():
+    X = _walks(length=12)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        next_step = TanhSequenceRegressor(hidden_size=3, max_iter=1, residual="auto").fit(X)
+        targets = TanhSequenceRegressor(hidden_size=3, max_iter=1, residual="auto").fit(X, X)
+    assert next_step.module_.residual and not targets.module_.residual
+
+
+def test_residual_next_step_training_starts_at_zero_velocity():
+    """Before any step, a residual model repeats the last frame plus the mean change."""
+    X = _walks(length=12)
+    model = TanhSequenceRegressor(hidden_size=3, max_iter=1, residual=True,
+                                  learning_rate_init=1e-12, early_stopping=False,
+                                  random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(X)
+    mean_change = np.diff(X, axis=1).reshape(-1, X.shape[2]).mean(axis=0)
+    np.testing.assert_allclose(model.predict(X), X + mean_change, atol=1e-6)
+
+
+def test_auto_rollouts_apply_to_next_step_training_only(monkeypatch):
+    seen = []
+    original = training.Trainer.__init__
+
+    def spy(self, *args, **kwargs):
+        seen.append(kwargs["rollout_steps"])
+        original(self, *args, **kwargs)
+
+    monkeypatch.setattr(training.Trainer, "__init__", spy)
+    X = _walks(length=12)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        TanhSequenceRegressor(hidden_size=3, max_iter=1, rollout_steps="auto").fit(X)
+        TanhSequenceRegressor(hidden_size=3, max_iter=1, rollout_steps="auto").fit(X, X)
+    assert seen == [10, 0]
