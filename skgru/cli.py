@@ -10,15 +10,17 @@ def _reproduce_help():
 
     return (
         "Reproduce Pezeshki (2015): the memory task (GRU against tanh RNN, both GRU "
-        "formulations, Adam and plain SGD, R² against the lag) and, with the MIT walking "
-        "file, next-frame prediction and generation of walking against zero-velocity and "
-        "ridge AR baselines. Writes DIR/report.md, DIR/report.json and the figures. "
-        "The MIT file is looked for, when --mocap is not given, in the "
-        f"{ENV_VAR} environment variable, then in the cache of "
-        "skgru.datasets.fetch_mit_walking (~/scikit_learn_data/mit_walking/motion.mat, "
-        "or under $SCIKIT_LEARN_DATA), then as ./motion.mat; without it, the memory task "
-        "still runs and the report says how to get the file. The full run takes under "
-        "15 minutes on 2 CPU cores."
+        "formulations, Adam and plain SGD, R² against the lag), the adding problem "
+        "(held-out R² against the sequence length, the test of long-term dependencies) "
+        "and, with the MIT walking file, next-frame prediction and generation of walking "
+        "against zero-velocity and ridge AR baselines. Writes DIR/report.md, "
+        "DIR/report.json and the figures. The MIT file is looked for, when --mocap is not "
+        f"given, in the {ENV_VAR} environment variable, then in the cache of "
+        "skgru.datasets.fetch_mit_walking (skgru.datasets.get_mit_walking_path(): "
+        "~/scikit_learn_data/mit_walking/motion.mat, or under $SCIKIT_LEARN_DATA), then as "
+        "./motion.mat; without it, the memory task and the adding problem still run and "
+        "the report says how to get the file. The full run takes under 15 minutes on 2 "
+        "CPU cores with --jobs 2."
     )
 
 
@@ -47,6 +49,9 @@ def build_parser():
                      help="download the MIT walking file into the cache first, if it is not "
                           "there (skgru.datasets.fetch_mit_walking)")
     rep.add_argument("--quiet", action="store_true", help="no progress output")
+    from . import _motion_cli
+
+    _motion_cli.add_commands(commands)
     return parser
 
 
@@ -78,6 +83,10 @@ def main(argv=None):
         missed = [t["description"] for t in result["targets"].values() if t["status"] == "missed"]
         print(f"Report: {args.out / 'report.md'} ({len(missed)} quality target(s) missed)")
         return 0
+    if args.command in ("train", "generate"):
+        from . import _motion_cli
+
+        return _motion_cli.run(args)
     return 2  # pragma: no cover - argparse rejects unknown commands
 
 

@@ -270,3 +270,44 @@ def test_write_bad_input(mit, tmp_path):
         write_bvh(tmp_path / "x.bvh", skeleton, motions[0], 30.0, ground_invariant=True, up_axis="x")
     with pytest.raises(ValueError, match=r"shape \(n_frames, 108\)"):
         write_bvh(tmp_path / "x.bvh", skeleton, motions[0][:, :49], 30.0, ground_invariant=True)
+
+
+def test_errors_name_the_file(tmp_path):
+    path = _write(tmp_path, HAND_MADE.replace("Frames: 3", "Frames: 0"), "empty.bvh")
+    with pytest.raises(ValueError, match=rf"^{path}, line {_line_of(HAND_MADE, 'Frames: 3')}: .*no frames"):
+        read_bvh(path)
+    text = HAND_MADE.replace("JOINT LeftHand", "JOINT LeftShoulder")
+    path = _write(tmp_path, text, "twice.bvh")
+    with pytest.raises(ValueError, match=rf"twice.bvh, line {_line_of(text, '      JOINT LeftShoulder')}: "
+                                         "a second joint named 'LeftShoulder'"):
+        read_bvh(path)
+    path = tmp_path / "binary.bvh"
+    path.write_bytes(b"HIERARCHY\nROOT \xff\xfe\n")
+    with pytest.raises(ValueError, match=r"binary.bvh, line 2: byte 0xff is not UTF-8"):
+        read_bvh(path)
+
+
+def test_units_and_names_with_spaces(tmp_path):
+    motion = read_bvh(_write(tmp_path, HAND_MADE), units="cm")
+    assert motion.units == motion.skeleton.units == "cm"
+    spaced = HAND_MADE.replace("JOINT LeftElbow", "JOINT Left Elbow")
+    motion = read_bvh(_write(tmp_path, spaced, "spaced.bvh"))
+    assert motion.skeleton.names[2] == "Left Elbow"
+    motion.write(tmp_path / "again.bvh")
+    assert read_bvh(tmp_path / "again.bvh").skeleton.names == motion.skeleton.names
+
+
+def test_parameter_checks(mit, tmp_path):
+    skeleton, motions = mit
+    path = tmp_path / "x.bvh"
+    with pytest.raises(ValueError, match="'decimals' parameter of write_bvh"):
+        write_bvh(path, skeleton, motions[0], 30.0, ground_invariant=True, decimals=-1)
+    with pytest.raises(TypeError, match="'frame_rate' parameter of write_bvh"):
+        write_bvh(path, skeleton, motions[0], "fast", ground_invariant=True)
+    with pytest.raises(TypeError, match="'skeleton' parameter of write_bvh"):
+        write_bvh(path, "skeleton", motions[0], 30.0, ground_invariant=True)
+    with pytest.raises(ValueError, match="'up_axis' parameter of read_bvh"):
+        read_bvh(path, up_axis="x")
+    bad = Skeleton(["a b", "c\td"], [-1, 0], np.zeros((2, 3)))
+    with pytest.raises(ValueError, match=r"single spaces.*\['c\\td'\]"):
+        write_bvh(path, bad, bad.rest_channels(2), 30.0, ground_invariant=False)

@@ -130,3 +130,124 @@ def test_render_mit_examples(mit_path, tmp_path):
     for key in ("filmstrip", "gif"):
         size, pixels = _pixels(paths[key])
         assert min(size) > 50 and pixels.std() > 0
+
+
+def test_render_mit_examples_draws_a_loaded_dataset_without_reading_again(walking, tmp_path,
+                                                                         monkeypatch):
+    import skgru.datasets
+
+    def no_reading(*args, **kwargs):
+        raise AssertionError("the file was read again")
+
+    monkeypatch.setattr(skgru.datasets, "load_mit_walking", no_reading)
+    monkeypatch.setattr("scipy.io.loadmat", no_reading)
+    paths = render_mit_examples(walking, tmp_path / "pics", n_filmstrip=2, gif_frames=3, view="3d")
+    for key in ("filmstrip", "gif"):
+        size, pixels = _pixels(paths[key])
+        assert min(size) > 50 and pixels.std() > 0
+    with pytest.raises(ValueError, match="lacks"):
+        render_mit_examples({"data": []}, tmp_path / "none")
+    with pytest.raises(ValueError, match="sequence must be in"):
+        render_mit_examples(walking, tmp_path / "none", sequence=3)
+
+
+def _two_legs(units=None, scale=1.0):
+    skel = Skeleton(["root", "lhip", "lknee", "rhip", "rknee"], [-1, 0, 1, 0, 3],
+                    scale * np.array([[0, 0, 0], [0, 10, 0], [0, 0, -45], [0, -10, 0], [0, 0, -45]]),
+                    units=units)
+    channels = skel.rest_channels(12)
+    channels[:, 3] = scale * 3.0 * np.arange(12)
+    channels[:, 5] = scale * 90.0
+    channels[:, 7] = 0.4 * np.sin(np.arange(12) / 2)
+    channels[:, 19] = -channels[:, 7]
+    return skel, forward_kinematics(skel, channels, ground_invariant=False)
+
+
+def test_axis_labels_use_the_data_units(walk):
+    skeleton, positions = walk
+    assert skeleton.units == "mm"
+    assert plot_filmstrip(positions, skeleton, [0]).axes[0].get_ylabel() == "height (mm)"
+    skel, pos = _two_legs(units="cm")
+    assert plot_filmstrip(pos, skel, [0, 5]).axes[0].get_ylabel() == "height (cm)"
+    assert plot_filmstrip(pos, skel, [0], units="in").axes[0].get_ylabel() == "height (in)"
+    skel, pos = _two_legs()
+    assert plot_filmstrip(pos, skel, [0]).axes[0].get_ylabel() == "height"
+    fig = plot_filmstrip(pos, skel, [0, 5], view="3d", units="m")
+    assert fig.get_supylabel().startswith("height (m)")
+
+
+def test_filmstrip_3d(walk, tmp_path):
+    from matplotlib.figure import Figure
+
+    skeleton, positions = walk
+    path = tmp_path / "strip3d.png"
+    fig = plot_filmstrip(positions, skeleton, [0, 10, 20], path, view="3d", frame_rate=30.0)
+    assert [ax.name for ax in fig.axes] == ["3d"] * 3
+    # every bone of every figure is drawn
+    assert all(len(ax.lines) >= len(skeleton.bones) for ax in fig.axes)
+    assert "floor grid: 500 mm" in fig.get_supylabel()
+    size, pixels = _pixels(path)
+    assert size[0] > size[1] > 50
+    assert _has_colour(pixels, LEFT_BLUE) and _has_colour(pixels, RIGHT_RED)
+    # into given 3-D axes: one per frame, or one for all
+    given = Figure()
+    axes = [given.add_subplot(1, 2, k + 1, projection="3d") for k in range(2)]
+    assert plot_filmstrip(positions, skeleton, [0, 10], view="3d", ax=axes) is given
+    single = Figure().add_subplot(projection="3d")
+    plot_filmstrip(positions, skeleton, [0, 10], view="3d", ax=single)
+    assert len(single.lines) >= 2 * len(skeleton.bones)
+    with pytest.raises(ValueError, match="one per frame"):
+        plot_filmstrip(positions, skeleton, [0, 10, 20], view="3d", ax=axes)
+    with pytest.raises(ValueError, match="3-D axes"):
+        plot_filmstrip(positions, skeleton, [0], view="3d", ax=Figure().add_subplot())
+    with pytest.raises(ValueError, match="3-D axes"):
+        plot_filmstrip(positions, skeleton, [0], view="side", ax=single)
+
+
+def test_gif_3d(walk, tmp_path):
+    skeleton, positions = walk
+    path = tmp_path / "walk3d.gif"
+    save_gif(positions, skeleton, path, step=4, max_frames=5, view="3d", figsize=(2, 2), dpi=50)
+    with Image.open(path) as im:
+        assert im.size == (100, 100) and im.n_frames == 5
+        frames = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            frames.append(np.asarray(im.convert("RGB"), dtype=np.int64))
+    assert all(_has_colour(f, LEFT_BLUE, tol=60) and _has_colour(f, RIGHT_RED, tol=60) for f in frames)
+    assert np.abs(frames[0] - frames[3]).max() > 0
+
+
+def test_any_length_unit_draws(tmp_path):
+    # positions in metres: the floor marks and limits follow the figure's size
+    skel, pos = _two_legs(units="m", scale=0.01)
+    path = tmp_path / "metres.gif"
+    save_gif(pos, skel, path, max_frames=3, figsize=(2, 2), dpi=40)
+    save_gif(pos, skel, tmp_path / "metres3d.gif", max_frames=3, view="3d", figsize=(2, 2), dpi=40)
+    for name in ("metres.gif", "metres3d.gif"):
+        with Image.open(tmp_path / name) as im:
+            assert np.asarray(im.convert("RGB")).std() > 0
+
+
+def test_floor_mark_distances():
+    from skgru.mocap.plotting import _nice_gap
+
+    assert [_nice_gap(x) for x in (493.0, 0.49, 17.0, 3.2, 80.0)] == [500.0, 0.5, 20.0, 2.0, 100.0]
+
+
+def test_parameter_checks_name_the_parameter(walk):
+    skeleton, positions = walk
+    for kwargs, name in [({"heading_window": 0}, "heading_window"), ({"dpi": -1}, "dpi"),
+                         ({"spacing": 0}, "spacing"), ({"units": 3}, "units")]:
+        with pytest.raises(ValueError, match=f"'{name}' parameter of plot_filmstrip"):
+            plot_filmstrip(positions, skeleton, [0], **kwargs)
+    with pytest.raises(ValueError, match="'start' parameter of save_gif"):
+        save_gif(positions, skeleton, "never.gif", start=-1)
+    with pytest.raises(ValueError, match=r"start must be a frame index in \[0, 120\)"):
+        save_gif(positions, skeleton, "never.gif", start=120)
+    with pytest.raises(ValueError, match="'max_frames' parameter of save_gif"):
+        save_gif(positions, skeleton, "never.gif", max_frames=0)
+    with pytest.raises(ValueError, match="'seed_length' parameter of plot_feature_means"):
+        plot_feature_means(np.zeros((5, 3)), np.zeros((5, 3)), -1)
+    with pytest.raises(TypeError, match="'skeleton' parameter of plot_filmstrip"):
+        plot_filmstrip(positions, "skeleton", [0])

@@ -1,10 +1,13 @@
-"""Motion-capture geometry: root transforms, skeletons, kinematics, BVH, drawing.
+"""Motion-capture geometry: root transforms, skeletons, kinematics, files, drawing.
 
 Channels follow the layout of the MIT walking data: joint ``j`` occupies
 columns ``6j .. 6j+5``, an exponential-map rotation relative to its parent and
 then its offset in the parent's frame; joint 0 is the root, whose columns hold
 either its absolute orientation and position or their ground-invariant form.
-The world frame is z up, in mm.
+The world frame is z up; lengths are in the skeleton's ``units`` (mm for the
+MIT data). Files: BVH (:func:`read_bvh`, :func:`write_bvh`) and the Acclaim
+ASF/AMC pair of the CMU database (:func:`read_asf`, :func:`read_amc`), both
+read into a :class:`Motion`; :func:`resample` changes the frame rate.
 
 Everything here is plain numpy; drawing (:mod:`skgru.mocap.plotting`) needs the
 optional matplotlib (``pip install skgru[plot]``) and imports it only when
@@ -19,28 +22,43 @@ from ._rotations import (
     matrix_to_euler,
     matrix_to_expmap,
 )
-from .bvh import BVHMotion, read_bvh, write_bvh
+from .amc import read_amc
+from .asf import AcclaimSkeleton, read_asf
+from .bvh import read_bvh, write_bvh
+from .generation import generate_motion
 from .kinematics import check_channels, forward_kinematics
+from .motion import Motion
 from .plotting import plot_feature_means, plot_filmstrip, render_mit_examples, save_gif
+from .resample import resample
 from .skeleton import MIT_JOINT_NAMES, Skeleton
 
+# The comment below is the documentation of the alias (autodoc reads it).
+#: Another name for :class:`Motion`, from when only BVH files were read.
+BVHMotion = Motion
+
 __all__ = [
+    "AcclaimSkeleton",
     "BVHMotion",
     "EULER_ORDERS",
     "MIT_JOINT_NAMES",
+    "Motion",
     "Skeleton",
     "absolute_to_ground_invariant",
     "check_channels",
     "euler_to_matrix",
     "expmap_to_matrix",
     "forward_kinematics",
+    "generate_motion",
     "ground_invariant_to_absolute",
     "matrix_to_euler",
     "matrix_to_expmap",
     "plot_feature_means",
     "plot_filmstrip",
+    "read_amc",
+    "read_asf",
     "read_bvh",
     "render_mit_examples",
+    "resample",
     "save_gif",
     "write_bvh",
 ]

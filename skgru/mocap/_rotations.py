@@ -188,7 +188,12 @@ def matrix_to_expmap(R):
     True
     """
     R = _as_float_array(R, "R", (3, 3))
-    q = _matrix_to_quaternion(R)
+    return quaternion_to_expmap(_matrix_to_quaternion(R))
+
+
+def quaternion_to_expmap(q):
+    """Exponential maps of unit quaternions ``(w, x, y, z)``, angles in ``[0, pi]``."""
+    q = np.where(q[..., :1] < 0.0, -q, q)  # q and -q are one rotation; w >= 0 gives angle <= pi
     w = q[..., 0]
     v = q[..., 1:]
     n = np.linalg.norm(v, axis=-1)
@@ -197,6 +202,40 @@ def matrix_to_expmap(R):
     # (w is close to 1 there, never near 0).
     scale = np.where(small, 2.0 / np.where(small, w, 1.0), 2.0 * np.arctan2(n, w) / np.where(small, 1.0, n))
     return v * scale[..., None]
+
+
+def expmap_to_quaternion(r):
+    """Unit quaternions ``(w, x, y, z)`` of exponential maps (shape (..., 3))."""
+    r = _as_float_array(r, "r", (3,))
+    theta2 = np.sum(r * r, axis=-1)
+    theta = np.sqrt(theta2)
+    small = theta < _SMALL_ANGLE
+    safe = np.where(small, 1.0, theta)
+    # sin(t/2)/t, by its series near 0
+    half_sinc = np.where(small, 0.5 - theta2 / 48.0, np.sin(0.5 * safe) / safe)
+    return np.concatenate([np.cos(0.5 * theta)[..., None], half_sinc[..., None] * r], axis=-1)
+
+
+def slerp(q0, q1, fraction):
+    """Spherical interpolation from unit quaternions ``q0`` to ``q1``.
+
+    ``fraction`` (shape ``q0.shape[:-1]``, or broadcastable to it) is 0 at
+    ``q0`` and 1 at ``q1``; the path is the shorter of the two arcs, at
+    constant angular speed.
+    """
+    fraction = np.asarray(fraction, dtype=np.float64)[..., None]
+    dot = np.sum(q0 * q1, axis=-1, keepdims=True)
+    q1 = np.where(dot < 0.0, -q1, q1)  # the shorter way round
+    dot = np.abs(dot)
+    angle = np.arccos(np.clip(dot, -1.0, 1.0))
+    sin_angle = np.sin(angle)
+    # Nearly equal rotations: the linear blend is exact to rounding there.
+    close = sin_angle < 1e-9
+    safe = np.where(close, 1.0, sin_angle)
+    w0 = np.where(close, 1.0 - fraction, np.sin((1.0 - fraction) * angle) / safe)
+    w1 = np.where(close, fraction, np.sin(fraction * angle) / safe)
+    q = w0 * q0 + w1 * q1
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def axis_rotation(axis, angle):

@@ -25,16 +25,22 @@ OFFSET of zero, so readers that add the OFFSET instead agree too.
 
 import os
 import re
-from dataclasses import dataclass, field
+from numbers import Integral, Real
 
 import numpy as np
+from sklearn.utils._param_validation import Interval, StrOptions, validate_params
 
-from ._rotations import EULER_ORDERS, axis_rotation, expmap_to_matrix, matrix_to_euler, matrix_to_expmap
 from ._root import ground_invariant_to_absolute
-from .kinematics import check_channels, forward_kinematics
+from ._rotations import EULER_ORDERS, axis_rotation, expmap_to_matrix, matrix_to_euler, matrix_to_expmap
+from ._textfile import LineError, located, read_lines
+from .kinematics import check_channels
+from .motion import BVHMotion, Motion
 from .skeleton import Skeleton
 
 __all__ = ["BVHMotion", "read_bvh", "write_bvh"]
+
+# Either case is accepted; StrOptions matches exactly, so both are listed.
+_UP_AXES = StrOptions({"y", "z", "Y", "Z"})
 
 _CHANNEL_NAMES = {
     f"{axis}{kind}": (kind, "XYZ".index(axis))
@@ -50,95 +56,8 @@ _AXES_TO_FILE = {
 
 
 def _axes(up_axis):
-    key = up_axis.lower() if isinstance(up_axis, str) else up_axis
-    if key not in _AXES_TO_FILE:
-        raise ValueError(f"up_axis must be 'y' or 'z', got {up_axis!r}")
+    key = up_axis.lower()
     return key, _AXES_TO_FILE[key]
-
-
-@dataclass
-class BVHMotion:
-    """Motion read from a BVH file.
-
-    Attributes
-    ----------
-    skeleton : Skeleton
-        Joints in the order the file lists them; offsets in the package frame
-        (z up).
-    channels : ndarray of shape (n_frames, 6 * n_joints)
-        The motion in the package layout with an absolute root (not
-        ground-invariant): per joint an exponential-map rotation and its
-        offset (the file's position channels where it has them).
-    frame_time : float
-        Seconds per frame, as in the file.
-    channel_specs : tuple of tuple of str
-        Each joint's BVH channel names, in file order (e.g. ``("Xposition",
-        "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")``).
-    end_sites : dict of int to ndarray of shape (3,)
-        ``End Site`` offsets (package frame) by the index of their joint.
-    up_axis : str
-        The file's up axis that was assumed when reading.
-
-    Notes
-    -----
-    Unpacking gives the three essentials:
-    ``skeleton, channels, frame_time = read_bvh(path)``.
-    """
-
-    skeleton: Skeleton
-    channels: np.ndarray
-    frame_time: float
-    channel_specs: tuple
-    end_sites: dict = field(default_factory=dict)
-    up_axis: str = "y"
-
-    def __iter__(self):
-        # allows ``skeleton, channels, frame_time = read_bvh(path)``
-        return iter((self.skeleton, self.channels, self.frame_time))
-
-    @property
-    def frame_rate(self):
-        """Frames per second, ``1 / frame_time``."""
-        return 1.0 / self.frame_time
-
-    @property
-    def n_frames(self):
-        """Number of frames."""
-        return self.channels.shape[0]
-
-    @property
-    def rotation_orders(self):
-        """Each joint's Euler order, as a 3-letter string such as ``"ZXY"``.
-
-        A joint with fewer than three rotation channels gets its axes first
-        and the missing ones after, in x, y, z order (so writing it back with
-        this order keeps its rotation exactly).
-        """
-        orders = []
-        for spec in self.channel_specs:
-            axes = "".join(name[0].upper() for name in spec if name.lower().endswith("rotation"))
-            axes += "".join(a for a in "XYZ" if a not in axes)
-            orders.append(axes)
-        return tuple(orders)
-
-    def positions(self):
-        """World positions of the joints, shape (n_frames, n_joints, 3)."""
-        return forward_kinematics(self.skeleton, self.channels, ground_invariant=False)
-
-    def write(self, path, **kwargs):
-        """Write the motion back as BVH with its own orders and frame rate.
-
-        Parameters
-        ----------
-        path : str or os.PathLike
-            Destination ``.bvh`` file.
-        **kwargs
-            Keyword arguments of :func:`write_bvh`; they override the defaults
-            taken from this motion (``order``, ``up_axis``, ``end_sites``).
-        """
-        options = dict(order=self.rotation_orders, up_axis=self.up_axis, end_sites=self.end_sites)
-        options.update(kwargs)
-        write_bvh(path, self.skeleton, self.channels, self.frame_rate, ground_invariant=False, **options)
 
 
 # --------------------------------------------------------------------------
@@ -162,14 +81,14 @@ class _Tokens:
     def next(self, what):
         tok, line = self.peek()
         if tok is None:
-            raise ValueError(f"line {line}: the hierarchy ends early; expected {what}")
+            raise located(line, f"the hierarchy ends early; expected {what}")
         self.pos += 1
         return tok, line
 
     def expect(self, literal):
         tok, line = self.next(repr(literal))
         if tok != literal:
-            raise ValueError(f"line {line}: expected {literal!r}, found {tok!r}")
+            raise located(line, f"expected {literal!r}, found {tok!r}")
         return line
 
     def number(self, what):
@@ -177,9 +96,9 @@ class _Tokens:
         try:
             value = float(tok)
         except ValueError:
-            raise ValueError(f"line {line}: expected a number for {what}, found {tok!r}") from None
+            raise located(line, f"expected a number for {what}, found {tok!r}") from None
         if not np.isfinite(value):
-            raise ValueError(f"line {line}: {what} is not finite ({tok!r})")
+            raise located(line, f"{what} is not finite ({tok!r})")
         return value
 
     def rest_of_line(self, line):
@@ -196,9 +115,12 @@ class _Tokens:
 def _parse_joint(tokens, keyword_line, parent, joints, end_sites):
     words = tokens.rest_of_line(keyword_line)
     if not words:
-        raise ValueError(f"line {keyword_line}: a joint needs a name")
+        raise located(keyword_line, "a joint needs a name")
     index = len(joints)
-    joint = {"name": " ".join(words), "parent": parent, "offset": None, "channels": [], "line": keyword_line}
+    name = " ".join(words)
+    if any(j["name"] == name for j in joints):
+        raise located(keyword_line, f"a second joint named {name!r} (joint names must be unique)")
+    joint = {"name": name, "parent": parent, "offset": None, "channels": None, "line": keyword_line}
     joints.append(joint)
     tokens.expect("{")
     while True:
@@ -207,22 +129,26 @@ def _parse_joint(tokens, keyword_line, parent, joints, end_sites):
             break
         upper = tok.upper()
         if upper == "OFFSET":
+            if joint["offset"] is not None:
+                raise located(line, f"a second OFFSET in joint {joint['name']!r}")
             joint["offset"] = [tokens.number("OFFSET") for _ in range(3)]
         elif upper == "CHANNELS":
+            if joint["channels"] is not None:
+                raise located(line, f"a second CHANNELS line in joint {joint['name']!r}")
             count_tok, count_line = tokens.next("the channel count")
-            if not count_tok.isdigit():
-                raise ValueError(f"line {count_line}: expected a channel count, found {count_tok!r}")
+            if not re.fullmatch(r"[0-9]{1,2}", count_tok):
+                raise located(count_line, f"expected a channel count, found {count_tok!r}")
             names = []
             for _ in range(int(count_tok)):
                 name, name_line = tokens.next("a channel name")
                 key = name[0].upper() + name[1:].lower() if name else name
                 if key not in _CHANNEL_NAMES:
-                    raise ValueError(
-                        f"line {name_line}: unknown channel {name!r} (expected one of "
+                    raise located(
+                        name_line, f"unknown channel {name!r} (expected one of "
                         f"{sorted(_CHANNEL_NAMES)})"
                     )
                 if key in names:
-                    raise ValueError(f"line {name_line}: channel {name!r} repeated in one joint")
+                    raise located(name_line, f"channel {name!r} repeated in one joint")
                 names.append(key)
             joint["channels"] = names
         elif upper == "JOINT":
@@ -232,30 +158,34 @@ def _parse_joint(tokens, keyword_line, parent, joints, end_sites):
             tokens.expect("{")
             tok, line = tokens.next("OFFSET")
             if tok.upper() != "OFFSET":
-                raise ValueError(f"line {line}: expected OFFSET in an End Site, found {tok!r}")
+                raise located(line, f"expected OFFSET in an End Site, found {tok!r}")
+            if index in end_sites:
+                raise located(line, f"a second End Site in joint {joint['name']!r}")
             end_sites[index] = [tokens.number("End Site OFFSET") for _ in range(3)]
             tokens.expect("}")
         else:
-            raise ValueError(f"line {line}: unexpected {tok!r} in joint {joint['name']!r}")
+            raise located(line, f"unexpected {tok!r} in joint {joint['name']!r}")
     if joint["offset"] is None:
-        raise ValueError(f"line {joint['line']}: joint {joint['name']!r} has no OFFSET")
+        raise located(joint["line"], f"joint {joint['name']!r} has no OFFSET")
+    if joint["channels"] is None:
+        joint["channels"] = []
 
 
 def _parse_hierarchy(lines, first_line):
     tokens = _Tokens(lines, first_line)
     tok, line = tokens.next("HIERARCHY")
     if tok.upper() != "HIERARCHY":
-        raise ValueError(f"line {line}: a BVH file starts with HIERARCHY, found {tok!r}")
+        raise located(line, f"a BVH file starts with HIERARCHY, found {tok!r}")
     tok, line = tokens.next("ROOT")
     if tok.upper() != "ROOT":
-        raise ValueError(f"line {line}: expected ROOT, found {tok!r}")
+        raise located(line, f"expected ROOT, found {tok!r}")
     joints, end_sites = [], {}
     _parse_joint(tokens, line, -1, joints, end_sites)
     tok, line = tokens.peek()
     if tok is not None:
         if tok.upper() == "ROOT":
-            raise ValueError(f"line {line}: files with several ROOTs are not supported")
-        raise ValueError(f"line {line}: unexpected {tok!r} after the ROOT joint")
+            raise located(line, "files with several ROOTs are not supported")
+        raise located(line, f"unexpected {tok!r} after the ROOT joint")
     return joints, end_sites
 
 
@@ -265,13 +195,15 @@ def _parse_motion(lines, first_line, n_values):
     numbered = [(n, text) for n, text in numbered if text]
     if len(numbered) < 2:
         end = first_line + max(len(lines) - 1, 0)
-        raise ValueError(f"line {end}: the MOTION section needs 'Frames:' and 'Frame Time:' lines")
+        raise located(end, "the MOTION section needs 'Frames:' and 'Frame Time:' lines")
 
     line_no, text = numbered[0]
     match = re.fullmatch(r"Frames\s*:\s*(\S+)", text, flags=re.IGNORECASE)
-    if not match or not match.group(1).isdigit():
-        raise ValueError(f"line {line_no}: expected 'Frames: <count>', found {text!r}")
+    if not match or not re.fullmatch(r"[0-9]+", match.group(1)):
+        raise located(line_no, f"expected 'Frames: <count>', found {text!r}")
     n_frames = int(match.group(1))
+    if n_frames == 0:
+        raise located(line_no, "the file has no frames ('Frames: 0')")
 
     line_no, text = numbered[1]
     match = re.fullmatch(r"Frame\s+Time\s*:\s*(\S+)", text, flags=re.IGNORECASE)
@@ -279,29 +211,30 @@ def _parse_motion(lines, first_line, n_values):
         frame_time = float(match.group(1)) if match else None
     except ValueError:
         frame_time = None
-    if frame_time is None or not np.isfinite(frame_time) or frame_time <= 0:
-        raise ValueError(f"line {line_no}: expected 'Frame Time: <positive seconds>', found {text!r}")
+    # 1 / frame_time, the frame rate, must be finite too
+    if frame_time is None or not np.isfinite(frame_time) or not frame_time > 1e-12:
+        raise located(line_no, f"expected 'Frame Time: <positive seconds>', found {text!r}")
 
     rows = numbered[2:]
     if len(rows) != n_frames:
         where = rows[n_frames][0] if len(rows) > n_frames else first_line + len(lines) - 1
-        raise ValueError(
-            f"line {where}: 'Frames: {n_frames}' was declared but the file has {len(rows)} frame line(s)"
+        raise located(
+            where, f"'Frames: {n_frames}' was declared but the file has {len(rows)} frame line(s)"
         )
     values = np.empty((n_frames, n_values))
     for t, (line_no, text) in enumerate(rows):
         words = text.split()
         if len(words) != n_values:
-            raise ValueError(
-                f"line {line_no}: expected {n_values} values (one per channel), found {len(words)}"
+            raise located(
+                line_no, f"expected {n_values} values (one per channel), found {len(words)}"
             )
         try:
             values[t] = [float(w) for w in words]
         except ValueError:
             bad = next(w for w in words if not _is_float(w))
-            raise ValueError(f"line {line_no}: {bad!r} is not a number") from None
+            raise located(line_no, f"{bad!r} is not a number") from None
         if not np.all(np.isfinite(values[t])):
-            raise ValueError(f"line {line_no}: NaN or infinite value in a frame")
+            raise located(line_no, "NaN or infinite value in a frame")
     return values, frame_time
 
 
@@ -313,7 +246,11 @@ def _is_float(word):
     return True
 
 
-def read_bvh(path, *, up_axis="y"):
+@validate_params(
+    {"path": [str, os.PathLike], "up_axis": [_UP_AXES], "units": [str, None]},
+    prefer_skip_nested_validation=True,
+)
+def read_bvh(path, *, up_axis="y", units=None):
     """Read a BVH file into the package's channel layout.
 
     Parameters
@@ -323,10 +260,14 @@ def read_bvh(path, *, up_axis="y"):
     up_axis : {"y", "z"}, default="y"
         The file's vertical axis; see the module notes for how axes map. The
         result is always z up.
+    units : str, default=None
+        The length unit of the file's offsets and positions (``"cm"``,
+        ``"in"``...): BVH files do not say, so the caller may. It becomes
+        ``motion.skeleton.units`` and labels drawings.
 
     Returns
     -------
-    motion : BVHMotion
+    motion : Motion
         ``motion.skeleton``, ``motion.channels`` (absolute root),
         ``motion.frame_time``, ``motion.frame_rate``, the channel layout and
         Euler orders of each joint (for writing back) and the End Sites.
@@ -334,9 +275,10 @@ def read_bvh(path, *, up_axis="y"):
     Raises
     ------
     ValueError
-        For a malformed file; the message names the line (a missing MOTION
-        section, a wrong number of values on a frame line, a value that is not
-        a number, an unknown channel name, ...).
+        For a malformed file; the message names the file and the line (a
+        missing MOTION section, a wrong number of values on a frame line, a
+        value that is not a number, an unknown channel name, a repeated joint
+        name, no frames, ...).
 
     Notes
     -----
@@ -380,19 +322,13 @@ def read_bvh(path, *, up_axis="y"):
            [  0.,   0., 500.]])
     """
     up_axis, Q = _axes(up_axis)
-    with open(os.fspath(path), encoding="utf-8-sig") as f:
-        lines = f.read().splitlines()
-
-    motion_at = next(
-        (k for k, line in enumerate(lines) if line.strip().upper().startswith("MOTION")), None
-    )
-    if motion_at is None:
-        raise ValueError(
-            f"line {max(len(lines), 1)}: end of file reached without a MOTION section"
-        )
-    joints, end_sites_raw = _parse_hierarchy(lines[:motion_at], first_line=1)
-    n_values = sum(len(j["channels"]) for j in joints)
-    values, frame_time = _parse_motion(lines[motion_at + 1:], motion_at + 2, n_values)
+    lines = read_lines(path, "a BVH file")
+    try:
+        joints, end_sites, values, frame_time = _parse_bvh(lines)
+    except LineError as exc:
+        raise exc.in_file(path) from None
+    except RecursionError:
+        raise located(1, "the joints are nested too deeply to read").in_file(path) from None
 
     n_frames, n_joints = values.shape[0], len(joints)
     file_offsets = np.array([j["offset"] for j in joints])
@@ -413,10 +349,12 @@ def read_bvh(path, *, up_axis="y"):
         channels[:, index, 3:6] = translation @ Q  # row-vector form of Q^T t
 
     skeleton = Skeleton(
-        [j["name"] for j in joints], [j["parent"] for j in joints], file_offsets @ Q
+        [j["name"] for j in joints], [j["parent"] for j in joints], file_offsets @ Q, units=units
     )
-    end_sites = {k: np.asarray(v, dtype=np.float64) @ Q for k, v in end_sites_raw.items()}
-    return BVHMotion(
+    # An End Site belongs to a leaf; one beside child joints marks nothing.
+    leaves = set(skeleton.leaves)
+    end_sites = {k: np.asarray(v, dtype=np.float64) @ Q for k, v in end_sites.items() if k in leaves}
+    return Motion(
         skeleton=skeleton,
         channels=channels.reshape(n_frames, 6 * n_joints),
         frame_time=frame_time,
@@ -424,6 +362,22 @@ def read_bvh(path, *, up_axis="y"):
         end_sites=end_sites,
         up_axis=up_axis,
     )
+
+
+def _parse_bvh(lines):
+    """Joints, End Sites, frame values and frame time of a BVH file's lines."""
+    motion_at = next(
+        (k for k, line in enumerate(lines) if line.strip().upper().startswith("MOTION")), None
+    )
+    if motion_at is None:
+        raise located(max(len(lines), 1), "end of file reached without a MOTION section")
+    if lines[motion_at].strip().upper() != "MOTION":
+        found = lines[motion_at].strip()
+        raise located(motion_at + 1, f"expected 'MOTION' alone on its line, found {found!r}")
+    joints, end_sites = _parse_hierarchy(lines[:motion_at], first_line=1)
+    n_values = sum(len(j["channels"]) for j in joints)
+    values, frame_time = _parse_motion(lines[motion_at + 1:], motion_at + 2, n_values)
+    return joints, end_sites, values, frame_time
 
 
 # --------------------------------------------------------------------------
@@ -456,6 +410,22 @@ def _orders_per_joint(order, n_joints):
     return result
 
 
+@validate_params(
+    {
+        "path": [str, os.PathLike],
+        "skeleton": [Skeleton],
+        "channels": ["array-like"],
+        "frame_rate": [Interval(Real, 0, None, closed="neither")],
+        "ground_invariant": ["boolean"],
+        "order": [str, list, tuple],
+        "up_axis": [_UP_AXES],
+        "initial_heading": [Interval(Real, None, None, closed="neither")],
+        "initial_position": ["array-like"],
+        "end_sites": [dict, None],
+        "decimals": [Interval(Integral, 0, 17, closed="both")],
+    },
+    prefer_skip_nested_validation=True,
+)
 def write_bvh(
     path,
     skeleton,
@@ -501,7 +471,8 @@ def write_bvh(
         ``End Site`` offsets (package frame) of leaf joints; a leaf without
         one gets a zero offset.
     decimals : int, default=9
-        Digits after the decimal point for angles (degrees) and positions.
+        Digits after the decimal point for angles (degrees) and positions,
+        0 to 17.
 
     Notes
     -----
@@ -528,16 +499,17 @@ def write_bvh(
     True
     """
     arr = check_channels(skeleton, channels)
-    if any(re.search(r"\s", name) or not name for name in skeleton.names):
-        raise ValueError("BVH joint names cannot be empty or contain whitespace")
-    try:
-        frame_rate = float(frame_rate)
-    except (TypeError, ValueError):
-        raise TypeError(f"frame_rate must be a number, got {frame_rate!r}") from None
-    if not np.isfinite(frame_rate) or frame_rate <= 0:
-        raise ValueError(f"frame_rate must be positive, got {frame_rate}")
-    if not isinstance(decimals, (int, np.integer)) or decimals < 0:
-        raise ValueError(f"decimals must be a non-negative integer, got {decimals!r}")
+    # The reader joins the words of a name with single spaces, so only such
+    # names come back unchanged.
+    bad_names = [n for n in skeleton.names if not re.fullmatch(r"[^\s{}]+( [^\s{}]+)*", n)]
+    if bad_names:
+        raise ValueError(
+            "BVH joint names must be words separated by single spaces, without braces; "
+            f"these are not: {bad_names}"
+        )
+    frame_rate = float(frame_rate)
+    if not np.isfinite(frame_rate):
+        raise ValueError(f"frame_rate must be finite, got {frame_rate}")
     _, Q = _axes(up_axis)
     n_joints = skeleton.n_joints
     orders = _orders_per_joint(order, n_joints)

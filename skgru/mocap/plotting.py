@@ -6,8 +6,10 @@ Agg canvas, so nothing here touches pyplot or the interactive backend.
 """
 
 import os
+from numbers import Integral, Real
 
 import numpy as np
+from sklearn.utils._param_validation import Interval, StrOptions, validate_params
 
 from .skeleton import Skeleton
 
@@ -17,6 +19,11 @@ __all__ = ["plot_filmstrip", "save_gif", "plot_feature_means", "render_mit_examp
 _SIDE_COLOURS = {"left": "#1f77b4", "right": "#d62728", "center": "#333333"}
 # Drawn back to front: seen from the person's right, the left limbs are behind.
 _SIDE_DEPTH = {"left": 0, "center": 1, "right": 2}
+_FLOOR = "#8c6d46"
+
+_VIEWS = StrOptions({"side", "front", "3d"})
+_POSITIVE = Interval(Real, 0, None, closed="neither")
+_WINDOW = Interval(Integral, 1, None, closed="left")
 
 
 def _require_matplotlib():
@@ -53,6 +60,27 @@ def _check_positions(positions, skeleton):
     if not np.all(np.isfinite(arr)):
         raise ValueError("positions contain NaN or infinite values")
     return arr
+
+
+def _units_of(units, skeleton):
+    return skeleton.units if units is None else units
+
+
+def _label(quantity, units):
+    return f"{quantity} ({units})" if units else quantity
+
+
+def _nice_gap(length):
+    """A round distance (1, 2 or 5 times a power of ten) near ``length``."""
+    if not length > 0:
+        return 1.0
+    power = 10.0 ** np.floor(np.log10(length))
+    return float(min((1.0, 2.0, 5.0, 10.0), key=lambda m: abs(m * power - length)) * power)
+
+
+def _floor_gap(height):
+    """Distance between floor marks: a round number near a third of the figure's height."""
+    return _nice_gap(height / 3.0)
 
 
 def _headings(positions, skeleton, window):
@@ -122,6 +150,167 @@ def _add_side_legend(ax):
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize="small", frameon=False)
 
 
+def _draw_figure_3d(ax, xyz, skeleton, linewidth, marker_size):
+    for parent, child in skeleton.bones:
+        ax.plot(xyz[[parent, child], 0], xyz[[parent, child], 1], xyz[[parent, child], 2],
+                color=_SIDE_COLOURS[skeleton.side[child]], linewidth=linewidth,
+                solid_capstyle="round")
+    colours = [_SIDE_COLOURS[s] for s in skeleton.side]
+    ax.scatter(xyz[:, 0], xyz[:, 1], xyz[:, 2], s=marker_size, c=colours, depthshade=False)
+
+
+def _heading_frame(frame, root_xy, heading):
+    """One frame's joints as (forward, leftward, up) of the body's heading."""
+    forward_up = _side_view(frame, root_xy, heading, "side")
+    leftward = _side_view(frame, root_xy, heading, "front")[:, 0]
+    return np.stack([forward_up[:, 0], leftward, forward_up[:, 1]], axis=1)
+
+
+def _floor_3d(ax, x_range, y_range, gap, origin=(0.0, 0.0)):
+    """Floor lines every ``gap`` of the world inside the given world ranges.
+
+    They are drawn at height 0, shifted by ``-origin`` (the drawing's centre).
+    """
+    ox, oy = origin
+    for x in gap * np.arange(np.ceil(x_range[0] / gap), np.floor(x_range[1] / gap) + 1):
+        ax.plot([x - ox, x - ox], [y_range[0] - oy, y_range[1] - oy], [0.0, 0.0],
+                color=_FLOOR, linewidth=0.6, alpha=0.6)
+    for y in gap * np.arange(np.ceil(y_range[0] / gap), np.floor(y_range[1] / gap) + 1):
+        ax.plot([x_range[0] - ox, x_range[1] - ox], [y - oy, y - oy], [0.0, 0.0],
+                color=_FLOOR, linewidth=0.6, alpha=0.6)
+
+
+def _filmstrip_3d(ax, pos, skeleton, frames, heading, spacing, height, linewidth, frame_rate, units):
+    half_depth = 0.4 * max(height, 1e-9)
+    for slot, t in enumerate(frames):
+        xyz = _heading_frame(pos[t], pos[t, 0, :2], heading[t])
+        xyz[:, 0] += slot * spacing
+        _draw_figure_3d(ax, xyz, skeleton, linewidth, marker_size=8)
+        label = f"{t / frame_rate:.2f} s" if frame_rate else f"frame {t}"
+        ax.text(slot * spacing, 0.0, 1.12 * height, label, ha="center", fontsize="small")
+    x_range = (-0.5 * spacing, (len(frames) - 0.5) * spacing)
+    _floor_3d(ax, x_range, (-half_depth, half_depth), _floor_gap(height))
+    ax.set_xlim(*x_range)
+    ax.set_ylim(-half_depth, half_depth)
+    ax.set_zlim(0.0, 1.08 * height)
+    ax.set_box_aspect((x_range[1] - x_range[0], 2 * half_depth, 1.08 * height), zoom=1.3)
+    # Low and from a little in front, the figures keep their height and
+    # their left and right limbs stand apart.
+    ax.view_init(elev=8, azim=-75)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.pane.set_visible(False)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_zlabel(_label("height", units))
+
+
+def _filmstrip_3d_panels(axes, pos, skeleton, frames, heading, height, linewidth, frame_rate, units,
+                         own_figure):
+    """The 3-D filmstrip on a figure of its own: one 3-D panel per frame.
+
+    A 3-D axes is always square on the page, so one long strip in a single
+    axes would be drawn tiny; a panel per figure keeps each one large.
+    """
+    half = 0.45 * max(height, 1e-9)
+    gap = _floor_gap(height)
+    for ax, t in zip(axes, frames):
+        xyz = _heading_frame(pos[t], pos[t, 0, :2], heading[t])
+        _draw_figure_3d(ax, xyz, skeleton, linewidth, marker_size=8)
+        _floor_3d(ax, (-half, half), (-half, half), gap)
+        ax.set_xlim(-half, half)
+        ax.set_ylim(-half, half)
+        ax.set_zlim(0.0, 1.08 * height)
+        ax.set_box_aspect((2 * half, 2 * half, 1.08 * height), zoom=1.15)
+        ax.view_init(elev=8, azim=-75)
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            axis.pane.set_visible(False)
+        # Tick labels would run into the next panel; the floor grid and the
+        # figure's label give the scale instead.
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.set_zticklabels([])
+        ax.set_title(f"{t / frame_rate:.2f} s" if frame_rate else f"frame {t}", fontsize="small",
+                     pad=0)
+    fig = axes[0].figure
+    if own_figure:
+        fig.subplots_adjust(left=0.05, right=0.9, wspace=0.0)
+    grid = f"{gap:g} {units}" if units else f"{gap:g}"
+    fig.supylabel(f"{_label('height', units)}\nfloor grid: {grid}", fontsize="small")
+
+
+def _filmstrip_2d(ax, pos, skeleton, frames, heading, spacing, height, linewidth, frame_rate, view,
+                  units):
+    for slot, t in enumerate(frames):
+        xy = _side_view(pos[t], pos[t, 0, :2], heading[t], view)
+        xy[:, 0] += slot * spacing
+        _draw_figure(ax, xy, skeleton, linewidth, marker_size=8)
+        label = f"{t / frame_rate:.2f} s" if frame_rate else f"frame {t}"
+        ax.text(slot * spacing, -0.06 * height, label, ha="center", va="top", fontsize="small")
+    left_edge, right_edge = -0.5 * spacing, (len(frames) - 0.5) * spacing
+    ax.axhline(0.0, color=_FLOOR, linewidth=1.5, zorder=1)
+    ax.set_xlim(left_edge, right_edge)
+    ax.set_ylim(-0.15 * height, 1.08 * height)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_ylabel(_label("height", units))
+    for spine in ("top", "right", "bottom"):
+        ax.spines[spine].set_visible(False)
+
+
+def _filmstrip_axes(ax, view, frames, figsize, dpi):
+    """``(figure, axes, 3-D panels or None)`` to draw a filmstrip into."""
+    is_3d = getattr(ax, "name", "") == "3d"
+    if view == "3d" and ax is not None and not hasattr(ax, "figure"):
+        panels = list(ax)
+        if len(panels) != len(frames) or any(getattr(a, "name", "") != "3d" for a in panels):
+            raise ValueError(
+                f"ax must be one 3-D axes or {len(frames)} of them (one per frame) for "
+                f"view='3d', got {len(panels)} axes"
+            )
+        return panels[0].figure, None, panels
+    if ax is None and view == "3d":
+        fig = _new_figure(figsize or (max(3.0, 2.0 * len(frames) + 1.0), 3.2), dpi)
+        return fig, None, [fig.add_subplot(1, len(frames), k + 1, projection="3d")
+                           for k in range(len(frames))]
+    if ax is None:
+        fig = _new_figure(figsize or (max(3.0, 1.5 * len(frames) + 1.0), 3.4), dpi)
+        return fig, fig.add_subplot(1, 1, 1), None
+    if (view == "3d") != is_3d:
+        raise ValueError(
+            "view='3d' draws into 3-D axes (projection='3d') and the other views into 2-D "
+            f"axes; got view={view!r} with {getattr(ax, 'name', type(ax).__name__)!r} axes"
+        )
+    return ax.figure, ax, None
+
+
+def _check_frames(frames, n_frames):
+    frames = np.atleast_1d(np.asarray(frames))
+    if frames.ndim != 1 or frames.size == 0 or frames.dtype.kind not in "iu":
+        raise ValueError(f"frames must be a non-empty sequence of integers, got {frames!r}")
+    if frames.min() < -n_frames or frames.max() >= n_frames:
+        raise ValueError(f"frames must index the {n_frames} frames of positions, got {frames.tolist()}")
+    return frames % n_frames
+
+
+@validate_params(
+    {
+        "positions": ["array-like"],
+        "skeleton": [Skeleton],
+        "frames": ["array-like", Integral],
+        "path": [str, os.PathLike, None],
+        "view": [_VIEWS],
+        "spacing": [_POSITIVE, None],
+        "frame_rate": [_POSITIVE, None],
+        "heading_window": [_WINDOW],
+        "title": [str, None],
+        "figsize": ["array-like", None],
+        "dpi": [_POSITIVE],
+        "linewidth": [_POSITIVE],
+        "ax": "no_validation",
+        "units": [str, None],
+    },
+    prefer_skip_nested_validation=True,
+)
 def plot_filmstrip(
     positions,
     skeleton,
@@ -137,6 +326,7 @@ def plot_filmstrip(
     dpi=100,
     linewidth=2.5,
     ax=None,
+    units=None,
 ):
     """Draw stick figures of chosen frames side by side.
 
@@ -144,7 +334,7 @@ def plot_filmstrip(
     ----------
     positions : array-like of shape (n_frames, n_joints, 3)
         Joint positions, z up (e.g. from
-        :func:`~skgru.mocap.forward_kinematics`), in mm.
+        :func:`~skgru.mocap.forward_kinematics`).
     skeleton : Skeleton
         Gives the bones and each joint's side (left limbs are blue, right limbs
         red, the trunk dark grey).
@@ -152,10 +342,12 @@ def plot_filmstrip(
         Frame indices to draw, left to right.
     path : str or os.PathLike, default=None
         If given, the figure is also saved there (PNG by the extension).
-    view : {"side", "front"}, default="side"
+    view : {"side", "front", "3d"}, default="side"
         ``"side"``: each figure is seen from its right, facing right (its
         heading, smoothed over ``heading_window`` frames, is turned to point
-        right). ``"front"``: seen from the front.
+        right). ``"front"``: seen from the front. ``"3d"``: the figures of
+        the side view in perspective, from a little in front and above, on a
+        floor grid, so that the left and right limbs stand apart.
     spacing : float, default=None
         Horizontal distance between figures, in the units of ``positions``;
         default 0.8 times the height of the tallest figure.
@@ -166,63 +358,118 @@ def plot_filmstrip(
     title : str, default=None
     figsize : tuple of 2 floats, default=None
         Default: 1.5 inch per figure (plus 1 for the legend) wide, 3.4 inches
-        tall.
+        tall; for ``view="3d"`` 2 inches per figure, 3.2 inches tall.
     dpi : float, default=100
     linewidth : float, default=2.5
-    ax : matplotlib Axes, default=None
-        Draw into these axes instead of a new figure.
+    ax : matplotlib Axes or sequence of Axes, default=None
+        Draw into these axes instead of a new figure. For ``view="3d"``, 3-D
+        axes (made with ``projection="3d"``): one per frame, as a new figure
+        has them, or a single one where the figures stand in a row (3-D axes
+        are square, so a long row is drawn small).
+    units : str, default=None
+        The length unit of ``positions`` for the axis label ("height (mm)");
+        default ``skeleton.units``, which the readers fill where the data say
+        it. With neither, the label has no unit.
 
     Returns
     -------
     fig : matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from skgru.mocap import Skeleton, forward_kinematics, plot_filmstrip
+    >>> skel = Skeleton(["root", "lhip", "lknee", "rhip", "rknee"], [-1, 0, 1, 0, 3],
+    ...                 [[0, 0, 0], [0, 10, 0], [0, 0, -45], [0, -10, 0], [0, 0, -45]],
+    ...                 units="cm")
+    >>> channels = skel.rest_channels(3)
+    >>> channels[:, 5] = 90.0
+    >>> channels[:, 7] = [-0.3, 0.0, 0.3]          # the left leg swings
+    >>> positions = forward_kinematics(skel, channels, ground_invariant=False)
+    >>> fig = plot_filmstrip(positions, skel, [0, 1, 2])
+    >>> fig.axes[0].get_ylabel()
+    'height (cm)'
+    >>> fig = plot_filmstrip(positions, skel, [0, 2], view="3d")
+    >>> fig.axes[0].name
+    '3d'
     """
     pos = _check_positions(positions, skeleton)
-    frames = np.atleast_1d(np.asarray(frames))
-    if frames.ndim != 1 or frames.size == 0 or frames.dtype.kind not in "iu":
-        raise ValueError(f"frames must be a non-empty sequence of integers, got {frames!r}")
-    if frames.min() < -pos.shape[0] or frames.max() >= pos.shape[0]:
-        raise ValueError(f"frames must index the {pos.shape[0]} frames of positions, got {frames.tolist()}")
-    frames = frames % pos.shape[0]
-    if view not in ("side", "front"):
-        raise ValueError(f"view must be 'side' or 'front', got {view!r}")
+    frames = _check_frames(frames, pos.shape[0])
+    units = _units_of(units, skeleton)
 
-    if ax is None:
-        if figsize is None:
-            figsize = (max(3.0, 1.5 * len(frames) + 1.0), 3.4)
-        fig = _new_figure(figsize, dpi)
-        ax = fig.add_subplot(1, 1, 1)
-    else:
-        fig = ax.figure
-
+    own_figure = ax is None
+    fig, ax, panels = _filmstrip_axes(ax, view, frames, figsize, dpi)
     heading = _headings(pos, skeleton, heading_window)
     height = float(np.max(pos[frames, :, 2]) - min(0.0, float(np.min(pos[frames, :, 2]))))
     if spacing is None:
         spacing = 0.8 * max(height, 1e-9)
-
-    for slot, t in enumerate(frames):
-        xy = _side_view(pos[t], pos[t, 0, :2], heading[t], view)
-        xy[:, 0] += slot * spacing
-        _draw_figure(ax, xy, skeleton, linewidth, marker_size=8)
-        label = f"{t / frame_rate:.2f} s" if frame_rate else f"frame {t}"
-        ax.text(slot * spacing, -0.06 * height, label, ha="center", va="top", fontsize="small")
-
-    left_edge, right_edge = -0.5 * spacing, (len(frames) - 0.5) * spacing
-    ax.axhline(0.0, color="#8c6d46", linewidth=1.5, zorder=1)
-    ax.set_xlim(left_edge, right_edge)
-    ax.set_ylim(-0.15 * height, 1.08 * height)
-    ax.set_aspect("equal")
-    ax.set_xticks([])
-    ax.set_ylabel("height (mm)")
-    for spine in ("top", "right", "bottom"):
-        ax.spines[spine].set_visible(False)
+    args = (ax, pos, skeleton, frames, heading, spacing, height, linewidth, frame_rate)
+    if panels is not None:
+        _filmstrip_3d_panels(panels, pos, skeleton, frames, heading, height, linewidth,
+                             frame_rate, units, own_figure)
+        ax = panels[-1]
+    elif view == "3d":
+        _filmstrip_3d(*args, units)
+    else:
+        _filmstrip_2d(*args, view, units)
     _add_side_legend(ax)
-    if title:
+    if title and panels is not None:
+        fig.suptitle(title)
+    elif title:
         ax.set_title(title)
     if path is not None:
         fig.savefig(os.fspath(path), dpi=dpi, bbox_inches="tight")
     return fig
 
 
+def _gif_frame_2d(ax, pos, t, skeleton, heading, travelled, view, height, gap, linewidth):
+    half_width = 0.75 * height
+    xy = _side_view(pos[t], pos[t, 0, :2], heading[t], view)
+    ax.axhline(0.0, color=_FLOOR, linewidth=2.0, zorder=1)
+    if view == "side":
+        shift = -(travelled[t] % gap)
+        marks = shift + gap * np.arange(-3, 4)
+        ax.plot(marks, np.zeros_like(marks), "|", color=_FLOOR, markersize=12, zorder=1)
+    _draw_figure(ax, xy, skeleton, linewidth, marker_size=12)
+    ax.set_xlim(-half_width, half_width)
+    ax.set_ylim(-0.1 * height, 1.1 * height)
+    ax.set_aspect("equal")
+
+
+def _gif_frame_3d(ax, pos, t, skeleton, heading, height, gap, linewidth):
+    half_width = 0.75 * height
+    root = pos[t, 0, :2]
+    xyz = pos[t] - np.array([root[0], root[1], 0.0])
+    # The floor grid is fixed in the world, so it slides past as the person walks.
+    x_range = (root[0] - half_width, root[0] + half_width)
+    y_range = (root[1] - half_width, root[1] + half_width)
+    _floor_3d(ax, x_range, y_range, gap, origin=root)
+    _draw_figure_3d(ax, xyz, skeleton, linewidth, marker_size=12)
+    ax.set_xlim(-half_width, half_width)
+    ax.set_ylim(-half_width, half_width)
+    ax.set_zlim(0.0, 1.1 * height)
+    ax.set_box_aspect((1.0, 1.0, 1.1 * height / (2 * half_width)), zoom=1.3)
+    # The camera stays on the person's right, a little in front.
+    ax.view_init(elev=12, azim=float(np.degrees(heading[t])) - 60.0)
+
+
+@validate_params(
+    {
+        "positions": ["array-like"],
+        "skeleton": [Skeleton],
+        "path": [str, os.PathLike],
+        "frame_rate": [_POSITIVE],
+        "step": [Interval(Integral, 1, None, closed="left")],
+        "start": [Interval(Integral, 0, None, closed="left")],
+        "max_frames": [Interval(Integral, 1, None, closed="left"), None],
+        "view": [_VIEWS],
+        "heading_window": [_WINDOW],
+        "figsize": ["array-like"],
+        "dpi": [_POSITIVE],
+        "linewidth": [_POSITIVE],
+    },
+    prefer_skip_nested_validation=True,
+)
 def save_gif(
     positions,
     skeleton,
@@ -243,7 +490,7 @@ def save_gif(
     Parameters
     ----------
     positions : array-like of shape (n_frames, n_joints, 3)
-        Joint positions, z up, in mm.
+        Joint positions, z up.
     skeleton : Skeleton
     path : str or os.PathLike
         Destination ``.gif`` file.
@@ -256,9 +503,12 @@ def save_gif(
         First frame to draw.
     max_frames : int, default=None
         Draw at most this many frames (after subsampling).
-    view : {"side", "front"}, default="side"
-        Camera position, as in :func:`plot_filmstrip`. Floor marks every
-        500 mm slide past as the person walks.
+    view : {"side", "front", "3d"}, default="side"
+        Camera position, as in :func:`plot_filmstrip`; ``"3d"`` looks from
+        the person's right, a little in front and above, turning with them.
+        Floor marks (a grid in 3-D), a round distance near a third of the
+        figure's height apart (500 mm for an adult in mm), slide past as the
+        person walks.
     heading_window : int, default=31
         Frames over which the camera's heading is smoothed.
     figsize : tuple of 2 floats, default=(4.0, 4.0)
@@ -274,17 +524,8 @@ def save_gif(
     from matplotlib.animation import PillowWriter
 
     pos = _check_positions(positions, skeleton)
-    if view not in ("side", "front"):
-        raise ValueError(f"view must be 'side' or 'front', got {view!r}")
-    if not isinstance(step, (int, np.integer)) or step < 1:
-        raise ValueError(f"step must be a positive integer, got {step!r}")
-    if not isinstance(start, (int, np.integer)) or not 0 <= start < pos.shape[0]:
+    if start >= pos.shape[0]:
         raise ValueError(f"start must be a frame index in [0, {pos.shape[0]}), got {start!r}")
-    if max_frames is not None and (not isinstance(max_frames, (int, np.integer)) or max_frames < 1):
-        raise ValueError(f"max_frames must be a positive integer or None, got {max_frames!r}")
-    frame_rate = float(frame_rate)
-    if not np.isfinite(frame_rate) or frame_rate <= 0:
-        raise ValueError(f"frame_rate must be positive, got {frame_rate}")
 
     chosen = np.arange(start, pos.shape[0], step)
     if max_frames is not None:
@@ -296,32 +537,45 @@ def save_gif(
     along = step_xy[:, 0] * np.cos(heading[:-1]) + step_xy[:, 1] * np.sin(heading[:-1])
     travelled = np.concatenate([[0.0], np.cumsum(along)])
 
-    height = float(np.max(pos[chosen, :, 2]))
-    half_width = 0.75 * height
+    height = max(float(np.max(pos[chosen, :, 2])), 1e-9)
+    gap = _floor_gap(height)
     fig = _new_figure(figsize, dpi)
-    ax = fig.add_axes([0.02, 0.02, 0.96, 0.96])
-    writer = PillowWriter(fps=frame_rate / step)
-    mark_gap = 500.0
+    if view == "3d":
+        ax = fig.add_axes([0.0, 0.0, 1.0, 1.0], projection="3d")
+    else:
+        ax = fig.add_axes([0.02, 0.02, 0.96, 0.96])
+    writer = PillowWriter(fps=float(frame_rate) / step)
     with writer.saving(fig, os.fspath(path), dpi):
         for t in chosen:
             ax.clear()
-            xy = _side_view(pos[t], pos[t, 0, :2], heading[t], view)
-            ax.axhline(0.0, color="#8c6d46", linewidth=2.0, zorder=1)
-            if view == "side":
-                shift = -(travelled[t] % mark_gap)
-                marks = shift + mark_gap * np.arange(-3, 4)
-                ax.plot(marks, np.zeros_like(marks), "|", color="#8c6d46", markersize=12, zorder=1)
-            _draw_figure(ax, xy, skeleton, linewidth, marker_size=12)
-            ax.set_xlim(-half_width, half_width)
-            ax.set_ylim(-0.1 * height, 1.1 * height)
-            ax.set_aspect("equal")
+            if view == "3d":
+                _gif_frame_3d(ax, pos, t, skeleton, heading, height, gap, linewidth)
+            else:
+                _gif_frame_2d(ax, pos, t, skeleton, heading, travelled, view, height, gap, linewidth)
             ax.set_axis_off()
-            ax.text(0.02, 0.98, f"{t / frame_rate:5.2f} s", transform=ax.transAxes,
-                    va="top", fontsize="small")
+            write = ax.text2D if view == "3d" else ax.text
+            write(0.02, 0.98, f"{t / frame_rate:5.2f} s", transform=ax.transAxes, va="top",
+                  fontsize="small")
             writer.grab_frame()
     return os.fspath(path)
 
 
+@validate_params(
+    {
+        "real": ["array-like"],
+        "generated": ["array-like"],
+        "seed_length": [Interval(Integral, 0, None, closed="left")],
+        "path": [str, os.PathLike, None],
+        "generated_start": [Interval(Integral, 0, None, closed="left")],
+        "frame_rate": [_POSITIVE, None],
+        "labels": [tuple, list],
+        "title": [str, None],
+        "figsize": ["array-like"],
+        "dpi": [_POSITIVE],
+        "ax": "no_validation",
+    },
+    prefer_skip_nested_validation=True,
+)
 def plot_feature_means(
     real,
     generated,
@@ -375,10 +629,6 @@ def plot_feature_means(
             f"real and generated must have the same number of features, got {real.shape[1]} "
             f"and {generated.shape[1]}"
         )
-    if not isinstance(seed_length, (int, np.integer)) or seed_length < 0:
-        raise ValueError(f"seed_length must be a non-negative integer, got {seed_length!r}")
-    if not isinstance(generated_start, (int, np.integer)) or generated_start < 0:
-        raise ValueError(f"generated_start must be a non-negative integer, got {generated_start!r}")
 
     if ax is None:
         fig = _new_figure(figsize, dpi)
@@ -416,15 +666,31 @@ def _check_series(x, name):
     return arr
 
 
+@validate_params(
+    {
+        "walking": [str, os.PathLike, dict],
+        "out_dir": [str, os.PathLike],
+        "sequence": [Interval(Integral, 0, None, closed="left")],
+        "start": [Interval(Integral, 0, None, closed="left")],
+        "n_filmstrip": [Interval(Integral, 1, None, closed="left")],
+        "filmstrip_step": [Interval(Integral, 1, None, closed="left")],
+        "gif_frames": [Interval(Integral, 1, None, closed="left")],
+        "view": [_VIEWS],
+    },
+    prefer_skip_nested_validation=True,
+)
 def render_mit_examples(
-    mit_path, out_dir, *, sequence=2, start=60, n_filmstrip=8, filmstrip_step=4, gif_frames=90
+    walking, out_dir, *, sequence=2, start=60, n_filmstrip=8, filmstrip_step=4, gif_frames=90,
+    view="side",
 ):
     """Draw the MIT walking data: a filmstrip PNG and a short GIF.
 
     Parameters
     ----------
-    mit_path : str or os.PathLike
-        Path to Taylor's ``motion.mat``.
+    walking : Bunch, str or os.PathLike
+        The data as :func:`skgru.datasets.load_mit_walking` returns them
+        (drawn without reading the file again), or the path of Taylor's
+        ``motion.mat`` (read with ``check_sha256=False``).
     out_dir : str or os.PathLike
         Folder for ``mit_filmstrip.png`` and ``mit_walk.gif`` (created if
         needed).
@@ -438,30 +704,39 @@ def render_mit_examples(
         Frames between filmstrip figures (8 x 4 frames is about one stride).
     gif_frames : int, default=90
         Length of the GIF in frames (3 s at 30 fps).
+    view : {"side", "front", "3d"}, default="side"
+        The view of both drawings (see :func:`plot_filmstrip`).
 
     Returns
     -------
     paths : dict
         ``{"filmstrip": ..., "gif": ...}``.
     """
-    from scipy.io import loadmat
-
     from .kinematics import forward_kinematics
 
     _require_matplotlib()
-    data = loadmat(os.fspath(mit_path), squeeze_me=True, struct_as_record=False)
-    motions = np.atleast_1d(data["Motion"])
-    if not 0 <= sequence < len(motions):
+    if not isinstance(walking, dict):
+        from ..datasets import load_mit_walking
+
+        walking = load_mit_walking(walking, check_sha256=False)
+    missing = [key for key in ("data", "skeleton", "frame_rate") if key not in walking]
+    if missing:
+        raise ValueError(
+            f"walking must be what load_mit_walking returns; it lacks {missing}"
+        )
+    motions = walking["data"]
+    if sequence >= len(motions):
         raise ValueError(f"sequence must be in [0, {len(motions)}), got {sequence}")
     channels = np.asarray(motions[sequence], dtype=np.float64)
-    skeleton = Skeleton.from_mit_tree(data["skel"].tree, channels)
+    skeleton, frame_rate = walking["skeleton"], float(walking["frame_rate"])
     positions = forward_kinematics(skeleton, channels)
 
     os.makedirs(os.fspath(out_dir), exist_ok=True)
     strip = os.path.join(os.fspath(out_dir), "mit_filmstrip.png")
     gif = os.path.join(os.fspath(out_dir), "mit_walk.gif")
     frames = start + filmstrip_step * np.arange(n_filmstrip)
-    plot_filmstrip(positions, skeleton, frames, strip, frame_rate=30.0,
+    plot_filmstrip(positions, skeleton, frames, strip, frame_rate=frame_rate, view=view,
                    title=f"MIT walking data, sequence {sequence + 1}")
-    save_gif(positions, skeleton, gif, frame_rate=30.0, start=start, max_frames=gif_frames)
+    save_gif(positions, skeleton, gif, frame_rate=frame_rate, start=start, max_frames=gif_frames,
+             view=view)
     return {"filmstrip": strip, "gif": gif}

@@ -92,14 +92,19 @@ class Skeleton:
     parents : sequence of int
         Index of each joint's parent, ``-1`` for the root (joint 0 and only it).
     offsets : array-like of shape (n_joints, 3)
-        Position of each joint in its parent's frame, in mm, at zero rotation.
-        The root's row is not used by kinematics (the root's position comes
-        from the motion) and is usually zero.
+        Position of each joint in its parent's frame, in the skeleton's length
+        unit (see ``units``), at zero rotation. The root's row is not used by
+        kinematics (the root's position comes from the motion) and is usually
+        zero.
     sides : sequence of {"left", "right", "center"}, default=None
         Body side of each joint, used to colour drawings. When None it is
         inferred from the names ("lhip", "LeftArm", "Hand_R" ...); a joint
         whose name says nothing takes its parent's side below the root and
         "center" otherwise.
+    units : str, default=None
+        The length unit of the offsets and of the motion's positions, such as
+        ``"mm"`` or ``"in"``, used to label drawings; None where it is not
+        known (a BVH file does not say).
 
     Attributes
     ----------
@@ -107,6 +112,7 @@ class Skeleton:
     parents : ndarray of shape (n_joints,), dtype int
     offsets : ndarray of shape (n_joints, 3)
     side : tuple of str
+    units : str or None
     n_joints : int
 
     Examples
@@ -122,7 +128,7 @@ class Skeleton:
     ['lhip_rx', 'lhip_ry', 'lhip_rz']
     """
 
-    def __init__(self, names, parents, offsets, sides=None):
+    def __init__(self, names, parents, offsets, sides=None, *, units=None):
         names = tuple(str(n) for n in names)
         n = len(names)
         if n == 0:
@@ -164,10 +170,14 @@ class Skeleton:
         if len(sides) != n or any(s not in _SIDES for s in sides):
             raise ValueError(f"sides must be {n} values among {_SIDES}, got {sides!r}")
 
+        if units is not None and (not isinstance(units, str) or not units.strip()):
+            raise ValueError(f"units must be a non-empty string or None, got {units!r}")
+
         self.names = names
         self.parents = parents
         self.offsets = offsets
         self.side = sides
+        self.units = units
 
     @property
     def n_joints(self):
@@ -207,7 +217,7 @@ class Skeleton:
 
     @property
     def bone_lengths(self):
-        """Length of each joint's offset, in mm (0 for the root)."""
+        """Length of each joint's offset, in :attr:`units` (0 for the root)."""
         lengths = np.linalg.norm(self.offsets, axis=1)
         lengths[0] = 0.0
         return lengths
@@ -268,6 +278,7 @@ class Skeleton:
             and np.array_equal(self.parents, other.parents)
             and np.array_equal(self.offsets, other.offsets)
             and self.side == other.side
+            and self.units == other.units
         )
 
     __hash__ = None
@@ -278,8 +289,72 @@ class Skeleton:
         body = ", ".join("..." if x == "..." else repr(x) for x in shown)
         return f"Skeleton(n_joints={self.n_joints}, names=[{body}])"
 
+    def to_dict(self):
+        """The skeleton as plain lists and strings, ready for JSON.
+
+        Returns
+        -------
+        d : dict
+            ``{"names", "parents", "offsets", "sides", "units"}``: lists of
+            str, int and float (offsets as one list of 3 floats per joint) and
+            a str or None; :meth:`from_dict` builds the skeleton back.
+
+        Examples
+        --------
+        >>> import json
+        >>> from skgru.mocap import Skeleton
+        >>> skel = Skeleton(["root", "knee"], [-1, 0], [[0, 0, 0], [0, 0, -400]], units="mm")
+        >>> d = skel.to_dict()
+        >>> d["parents"], d["units"]
+        ([-1, 0], 'mm')
+        >>> Skeleton.from_dict(json.loads(json.dumps(d))) == skel
+        True
+        """
+        return {
+            "names": list(self.names),
+            "parents": [int(p) for p in self.parents],
+            "offsets": [[float(x) for x in row] for row in self.offsets],
+            "sides": list(self.side),
+            "units": self.units,
+        }
+
     @classmethod
-    def from_mit_tree(cls, tree, channels=None, *, offsets=None, names=None):
+    def from_dict(cls, d):
+        """Build a skeleton from the output of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        d : mapping
+            With the keys ``"names"``, ``"parents"`` and ``"offsets"``, and
+            optionally ``"sides"`` and ``"units"``.
+
+        Returns
+        -------
+        skeleton : Skeleton
+            A plain :class:`Skeleton`, also when called on a subclass such as
+            :class:`~skgru.mocap.AcclaimSkeleton` (the description holds the
+            joints only).
+
+        Raises
+        ------
+        ValueError
+            If a key is missing or the values do not make a skeleton.
+        """
+        if not hasattr(d, "keys"):
+            raise TypeError(f"d must be a mapping (the output of to_dict), got {type(d).__name__}")
+        missing = [k for k in ("names", "parents", "offsets") if k not in d]
+        if missing:
+            raise ValueError(f"a skeleton description needs the keys {missing}; it has {sorted(d)}")
+        return Skeleton(
+            d["names"],
+            d["parents"],
+            d["offsets"],
+            d.get("sides"),
+            units=d.get("units"),
+        )
+
+    @classmethod
+    def from_mit_tree(cls, tree, channels=None, *, offsets=None, names=None, units="mm"):
         """Build the skeleton of an MIT ``skel.tree`` struct array.
 
         Parameters
@@ -298,6 +373,8 @@ class Skeleton:
         names : sequence of str, default=None
             Joint names; default :data:`MIT_JOINT_NAMES` for an 18-joint tree
             and ``joint0, joint1, ...`` otherwise.
+        units : str, default="mm"
+            The length unit of the offsets (the MIT file is in millimetres).
 
         Returns
         -------
@@ -368,4 +445,4 @@ class Skeleton:
 
         if names is None:
             names = MIT_JOINT_NAMES if n == len(MIT_JOINT_NAMES) else [f"joint{j}" for j in range(n)]
-        return cls(names, parents, offs)
+        return cls(names, parents, offs, units=units)

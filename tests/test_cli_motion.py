@@ -1,0 +1,212 @@
+"""Tests of ``skgru train`` and ``skgru generate`` on files the tests write."""
+
+import numpy as np
+import pytest
+
+from skgru import load
+from skgru._motion_cli import parse_param
+from skgru.cli import main
+from skgru.mocap import Skeleton, read_bvh, write_bvh
+from skgru.persistence import read_metadata
+
+TINY = ["--param", "max_iter=3", "--param", "hidden_size=4", "--param", "window_length=20",
+        "--param", "rollout_steps=2", "--quiet"]
+
+
+def _walk(n_frames, frame_rate, seed=0):
+    """A small walking figure: 9 joints, legs swinging, moving forward while turning."""
+    names = ["hips", "lhip", "lknee", "lankle", "rhip", "rknee", "rankle", "spine", "head"]
+    parents = [-1, 0, 1, 2, 0, 4, 5, 0, 7]
+    offsets = [[0, 0, 0], [0, 9, 0], [0, 0, -40], [0, 0, -38], [0, -9, 0], [0, 0, -40],
+               [0, 0, -38], [0, 0, 20], [0, 0, 30]]
+    skeleton = Skeleton(names, parents, offsets)
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_frames) / frame_rate
+    cycle = 2 * np.pi * t / 1.1
+    channels = skeleton.rest_channels(n_frames)
+    channels[:, 2] = 0.1 * t  # turning slowly about the vertical
+    channels[:, 3] = 120.0 * t
+    channels[:, 5] = 87.0 + np.cos(2 * cycle)
+    for hip, knee, shift in ((1, 2, 0.0), (4, 5, np.pi)):
+        channels[:, 6 * hip + 1] = -0.45 * np.sin(cycle + shift)
+        channels[:, 6 * knee + 1] = 0.7 * np.maximum(0.0, np.sin(cycle + shift + 1.2))
+    channels[:, [7, 13]] += 0.01 * rng.normal(size=(n_frames, 2))
+    return skeleton, channels
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("cli")
+    skeleton, channels = _walk(241, 120.0)  # 2 s at 120 fps
+    walk = folder / "walk.bvh"
+    write_bvh(walk, skeleton, channels, 120.0, ground_invariant=False)
+    model = folder / "walk.skgru"
+    assert main(["train", str(walk), "--out", str(model), "--units", "cm", *TINY]) == 0
+    return folder, walk, model
+
+
+def test_train_saves_the_model_and_what_generate_needs(trained):
+    _, walk, model = trained
+    metadata = read_metadata(model)
+    source = read_bvh(walk)
+    skeleton = Skeleton.from_dict(metadata["skeleton"])
+    assert skeleton.names == source.skeleton.names
+    np.testing.assert_allclose(skeleton.offsets, source.skeleton.offsets)
+    assert skeleton.units == metadata["units"] == "cm"
+    assert metadata["frame_rate"] == 30.0
+    assert metadata["channels"] == source.skeleton.channel_names()
+    # 241 frames at 120 fps are 61 frames at 30 fps
+    assert metadata["n_frames"] == 61
+    fitted = load(model)
+    assert fitted[-1].hidden_size == 4 and fitted[-1].n_iter_ == 3
+    assert fitted[0].root_transform is True
+
+
+def test_generate_bvh_reads_back_with_the_training_skeleton(trained):
+    folder, walk, model = trained
+    out = folder / "new.bvh"
+    assert main(["generate", str(model), "--seed", str(walk), "--frames", "17", "--out", str(out),
+                 "--seed-frames", "20"]) == 0
+    back = read_bvh(out)
+    training = Skeleton.from_dict(read_metadata(model)["skeleton"])
+    assert back.skeleton.names == training.names
+    np.testing.assert_array_equal(back.skeleton.parents, training.parents)
+    np.testing.assert_allclose(back.skeleton.offsets, training.offsets, atol=1e-6)
+    assert back.n_frames == 17 and back.frame_rate == pytest.approx(30.0)
+    assert np.all(np.isfinite(back.positions()))
+    # generation continues from where the seed is: the first new frame is near
+    # the seed's frame 20 at 30 fps (frame 80 at 120 fps), not at the origin
+    seed_root = read_bvh(walk).positions()[80, 0]
+    assert np.linalg.norm(back.positions()[0, 0, :2] - seed_root[:2]) < 20.0
+
+
+def test_generate_is_reproducible_with_noise(trained):
+    folder, walk, model = trained
+    runs = []
+    for k in range(2):
+        out = folder / f"noisy{k}.npy"
+        assert main(["generate", str(model), "--seed", str(walk), "--frames", "9", "--out", str(out),
+                     "--seed-frames", "20", "--noise-scale", "1.0", "--random-state", "3"]) == 0
+        runs.append(np.load(out))
+    assert runs[0].shape == (9, 54)
+    np.testing.assert_array_equal(runs[0], runs[1])
+    quiet = folder / "quiet.npy"
+    main(["generate", str(model), "--seed", str(walk), "--frames", "9", "--out", str(quiet),
+          "--seed-frames", "20"])
+    assert np.abs(np.load(quiet) - runs[0]).max() > 0
+
+
+@pytest.mark.parametrize("suffix, view", [(".gif", "3d"), (".png", "side"), (".png", "3d")])
+def test_generate_drawings(trained, suffix, view):
+    Image = pytest.importorskip("PIL.Image")
+    folder, walk, model = trained
+    out = folder / f"new_{view}{suffix}"
+    assert main(["generate", str(model), "--seed", str(walk), "--frames", "6", "--out", str(out),
+                 "--seed-frames", "20", "--view", view]) == 0
+    with Image.open(out) as image:
+        assert min(image.size) > 50
+        assert getattr(image, "n_frames", 1) == (6 if suffix == ".gif" else 1)
+        assert np.asarray(image.convert("RGB")).std() > 0
+
+
+def test_train_on_asf_amc_beside_each_other(tmp_path):
+    asf = tmp_path / "07.asf"
+    asf.write_text(
+        ":units\n  length 1\n  angle deg\n:root\n  order TX TY TZ RX RY RZ\n  axis XYZ\n"
+        ":bonedata\n  begin\n    name lfemur\n    direction 0 -1 0\n    length 40\n"
+        "    axis 0 0 0 XYZ\n    dof rx\n  end\n  begin\n    name rfemur\n    direction 0 -1 0\n"
+        "    length 40\n    axis 0 0 0 XYZ\n    dof rx\n  end\n"
+        ":hierarchy\n  begin\n    root lfemur rfemur\n  end\n"
+    )
+    lines = [":FULLY-SPECIFIED", ":DEGREES"]
+    for frame in range(1, 121):
+        swing = 30 * np.sin(frame / 10)
+        lines += [str(frame), f"root 0 90 {frame * 0.5} 0 0 0", f"lfemur {swing}", f"rfemur {-swing}"]
+    (tmp_path / "07_01.amc").write_text("\n".join(lines) + "\n")
+    model = tmp_path / "amc.skgru"
+    assert main(["train", str(tmp_path / "07_01.amc"), "--out", str(model), *TINY]) == 0
+    metadata = read_metadata(model)
+    assert metadata["skeleton"]["names"] == ["root", "lfemur", "lfemur_end", "rfemur", "rfemur_end"]
+    assert metadata["n_frames"] == 30  # 120 frames at 120 fps, 30 at 30 fps
+    out = tmp_path / "new.bvh"
+    assert main(["generate", str(model), "--seed", str(tmp_path / "07_01.amc"), "--frames", "5",
+                 "--out", str(out), "--seed-frames", "10"]) == 0
+    assert read_bvh(out).n_frames == 5
+
+
+def test_train_on_the_mit_file(mit_path, tmp_path):
+    model = tmp_path / "mit.skgru"
+    args = ["train", str(mit_path), "--out", str(model), *TINY, "--param", "max_iter=1"]
+    assert main(args) == 0
+    metadata = read_metadata(model)
+    assert metadata["units"] == "mm" and metadata["n_frames"] == 3826
+    assert len(metadata["channels"]) == 108
+
+
+def test_parse_param():
+    assert parse_param("max_iter=3") == ("max_iter", 3)
+    assert parse_param("alpha=1e-3") == ("alpha", 0.001)
+    assert parse_param("solver=sgd") == ("solver", "sgd")
+    assert parse_param("early_stopping=true") == ("early_stopping", True)
+    assert parse_param("window_stride=None") == ("window_stride", None)
+    assert parse_param("normalizer__drop_constant=False") == ("normalizer__drop_constant", False)
+
+
+def test_errors_are_one_line_messages(trained, tmp_path, capsys):
+    folder, walk, model = trained
+    cases = [
+        (["train", str(walk), "--out", str(tmp_path / "m"), "--param", "max_iter"], "NAME=VALUE"),
+        (["train", str(walk), "--out", str(tmp_path / "m"), "--param", "wings=2"], "wings"),
+        (["train", str(tmp_path / "walk.txt"), "--out", str(tmp_path / "m")], "extension"),
+        (["train", str(tmp_path / "none.bvh"), "--out", str(tmp_path / "m")], "no such file"),
+        (["generate", str(model), "--seed", str(walk), "--frames", "3", "--out",
+          str(tmp_path / "x.mp4")], "extension"),
+        (["generate", str(model), "--seed", str(walk), "--frames", "3", "--out",
+          str(tmp_path / "x.bvh"), "--seed-frames", "500"], "fewer than --seed-frames"),
+    ]
+    (tmp_path / "walk.txt").write_text("")
+    for argv, what in cases:
+        assert main(argv) == 1, argv
+        err = capsys.readouterr().err
+        assert what in err and "Traceback" not in err
+        assert err.startswith(f"skgru {argv[0]}: ")
+
+    # a seed of another skeleton
+    other_skeleton = Skeleton(["a", "b"], [-1, 0], [[0, 0, 0], [0, 0, -1]])
+    other = tmp_path / "other.bvh"
+    write_bvh(other, other_skeleton, other_skeleton.rest_channels(80), 30.0, ground_invariant=False)
+    assert main(["generate", str(model), "--seed", str(other), "--frames", "3", "--out",
+                 str(tmp_path / "x.bvh")]) == 1
+    assert "not the one the model was trained on" in capsys.readouterr().err
+    # a malformed seed names its file and line
+    bad = tmp_path / "bad.bvh"
+    bad.write_text(walk.read_text().replace("Frames: 241", "Frames: 240"))
+    assert main(["generate", str(model), "--seed", str(bad), "--frames", "3", "--out",
+                 str(tmp_path / "x.bvh")]) == 1
+    assert "bad.bvh, line" in capsys.readouterr().err
+
+
+def test_generate_motion_in_python(trained):
+    import dataclasses
+
+    from skgru.mocap import generate_motion, resample
+
+    _, walk, model_path = trained
+    model = load(model_path)
+    seed = resample(read_bvh(walk), 30.0)
+    new = generate_motion(model, seed, 7, seed_frames=20, include_seed=True)
+    assert new.n_frames == 27 and new.skeleton is seed.skeleton
+    # the seed part is the seed as the model reconstructs it
+    np.testing.assert_allclose(new.positions()[:20], seed.positions()[:20], atol=1e-6)
+    alone = generate_motion(model, seed, 7, seed_frames=20)
+    np.testing.assert_allclose(alone.channels, new.channels[20:], atol=1e-9)
+    with pytest.raises(ValueError, match="fewer than seed_frames=99"):
+        generate_motion(model, dataclasses.replace(seed, channels=seed.channels[:30]), 3,
+                        seed_frames=99)
+    narrow = dataclasses.replace(seed, channels=seed.channels[:, :48])
+    with pytest.raises(ValueError, match="48 channels but the model was trained on 54"):
+        generate_motion(model, narrow, 3, seed_frames=20)
+    with pytest.raises(TypeError, match="fitted Pipeline"):
+        generate_motion(model[-1], seed, 3)
+    with pytest.raises(ValueError, match="'n_frames' parameter"):
+        generate_motion(model, seed, 0)
