@@ -150,7 +150,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "max_grad_norm": [Interval(Real, 0, None, closed="neither"), None],
         "alpha": [Interval(Real, 0, None, closed="left")],
         "window_length": [Interval(Integral, 1, None, closed="left"), None],
-        "window_stride": [Interval(Integral, 1, None, closed="left"), None],
+        "window_stride": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"}), None],
         "residual": ["boolean", StrOptions({"auto"})],
         "input_noise": [Interval(Real, 0, None, closed="left")],
         "rollout_steps": [Interval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
@@ -169,26 +169,26 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
 
     def __init__(
         self,
-        hidden_size=32,
+        hidden_size=64,
         *,
         num_layers=1,
-        learning_rate_init=0.01,
-        learning_rate="constant",
+        learning_rate_init=0.005,
+        learning_rate="cosine",
         solver="adam",
         momentum=0.9,
         max_iter=200,
         batch_size="auto",
         tol=1e-4,
         n_iter_no_change=10,
-        early_stopping=False,
+        early_stopping="auto",
         validation_fraction=0.1,
         max_grad_norm=1.0,
-        alpha=0.0,
+        alpha=1e-4,
         window_length=100,
-        window_stride=None,
-        residual=False,
+        window_stride="auto",
+        residual="auto",
         input_noise=0.0,
-        rollout_steps=0,
+        rollout_steps="auto",
         loss="squared_error",
         dtype="float32",
         device="cpu",
@@ -530,9 +530,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         else:
             train, held_out = targets.hold_out_tails(samples, self.validation_fraction)
         if not per_sequence:
-            train = targets.cut_windows(train, self.window_length, self.window_stride)
+            train = self._cut_windows(train)
             if held_out is not None:
-                held_out = targets.cut_windows(held_out, self.window_length, self.window_stride)
+                held_out = self._cut_windows(held_out)
         if held_out is None:
             return train, None
         n_held, n_train = int(held_out.mask.sum()), int(train.mask.sum())
@@ -551,7 +551,15 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     def _unsplit(self, samples, per_sequence):
         if per_sequence:
             return samples
-        return targets.cut_windows(samples, self.window_length, self.window_stride)
+        return self._cut_windows(samples)
+
+    def _cut_windows(self, samples):
+        stride = self.window_stride
+        if stride == "auto":
+            # Half a window: every step is also learnt far from a window's
+            # zero-state start, and short recordings give twice the windows.
+            stride = None if self.window_length is None else max(1, self.window_length // 2)
+        return targets.cut_windows(samples, self.window_length, stride)
 
     def _validation_score(self, validation, batch_size):
         pred, true = validation.predict(np.arange(len(validation)), batch_size)

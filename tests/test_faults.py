@@ -79,7 +79,8 @@ def test_a_diverging_warm_start_keeps_the_previous_state_and_can_continue(
 
     # Kept means all of it, the optimiser's moments included: continuing now
     # gives exactly what continuing without the failed fit gave.
-    model.set_params(learning_rate_init=0.01, max_grad_norm=1.0).fit(seqs)
+    model.set_params(learning_rate_init=reference.learning_rate_init,
+                     max_grad_norm=reference.max_grad_norm).fit(seqs)
     np.testing.assert_array_equal(model.predict(seqs), reference.predict(seqs))
     assert model.loss_curve_ == reference.loss_curve_
 

@@ -300,7 +300,7 @@ def test_early_stopping_restores_the_best_weights():
     X = np.random.RandomState(0).normal(size=(20, 12, 2))
     model = GRUSequenceRegressor(
         hidden_size=6, max_iter=200, early_stopping=True, validation_fraction=0.25,
-        n_iter_no_change=4, learning_rate_init=0.05, random_state=0,
+        n_iter_no_change=4, learning_rate_init=0.05, learning_rate="constant", random_state=0,
     ).fit(X)
     scores = model.validation_scores_
     assert len(scores) == model.n_iter_ < 200
@@ -311,7 +311,8 @@ def test_early_stopping_restores_the_best_weights():
     best_epoch = int(np.argmax(scores)) + 1
     again = GRUSequenceRegressor(
         hidden_size=6, max_iter=best_epoch, early_stopping=True, validation_fraction=0.25,
-        n_iter_no_change=1000, learning_rate_init=0.05, random_state=0,
+        n_iter_no_change=1000, learning_rate_init=0.05, learning_rate="constant",
+        random_state=0,
     ).fit(X)
     np.testing.assert_allclose(model.predict(X), again.predict(X), rtol=1e-10)
 

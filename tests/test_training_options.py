@@ -53,6 +53,7 @@ def test_one_plain_sgd_epoch_is_one_gradient_step():
     model = GRUSequenceRegressor(
         hidden_size=3, max_iter=1, batch_size=6, max_grad_norm=None, dtype="float64",
         random_state=0, solver="sgd", momentum=0.0, learning_rate_init=lr, warm_start=True,
+        alpha=0.0, learning_rate="constant", early_stopping=False,
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -115,8 +116,10 @@ def _walks(n=6, length=30, d=3, seed=0):
 
 
 @pytest.mark.parametrize("Estimator", ESTIMATORS)
-def test_rollout_steps_defaults_to_teacher_forcing(Estimator):
-    assert Estimator().get_params()["rollout_steps"] == 0
+def test_rollout_steps_defaults_to_auto(Estimator):
+    # "auto": rollouts for next-step training, teacher forcing with targets
+    # (test_auto_rollouts_apply_to_next_step_training_only).
+    assert Estimator().get_params()["rollout_steps"] == "auto"
 
 
 def test_rollout_steps_needs_next_step_training():
@@ -180,7 +183,7 @@ def test_rollout_training_is_deterministic_and_tolerates_long_rollouts():
         preds = [m.fit(X).predict(X) for m in models]
     np.testing.assert_array_equal(preds[0], preds[1])
     assert np.all(np.isfinite(models[0].loss_curve_))
-    plain = TanhSequenceRegressor(hidden_size=5, max_iter=3, window_length=6,
+    plain = TanhSequenceRegressor(hidden_size=5, max_iter=3, window_length=6, rollout_steps=0,
                                   input_noise=0.05, random_state=1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -220,10 +223,14 @@ def test_window_stride_reaches_the_estimator():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         plain = GRUSequenceRegressor(hidden_size=3, max_iter=2, window_length=10,
-                                     random_state=0).fit(X)
+                                     window_stride=None, random_state=0).fit(X)
         strided = GRUSequenceRegressor(hidden_size=3, max_iter=2, window_length=10,
                                        window_stride=5, random_state=0).fit(X)
-    assert GRUSequenceRegressor().get_params()["window_stride"] is None
+        auto = GRUSequenceRegressor(hidden_size=3, max_iter=2, window_length=10,
+                                    random_state=0).fit(X)
+    # The default, "auto", starts a window every half window.
+    assert GRUSequenceRegressor().get_params()["window_stride"] == "auto"
+    assert auto.loss_curve_ == strided.loss_curve_
     assert plain.loss_curve_ != strided.loss_curve_
     with pytest.raises(ValueError, match="window_stride"):
         GRUSequenceRegressor(window_stride=0).fit(X)
