@@ -19,19 +19,19 @@ from ._results import Measured
 
 NAME = "memory"
 ROOT = Path(__file__).resolve().parent
-KINDS = ("predict", "sample")
+METHODS = ("predict", "sample")
 
 
 class Run(NamedTuple):
     """One memory measurement: the call and the size of its input."""
 
-    kind: str
+    method: str
     n_sequences: int
     length: int
 
 
 def _measure_one(path, run, in_process):
-    args = [str(path), "--kind", run.kind, "--n", str(run.n_sequences),
+    args = [str(path), "--method", run.method, "--n", str(run.n_sequences),
             "--length", str(run.length)]
     if in_process:
         printed = io.StringIO()
@@ -68,9 +68,9 @@ def summarise(measured, summary):
     The longest run is compared with the longest shorter run on as many
     sequences; a call measured at one length only has no target.
     """
-    by_run = {Run(m["kind"], m["n_sequences"], m["length"]): m for m in measured.info["runs"]}
-    for kind in KINDS:
-        runs = [run for run in by_run if run.kind == kind]
+    by_run = {Run(m["method"], m["n_sequences"], m["length"]): m for m in measured.info["runs"]}
+    for method in METHODS:
+        runs = [run for run in by_run if run.method == method]
         if len(runs) < 2:
             continue
         longest = max(runs, key=lambda run: (run.n_sequences, run.length))
@@ -82,6 +82,6 @@ def summarise(measured, summary):
         # Bounded: ten times the frames may not need more than 1.5x the
         # working memory, plus 8 MiB of allocator slack.
         limit = 1.5 * by_run[short]["working_bytes"] + 8 * 2**20
-        summary.target(f"{kind}: working memory at {longest.length} frames, "
+        summary.target(f"{method}: working memory at {longest.length} frames, "
                        f"MiB (limit 1.5 x {short.length} frames + 8 MiB)",
                        by_run[longest]["working_bytes"] / 2**20, limit / 2**20)

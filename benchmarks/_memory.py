@@ -1,6 +1,6 @@
 """Peak memory of predict() and sample() on long sequences, one fresh process each.
 
-Run as ``python -m benchmarks._memory MODEL.pkl --kind predict --n 10 --length
+Run as ``python -m benchmarks._memory MODEL.pkl --method predict --n 10 --length
 10000``, where MODEL.pkl is a fitted GRUSequenceRegressor (see
 :func:`save_model`); prints one JSON object. A fresh process per measurement
 keeps the peaks of earlier calls out, and loading a pickled model keeps
@@ -71,7 +71,7 @@ def save_model(path, *, features=49, hidden_size=120, window_length=100):
     return model
 
 
-def measure(model, kind, n, length):
+def measure(model, method, n, length):
     """Peak memory of one ``predict`` or ``sample`` call of ``model``; a dict of bytes."""
     import torch
 
@@ -85,7 +85,7 @@ def measure(model, kind, n, length):
     before = _current_rss()
     lifetime_before = _lifetime_peak()
     with _PeakPoller() as poller:
-        if kind == "predict":
+        if method == "predict":
             result = model.predict(X)
         else:
             result = model.sample(X, n_steps=length)
@@ -95,7 +95,7 @@ def measure(model, kind, n, length):
         peak = max(peak, lifetime_after)
     extra = max(peak - before, 0)
     return {
-        "kind": kind,
+        "method": method,
         "n_sequences": n,
         "length": length,
         "input_bytes": int(X.nbytes),
@@ -111,13 +111,13 @@ def measure(model, kind, n, length):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("model", help="a pickled, fitted GRUSequenceRegressor")
-    parser.add_argument("--kind", choices=("predict", "sample"), required=True)
+    parser.add_argument("--method", choices=("predict", "sample"), required=True)
     parser.add_argument("--n", type=int, required=True)
     parser.add_argument("--length", type=int, required=True)
     args = parser.parse_args(argv)
     with open(args.model, "rb") as f:
         model = pickle.load(f)
-    result = measure(model, args.kind, args.n, args.length)
+    result = measure(model, args.method, args.n, args.length)
     json.dump(result, sys.stdout)
     sys.stdout.write("\n")
 

@@ -65,7 +65,7 @@ def _memory(runs, in_process):
              "|---|---|---|---|---|---|---|"]
     for m in runs:
         lines.append(
-            f"| {m['kind']} | {m['n_sequences']} x {m['length']} | "
+            f"| {m['method']} | {m['n_sequences']} x {m['length']} | "
             f"{m['input_bytes'] / MIB:.1f} | {m['output_bytes'] / MIB:.1f} | "
             f"{m['peak_above_start_bytes'] / MIB:.1f} | {m['working_bytes'] / MIB:.1f} | "
             f"{m['whole_sequence_states_bytes'] / MIB:.1f} |")

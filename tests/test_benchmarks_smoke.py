@@ -89,7 +89,7 @@ def test_quick_run_derives_ratios_targets_and_memory(quick_results):
         assert isinstance(t["met"], bool) and math.isfinite(t["value"])
         assert t["met"] == (t["value"] <= t["limit"] if t["better"] == "lower"
                             else t["value"] >= t["limit"])
-    assert {m["kind"] for m in result["memory"]} == {"predict", "sample"}
+    assert {m["method"] for m in result["memory"]} == {"predict", "sample"}
     for m in result["memory"]:
         assert m["output_bytes"] == m["n_sequences"] * m["length"] * 49 * 8
         assert m["peak_above_start_bytes"] >= 0 and m["working_bytes"] >= 0
@@ -199,8 +199,8 @@ def test_a_missing_case_names_itself():
 def test_memory_target_compares_the_longest_run_with_a_shorter_one():
     mib = 2**20
 
-    def run(kind, n, length, working):
-        return {"kind": kind, "n_sequences": n, "length": length, "working_bytes": working * mib}
+    def run(method, n, length, working):
+        return {"method": method, "n_sequences": n, "length": length, "working_bytes": working * mib}
 
     runs = [run("predict", 10, 10000, 21), run("predict", 10, 1000, 8), run("predict", 1, 10000, 1),
             run("predict", 100, 1000, 50), run("sample", 2, 300, 1)]

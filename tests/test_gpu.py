@@ -98,6 +98,8 @@ def test_every_target_kind_and_option_runs_on_cuda(cls, extra, seqs, cuda):
         (dict(early_stopping=True, validation_fraction=0.25), seqs, rng.normal(size=8)),
         (dict(window_length=4, residual=True), seqs, None),
         (dict(solver="sgd", rollout_steps=2), seqs, None),
+        (dict(loss="gaussian", rollout_steps=2, residual=True), seqs, None),
+        (dict(loss="gaussian"), ragged, step_targets),
     ]
     for params, X, y in cases:
         model = _make(cls, extra, device="cuda", **params).fit(X, y)
@@ -105,6 +107,14 @@ def test_every_target_kind_and_option_runs_on_cuda(cls, extra, seqs, cuda):
         pred = model.predict(X)
         parts = pred if isinstance(pred, list) else [pred]
         assert all(np.isfinite(p).all() and p.dtype == np.float64 for p in parts), params
+        if params.get("loss") == "gaussian":
+            _, std = model.predict(X, return_std=True)
+            stds = std if isinstance(std, list) else [std]
+            assert all((d > 0).all() and np.isfinite(d).all() for d in stds), params
+            assert np.isfinite(model.score_samples(X, y)).all(), params
+            if y is None:
+                frames = model.sample(X, 3, noise_scale=1.0, random_state=0)
+                assert np.isfinite(frames).all(), params
 
 
 @pytest.mark.parametrize("cls, extra", MODELS)
