@@ -5,7 +5,7 @@ import pytest
 from scipy.io import loadmat, savemat
 
 from skgru.datasets import load_mit_walking
-from skgru.datasets._mit_walking import DEFAULT_URL, MIT_WALKING_SHA256
+from skgru.datasets import MIT_WALKING_SHA256, MIT_WALKING_URL
 from skgru.mocap.skeleton import Skeleton
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def test_real_file_skeleton_and_names(walking):
 
 
 def test_descr_names_the_origin(walking, mit_path):
-    assert DEFAULT_URL in walking.DESCR
+    assert MIT_WALKING_URL in walking.DESCR
     assert "Hsu" in walking.DESCR and "Taylor" in walking.DESCR
     assert MIT_WALKING_SHA256 in walking.DESCR
     assert walking.filename == str(mit_path)
@@ -65,7 +65,7 @@ def test_missing_file(tmp_path):
     with pytest.raises(FileNotFoundError, match="does not exist") as info:
         load_mit_walking(tmp_path / "motion.mat")
     message = str(info.value)
-    assert DEFAULT_URL in message
+    assert MIT_WALKING_URL in message
     assert "load_mit_walking(" in message and "fetch_mit_walking" in message
 
 
@@ -84,7 +84,7 @@ def test_text_file(tmp_path):
     path.write_text("frame,x,y\n1,2,3\n")
     with pytest.raises(ValueError, match="cannot read it as a MATLAB file") as info:
         load_mit_walking(path, check_sha256=False)
-    assert DEFAULT_URL in str(info.value)
+    assert MIT_WALKING_URL in str(info.value)
 
 
 def test_text_file_checked_by_layout_before_checksum(tmp_path):
@@ -146,7 +146,7 @@ def test_checksum_mismatch(tmp_path, mit_contents, mit_raw):
         load_mit_walking(path)
     message = str(info.value)
     assert MIT_WALKING_SHA256 in message
-    assert DEFAULT_URL in message
+    assert MIT_WALKING_URL in message
     assert "check_sha256=False" in message
 
     walking = load_mit_walking(path, check_sha256=False)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from skgru.datasets import fetch_mit_walking
-from skgru.datasets._mit_walking import DEFAULT_URL, MIT_WALKING_SHA256
+from skgru.datasets import MIT_WALKING_SHA256, MIT_WALKING_URL
 
 
 class _Server:
@@ -82,7 +82,7 @@ def _files(folder):
 
 
 def test_default_url_is_taylors_page():
-    assert DEFAULT_URL == (
+    assert MIT_WALKING_URL == (
         "http://www.uoguelph.ca/~gwtaylor/publications/nips2006mhmublv/motion.mat"
     )
 

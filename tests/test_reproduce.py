@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from skgru.cli import main
-from skgru.reproduce import metrics, report
+from skgru.reproduce import metrics, report, targets
 from skgru.reproduce.baselines import RidgeAR, ZeroVelocity
 from skgru.reproduce.runner import candidate_paths, find_mit_walking
 
@@ -19,7 +19,7 @@ PIL = pytest.importorskip("PIL.Image")
 pytest.importorskip("matplotlib")
 
 TOP_KEYS = {"schema_version", "skgru_version", "quick", "wall_time_s", "machine", "settings",
-            "memory", "motion_data", "motion", "targets", "figures"}
+            "memory", "adding", "motion_data", "motion", "targets", "figures"}
 MOTION_MODELS = {"zero_velocity", "ridge_ar", "gru", "tanh"}
 MEMORY_MODELS = {"gru_reset_after", "gru_reset_before", "tanh"}
 
@@ -55,8 +55,18 @@ def _check_report(out, with_motion):
             assert set(by_lag) == {"5", "10"}
             assert all(len(v["values"]) == 1 for v in by_lag.values())
     assert memory["finding"]
+    _check_adding(data)
     text = (out / "report.md").read_text()
-    assert "## Quality targets" in text and "## Memory task" in text
+    sections = [line for line in text.splitlines() if line.startswith("## ")]
+    assert sections[:6] == [
+        "## The paper's claims and our numbers",
+        "## Long-term dependencies: the paper's claim on two tasks",
+        "## Quality targets", "## Memory task",
+        "## The adding problem: long-term dependencies",
+        "## Motion: MIT walking, next-frame prediction and generation",
+    ]
+    assert "This sweep measures capacity" in text and "adding_problem.png" in text
+    assert "**Both tasks together.**" in text and data["adding"]["finding"]["text"] in text
     for name in data["figures"].values():
         path = out / name
         assert path.is_file(), name
@@ -64,6 +74,28 @@ def _check_report(out, with_motion):
             image.load()
             assert image.size[0] > 50 and image.size[1] > 50
     return data, text
+
+
+def _check_adding(data):
+    assert data["schema_version"] == 2
+    adding = data["adding"]
+    lengths = data["settings"]["adding"]["lengths"]
+    assert adding["lengths"] == lengths == [10, 20]
+    for key in ("heldout_r2", "heldout_nmse", "train_r2", "fit_time_s"):
+        assert set(adding[key]) == MEMORY_MODELS, key
+        for by_length in adding[key].values():
+            assert set(by_length) == {"10", "20"}
+            for summary in by_length.values():
+                assert len(summary["values"]) == 1
+                assert summary["mean"] == pytest.approx(summary["values"][0])
+    assert adding["diverged"] == {m: {"10": 0, "20": 0} for m in MEMORY_MODELS}
+    for by_length in adding["heldout_nmse"].values():
+        assert all(0 < s["mean"] < 10 for s in by_length.values())
+    finding = adding["finding"]
+    assert finding["longest"] == 20 and set(finding["solved_at_longest"]) == MEMORY_MODELS
+    params = data["settings"]["adding"]["estimator_params"]
+    assert params["early_stopping"] is False and params["window_length"] is None
+    assert params["n_iter_no_change"] >= params["max_iter"]
 
 
 def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
@@ -75,12 +107,17 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert "Report:" in captured.out
     assert "memory task" in captured.err and "motion" in captured.err  # stage lines
     data, text = _check_report(out, with_motion=True)
-    assert set(data["figures"]) == {"figure4", "lag_sweep", "figure6", "figure7",
+    assert set(data["figures"]) == {"figure4", "lag_sweep", "adding", "figure6", "figure7",
                                     "filmstrip", "gif"}
     motion = data["motion"]
     assert set(motion["models"]) == MOTION_MODELS
-    for model in motion["models"].values():
+    for key, model in motion["models"].items():
         assert set(model["rollout_mse"]) == {"h1", "h5", "h10", "h25", "mean_1_25"}
+        # The keys of schema version 1, with the fit's details for the models that have one.
+        common = {"label", "fit_time_s", "next_step_mse", "rollout_mse", "rollout_curve", "long"}
+        extra = {"zero_velocity": set(), "ridge_ar": {"params"}}.get(
+            key, {"params", "n_iter", "final_loss"})
+        assert set(model) == common | extra, key
         assert len(model["rollout_curve"]) == 25
         assert {"std_ratio_median", "gait_period", "blow_up", "max_abs"} <= set(model["long"])
     # A repeated frame has no rhythm: its period is undefined, written as null.
@@ -106,7 +143,7 @@ def test_quick_run_without_the_file_still_does_the_memory_task(tmp_path):
     data, text = _check_report(work / "out", with_motion=False)
     assert data["motion"] is None and data["motion_data"]["found"] is False
     assert "--mocap" in text and "was not found" in text
-    assert set(data["figures"]) == {"figure4", "lag_sweep"}
+    assert set(data["figures"]) == {"figure4", "lag_sweep", "adding"}
     assert data["machine"]["n_jobs"] == 1
 
 
@@ -248,14 +285,23 @@ def test_baselines_match_the_protocols_anchors(mit_path):
         np.testing.assert_allclose(ours, expected, atol=0.0006, err_msg=model.name)
 
 
+def _model_result(next_step, h25, long):
+    from skgru.reproduce.motion import ModelResult
+
+    return ModelResult(label="GRU", fit_time_s=1.0, next_step_mse=next_step,
+                       rollout_mse={"h25": h25}, rollout_curve=[], long=long)
+
+
 def test_targets_are_marked_met_or_missed_at_their_thresholds():
-    paper = {"adam": {"gru_reset_after": {"heldout_r2": 0.99},
-                      "gru_reset_before": {"heldout_r2": 0.9899}}}
+    from skgru.reproduce.memory import FitScores
+    from skgru.reproduce.motion import MotionResult
+
+    paper = {"adam": {"gru_reset_after": FitScores(1.0, 0.99, 5),
+                      "gru_reset_before": FitScores(1.0, 0.9899, 5)}}
     long = {"std_ratio_median": 1.3, "gait_period": 36.9, "blow_up": False}
-    motion = {"models": {"gru": {"next_step_mse": 0.042, "rollout_mse": {"h25": 0.5101},
-                                 "long": long}}}
-    targets = report.evaluate_targets({"paper_task": paper}, motion)
-    status = {k: v["status"] for k, v in targets.items()}
+    motion = MotionResult(data=None, validation={}, arrays=None,
+                          models={"gru": _model_result(0.042, 0.5101, long)})
+    status = {k: v.status for k, v in targets.evaluate_targets(paper, motion).items()}
     assert status == {
         "memory_gru_reset_after_heldout_r2": "met",
         "memory_gru_reset_before_heldout_r2": "missed",
@@ -266,19 +312,166 @@ def test_targets_are_marked_met_or_missed_at_their_thresholds():
         "motion_long_no_blow_up": "met",
     }
     long["gait_period"] = float("nan")
-    assert report.evaluate_targets({"paper_task": paper}, motion)[
-        "motion_long_gait_period"]["status"] == "missed"
-    assert report.evaluate_targets({"paper_task": paper}, None)[
-        "motion_next_step_mse"]["status"] == "not run"
+    assert targets.evaluate_targets(paper, motion)[
+        "motion_long_gait_period"].status == "missed"
+    without = targets.evaluate_targets(paper, None)
+    assert without["motion_next_step_mse"].status == "not run"
+    assert without["motion_next_step_mse"].value is None
 
 
 def test_parallel_fits_give_the_same_numbers():
     from skgru.reproduce import memory
+    from skgru.reproduce.fitting import run_tasks
 
     settings = memory.MemorySettings(n_sequences=8, max_iter=2, models=("tanh", "gru_reset_after"))
     tasks = [dict(model=m, solver="adam", settings=settings, lags=(3, 5), n_timesteps=12,
                   train_seed=0, heldout_seed=1) for m in settings.models]
-    assert memory._run(tasks, 2, None) == memory._run(tasks, 1, None)
+    parallel = run_tasks(memory.fit_and_score, tasks, 2)
+    assert parallel == run_tasks(memory.fit_and_score, tasks, 1)
+    assert all(isinstance(scores, memory.FitScores) for scores, _ in parallel)
+
+
+def test_every_estimator_parameter_is_set_by_the_experiments():
+    from skgru import GRUSequenceRegressor
+    from skgru.reproduce import adding, memory
+
+    # Defaults will change; the experiments must not change with them.
+    names = set(GRUSequenceRegressor().get_params()) - {"random_state", "reset_after"}
+    assert names <= set(adding.AddingSettings().estimator_params)
+    assert names <= set(memory.MemorySettings().estimator_params("adam"))
+    assert names <= set(memory.MemorySettings().estimator_params("sgd"))
+
+
+# --------------------------------------------------------------- adding problem
+
+
+def test_adding_fit_scores_against_the_trivial_predictor():
+    from skgru.datasets import make_adding_problem
+    from skgru.reproduce import adding
+
+    settings = adding.AddingSettings.quick()
+    fit = adding.fit_and_score("tanh", settings, 8, 0)
+    assert fit.fit_time_s > 0 and fit.diverged is False
+    # R^2 compares the error with the held-out variance, the normalised MSE with
+    # the error of always predicting the training mean: 1 - R^2 = MSE / var and
+    # nmse = MSE / (var + (held-out mean - training mean)^2).
+    _, y = make_adding_problem(settings.n_train, 8, random_state=0)
+    _, y_new = make_adding_problem(settings.n_heldout, 8,
+                                   random_state=settings.heldout_offset)
+    var, shift = y_new.var(), y_new.mean() - y.mean()
+    assert fit.heldout_nmse == pytest.approx((1 - fit.heldout_r2) * var / (var + shift**2))
+
+
+def _summaries(by_model):
+    from skgru.reproduce.results import SeedSummary
+
+    return {m: {t: SeedSummary.of(v) for t, v in by_t.items()} for m, by_t in by_model.items()}
+
+
+def test_the_adding_finding_reads_the_thresholds():
+    from skgru.reproduce.findings import adding_finding
+
+    r2 = _summaries({
+        "gru_reset_after": {25: [1.0], 100: [0.99], 400: [0.95, 0.9, 0.88]},
+        "gru_reset_before": {25: [1.0], 100: [0.99], 400: [0.99, 0.2, 0.99]},
+        # Fails at 100 and 400, not at 25: it fails from T = 100.
+        "tanh": {25: [0.5], 100: [0.05], 400: [-0.01]},
+    })
+    finding = adding_finding(r2)
+    assert finding.longest == 400
+    assert finding.fails_from == {"gru_reset_after": None, "gru_reset_before": None,
+                                  "tanh": 100}
+    assert finding.solved_at_longest == {"gru_reset_after": True, "gru_reset_before": False,
+                                         "tanh": False}
+    assert "from T = 100 on" in finding.text and "0.500" in finding.text
+    assert finding.solved_lengths["gru_reset_before"] == [25, 100]
+    assert "reset before (the paper's) does not solve it (it does at T = 25, 100)" in finding.text
+    assert "reset after (torch's nn.GRU) solves it" in finding.text
+    # A seed whose training diverged has no score: the mean is over the others,
+    # and the model does not count as solving the task.
+    r2["gru_reset_after"][400] = _summaries({"x": {0: [0.99, float("nan"), 0.97]}})["x"][0]
+    assert r2["gru_reset_after"][400].mean == pytest.approx(0.98)
+    diverged = {"gru_reset_after": {400: 1}}
+    finding = adding_finding(r2, diverged)
+    assert finding.solved_at_longest["gru_reset_after"] is False
+    assert "seeds 0.990, diverged, 0.970" in finding.text
+    assert finding.solved_lengths["gru_reset_after"] == [25, 100]
+    everything_diverged = _summaries({"x": {0: [float("nan")] * 2}})["x"][0]
+    assert math.isnan(everything_diverged.mean)
+    r2["tanh"][25] = everything_diverged
+    assert adding_finding(r2).fails_from["tanh"] == 25
+    # A cell that recovers at the longest T does not fail "from" anywhere.
+    r2["tanh"][400] = _summaries({"x": {0: [0.3]}})["x"][0]
+    assert adding_finding(r2).fails_from["tanh"] is None
+    assert "does not fail at the longest T" in adding_finding(r2).text
+
+
+def test_the_two_tasks_together():
+    from skgru.reproduce.adding import AddingResult
+    from skgru.reproduce.findings import adding_finding, long_term_claim
+    from skgru.reproduce.memory import FitScores
+
+    paper = {"adam": {"gru_reset_before": FitScores(1.0, 0.995, 9),
+                      "tanh": FitScores(1.0, 0.98, 9)}}
+
+    def result(tanh_at_400, gru_at_400=0.98):
+        r2 = _summaries({"gru_reset_after": {50: [1.0], 400: [0.99]},
+                         "gru_reset_before": {50: [1.0], 400: [gru_at_400]},
+                         "tanh": {50: [0.0], 400: [tanh_at_400]}})
+        return AddingResult(lengths=(50, 400), heldout_r2=r2, heldout_nmse=r2, train_r2=r2,
+                            fit_time_s=r2, diverged={}, finding=adding_finding(r2))
+
+    text = long_term_claim(paper, result(0.0))
+    assert "does not separate the cells" in text and "bears the claim out" in text
+    assert "fails from T = 50" in text
+    assert "not borne out" in long_term_claim(paper, result(0.5))
+    partly = long_term_claim(paper, result(0.0, gru_at_400=0.5))
+    assert "bears the claim out up to T = 50" in partly and "within this training budget" in partly
+    assert "was not run" in long_term_claim(paper, None)
+
+
+def test_results_become_json_by_their_fields():
+    from dataclasses import dataclass, field
+
+    from skgru.reproduce.results import NOT_IN_REPORT, OMIT_IF_NONE, SeedSummary, to_json
+
+    @dataclass
+    class Result:
+        summary: SeedSummary
+        by_length: dict
+        optional: float = field(default=None, metadata=OMIT_IF_NONE)
+        kept_none: float = None
+        arrays: np.ndarray = field(default=None, metadata=NOT_IN_REPORT)
+
+    result = Result(SeedSummary.of([1, 2, 3]), {25: np.float32(0.5), 50: float("nan")},
+                    arrays=np.zeros(3))
+    assert to_json(result) == {
+        "summary": {"values": [1.0, 2.0, 3.0], "mean": 2.0, "std": pytest.approx(0.8165, 1e-4)},
+        "by_length": {"25": 0.5, "50": None},
+        "kept_none": None,
+    }
+    result.optional = np.int64(3)
+    assert to_json(result)["optional"] == 3 and type(to_json(result)["optional"]) is int
+
+
+def test_get_mit_walking_path_is_where_the_runner_looks(tmp_path, monkeypatch):
+    from skgru.datasets import get_mit_walking_path
+
+    monkeypatch.setenv("SCIKIT_LEARN_DATA", str(tmp_path / "home"))
+    monkeypatch.delenv("SKGRU_MIT_WALKING", raising=False)
+    assert candidate_paths()[0] == get_mit_walking_path()
+    assert get_mit_walking_path() == tmp_path / "home" / "mit_walking" / "motion.mat"
+    assert get_mit_walking_path(tmp_path) == tmp_path / "mit_walking" / "motion.mat"
+    assert not (tmp_path / "home").exists()
+    with pytest.raises((TypeError, ValueError), match="'data_home' parameter"):
+        get_mit_walking_path(3)
+    # Its docstring example (the others there need the file, and are skipped).
+    import doctest
+
+    import skgru.datasets._mit_walking as module
+
+    result = doctest.testmod(module)
+    assert result.attempted > 0 and result.failed == 0
 
 
 def test_without_matplotlib_the_command_says_what_to_install(tmp_path, monkeypatch, capsys):

@@ -13,15 +13,21 @@ from pathlib import Path
 import numpy as np
 from scipy.io import loadmat
 from scipy.io.matlab import MatReadError
-from sklearn.datasets import get_data_home
 from sklearn.utils import Bunch
+from sklearn.utils._param_validation import validate_params
 
 from ..mocap.skeleton import Skeleton
 
-__all__ = ["fetch_mit_walking", "load_mit_walking"]
+__all__ = [
+    "MIT_WALKING_SHA256",
+    "MIT_WALKING_URL",
+    "fetch_mit_walking",
+    "get_mit_walking_path",
+    "load_mit_walking",
+]
 
 #: Where Graham Taylor published the file with his NIPS 2006 code.
-DEFAULT_URL = "http://www.uoguelph.ca/~gwtaylor/publications/nips2006mhmublv/motion.mat"
+MIT_WALKING_URL = "http://www.uoguelph.ca/~gwtaylor/publications/nips2006mhmublv/motion.mat"
 
 #: sha256 of Taylor's ``motion.mat``.
 MIT_WALKING_SHA256 = "378bf28e6f3ac4f9b7271bd793b4fd03f0cc406f92e6525c0026a931df38a6e9"
@@ -39,7 +45,7 @@ _FEATURE_COLUMNS = np.r_[
 
 _ORIGIN = (
     "motion.mat is the file Graham Taylor published with his NIPS 2006 code "
-    f"({DEFAULT_URL}); that address may no longer answer"
+    f"({MIT_WALKING_URL}); that address may no longer answer"
 )
 
 DESCR = f"""\
@@ -62,7 +68,7 @@ for human motion" (Hsu, Pulli and Popovic, SIGGRAPH 2005), in the MATLAB file
 that Graham Taylor published with "Modeling Human Motion Using Binary Latent
 Variables" (Taylor, Hinton and Roweis, NIPS 2006), from his code page:
 
-    {DEFAULT_URL}
+    {MIT_WALKING_URL}
 
 Taylor took three clips of the 120 fps recording and kept every fourth frame.
 Joint ``j`` uses columns ``6j .. 6j+2`` for its rotation (an exponential map,
@@ -143,6 +149,44 @@ def _read_skeleton(path, contents, first_frames):
         return Skeleton.from_mit_tree(skel[0].tree, channels=first_frames)
     except ValueError as exc:
         raise _not_this_data(path, f"its skeleton 'skel.tree' is unusable ({exc})") from exc
+
+
+@validate_params(
+    {"data_home": [str, os.PathLike, None]},
+    prefer_skip_nested_validation=True,
+)
+def get_mit_walking_path(data_home=None):
+    """Where :func:`fetch_mit_walking` keeps the MIT walking file.
+
+    The path is ``<data_home>/mit_walking/motion.mat``. It is only computed:
+    nothing is created or downloaded, and the file may not exist yet.
+
+    Parameters
+    ----------
+    data_home : str or path-like, default=None
+        The data folder; by default scikit-learn's, ``$SCIKIT_LEARN_DATA`` when
+        that variable is set and ``~/scikit_learn_data`` otherwise (as
+        :func:`sklearn.datasets.get_data_home` chooses it).
+
+    Returns
+    -------
+    path : pathlib.Path
+        The cached file's path, with ``~`` expanded.
+
+    See Also
+    --------
+    fetch_mit_walking : Download the file to this path, then load it.
+
+    Examples
+    --------
+    >>> from skgru.datasets import get_mit_walking_path
+    >>> get_mit_walking_path("/data").as_posix()
+    '/data/mit_walking/motion.mat'
+    """
+    if data_home is None:
+        # sklearn.datasets.get_data_home would create the folder; a look-up must not.
+        data_home = os.environ.get("SCIKIT_LEARN_DATA", os.path.join("~", "scikit_learn_data"))
+    return Path(os.fspath(data_home)).expanduser() / _SUBFOLDER / _FILENAME
 
 
 def load_mit_walking(path, *, check_sha256=True):
@@ -287,22 +331,22 @@ def _download(url, target, sha256, timeout):
 def fetch_mit_walking(
     data_home=None,
     *,
-    url=DEFAULT_URL,
+    url=MIT_WALKING_URL,
     sha256=MIT_WALKING_SHA256,
     download_if_missing=True,
     timeout=30.0,
 ):
     """Load the MIT walking motion capture, downloading it if needed.
 
-    The file is kept in ``<data_home>/mit_walking/motion.mat`` and downloaded
-    only when it is not there yet.
+    The file is kept in ``<data_home>/mit_walking/motion.mat`` (see
+    :func:`get_mit_walking_path`) and downloaded only when it is not there yet.
 
     Parameters
     ----------
     data_home : str or path-like, default=None
         Folder for the cached data; by default scikit-learn's data folder
         (see :func:`sklearn.datasets.get_data_home`, ``~/scikit_learn_data``).
-    url : str, default=DEFAULT_URL
+    url : str, default=MIT_WALKING_URL
         Where to download ``motion.mat`` from: Taylor's NIPS 2006 code page, or
         a mirror of the same file.
     sha256 : str or None, default=MIT_WALKING_SHA256
@@ -333,6 +377,7 @@ def fetch_mit_walking(
     See Also
     --------
     load_mit_walking : Load the file from a path you give.
+    get_mit_walking_path : Where the file is cached.
 
     Examples
     --------
@@ -341,8 +386,8 @@ def fetch_mit_walking(
     >>> walking.frame_rate  # doctest: +SKIP
     30.0
     """
-    folder = Path(get_data_home(data_home)) / _SUBFOLDER
-    target = folder / _FILENAME
+    target = get_mit_walking_path(data_home)
+    folder = target.parent
     if target.is_file():
         if sha256 is None or _sha256(target) == sha256:
             return load_mit_walking(target, check_sha256=False)

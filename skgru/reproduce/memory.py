@@ -4,34 +4,52 @@ Section 4.1 of Pezeshki (2015): two uniform inputs, the target at step t is
 ``x[t - 3, 0] + x[t - 5, 1]``, 100 sequences of 20 steps, 7 hidden units. The
 paper shows a GRU fitting it and a tanh RNN failing. Here both cells (and both
 GRU formulations) are trained with Adam, this package's default, and with
-plain SGD, the optimiser of the paper's time; then the lag is pushed further
-back to find where each cell stops remembering.
+plain SGD, the optimiser of the paper's time. Then the lag is pushed further
+back: at lag L the network must hold the last L values of an input, so the
+sweep measures how many values a few units can hold (a delay line), not how
+far back a dependency can reach; :mod:`skgru.reproduce.adding` tests that.
 """
 
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from joblib import Parallel, delayed
-from sklearn.exceptions import ConvergenceWarning
 
 from ..datasets import make_memory_task
-from ..regressors import GRUSequenceRegressor, TanhSequenceRegressor
-
-#: The recurrent models compared, by their stable key: (label, class, parameters).
-MODELS = {
-    "gru_reset_after": ("GRU, reset after (torch's nn.GRU)", GRUSequenceRegressor,
-                        {"reset_after": True}),
-    "gru_reset_before": ("GRU, reset before (the paper's)", GRUSequenceRegressor,
-                         {"reset_after": False}),
-    "tanh": ("tanh RNN", TanhSequenceRegressor, {}),
-}
+from .fitting import MODELS, fit_quietly, make_model, run_tasks
+from .results import NOT_IN_REPORT, SeedSummary
 
 #: Optimisers compared, by their stable key: (label, estimator parameters).
 SOLVERS = {
-    "adam": ("Adam, lr 0.01", {"solver": "adam", "learning_rate_init": 0.01}),
+    # Adam has no momentum parameter; 0.9 is written down so that nothing is left
+    # to the estimator's defaults.
+    "adam": ("Adam, lr 0.01", {"solver": "adam", "learning_rate_init": 0.01, "momentum": 0.9}),
     "sgd": ("plain SGD, lr 0.1, no momentum",
             {"solver": "sgd", "learning_rate_init": 0.1, "momentum": 0.0}),
+}
+
+# Every other parameter of the regressors, so that the experiment does not
+# move when their defaults do. Training stops when the loss has not improved
+# by 1e-4 for 10 epochs.
+_TRAINING_PARAMS = {
+    "num_layers": 1,
+    "learning_rate": "constant",
+    "loss": "squared_error",
+    "tol": 1e-4,
+    "n_iter_no_change": 10,
+    "early_stopping": False,
+    "validation_fraction": 0.1,
+    "max_grad_norm": 1.0,
+    "alpha": 0.0,
+    "window_length": None,
+    "window_stride": None,
+    "residual": False,
+    "input_noise": 0.0,
+    "rollout_steps": 0,
+    "dtype": "float32",
+    "device": "cpu",
+    "n_threads": 1,
+    "verbose": False,
+    "warm_start": False,
 }
 
 
@@ -57,36 +75,56 @@ class MemorySettings:
     sweep_steps_after_lag: int = 10
     solvers: tuple = ("adam", "sgd")
     models: tuple = field(default=tuple(MODELS))
+    training_params: dict = field(default_factory=lambda: dict(_TRAINING_PARAMS))
 
     @classmethod
     def quick(cls):
         return cls(n_sequences=20, max_iter=4, sweep_lags=(5, 10), sweep_seeds=(0,),
                    sweep_steps_after_lag=5)
 
+    def estimator_params(self, solver):
+        """Every parameter of a regressor trained with ``solver`` (a SOLVERS key)."""
+        return {"hidden_size": self.hidden_size, "max_iter": self.max_iter,
+                "batch_size": self.batch_size, **self.training_params, **SOLVERS[solver][1]}
+
+
+@dataclass(frozen=True)
+class FitScores:
+    """One fit on the memory task: R^2 on its training and held-out draws, and epochs."""
+
+    train_r2: float
+    heldout_r2: float
+    n_iter: int
+
+
+@dataclass
+class MemoryExample:
+    """The first held-out sequence of the paper's task, and each fit's output (figure 4)."""
+
+    inputs: np.ndarray
+    target: np.ndarray
+    #: (solver, model) -> the prediction, one value per step.
+    outputs: dict
+
+
+@dataclass
+class MemoryResult:
+    """The memory experiments, as the report reads them.
+
+    ``paper_task[solver][model]`` is a :class:`FitScores`;
+    ``lag_sweep[solver][model][lag]`` a :class:`~skgru.reproduce.results.SeedSummary`
+    of held-out R^2; ``finding`` a sentence on the optimiser question.
+    """
+
+    paper_task: dict
+    lag_sweep: dict
+    finding: str
+    example: MemoryExample = field(metadata=NOT_IN_REPORT)
+
 
 def sweep_task_lags(lag):
     """The two lags of the sweep's task at depth ``lag``: the paper's 3:5 ratio."""
     return (max(1, round(3 * lag / 5)), lag)
-
-
-def make_model(model, solver, settings, random_state):
-    """An unfitted regressor: ``model`` and ``solver`` are keys of MODELS and SOLVERS."""
-    _, cls, params = MODELS[model]
-    return cls(
-        settings.hidden_size,
-        max_iter=settings.max_iter,
-        batch_size=settings.batch_size,
-        random_state=random_state,
-        **params,
-        **SOLVERS[solver][1],
-    )
-
-
-def _fit_quietly(model, X, y):
-    # Stopping at max_iter is the protocol here, not a problem to warn about.
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        return model.fit(X, y)
 
 
 def fit_and_score(model, solver, settings, lags, n_timesteps, train_seed, heldout_seed,
@@ -95,41 +133,21 @@ def fit_and_score(model, solver, settings, lags, n_timesteps, train_seed, heldou
 
     Returns
     -------
-    result : dict
-        ``train_r2``, ``heldout_r2`` and ``n_iter``; with ``example``, also
-        ``output``, the prediction for the first held-out sequence.
+    scores : FitScores
+    output : ndarray of shape (n_timesteps,) or None
+        With ``example``, the prediction for the first held-out sequence.
     """
     X, y = make_memory_task(settings.n_sequences, n_timesteps, lags=lags,
                             random_state=train_seed)
     X_new, y_new = make_memory_task(settings.n_sequences, n_timesteps, lags=lags,
                                     random_state=heldout_seed)
-    estimator = _fit_quietly(make_model(model, solver, settings, train_seed), X, y)
-    result = {
-        "train_r2": float(estimator.score(X, y)),
-        "heldout_r2": float(estimator.score(X_new, y_new)),
-        "n_iter": int(estimator.n_iter_),
-    }
-    if example:
-        result["output"] = estimator.predict(X_new[:1])[0, :, 0]
-    return result
-
-
-def _run(tasks, n_jobs, progress):
-    """Run ``fit_and_score`` on each task's arguments, in parallel processes."""
-    if n_jobs == 1:
-        results = []
-        for task in tasks:
-            results.append(fit_and_score(**task))
-            if progress is not None:
-                progress.update(1)
-        return results
-    parallel = Parallel(n_jobs=n_jobs, return_as="generator")
-    results = []
-    for result in parallel(delayed(fit_and_score)(**task) for task in tasks):
-        results.append(result)
-        if progress is not None:
-            progress.update(1)
-    return results
+    estimator = make_model(model, settings.estimator_params(solver), train_seed)
+    fit_quietly(estimator, X, y)
+    scores = FitScores(train_r2=float(estimator.score(X, y)),
+                       heldout_r2=float(estimator.score(X_new, y_new)),
+                       n_iter=int(estimator.n_iter_))
+    output = estimator.predict(X_new[:1])[0, :, 0] if example else None
+    return scores, output
 
 
 def paper_task(settings, *, n_jobs=1, progress=None):
@@ -137,11 +155,10 @@ def paper_task(settings, *, n_jobs=1, progress=None):
 
     Returns
     -------
-    results : dict
-        ``results["scores"][solver][model]`` holds ``train_r2``,
-        ``heldout_r2`` and ``n_iter``; ``results["example"]`` holds the first
-        held-out sequence's ``inputs`` and ``target`` and, under
-        ``outputs[(solver, model)]``, each fit's prediction (figure 4).
+    scores : dict
+        ``scores[solver][model]``, a :class:`FitScores`.
+    example : MemoryExample
+        The first held-out sequence and each fit's prediction (figure 4).
     """
     pairs = [(solver, model) for solver in settings.solvers for model in settings.models]
     tasks = [
@@ -150,18 +167,15 @@ def paper_task(settings, *, n_jobs=1, progress=None):
              heldout_seed=settings.heldout_seed, example=True)
         for solver, model in pairs
     ]
-    fits = _run(tasks, n_jobs, progress)
+    fits = run_tasks(fit_and_score, tasks, n_jobs, progress)
     X_new, y_new = make_memory_task(settings.n_sequences, settings.n_timesteps,
                                     lags=settings.lags, random_state=settings.heldout_seed)
     scores = {solver: {} for solver in settings.solvers}
     outputs = {}
-    for (solver, model), fit in zip(pairs, fits):
-        outputs[(solver, model)] = fit.pop("output")
+    for (solver, model), (fit, output) in zip(pairs, fits):
         scores[solver][model] = fit
-    return {
-        "scores": scores,
-        "example": {"inputs": X_new[0], "target": y_new[0, :, 0], "outputs": outputs},
-    }
+        outputs[(solver, model)] = output
+    return scores, MemoryExample(inputs=X_new[0], target=y_new[0, :, 0], outputs=outputs)
 
 
 def lag_sweep(settings, *, n_jobs=1, progress=None):
@@ -174,8 +188,9 @@ def lag_sweep(settings, *, n_jobs=1, progress=None):
     Returns
     -------
     results : dict
-        ``results[solver][model][str(lag)]`` holds ``values`` (one held-out
-        R^2 per seed), ``mean`` and ``std``.
+        ``results[solver][model][lag]``, a
+        :class:`~skgru.reproduce.results.SeedSummary` of the held-out R^2 of
+        each seed.
     """
     keys, tasks = [], []
     for lag in settings.sweep_lags:
@@ -189,19 +204,21 @@ def lag_sweep(settings, *, n_jobs=1, progress=None):
                         lags=sweep_task_lags(lag), n_timesteps=n_timesteps,
                         train_seed=seed, heldout_seed=seed + 1000,
                     ))
-    fits = _run(tasks, n_jobs, progress)
+    fits = run_tasks(fit_and_score, tasks, n_jobs, progress)
     values = {}
-    for key, fit in zip(keys, fits):
-        values.setdefault(key, []).append(fit["heldout_r2"])
+    for key, (fit, _) in zip(keys, fits):
+        values.setdefault(key, []).append(fit.heldout_r2)
     results = {solver: {model: {} for model in settings.models} for solver in settings.solvers}
     for (solver, model, lag), r2 in values.items():
-        results[solver][model][str(lag)] = {
-            "values": r2, "mean": float(np.mean(r2)), "std": float(np.std(r2)),
-        }
+        results[solver][model][lag] = SeedSummary.of(r2)
     return results
 
 
-def n_fits(settings):
-    """How many fits :func:`paper_task` and :func:`lag_sweep` run, for a progress bar."""
-    per_setting = len(settings.solvers) * len(settings.models)
-    return per_setting * (1 + len(settings.sweep_lags) * len(settings.sweep_seeds))
+def n_paper_fits(settings):
+    """How many fits :func:`paper_task` runs, for a progress bar."""
+    return len(settings.solvers) * len(settings.models)
+
+
+def n_sweep_fits(settings):
+    """How many fits :func:`lag_sweep` runs, for a progress bar."""
+    return n_paper_fits(settings) * len(settings.sweep_lags) * len(settings.sweep_seeds)

@@ -23,6 +23,7 @@ from ..preprocessing import MocapNormalizer
 from ..regressors import GRUSequenceRegressor, TanhSequenceRegressor
 from . import metrics
 from .baselines import RidgeAR, ZeroVelocity, select_ridge_ar
+from .results import NOT_IN_REPORT, OMIT_IF_NONE
 
 #: Frames of sequence 3 that belong to the training part.
 TRAIN_END = 2502
@@ -194,16 +195,96 @@ def fit_recurrent(model, data, settings, *, verbose=False):
     return PipelineForecaster(pipeline, data.protocol), info
 
 
+@dataclass
+class Evaluation:
+    """Every metric of the protocol for one model on the test part.
+
+    ``rollout_mse`` has ``h1``, ``h5``, ``h10``, ``h25`` and ``mean_1_25``;
+    ``rollout_curve`` is h = 1..25; ``long`` comes from
+    :func:`~skgru.reproduce.metrics.long_generation_stats`; ``generated`` is
+    the long generation itself (for the figures, not the report).
+    """
+
+    next_step_mse: float
+    rollout_mse: dict
+    rollout_curve: list
+    long: dict
+    generated: np.ndarray = field(repr=False, metadata=NOT_IN_REPORT)
+
+
+@dataclass
+class ModelResult:
+    """One model of the motion experiment: its metrics, and how it was fitted.
+
+    ``params``, ``n_iter`` and ``final_loss`` are None (and left out of the
+    report's JSON) for models that have none.
+    """
+
+    label: str
+    fit_time_s: float
+    next_step_mse: float
+    rollout_mse: dict
+    rollout_curve: list
+    long: dict
+    params: dict = field(default=None, metadata=OMIT_IF_NONE)
+    n_iter: int = field(default=None, metadata=OMIT_IF_NONE)
+    final_loss: float = field(default=None, metadata=OMIT_IF_NONE)
+
+    @classmethod
+    def from_evaluation(cls, evaluation, **info):
+        return cls(next_step_mse=evaluation.next_step_mse, rollout_mse=evaluation.rollout_mse,
+                   rollout_curve=evaluation.rollout_curve, long=evaluation.long, **info)
+
+
+@dataclass
+class DataSummary:
+    """The protocol's split, as the report describes it."""
+
+    train_frames: int
+    test_frames: int
+    validation_frames: int
+    n_features: int
+    units: str
+    gait_feature: str
+    real_gait_period: float
+
+
+@dataclass
+class MotionArrays:
+    """What the motion figures draw: generations and the real frames around them."""
+
+    #: Model key -> its long generation from the first test frames, (n_generate, 49).
+    generated: dict
+    #: The GRU's generation from the first frames of the training part (figure 6).
+    train_generated: np.ndarray
+    train_real: np.ndarray
+    test_real: np.ndarray
+    protocol: MocapNormalizer
+    skeleton: object
+    frame_rate: float
+
+
+@dataclass
+class MotionResult:
+    """The motion experiment, as the report reads it.
+
+    ``models`` maps a model key (``"zero_velocity"``, ``"ridge_ar"`` and the
+    RECURRENT keys) to its :class:`ModelResult`; ``validation`` holds the
+    ridge AR's choice on the validation tail.
+    """
+
+    data: DataSummary
+    validation: dict
+    models: dict
+    arrays: MotionArrays = field(repr=False, metadata=NOT_IN_REPORT)
+
+
 def evaluate(forecaster, data, settings):
     """Every metric of the protocol for one model, on the test part.
 
     Returns
     -------
-    scores : dict
-        ``next_step_mse``; ``rollout_mse`` with ``h1``, ``h5``, ``h10``, ``h25``
-        and ``mean_1_25``; ``rollout_curve`` (h = 1..25); ``long`` from
-        :func:`~skgru.reproduce.metrics.long_generation_stats`; and
-        ``generated``, the long generation itself (not for the report).
+    evaluation : Evaluation
     """
     curve = metrics.rollout_mse(forecaster.rollout, data.test, context=settings.seed_length,
                                 horizon=settings.horizon)
@@ -211,17 +292,48 @@ def evaluate(forecaster, data, settings):
     generated = forecaster.rollout(seed, settings.n_generate)[0]
     long = metrics.long_generation_stats(generated, data.real_std, data.gait_feature,
                                          window=settings.long_window)
-    return {
-        "next_step_mse": metrics.teacher_forced_mse(forecaster.next_step, data.test,
-                                                    context=settings.seed_length),
-        "rollout_mse": {
+    return Evaluation(
+        next_step_mse=metrics.teacher_forced_mse(forecaster.next_step, data.test,
+                                                 context=settings.seed_length),
+        rollout_mse={
             **{f"h{h}": float(curve[h - 1]) for h in metrics.HORIZONS if h <= settings.horizon},
             "mean_1_25": float(curve.mean()),
         },
-        "rollout_curve": [float(v) for v in curve],
-        "long": long,
-        "generated": generated,
+        rollout_curve=[float(v) for v in curve],
+        long=long,
+        generated=generated,
+    )
+
+
+def _baselines(data, settings, models, generated):
+    """Score the zero-velocity and ridge AR baselines; returns the ridge AR's choice."""
+    (order, alpha), candidates = select_ridge_ar(
+        data.fit_part(), data.validation(), orders=settings.ar_orders, alphas=settings.ar_alphas)
+    baselines = {
+        "zero_velocity": (ZeroVelocity().fit(data.train), None),
+        "ridge_ar": (RidgeAR(order, alpha).fit(data.train), {"order": order, "alpha": alpha}),
     }
+    for key, (model, params) in baselines.items():
+        start = time.perf_counter()
+        evaluation = evaluate(model, data, settings)
+        generated[key] = evaluation.generated
+        models[key] = ModelResult.from_evaluation(
+            evaluation, label=model.name, fit_time_s=time.perf_counter() - start, params=params)
+    return {"ridge_ar": {"order": order, "alpha": alpha, "candidates": candidates}}
+
+
+def _data_summary(data):
+    return DataSummary(
+        train_frames=int(sum(s.shape[0] for s in data.train)),
+        test_frames=int(data.test.shape[0]),
+        validation_frames=VALIDATION_FRAMES,
+        n_features=int(data.test.shape[1]),
+        units="z-units: the 49 varying channels z-scored over all 3,826 frames; "
+              "each pipeline's own normaliser uses the training frames only",
+        gait_feature=GAIT_CHANNEL,
+        # The longest stretch of real walking without a seam.
+        real_gait_period=metrics.dominant_period(data.train[-1][:, data.gait_feature]),
+    )
 
 
 def run(walking, settings, *, stage=None, verbose=False):
@@ -239,60 +351,37 @@ def run(walking, settings, *, stage=None, verbose=False):
 
     Returns
     -------
-    results : dict
-        ``data`` (split sizes, units), ``validation`` (the ridge AR choice),
-        ``models`` (per model key: label, parameters, times and every
-        metric) and, for the figures, ``arrays`` (generations and the data).
+    result : MotionResult
+        The split, the ridge AR choice, every model's metrics and, for the
+        figures, the generations and the data.
     """
     say = stage or (lambda text: None)
     data = protocol_data(walking)
-    models, arrays = {}, {"generated": {}}
+    models, generated, train_generated = {}, {}, None
 
     say("baselines: ridge AR(k) chosen on the validation tail")
-    (order, alpha), candidates = select_ridge_ar(
-        data.fit_part(), data.validation(), orders=settings.ar_orders, alphas=settings.ar_alphas)
-    baselines = {
-        "zero_velocity": ZeroVelocity().fit(data.train),
-        "ridge_ar": RidgeAR(order, alpha).fit(data.train),
-    }
-    for key, model in baselines.items():
-        start = time.perf_counter()
-        scores = evaluate(model, data, settings)
-        arrays["generated"][key] = scores.pop("generated")
-        models[key] = {"label": model.name, "fit_time_s": time.perf_counter() - start, **scores}
-    models["ridge_ar"]["params"] = {"order": order, "alpha": alpha}
+    validation = _baselines(data, settings, models, generated)
 
     for key in settings.models:
         say(f"training the {label(key, settings)} on next-frame prediction")
         forecaster, info = fit_recurrent(key, data, settings, verbose=verbose)
         say(f"scoring the {label(key, settings)} (teacher forcing, rollouts, "
             f"{settings.n_generate} generated frames)")
-        scores = evaluate(forecaster, data, settings)
-        arrays["generated"][key] = scores.pop("generated")
+        evaluation = evaluate(forecaster, data, settings)
+        generated[key] = evaluation.generated
         if key == "gru":
             # Figure 6 seeds with training frames, so its real continuation is long.
             seed = data.train[-1][None, : settings.seed_length]
-            arrays["train_generated"] = forecaster.rollout(seed, settings.n_generate)[0]
-        models[key] = {**info, **scores}
+            train_generated = forecaster.rollout(seed, settings.n_generate)[0]
+        models[key] = ModelResult.from_evaluation(evaluation, **info)
 
-    arrays.update(train_real=data.train[-1], test_real=data.test, protocol=data.protocol,
-                  skeleton=data.skeleton, frame_rate=data.frame_rate)
-    return {
-        "data": {
-            "train_frames": int(sum(s.shape[0] for s in data.train)),
-            "test_frames": int(data.test.shape[0]),
-            "validation_frames": VALIDATION_FRAMES,
-            "n_features": int(data.test.shape[1]),
-            "units": "z-units: the 49 varying channels z-scored over all 3,826 frames; "
-                     "each pipeline's own normaliser uses the training frames only",
-            "gait_feature": GAIT_CHANNEL,
-            # The longest stretch of real walking without a seam.
-            "real_gait_period": metrics.dominant_period(data.train[-1][:, data.gait_feature]),
-        },
-        "validation": {"ridge_ar": {"order": order, "alpha": alpha, "candidates": candidates}},
-        "models": models,
-        "arrays": arrays,
-    }
+    arrays = MotionArrays(generated=generated, train_generated=train_generated,
+                          train_real=data.train[-1], test_real=data.test,
+                          protocol=data.protocol, skeleton=data.skeleton,
+                          frame_rate=data.frame_rate)
+    return MotionResult(data=_data_summary(data), validation=validation, models=models,
+                        arrays=arrays)
 
 
-__all__ = ["MotionSettings", "PipelineForecaster", "ProtocolData", "protocol_data", "run"]
+__all__ = ["Evaluation", "ModelResult", "MotionArrays", "MotionResult", "MotionSettings",
+           "PipelineForecaster", "ProtocolData", "evaluate", "protocol_data", "run"]

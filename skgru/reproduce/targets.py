@@ -1,0 +1,96 @@
+"""The reproduction's quality targets, and whether a run met them."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+GAIT_PERIOD = 33.5
+GAIT_TOLERANCE = 0.10
+STD_RATIO_RANGE = (0.7, 1.3)
+
+#: Quality targets: key -> (description, threshold as text).
+TARGETS = {
+    "memory_gru_reset_after_heldout_r2": (
+        "memory task, GRU (reset after), 7 units: held-out R²", ">= 0.99"),
+    "memory_gru_reset_before_heldout_r2": (
+        "memory task, GRU (reset before, the paper's), 7 units: held-out R²", ">= 0.99"),
+    "motion_next_step_mse": ("motion, teacher-forced next-step MSE (test)", "<= 0.042"),
+    "motion_rollout_h25_mse": ("motion, open-loop rollout MSE at 25 steps (test)", "<= 0.51"),
+    "motion_long_std_ratio": (
+        "motion, 1,000 generated frames: median std ratio of frames 300-1,000", "in [0.7, 1.3]"),
+    "motion_long_gait_period": (
+        "motion, 1,000 generated frames: gait period (frames)", "33.5 ± 10% (30.15-36.85)"),
+    "motion_long_no_blow_up": (
+        "motion, 1,000 generated frames: no value outside [-10, 10]", "no blow-up"),
+}
+
+
+@dataclass(frozen=True)
+class Target:
+    """One quality target: what it measures, its threshold, our value and its status.
+
+    ``status`` is "met", "missed" or "not run" (the motion targets without
+    the MIT file).
+    """
+
+    description: str
+    threshold: str
+    value: object
+    status: str
+
+
+def _status(met):
+    return "not run" if met is None else ("met" if met else "missed")
+
+
+def _motion_checks(motion):
+    gru = motion.models["gru"]
+    period = gru.long["gait_period"]
+    values = {
+        "motion_next_step_mse": gru.next_step_mse,
+        "motion_rollout_h25_mse": gru.rollout_mse["h25"],
+        "motion_long_std_ratio": gru.long["std_ratio_median"],
+        "motion_long_gait_period": period,
+        "motion_long_no_blow_up": not gru.long["blow_up"],
+    }
+    low, high = STD_RATIO_RANGE
+    met = {
+        "motion_next_step_mse": values["motion_next_step_mse"] <= 0.042,
+        "motion_rollout_h25_mse": values["motion_rollout_h25_mse"] <= 0.51,
+        "motion_long_std_ratio": low <= values["motion_long_std_ratio"] <= high,
+        "motion_long_gait_period": bool(
+            np.isfinite(period) and abs(period - GAIT_PERIOD) <= GAIT_TOLERANCE * GAIT_PERIOD),
+        "motion_long_no_blow_up": values["motion_long_no_blow_up"],
+    }
+    return values, met
+
+
+def evaluate_targets(paper_task, motion):
+    """Each quality target's value and status.
+
+    Parameters
+    ----------
+    paper_task : dict
+        ``paper_task[solver][model]`` with a ``heldout_r2``, as in
+        :class:`~skgru.reproduce.memory.MemoryResult`.
+    motion : MotionResult or None
+        None when the MIT file was not found: the motion targets are "not run".
+
+    Returns
+    -------
+    targets : dict
+        Target key -> :class:`Target`, in the order of :data:`TARGETS`.
+    """
+    adam = paper_task["adam"]
+    values = {
+        "memory_gru_reset_after_heldout_r2": adam["gru_reset_after"].heldout_r2,
+        "memory_gru_reset_before_heldout_r2": adam["gru_reset_before"].heldout_r2,
+    }
+    met = {key: value >= 0.99 for key, value in values.items()}
+    if motion is not None:
+        motion_values, motion_met = _motion_checks(motion)
+        values.update(motion_values)
+        met.update(motion_met)
+    return {key: Target(description=description, threshold=threshold,
+                        value=values.get(key), status=_status(met.get(key)))
+            for key, (description, threshold) in TARGETS.items()}
