@@ -20,7 +20,7 @@ pytest.importorskip("matplotlib")
 
 TOP_KEYS = {"schema_version", "skgru_version", "quick", "wall_time_s", "machine", "settings",
             "memory", "adding", "motion_data", "motion", "targets", "figures"}
-MOTION_MODELS = {"zero_velocity", "ridge_ar", "gru", "tanh"}
+MOTION_MODELS = {"zero_velocity", "ridge_ar", "nearest_neighbours", "blend", "gru", "tanh"}
 MEMORY_MODELS = {"gru_reset_after", "gru_reset_before", "tanh"}
 
 
@@ -115,8 +115,8 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
         assert set(model["rollout_mse"]) == {"h1", "h5", "h10", "h25", "mean_1_25"}
         # The keys of schema version 1, with the fit's details for the models that have one.
         common = {"label", "fit_time_s", "next_step_mse", "rollout_mse", "rollout_curve", "long"}
-        extra = {"zero_velocity": set(), "ridge_ar": {"params"}}.get(
-            key, {"params", "n_iter", "final_loss"})
+        extra = {"zero_velocity": set(), "ridge_ar": {"params"}, "blend": set(),
+                 "nearest_neighbours": {"params"}}.get(key, {"params", "n_iter", "final_loss"})
         assert set(model) == common | extra, key
         assert len(model["rollout_curve"]) == 25
         assert {"std_ratio_median", "gait_period", "blow_up", "max_abs"} <= set(model["long"])
@@ -127,6 +127,16 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     with PIL.open(out / data["figures"]["gif"]) as gif:
         assert gif.n_frames == 15  # 150 generated frames, every 10th
     assert "ridge AR" in text and "figure6_train_seed.png" in text
+    # The recipe over its seeds, and the Gaussian output against the ridge AR's.
+    assert set(motion["seeds"]["next_step_mse"]["values"]) and len(
+        motion["seeds"]["next_step_mse"]["values"]) == 2
+    likelihood = motion["likelihood"]["models"]
+    assert set(likelihood) == {"gru_gaussian", "ridge_ar_gaussian"}
+    assert all(np.isfinite(m["log_likelihood_per_frame"]) and 0 <= m["coverage_95"] <= 1
+               for m in likelihood.values())
+    assert set(motion["likelihood"]["long"]) == {"deterministic", "sampled"}
+    assert "### The next frame as a distribution" in text
+    assert "nearest neighbours" in text and "over seeds (0, 1)" in text
 
 
 def test_quick_run_without_the_file_still_does_the_memory_task(tmp_path):
@@ -300,7 +310,7 @@ def test_targets_are_marked_met_or_missed_at_their_thresholds():
                       "gru_reset_before": FitScores(1.0, 0.9899, 5)}}
     long = {"std_ratio_median": 1.3, "gait_period": 36.9, "blow_up": False}
     motion = MotionResult(data=None, validation={}, arrays=None,
-                          models={"gru": _model_result(0.042, 0.5101, long)})
+                          models={"gru": _model_result(0.042, 0.5801, long)})
     status = {k: v.status for k, v in targets.evaluate_targets(paper, motion).items()}
     assert status == {
         "memory_gru_reset_after_heldout_r2": "met",
@@ -310,6 +320,8 @@ def test_targets_are_marked_met_or_missed_at_their_thresholds():
         "motion_long_std_ratio": "met",
         "motion_long_gait_period": "missed",
         "motion_long_no_blow_up": "met",
+        "motion_gaussian_log_likelihood": "not run",
+        "motion_gaussian_coverage": "not run",
     }
     long["gait_period"] = float("nan")
     assert targets.evaluate_targets(paper, motion)[
@@ -479,3 +491,31 @@ def test_without_matplotlib_the_command_says_what_to_install(tmp_path, monkeypat
     assert main(["reproduce", "--quick", "--out", str(tmp_path), "--quiet"]) == 1
     assert "pip install skgru[plot]" in capsys.readouterr().err
     assert not (tmp_path / "report.json").exists()
+
+
+def test_the_recipe_targets_use_the_mean_over_seeds_and_the_likelihood_gain():
+    from skgru.reproduce.likelihood import GaussianScore, LikelihoodResult
+    from skgru.reproduce.memory import FitScores
+    from skgru.reproduce.motion import MotionResult, seed_summary
+
+    paper = {"adam": {"gru_reset_after": FitScores(1.0, 0.99, 5),
+                      "gru_reset_before": FitScores(1.0, 0.99, 5)}}
+    long = {"std_ratio_median": 1.0, "gait_period": 33.0, "blow_up": False}
+    from skgru.reproduce.motion import ModelResult
+
+    rollout = {k: 0.5 for k in ("h1", "h5", "h10", "h25", "mean_1_25")}
+    seeds = [ModelResult(label="GRU", fit_time_s=1.0, next_step_mse=v, rollout_mse=rollout,
+                         rollout_curve=[], long=long)
+             for v in (0.040, 0.041, 0.048)]  # mean 0.043
+    likelihood = LikelihoodResult(
+        models={"gru_gaussian": GaussianScore("GRU", 20.0, 0.95, 0.05),
+                "ridge_ar_gaussian": GaussianScore("AR", 15.5, 0.96, 0.05)},
+        long={}, fit_time_s=1.0, params={}, per_frame={})
+    motion = MotionResult(data=None, validation={}, arrays=None, models={"gru": seeds[0]},
+                          seeds=seed_summary(seeds), likelihood=likelihood)
+    result = targets.evaluate_targets(paper, motion)
+    assert result["motion_next_step_mse"].value == pytest.approx(0.043)
+    assert result["motion_next_step_mse"].status == "missed"
+    assert result["motion_gaussian_log_likelihood"].value == pytest.approx(4.5)
+    assert result["motion_gaussian_log_likelihood"].status == "missed"
+    assert result["motion_gaussian_coverage"].status == "met"

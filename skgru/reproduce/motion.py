@@ -22,8 +22,11 @@ from sklearn.pipeline import Pipeline
 from ..preprocessing import MocapNormalizer
 from ..regressors import GRUSequenceRegressor, TanhSequenceRegressor
 from . import metrics
+from . import likelihood
 from .baselines import RidgeAR, ZeroVelocity, select_ridge_ar
-from .results import NOT_IN_REPORT, OMIT_IF_NONE
+from .fitting import run_tasks
+from .neighbours import Blend, NearestNeighbourContinuation, RidgeARFrames, select_neighbours
+from .results import NOT_IN_REPORT, OMIT_IF_NONE, SeedSummary
 
 #: Frames of sequence 3 that belong to the training part.
 TRAIN_END = 2502
@@ -39,24 +42,35 @@ RECURRENT = {
 }
 
 # Chosen on the validation tail (frames [2002, 2502) of sequence 3), by the
-# mean rollout error over h = 1..25 and the next-step error (three seeds),
-# with the long generation's amplitude as a check: predict the change from the
-# last frame, noise on the inputs, 25 steps of every minibatch generated from
-# the model's own outputs, weight decay, windows of 100 steps starting every
-# 50, and 80 epochs at a learning rate of 0.001 (better on every seed than 40
-# epochs at 0.003).
+# next-step error and the mean rollout error over h = 1..25 (two seeds each),
+# with the long generation's amplitude as a check, among four candidates that
+# all predict the change from the last frame and stop early on the end of
+# each training sequence: with noise 0.1 on the inputs, 25 steps of every
+# minibatch generated from the model's own outputs, weight decay 1e-3 and a
+# cosine schedule from 0.002, the validation next-step error was 0.038 (against
+# 0.040 to 0.042 for the others) at a mean rollout error of 0.34 to 0.37
+# (0.34 to 0.43). Every parameter is set, so that the recipe does not move
+# with the estimators' defaults.
 _RECURRENT_PARAMS = {
     "hidden_size": 120,
+    "num_layers": 1,
     "residual": True,
     "input_noise": 0.1,
     "rollout_steps": 25,
     "alpha": 1e-3,
-    "learning_rate_init": 0.001,
+    "solver": "adam",
+    "learning_rate_init": 0.002,
+    "learning_rate": "cosine",
     "batch_size": 8,
     "window_length": 100,
     "window_stride": 50,
-    "max_iter": 80,
-    "n_iter_no_change": 1000,
+    "max_iter": 200,
+    "tol": 1e-4,
+    "n_iter_no_change": 20,
+    "early_stopping": True,
+    "validation_fraction": 0.1,
+    "max_grad_norm": 1.0,
+    "loss": "squared_error",
 }
 
 
@@ -71,6 +85,10 @@ class MotionSettings:
     recurrent_params: dict = field(default_factory=lambda: dict(_RECURRENT_PARAMS))
     models: tuple = tuple(RECURRENT)
     random_state: int = 0
+    #: The GRU recipe is fitted once per seed; the report gives mean and spread.
+    gru_seeds: tuple = (0, 1, 2)
+    neighbour_windows: tuple = (5, 10, 20)
+    neighbour_counts: tuple = (1, 5, 20, 50)
     seed_length: int = metrics.CONTEXT
     horizon: int = 25
     n_generate: int = 1000
@@ -85,7 +103,8 @@ class MotionSettings:
         params = dict(_RECURRENT_PARAMS, hidden_size=16, max_iter=2)
         return cls(recurrent_params=params, n_generate=150, long_window=(50, 150),
                    ar_orders=(1, 3), ar_alphas=(1.0,), filmstrip_frames=(100, 110, 120),
-                   gif_step=10)
+                   gif_step=10, gru_seeds=(0, 1), neighbour_windows=(5,),
+                   neighbour_counts=(20,))
 
 
 @dataclass
@@ -164,19 +183,23 @@ def label(model, settings):
     return f"{RECURRENT[model][0]}, {settings.recurrent_params['hidden_size']} units"
 
 
-def make_pipeline(model, settings):
-    """An unfitted ``Pipeline([MocapNormalizer(), regressor])``; model is a RECURRENT key."""
+def make_pipeline(model, settings, random_state=None):
+    """An unfitted ``Pipeline([MocapNormalizer(), regressor])``; model is a RECURRENT key.
+
+    ``random_state`` None is the settings' own.
+    """
     _, cls = RECURRENT[model]
     params = dict(settings.recurrent_params)
+    seed = settings.random_state if random_state is None else random_state
     return Pipeline([
         ("normalizer", MocapNormalizer()),
-        ("regressor", cls(random_state=settings.random_state, **params)),
+        ("regressor", cls(random_state=seed, **params)),
     ])
 
 
-def fit_recurrent(model, data, settings, *, verbose=False):
+def fit_recurrent(model, data, settings, *, verbose=False, random_state=None):
     """Fit one recurrent pipeline on the raw training part; returns (forecaster, info)."""
-    pipeline = make_pipeline(model, settings)
+    pipeline = make_pipeline(model, settings, random_state)
     pipeline.set_params(regressor__verbose=verbose)
     start = time.perf_counter()
     with warnings.catch_warnings():
@@ -277,6 +300,10 @@ class MotionResult:
     validation: dict
     models: dict
     arrays: MotionArrays = field(repr=False, metadata=NOT_IN_REPORT)
+    #: The GRU recipe over its seeds: metric name -> SeedSummary.
+    seeds: dict = field(default=None, metadata=OMIT_IF_NONE)
+    #: The Gaussian output's log-likelihoods (a LikelihoodResult).
+    likelihood: object = field(default=None, metadata=OMIT_IF_NONE)
 
 
 def evaluate(forecaster, data, settings):
@@ -306,12 +333,25 @@ def evaluate(forecaster, data, settings):
 
 
 def _baselines(data, settings, models, generated):
-    """Score the zero-velocity and ridge AR baselines; returns the ridge AR's choice."""
+    """Score zero velocity, the ridge AR, the nearest neighbours and their blend.
+
+    The ridge AR's order and penalty, and the neighbours' window and count,
+    are chosen on the validation tail. Returns those choices.
+    """
     (order, alpha), candidates = select_ridge_ar(
         data.fit_part(), data.validation(), orders=settings.ar_orders, alphas=settings.ar_alphas)
+    (window, count), neighbour_scores = select_neighbours(
+        data.fit_part(), data.validation(), windows=settings.neighbour_windows,
+        n_neighbors=settings.neighbour_counts)
+    ridge = RidgeAR(order, alpha).fit(data.train)
+    neighbours = NearestNeighbourContinuation(window, count).fit(data.train)
+    blend = Blend([neighbours, RidgeARFrames(ridge)],
+                  f"mean of the nearest neighbours and the ridge AR({order})")
     baselines = {
         "zero_velocity": (ZeroVelocity().fit(data.train), None),
-        "ridge_ar": (RidgeAR(order, alpha).fit(data.train), {"order": order, "alpha": alpha}),
+        "ridge_ar": (ridge, {"order": order, "alpha": alpha}),
+        "nearest_neighbours": (neighbours, {"window": window, "n_neighbors": count}),
+        "blend": (blend, None),
     }
     for key, (model, params) in baselines.items():
         start = time.perf_counter()
@@ -319,7 +359,38 @@ def _baselines(data, settings, models, generated):
         generated[key] = evaluation.generated
         models[key] = ModelResult.from_evaluation(
             evaluation, label=model.name, fit_time_s=time.perf_counter() - start, params=params)
-    return {"ridge_ar": {"order": order, "alpha": alpha, "candidates": candidates}}
+    return {"ridge_ar": {"order": order, "alpha": alpha, "candidates": candidates},
+            "nearest_neighbours": {"window": window, "n_neighbors": count,
+                                   "candidates": neighbour_scores}}
+
+
+def fit_and_evaluate(model, data, settings, random_state, verbose=False):
+    """Fit one recurrent pipeline and score it: (ModelResult, generation, figure 6's)."""
+    forecaster, info = fit_recurrent(model, data, settings, verbose=verbose,
+                                     random_state=random_state)
+    evaluation = evaluate(forecaster, data, settings)
+    # Figure 6 seeds with training frames, so its real continuation is long.
+    seed = data.train[-1][None, : settings.seed_length]
+    train_generated = forecaster.rollout(seed, settings.n_generate)[0]
+    info["label"] = f"{info['label']}, seed {random_state}"
+    return ModelResult.from_evaluation(evaluation, **info), evaluation.generated, train_generated
+
+
+def _run_likelihood(data, settings, ridge):
+    return likelihood.run(data, settings, ridge)
+
+
+def seed_summary(results):
+    """Mean and spread over seeds of the metrics the report and targets use."""
+    metrics_of = {
+        "next_step_mse": lambda r: r.next_step_mse,
+        **{key: (lambda r, key=key: r.rollout_mse[key])
+           for key in ("h1", "h5", "h10", "h25", "mean_1_25")},
+        "std_ratio_median": lambda r: r.long["std_ratio_median"],
+        "gait_period": lambda r: r.long["gait_period"],
+        "blow_up": lambda r: float(r.long["blow_up"]),
+    }
+    return {name: SeedSummary.of([get(r) for r in results]) for name, get in metrics_of.items()}
 
 
 def _data_summary(data):
@@ -336,7 +407,22 @@ def _data_summary(data):
     )
 
 
-def run(walking, settings, *, stage=None, verbose=False):
+def _recurrent_tasks(data, settings, ridge, verbose):
+    """The fits of the experiment, as keyword arguments for :func:`run_tasks`."""
+    tasks = []
+    for key in settings.models:
+        for seed in (settings.gru_seeds if key == "gru" else (settings.random_state,)):
+            tasks.append(dict(function=fit_and_evaluate, model=key, data=data,
+                              settings=settings, random_state=seed, verbose=verbose))
+    tasks.append(dict(function=_run_likelihood, data=data, settings=settings, ridge=ridge))
+    return tasks
+
+
+def _call(function, **kwargs):
+    return function(**kwargs)
+
+
+def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
     """The whole motion experiment.
 
     Parameters
@@ -347,40 +433,47 @@ def run(walking, settings, *, stage=None, verbose=False):
     stage : callable, default=None
         Called with a short description as each step starts (progress).
     verbose : bool, default=False
-        Show the recurrent models' epoch progress bars.
+        Show the recurrent models' epoch progress bars (with ``n_jobs=1``).
+    n_jobs : int, default=1
+        Processes for the recurrent fits (the GRU's seeds, the tanh RNN and
+        the Gaussian GRU), each with one torch thread.
 
     Returns
     -------
     result : MotionResult
-        The split, the ridge AR choice, every model's metrics and, for the
-        figures, the generations and the data.
+        The split, the baselines' choices, every model's metrics (the GRU's
+        first seed as ``models["gru"]``, its seeds summarised in ``seeds``),
+        the log-likelihoods and, for the figures, the generations and the data.
     """
     say = stage or (lambda text: None)
     data = protocol_data(walking)
-    models, generated, train_generated = {}, {}, None
+    models, generated = {}, {}
 
-    say("baselines: ridge AR(k) chosen on the validation tail")
+    say("baselines: ridge AR(k) and nearest neighbours chosen on the validation tail")
     validation = _baselines(data, settings, models, generated)
 
-    for key in settings.models:
-        say(f"training the {label(key, settings)} on next-frame prediction")
-        forecaster, info = fit_recurrent(key, data, settings, verbose=verbose)
-        say(f"scoring the {label(key, settings)} (teacher forcing, rollouts, "
-            f"{settings.n_generate} generated frames)")
-        evaluation = evaluate(forecaster, data, settings)
-        generated[key] = evaluation.generated
+    tasks = _recurrent_tasks(data, settings, validation["ridge_ar"], verbose and n_jobs == 1)
+    say(f"training and scoring {len(tasks)} recurrent models (the GRU over seeds "
+        f"{settings.gru_seeds}, the tanh RNN, the Gaussian GRU) in {n_jobs} process(es)")
+    *fits, likelihood_result = run_tasks(_call, tasks, n_jobs)
+    gru_results, train_generated = [], None
+    for task, (result, generation, train_generation) in zip(tasks, fits):
+        key = task["model"]
         if key == "gru":
-            # Figure 6 seeds with training frames, so its real continuation is long.
-            seed = data.train[-1][None, : settings.seed_length]
-            train_generated = forecaster.rollout(seed, settings.n_generate)[0]
-        models[key] = ModelResult.from_evaluation(evaluation, **info)
+            gru_results.append(result)
+        if key in models:
+            continue  # the GRU's later seeds enter the summary only
+        models[key], generated[key] = result, generation
+        if key == "gru":
+            train_generated = train_generation
 
     arrays = MotionArrays(generated=generated, train_generated=train_generated,
                           train_real=data.train[-1], test_real=data.test,
                           protocol=data.protocol, skeleton=data.skeleton,
                           frame_rate=data.frame_rate)
     return MotionResult(data=_data_summary(data), validation=validation, models=models,
-                        arrays=arrays)
+                        arrays=arrays, seeds=seed_summary(gru_results) if gru_results else None,
+                        likelihood=likelihood_result)
 
 
 __all__ = ["Evaluation", "ModelResult", "MotionArrays", "MotionResult", "MotionSettings",

@@ -144,7 +144,7 @@ def _motion_figures(arrays, settings, out_dir, progress):
     return paths
 
 
-def _motion_stage(mocap, searched, settings, out_dir, progress):
+def _motion_stage(mocap, searched, settings, out_dir, progress, n_jobs):
     """The motion experiment and its figures, or how to get the file without one."""
     if mocap is None:
         motion_data = report.MotionData(found=False, how_to_get=how_to_get_the_file(searched))
@@ -152,7 +152,7 @@ def _motion_stage(mocap, searched, settings, out_dir, progress):
         return motion_data, None, {}
     progress.stage(f"motion: loading {mocap}")
     walking = load_mit_walking(mocap)
-    result = motion.run(walking, settings, stage=progress.stage,
+    result = motion.run(walking, settings, stage=progress.stage, n_jobs=n_jobs,
                         verbose=progress.enabled and sys.stderr.isatty())
     progress.stage("motion: figures 6 and 7, filmstrip")
     paths = _motion_figures(result.arrays, settings, out_dir, progress)
@@ -216,7 +216,7 @@ def reproduce(mocap=None, out_dir="skgru-report", *, quick=False, n_jobs=1, prog
         adding_result, paths = _adding_stage(settings["adding"], out_dir, n_jobs, say)
         figure_paths.update(paths)
         motion_data, motion_result, paths = _motion_stage(mocap, searched, settings["motion"],
-                                                          out_dir, say)
+                                                          out_dir, say, n_jobs)
         figure_paths.update(paths)
     finally:
         torch.set_num_threads(previous_threads)

@@ -239,24 +239,74 @@ def _motion_fits(motion, settings):
     return f"Recurrent models: {fits}. Parameters: {params}."
 
 
+def _motion_seeds(motion, settings):
+    """The GRU recipe's numbers over its seeds, mean ± std."""
+    if not motion.seeds:
+        return []
+    keys = ("next_step_mse", "h1", "h5", "h10", "h25", "mean_1_25", "std_ratio_median",
+            "gait_period")
+    header = ["", "next-step", "h=1", "h=5", "h=10", "h=25", "mean h=1..25",
+              "median std ratio", "gait period"]
+    seeds = motion.seeds
+    n_blow_ups = int(sum(seeds["blow_up"].values))
+    return [f"The GRU recipe over seeds {tuple(settings.gru_seeds)} (the tables above show "
+            "the first seed; the quality targets use these means):", "",
+            *_table(header, [["mean ± std"] + [_pm(seeds[k], 4 if k == "next_step_mse" else 3)
+                                               for k in keys]]),
+            "", f"Blow-ups in the long generation: {n_blow_ups} of {len(seeds['blow_up'].values)} "
+            "seeds.", ""]
+
+
+def _likelihood(motion):
+    """The Gaussian GRU's log-likelihoods against the ridge AR's Gaussian."""
+    result = motion.likelihood
+    if result is None:
+        return []
+    rows = [[m.label, _f(m.log_likelihood_per_frame, 2), _f(m.coverage_95), _f(m.mse, 4)]
+            for m in result.models.values()]
+    long_rows = [[name, _f(stats["std_ratio_median"]), _f(stats["gait_period"], 1),
+                  _f(stats["blow_up"])] for name, stats in result.long.items()]
+    return [
+        "### The next frame as a distribution", "",
+        "The GRU recipe with `loss=\"gaussian\"` predicts a mean and a standard deviation "
+        "for each of the 49 features of the next frame. On the test part (targets from "
+        "frame 50 on, in z-units), its log-likelihood per frame (nats, summed over the "
+        "features) and the share of values inside its 95% intervals, against a ridge AR "
+        "whose Gaussian has each feature's standard deviation of its training residuals:",
+        "", *_table(["model", "log-likelihood per frame", "95% coverage", "MSE of the means"],
+                    rows), "",
+        f"Long generation of the Gaussian GRU (fitted in {result.fit_time_s:.0f} s), the "
+        "mean rollout and frames drawn from the predicted Gaussian (`noise_scale=1`):", "",
+        *_table(["generation", "median std ratio", "gait period", "blow-up"], long_rows), "",
+    ]
+
+
 def motion(report):
     out = ["## Motion: MIT walking, next-frame prediction and generation", ""]
     if report.motion is None:
         return out + [report.motion_data.how_to_get, ""]
     result, settings = report.motion, report.settings["motion"]
     data, ar = result.data, result.validation["ridge_ar"]
+    nn = result.validation.get("nearest_neighbours")
+    chosen_nn = ("" if nn is None else
+                 f" The nearest-neighbour continuation's window and number of neighbours "
+                 f"({nn['window']} frames, {nn['n_neighbors']} neighbours) were chosen there "
+                 "by the next-step error; the blend averages its next frame with the ridge "
+                 "AR's, and a rollout feeds the average back.")
     return out + [
         f"Protocol split: {data.train_frames} training frames, {data.test_frames} test "
         f"frames; {data.units}. Errors are per-feature MSE on the test part. The ridge AR's "
         f"order and penalty (k = {ar['order']}, lambda = {ar['alpha']:g}) were chosen on the "
         f"validation tail (the last {data.validation_frames} training frames of sequence 3) "
-        "by the mean rollout error over h = 1..25; so were the recurrent models' "
-        "hyper-parameters.", "", *_motion_errors(result), "",
+        "by the mean rollout error over h = 1..25; the recurrent models' hyper-parameters "
+        "were chosen there too." + chosen_nn, "", *_motion_errors(result), "",
+        *_motion_seeds(result, settings),
         f"Long generation from the first 50 test frames: {settings.n_generate} frames "
         f"(statistics over generated frames {settings.long_window[0]}-"
         f"{settings.long_window[1]}; the real gait period of {data.gait_feature} is "
         f"{_f(data.real_gait_period, 1)} frames).", "", *_motion_long(result), "",
         _motion_fits(result, settings), "",
+        *_likelihood(result),
         "![figure 6](figure6_train_seed.png)", "",
         "![figure 7](figure7_test_seed.png)", "",
         "![filmstrip](filmstrip.png)", "",

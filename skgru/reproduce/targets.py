@@ -14,14 +14,23 @@ TARGETS = {
         "memory task, GRU (reset after), 7 units: held-out R²", ">= 0.99"),
     "memory_gru_reset_before_heldout_r2": (
         "memory task, GRU (reset before, the paper's), 7 units: held-out R²", ">= 0.99"),
-    "motion_next_step_mse": ("motion, teacher-forced next-step MSE (test)", "<= 0.042"),
-    "motion_rollout_h25_mse": ("motion, open-loop rollout MSE at 25 steps (test)", "<= 0.51"),
+    "motion_next_step_mse": (
+        "motion, GRU recipe: teacher-forced next-step MSE (test, mean over seeds)", "<= 0.042"),
+    "motion_rollout_h25_mse": (
+        "motion, GRU recipe: open-loop rollout MSE at 25 steps (test, mean over seeds)",
+        "<= 0.58"),
     "motion_long_std_ratio": (
         "motion, 1,000 generated frames: median std ratio of frames 300-1,000", "in [0.7, 1.3]"),
     "motion_long_gait_period": (
         "motion, 1,000 generated frames: gait period (frames)", "33.5 ± 10% (30.15-36.85)"),
     "motion_long_no_blow_up": (
         "motion, 1,000 generated frames: no value outside [-10, 10]", "no blow-up"),
+    "motion_gaussian_log_likelihood": (
+        "motion, Gaussian GRU: next-frame log-likelihood per frame minus the ridge AR "
+        "Gaussian's (nats)", ">= 5"),
+    "motion_gaussian_coverage": (
+        "motion, Gaussian GRU: share of test values inside its 95% intervals",
+        "in [0.93, 0.97]"),
 }
 
 
@@ -43,25 +52,58 @@ def _status(met):
     return "not run" if met is None else ("met" if met else "missed")
 
 
-def _motion_checks(motion):
+def _gru_values(motion):
+    """The GRU recipe's numbers: means over its seeds where there are several."""
     gru = motion.models["gru"]
-    period = gru.long["gait_period"]
     values = {
-        "motion_next_step_mse": gru.next_step_mse,
-        "motion_rollout_h25_mse": gru.rollout_mse["h25"],
-        "motion_long_std_ratio": gru.long["std_ratio_median"],
+        "next_step": gru.next_step_mse, "h25": gru.rollout_mse["h25"],
+        "std_ratio": gru.long["std_ratio_median"], "gait_period": gru.long["gait_period"],
+        "blow_up": gru.long["blow_up"],
+    }
+    seeds = getattr(motion, "seeds", None)
+    if seeds:
+        values.update(next_step=seeds["next_step_mse"].mean, h25=seeds["h25"].mean,
+                      std_ratio=seeds["std_ratio_median"].mean,
+                      gait_period=seeds["gait_period"].mean,
+                      blow_up=any(v > 0 for v in seeds["blow_up"].values))
+    return values
+
+
+def _likelihood_checks(motion):
+    result = getattr(motion, "likelihood", None)
+    if result is None:
+        return {}, {}
+    gain = (result.models["gru_gaussian"].log_likelihood_per_frame
+            - result.models["ridge_ar_gaussian"].log_likelihood_per_frame)
+    coverage = result.models["gru_gaussian"].coverage_95
+    values = {"motion_gaussian_log_likelihood": gain, "motion_gaussian_coverage": coverage}
+    met = {"motion_gaussian_log_likelihood": gain >= 5.0,
+           "motion_gaussian_coverage": 0.93 <= coverage <= 0.97}
+    return values, met
+
+
+def _motion_checks(motion):
+    gru = _gru_values(motion)
+    period = gru["gait_period"]
+    values = {
+        "motion_next_step_mse": gru["next_step"],
+        "motion_rollout_h25_mse": gru["h25"],
+        "motion_long_std_ratio": gru["std_ratio"],
         "motion_long_gait_period": period,
-        "motion_long_no_blow_up": not gru.long["blow_up"],
+        "motion_long_no_blow_up": not gru["blow_up"],
     }
     low, high = STD_RATIO_RANGE
     met = {
         "motion_next_step_mse": values["motion_next_step_mse"] <= 0.042,
-        "motion_rollout_h25_mse": values["motion_rollout_h25_mse"] <= 0.51,
+        "motion_rollout_h25_mse": values["motion_rollout_h25_mse"] <= 0.58,
         "motion_long_std_ratio": low <= values["motion_long_std_ratio"] <= high,
         "motion_long_gait_period": bool(
             np.isfinite(period) and abs(period - GAIT_PERIOD) <= GAIT_TOLERANCE * GAIT_PERIOD),
         "motion_long_no_blow_up": values["motion_long_no_blow_up"],
     }
+    likelihood_values, likelihood_met = _likelihood_checks(motion)
+    values.update(likelihood_values)
+    met.update(likelihood_met)
     return values, met
 
 

@@ -1,0 +1,146 @@
+"""The next frame as a distribution: log-likelihoods on the motion protocol.
+
+A GRU trained with ``loss="gaussian"`` (the motion recipe otherwise) predicts
+a mean and a standard deviation for each of the 49 features of the next
+frame. Scored on the protocol's test part (targets from frame 50 on, each
+prediction seeing every real frame before it), in the protocol's z-units,
+against a ridge AR whose Gaussian has a per-feature standard deviation from
+its training residuals: the log-likelihood per frame (nats, summed over the
+49 features) and the share of values inside the 95% intervals. The long
+generation is drawn from the Gaussian (``noise_scale=1``) beside the
+deterministic mean rollout.
+"""
+
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.pipeline import Pipeline
+
+from ..preprocessing import MocapNormalizer
+from ..regressors import GRUSequenceRegressor
+from . import metrics
+from .baselines import RidgeAR
+from .results import NOT_IN_REPORT
+
+#: The two-sided 95% point of the standard normal.
+Z95 = 1.959964
+
+
+@dataclass
+class GaussianScore:
+    """One model's Gaussian next-frame predictions on the test part."""
+
+    label: str
+    log_likelihood_per_frame: float
+    coverage_95: float
+    mse: float
+
+
+@dataclass
+class LikelihoodResult:
+    """The likelihood experiment, as the report reads it."""
+
+    models: dict
+    long: dict
+    fit_time_s: float
+    params: dict
+    per_frame: dict = field(repr=False, metadata=NOT_IN_REPORT)
+
+
+def _log_density(truth, mean, std):
+    z = (truth - mean) / std
+    return -0.5 * z**2 - np.log(std) - 0.5 * np.log(2 * np.pi)
+
+
+def _score(label, truth, mean, std):
+    per_frame = _log_density(truth, mean, std).sum(axis=1)
+    return GaussianScore(
+        label=label,
+        log_likelihood_per_frame=float(per_frame.mean()),
+        coverage_95=float(np.mean(np.abs(truth - mean) <= Z95 * std)),
+        mse=float(np.mean((truth - mean) ** 2)),
+    ), per_frame
+
+
+def _pipeline_gaussian(pipeline, data, context):
+    """Means and stds of the next frames of the test part, in protocol units."""
+    normalizer, regressor = pipeline[0], pipeline[-1]
+    model_frames = normalizer.transform(data.protocol.inverse_transform(data.test))
+    mean, std = regressor.predict(model_frames[None], return_std=True)
+    mean = data.protocol.transform(normalizer.inverse_transform(mean))[0]
+    # Both normalisers are affine per feature: a std scales by the ratio of scales.
+    std = std[0] * normalizer.scale_ / data.protocol.scale_
+    return mean[context - 1 : -1], std[context - 1 : -1]
+
+
+def _ridge_gaussian(ridge, data, context):
+    # Residuals of the steps with a full history behind them.
+    k = ridge.order
+    residuals = np.concatenate([ridge.next_step(s)[k - 1 : -1] - s[k:] for s in data.train])
+    std = residuals.std(axis=0)
+    mean = ridge.next_step(data.test)[context - 1 : -1]
+    return mean, np.broadcast_to(std, mean.shape)
+
+
+def fit_gaussian(data, params, random_state):
+    """The recipe with ``loss="gaussian"``, fitted on the raw training part."""
+    pipeline = Pipeline([
+        ("normalizer", MocapNormalizer()),
+        ("regressor", GRUSequenceRegressor(**dict(params, loss="gaussian"),
+                                           random_state=random_state)),
+    ])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        pipeline.fit(data.raw_train)
+    return pipeline
+
+
+def _long_generations(pipeline, data, settings):
+    normalizer, regressor = pipeline[0], pipeline[-1]
+    seed = normalizer.transform(data.protocol.inverse_transform(
+        data.test[None, : settings.seed_length]))
+    out = {}
+    for name, noise in (("deterministic", 0.0), ("sampled", 1.0)):
+        frames = regressor.sample(seed, settings.n_generate, noise_scale=noise,
+                                  random_state=settings.random_state)
+        frames = data.protocol.transform(normalizer.inverse_transform(frames))[0]
+        out[name] = metrics.long_generation_stats(frames, data.real_std, data.gait_feature,
+                                                  window=settings.long_window)
+    return out
+
+
+def run(data, settings, ridge_params):
+    """The likelihood experiment on the protocol's split.
+
+    Parameters
+    ----------
+    data : ProtocolData
+    settings : MotionSettings
+        Its recipe (``recurrent_params``), seed length, generation length and
+        ``random_state``.
+    ridge_params : dict
+        ``order`` and ``alpha`` of the ridge AR chosen on the validation tail.
+    """
+    context = settings.seed_length
+    truth = data.test[context:]
+    start = time.perf_counter()
+    pipeline = fit_gaussian(data, settings.recurrent_params, settings.random_state)
+    fit_time = time.perf_counter() - start
+    ridge = RidgeAR(ridge_params["order"], ridge_params["alpha"]).fit(data.train)
+    scores, per_frame = {}, {}
+    for key, label, (mean, std) in (
+        ("gru_gaussian", "GRU, Gaussian output", _pipeline_gaussian(pipeline, data, context)),
+        ("ridge_ar_gaussian", f"{ridge.name}, Gaussian residuals",
+         _ridge_gaussian(ridge, data, context)),
+    ):
+        scores[key], per_frame[key] = _score(label, truth, mean, std)
+    return LikelihoodResult(
+        models=scores,
+        long=_long_generations(pipeline, data, settings),
+        fit_time_s=fit_time,
+        params=dict(settings.recurrent_params, loss="gaussian"),
+        per_frame=per_frame,
+    )
