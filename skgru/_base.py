@@ -31,6 +31,11 @@ from ._version import __version__
 
 _HALF_LOG_TWO_PI = 0.5 * np.log(2.0 * np.pi)
 
+_PER_STEP_MODEL = (
+    "This model predicts one output per step; y must be 3D or a list of 2D arrays "
+    "matching X, or None for next-step scoring."
+)
+
 # The fewest held-out targets with which early_stopping="auto" validates.
 _MIN_HELD_OUT = 10
 # Steps generated from the model's own outputs in each minibatch of next-step
@@ -674,10 +679,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             true = targets.flatten_real_steps(true_padded, seqs, targets.PER_STEP)
             target_type, counts = targets.PER_STEP, seqs.lengths
         else:
-            raise ValueError(
-                "This model predicts one output per step; y must be 3D or a list of "
-                "2D arrays matching X, or None for next-step scoring."
-            )
+            raise ValueError(_PER_STEP_MODEL)
         outputs = self._forward(seqs, with_std)
         outputs = outputs if with_std else (outputs,)
         rows = [targets.flatten_real_steps(o, seqs, target_type) for o in outputs]
@@ -708,10 +710,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             return _r2_score(true, pred)
         pred = self.predict(X)
         if isinstance(pred, list) or ndim(pred) == 3:
-            raise ValueError(
-                "This model predicts one output per step; y must be 3D or a list of "
-                "2D arrays matching X, or None for next-step scoring."
-            )
+            raise ValueError(_PER_STEP_MODEL)
         return _r2_score(y, pred)
 
     def _check_score_samples(self):

@@ -43,8 +43,8 @@ def build_parser():
                      help="small sizes exercising every stage in under 2 minutes "
                           "(a smoke test; not the reported numbers)")
     rep.add_argument("--jobs", metavar="N", type=int, default=2,
-                     help="processes for the memory task's independent fits, each with one "
-                          "torch thread (default: 2)")
+                     help="processes for the independent fits (memory task, adding problem, "
+                          "the motion models), each with one torch thread (default: 2)")
     rep.add_argument("--download", action="store_true",
                      help="download the MIT walking file into the cache first, if it is not "
                           "there (skgru.datasets.fetch_mit_walking)")

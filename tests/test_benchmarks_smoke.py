@@ -10,6 +10,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
@@ -215,3 +216,43 @@ def test_memory_target_compares_the_longest_run_with_a_shorter_one():
     assert target["target"] == ("predict: working memory at 10000 frames, "
                                 "MiB (limit 1.5 x 1000 frames + 8 MiB)")
     assert target["value"] == 21.0 and target["limit"] == 1.5 * 8 + 8 and not target["met"]
+
+
+# ---------------------------------------------------------------- defaults table
+
+
+def test_the_defaults_table_without_the_mit_file_has_the_memory_rows():
+    from benchmarks import defaults
+
+    results = defaults.run(None, seeds=range(1))
+    rows = {row["measure"]: row for row in results["rows"]}
+    assert set(rows) == {"held-out R^2", "fit seconds, one thread"}
+    assert results["memory"][0]["r2"] > 0.9
+    assert rows["held-out R^2"]["met"] == (results["memory"][0]["r2"] >= 0.99)
+    text = defaults.markdown(results)
+    assert "memory task, hidden_size=7" in text and text.count("\n|") == 4  # header, rule, 2 rows
+
+
+def test_the_defaults_table_judges_the_few_frames_rows_against_both_baselines():
+    from benchmarks import defaults
+
+    few = {15: {"gru": [0.17, 0.18], "zero_velocity": 0.27, "ridge_ar": 0.16,
+                "ridge_ar_name": "ridge AR(1)"},
+           60: {"gru": [0.02, 0.0225], "zero_velocity": 0.022, "ridge_ar": 0.2,
+                "ridge_ar_name": "ridge AR(1)"}}
+    rows = defaults._few_frames_rows(few)
+    # 0.18 > 1.1 x 0.16: behind the ridge AR; 0.0225 >= 0.022: behind zero velocity.
+    assert [row["met"] for row in rows] == [False, False]
+    few[15]["ridge_ar"] = 0.17
+    few[60]["gru"] = [0.02, 0.021]
+    assert [row["met"] for row in defaults._few_frames_rows(few)] == [True, True]
+
+
+def test_resampling_interpolates_each_channel_at_the_new_rate():
+    from benchmarks.defaults import resample
+
+    frames = np.stack([np.arange(7.0), 2 * np.arange(7.0)], axis=1)  # 7 frames at 30 fps
+    up = resample(frames, 60)
+    np.testing.assert_allclose(up[:, 0], np.arange(13) / 2)
+    np.testing.assert_allclose(up[:, 1], np.arange(13.0))
+    np.testing.assert_allclose(resample(frames, 15), frames[::2])

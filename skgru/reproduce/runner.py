@@ -191,8 +191,8 @@ def reproduce(mocap=None, out_dir="skgru-report", *, quick=False, n_jobs=1, prog
         Small sizes that exercise every stage in well under two minutes; the
         numbers are not the reported ones.
     n_jobs : int, default=1
-        Processes for the independent fits of the memory task and the adding
-        problem (each uses one torch thread).
+        Processes for the independent fits of the memory task, the adding
+        problem and the motion experiment (each uses one torch thread).
     progress : bool, default=True
         Print stage lines and progress bars on stderr.
 
