@@ -134,7 +134,8 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert set(likelihood) == {"gru_gaussian", "ridge_ar_gaussian"}
     assert all(np.isfinite(m["log_likelihood_per_frame"]) and 0 <= m["coverage_95"] <= 1
                for m in likelihood.values())
-    assert set(motion["likelihood"]["long"]) == {"deterministic", "sampled"}
+    assert set(motion["likelihood"]["long"]) == {"deterministic", "sampled, noise_scale=0.5",
+                                                 "sampled, noise_scale=1"}
     assert "### The next frame as a distribution" in text
     assert "nearest neighbours" in text and "over seeds (0, 1)" in text
 

@@ -7,8 +7,8 @@ prediction seeing every real frame before it), in the protocol's z-units,
 against a ridge AR whose Gaussian has a per-feature standard deviation from
 its training residuals: the log-likelihood per frame (nats, summed over the
 49 features) and the share of values inside the 95% intervals. The long
-generation is drawn from the Gaussian (``noise_scale=1``) beside the
-deterministic mean rollout.
+generation is drawn from the Gaussian (``noise_scale`` 1, and 0.5 for a
+narrower draw) beside the deterministic mean rollout.
 """
 
 import time
@@ -103,7 +103,8 @@ def _long_generations(pipeline, data, settings):
     seed = normalizer.transform(data.protocol.inverse_transform(
         data.test[None, : settings.seed_length]))
     out = {}
-    for name, noise in (("deterministic", 0.0), ("sampled", 1.0)):
+    for name, noise in (("deterministic", 0.0), ("sampled, noise_scale=0.5", 0.5),
+                        ("sampled, noise_scale=1", 1.0)):
         frames = regressor.sample(seed, settings.n_generate, noise_scale=noise,
                                   random_state=settings.random_state)
         frames = data.protocol.transform(normalizer.inverse_transform(frames))[0]

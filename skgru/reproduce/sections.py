@@ -276,7 +276,8 @@ def _likelihood(motion):
         "", *_table(["model", "log-likelihood per frame", "95% coverage", "MSE of the means"],
                     rows), "",
         f"Long generation of the Gaussian GRU (fitted in {result.fit_time_s:.0f} s), the "
-        "mean rollout and frames drawn from the predicted Gaussian (`noise_scale=1`):", "",
+        "mean rollout and frames drawn from the predicted Gaussian (its std times "
+        "`noise_scale`):", "",
         *_table(["generation", "median std ratio", "gait period", "blow-up"], long_rows), "",
     ]
 
