@@ -295,6 +295,13 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 f"targets must have as many outputs as X has features ({seqs.n_features}); "
                 f"y has {n_outputs}."
             )
+        if (isinstance(self.window_stride, Integral) and self.window_length is not None
+                and self.window_stride > self.window_length):
+            raise ValueError(
+                f"window_stride={self.window_stride} is longer than window_length="
+                f"{self.window_length}: the steps between two windows would never be "
+                "trained on. Use a stride of at most the window's length, or 'auto'."
+            )
         if self.rollout_steps not in (0, "auto") and target_type != targets.NEXT_STEP:
             raise ValueError(
                 f"rollout_steps={self.rollout_steps} feeds the model's outputs back as "

@@ -335,3 +335,8 @@ def test_auto_rollouts_apply_to_next_step_training_only(monkeypatch):
         TanhSequenceRegressor(hidden_size=3, max_iter=1, rollout_steps="auto").fit(X)
         TanhSequenceRegressor(hidden_size=3, max_iter=1, rollout_steps="auto").fit(X, X)
     assert seen == [10, 0]
+
+
+def test_a_stride_longer_than_the_window_is_refused():
+    with pytest.raises(ValueError, match="never be trained on"):
+        GRUSequenceRegressor(window_length=20, window_stride=50).fit(_walks(length=40))

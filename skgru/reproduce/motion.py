@@ -47,7 +47,8 @@ RECURRENT = {
 # all predict the change from the last frame and stop early on the end of
 # each training sequence: with noise 0.1 on the inputs, 25 steps of every
 # minibatch generated from the model's own outputs, weight decay 1e-3 and a
-# cosine schedule from 0.002, the validation next-step error was 0.038 (against
+# cosine schedule from 0.002, windows of 100 steps starting every 50 (half a
+# window), the validation next-step error was 0.038 (against
 # 0.040 to 0.042 for the others) at a mean rollout error of 0.34 to 0.37
 # (0.34 to 0.43). Every parameter is set, so that the recipe does not move
 # with the estimators' defaults.
@@ -63,7 +64,7 @@ _RECURRENT_PARAMS = {
     "learning_rate": "cosine",
     "batch_size": 8,
     "window_length": 100,
-    "window_stride": 50,
+    "window_stride": "auto",
     "max_iter": 200,
     "tol": 1e-4,
     "n_iter_no_change": 20,
