@@ -85,3 +85,23 @@ def walking(mit_path):
     from skgru.datasets import load_mit_walking
 
     return load_mit_walking(mit_path)
+
+
+@pytest.fixture(scope="session")
+def walk_windows(mit_raw):
+    """Real MIT frames: 12 windows of 40 frames (3D) and 3 ragged sequences."""
+    seq = mit_raw[2]
+    windows = np.stack([seq[i * 40 : (i + 1) * 40] for i in range(12)])
+    ragged = [mit_raw[0][:50], mit_raw[1][:35], mit_raw[2][:60]]
+    return windows, ragged
+
+
+def small_mocap_pipeline(**kw):
+    """``Pipeline([MocapNormalizer(), GRUSequenceRegressor()])``, small and quick to fit."""
+    from sklearn.pipeline import Pipeline
+
+    from skgru.preprocessing import MocapNormalizer
+
+    params = dict(hidden_size=8, max_iter=3, random_state=0)
+    params.update(kw)
+    return Pipeline([("norm", MocapNormalizer()), ("gru", GRUSequenceRegressor(**params))])

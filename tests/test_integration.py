@@ -5,33 +5,20 @@ import numpy as np
 import pytest
 from sklearn.base import clone
 from sklearn.model_selection import GridSearchCV, KFold, cross_val_score
-from sklearn.pipeline import Pipeline
 
-from skgru import GRUSequenceRegressor, MocapNormalizer, TanhSequenceRegressor
+from conftest import small_mocap_pipeline
+from skgru import GRUSequenceRegressor, TanhSequenceRegressor
 from skgru.datasets import make_memory_task
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 
 
-@pytest.fixture(scope="module")
-def walk_windows(mit_raw):
-    """Real MIT frames: 12 windows of 40 frames (3D) and 3 ragged sequences."""
-    seq = mit_raw[2]
-    windows = np.stack([seq[i * 40 : (i + 1) * 40] for i in range(12)])
-    ragged = [mit_raw[0][:50], mit_raw[1][:35], mit_raw[2][:60]]
-    return windows, ragged
-
-
-def _pipeline(**kw):
-    params = dict(hidden_size=8, max_iter=3, random_state=0)
-    params.update(kw)
-    return Pipeline([("norm", MocapNormalizer()), ("gru", GRUSequenceRegressor(**params))])
 
 
 def test_pipeline_next_step_on_3d_and_ragged_mocap(walk_windows):
     windows, ragged = walk_windows
     for X in (windows, ragged):
-        pipe = _pipeline().fit(X)
+        pipe = small_mocap_pipeline().fit(X)
         assert pipe["norm"].n_features_out_ == 49
         assert pipe["gru"].n_features_in_ == 49
         pred = pipe.predict(X)
@@ -52,7 +39,7 @@ def test_pipeline_next_step_on_3d_and_ragged_mocap(walk_windows):
 def test_grid_search_with_y_none_uses_next_step_r2(walk_windows):
     windows, _ = walk_windows
     search = GridSearchCV(
-        _pipeline(max_iter=4),
+        small_mocap_pipeline(max_iter=4),
         {"gru__hidden_size": [4, 8], "gru__learning_rate_init": [0.001, 0.02]},
         cv=KFold(3),
     ).fit(windows)
@@ -89,7 +76,7 @@ def test_cross_val_score_on_sequences():
 
 def test_clone_gives_an_unfitted_copy_with_the_same_parameters(walk_windows):
     windows, _ = walk_windows
-    pipe = _pipeline(reset_after=False).fit(windows)
+    pipe = small_mocap_pipeline(reset_after=False).fit(windows)
     copy = clone(pipe)
     assert copy.get_params()["gru__reset_after"] is False
     assert not hasattr(copy["gru"], "module_")

@@ -31,6 +31,7 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils._param_validation import InvalidParameterError
 
+from conftest import small_mocap_pipeline
 from skgru import GRUSequenceRegressor, MocapNormalizer, TanhSequenceRegressor
 from skgru._base import VersionMismatchWarning
 from skgru._nn import devices
@@ -946,24 +947,11 @@ def test_loading_a_pickle_from_another_version_warns(seqs):
         pickle.loads(pickle.dumps(model))
 
 
-@pytest.fixture(scope="module")
-def walk_windows(mit_raw):
-    """Real MIT frames: 12 windows of 40 frames (3D) and 3 ragged sequences."""
-    seq = mit_raw[2]
-    windows = np.stack([seq[i * 40 : (i + 1) * 40] for i in range(12)])
-    ragged = [mit_raw[0][:50], mit_raw[1][:35], mit_raw[2][:60]]
-    return windows, ragged
 
 
-def _pipeline(**kw):
-    params = dict(hidden_size=8, max_iter=3, random_state=0)
-    params.update(kw)
-    return Pipeline([("norm", MocapNormalizer()), ("gru", GRUSequenceRegressor(**params))])
-
-
-def test_joblib_round_trip_of_a_fitted_pipeline(walk_windows, tmp_path):
+def test_joblib_round_trip_of_a_fittedsmall_mocap_pipeline(walk_windows, tmp_path):
     windows, ragged = walk_windows
-    pipe = _pipeline().fit(ragged)
+    pipe = small_mocap_pipeline().fit(ragged)
     path = tmp_path / "pipe.joblib"
     joblib.dump(pipe, path)
     loaded = joblib.load(path)
@@ -977,7 +965,7 @@ def test_joblib_round_trip_of_a_fitted_pipeline(walk_windows, tmp_path):
 
 def test_safe_round_trip_of_a_pipeline_fitted_on_the_mit_data(walk_windows, tmp_path):
     windows, ragged = walk_windows
-    pipe = _pipeline().fit(ragged)
+    pipe = small_mocap_pipeline().fit(ragged)
     loaded = _round_trip(pipe, tmp_path / "pipe.skgru")
     for a, b in zip(loaded.predict(ragged), pipe.predict(ragged)):
         np.testing.assert_array_equal(a, b)
