@@ -139,9 +139,10 @@ def make_model(params, *, random_state, verbose):
 
     from .preprocessing import MocapNormalizer
     from .regressors import GRUSequenceRegressor
-    from .reproduce.motion import _RECURRENT_PARAMS
+    from .reproduce.motion import MotionSettings
 
-    gru = GRUSequenceRegressor(**_RECURRENT_PARAMS, random_state=random_state, verbose=verbose)
+    gru = GRUSequenceRegressor(**MotionSettings().recurrent_params, random_state=random_state,
+                               verbose=verbose)
     model = Pipeline([("normalizer", MocapNormalizer(root_transform=True)), ("gru", gru)])
     nested = {k: v for k, v in params.items() if "__" in k}
     plain = {k: v for k, v in params.items() if "__" not in k}
@@ -344,8 +345,9 @@ def add_commands(commands):
     gen.add_argument("--seed-frames", metavar="K", type=_positive_int, default=50,
                      help="seed frames the model sees (default: 50)")
     gen.add_argument("--noise-scale", metavar="S", type=_non_negative_float, default=0.0,
-                     help="noise per generated frame, in residual standard deviations "
-                          "(default: 0, deterministic)")
+                     help="noise of each generated frame: the predicted standard deviation "
+                          "(Gaussian models) or the residual one, times S (default: 0, "
+                          "deterministic)")
     gen.add_argument("--random-state", metavar="R", type=int, default=None,
                      help="seed of the noise")
     gen.add_argument("--view", choices=("side", "front", "3d"), default="side",
