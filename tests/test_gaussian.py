@@ -215,3 +215,17 @@ def test_gaussian_models_pickle_and_save_with_identical_outputs(walks, tmp_path)
 def test_the_loss_is_validated():
     with pytest.raises(ValueError, match="loss"):
         GRUSequenceRegressor(loss="laplace").fit(np.zeros((2, 4, 1)))
+
+
+@pytest.mark.parametrize("fmt", ["safe", "pickle"])
+def test_a_gaussian_model_saved_for_cuda_loads_on_the_cpu(walks, fmt, tmp_path, monkeypatch):
+    model = _quiet_fit(GRUSequenceRegressor(hidden_size=4, loss="gaussian", max_iter=3,
+                                            random_state=0), walks)
+    expected = model.predict(walks, return_std=True)
+    model.set_params(device="cuda")
+    path = save(model, tmp_path / "cuda.skgru", format=fmt)
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    loaded = load(path, allow_pickle=fmt == "pickle")
+    assert next(loaded.module_.parameters()).device.type == "cpu"
+    for a, b in zip(loaded.predict(walks, return_std=True), expected):
+        np.testing.assert_array_equal(a, b)
