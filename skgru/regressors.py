@@ -3,13 +3,13 @@
 from ._base import BaseSequenceRegressor
 
 _SHARED_PARAMETERS = """
-    hidden_size : int, default=32
+    hidden_size : int, default=64
         Number of hidden units of each recurrent layer.
     num_layers : int, default=1
         Number of stacked recurrent layers.
-    learning_rate_init : float, default=0.01
+    learning_rate_init : float, default=0.005
         The optimiser's initial learning rate.
-    learning_rate : {"constant", "cosine", "adaptive"}, default="constant"
+    learning_rate : {"constant", "cosine", "adaptive"}, default="cosine"
         The schedule of the learning rate over the epochs: "constant" keeps
         ``learning_rate_init``; "cosine" decays it along half a cosine to
         nearly 0 at ``max_iter``, so the last epochs settle the weights;
@@ -26,22 +26,27 @@ _SHARED_PARAMETERS = """
     max_iter : int, default=200
         Maximum number of epochs (passes over the training samples).
     batch_size : int or "auto", default="auto"
-        Samples (sequences, or windows of them) per minibatch; "auto" is
-        ``min(200, n_samples)``.
+        Samples (sequences, or windows of them) per minibatch; "auto" is the
+        square root of the number of training samples, between 1 and 32, so a
+        few dozen sequences still give several updates per epoch.
     tol : float, default=1e-4
         Improvement of the training loss (or of the validation R^2 with
         ``early_stopping``) below which an epoch counts as no progress.
     n_iter_no_change : int, default=10
         Training stops after this many epochs without progress.
-    early_stopping : bool, default=False
-        Hold out ``validation_fraction`` of the training samples, stop on
-        their R^2 and restore the weights of the best epoch.
+    early_stopping : bool or "auto", default="auto"
+        Hold out the last ``validation_fraction`` of the steps of every
+        sequence (whole sequences, with one target per sequence), stop on
+        their R^2 and restore the weights of the best epoch (the starting
+        weights count as a candidate). "auto" does so when at least 10
+        targets can be held out, and otherwise trains on all of them.
     validation_fraction : float, default=0.1
-        Share of the training samples held out for early stopping.
+        Share of each sequence's steps (or of the sequences) held out for
+        early stopping.
     max_grad_norm : float or None, default=1.0
         Clip the gradient's global norm to this value (the paper's remedy for
         exploding gradients); None disables clipping.
-    alpha : float, default=0.0
+    alpha : float, default=1e-4
         L2 penalty (weight decay) of the optimiser.
     window_length : int or None, default=100
         Sequences with per-step targets (and next-step training) longer than
@@ -49,26 +54,28 @@ _SHARED_PARAMETERS = """
         minibatch, each from a zero state (truncated back-propagation through
         time); inference runs whole sequences in chunks of this length, carrying
         the state, so memory stays bounded. None trains on whole sequences.
-    window_stride : int or None, default=None
-        Steps between the starts of consecutive training windows. None is
-        ``window_length``: windows do not overlap. A shorter stride gives
-        overlapping windows (more of them per epoch), so every step is also
-        learnt far from a window's zero-state start, which can generalise
-        better on small data sets.
-    residual : bool or "auto", default=False
+    window_stride : int, "auto" or None, default="auto"
+        Steps between the starts of consecutive training windows, at most
+        ``window_length``. None is ``window_length``: windows do not overlap.
+        "auto" is half a window: overlapping windows (more of them per epoch),
+        so every step is also learnt far from a window's zero-state start,
+        which generalises better on small data sets.
+    residual : bool or "auto", default="auto"
         Predict the change from the current input, ``y_t = x_t + f(h_t)``; needs
         targets as wide as X (next-step training always is). "auto" is True for
         next-step training (``fit(X)`` with ``y=None``), where a frame is best
         predicted as the previous one plus a change, and False with targets.
+        A residual network starts by predicting no change (the mean change).
     input_noise : float, default=0.0
         Standard deviation of Gaussian noise added to the inputs while training,
         which makes generation from the model's own outputs more robust.
-    rollout_steps : int, default=0
+    rollout_steps : int or "auto", default="auto"
         Next-step training only (``fit(X)`` with ``y=None``): each minibatch
         also generates this many steps from the model's own outputs, from a
         random step of its windows, and adds their error to the loss, so the
         model learns to recover from its own mistakes when it generates. 0
         trains with teacher forcing alone (the real previous frame as input).
+        "auto" is 10 for next-step training and 0 with targets.
     loss : {"squared_error", "gaussian"}, default="squared_error"
         "squared_error" trains point predictions by their mean squared error.
         "gaussian" makes the network output a mean and a standard deviation
@@ -121,7 +128,8 @@ _ATTRIBUTES = """
     validation_scores_ : list of float or None
         Validation R^2 of each epoch with early stopping, else None.
     best_validation_score_ : float or None
-        Best validation R^2 with early stopping, else None.
+        Best validation R^2 with early stopping (that of the starting weights
+        included), else None.
     residual_std_ : ndarray of shape (`n_outputs_`,)
         Standard deviation of each output's training residuals: the standard
         deviation of ``predict(X, return_std=True)`` and the noise scale of
