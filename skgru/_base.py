@@ -289,7 +289,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
 
     def _check_training_options(self, seqs, target_type, n_outputs):
         """Refuse options that cannot apply to these targets."""
-        if self.residual is True and n_outputs != seqs.n_features:
+        if self.residual != "auto" and self.residual and n_outputs != seqs.n_features:
             raise ValueError(
                 "residual=True predicts the change from the current input, so the "
                 f"targets must have as many outputs as X has features ({seqs.n_features}); "
@@ -357,7 +357,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         seed = self._random_seed()
         rng, generator = np.random.default_rng(seed), devices.make_generator(seed)
         samples, held_out = self._training_samples(seqs, target_type, y_values, rng)
-        start = self._start_training(seqs, samples, target_type, generator)
+        start = self._start_training(seqs, samples, target_type, n_outputs, generator)
         trainer = self._make_trainer(start, samples, generator, target_type)
         validation = (None if held_out is None else training.RealSteps(
             start.module, held_out.inputs, held_out.targets, held_out.mask))
@@ -385,9 +385,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                            if not validating and self.loss_curve_ else None)
         self.residual_std_ = residual_std
 
-    def _start_training(self, seqs, samples, target_type, generator):
+    def _start_training(self, seqs, samples, target_type, n_outputs, generator):
         """The network, optimiser state and history a fit starts from: new or continued."""
-        n_outputs = samples.targets.shape[-1]
         if not (self.warm_start and hasattr(self, "module_")):
             residual = (target_type == targets.NEXT_STEP if self.residual == "auto"
                         else self.residual)
@@ -530,40 +529,38 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         Sequence targets hold out the end of every sequence; one target per
         sequence holds out whole sequences. "auto" validates when at least
         ``_MIN_HELD_OUT`` targets can be held out, else trains on them all.
+        The targets are counted before windows are cut, where overlapping
+        windows would count a step twice.
         """
         samples = targets.build_samples(target_type, seqs, y_values)
         per_sequence = target_type in targets.ONE_PER_SEQUENCE
-        if self.early_stopping is False:
-            train, held_out = samples, None
-        elif per_sequence:
-            n_val = int(round(self.validation_fraction * len(samples)))
-            order = rng.permutation(len(samples))
-            train, held_out = samples.take(np.sort(order[n_val:])), samples.take(np.sort(order[:n_val]))
-        else:
-            train, held_out = targets.hold_out_tails(samples, self.validation_fraction)
-        if not per_sequence:
-            train = self._cut_windows(train)
-            if held_out is not None:
-                held_out = self._cut_windows(held_out)
-        if held_out is None:
-            return train, None
-        n_held, n_train = int(held_out.mask.sum()), int(train.mask.sum())
-        if self.early_stopping == "auto" and (n_held < _MIN_HELD_OUT or n_train < n_held):
-            return self._unsplit(samples, per_sequence), None
-        if n_held < 1 or n_train < 1:
-            raise ValueError(
-                f"early_stopping=True with validation_fraction={self.validation_fraction} "
-                f"leaves no training or no validation target out of {n_train + n_held} "
-                "(the last steps of each sequence are held out; with one target per "
-                "sequence, whole sequences): use more data, another "
-                "validation_fraction or early_stopping=False."
-            )
-        return train, held_out
-
-    def _unsplit(self, samples, per_sequence):
+        train, held_out = samples, None
+        if self.early_stopping is not False:
+            train, held_out = self._hold_out(samples, per_sequence, rng)
+            n_held, n_train = int(held_out.mask.sum()), int(train.mask.sum())
+            if self.early_stopping == "auto" and (n_held < _MIN_HELD_OUT or n_train < n_held):
+                train, held_out = samples, None
+            elif n_held < 1 or n_train < 1:
+                raise ValueError(
+                    f"early_stopping=True with validation_fraction={self.validation_fraction} "
+                    f"leaves no training or no validation target out of {n_train + n_held} "
+                    "(the last steps of each sequence are held out; with one target per "
+                    "sequence, whole sequences): use more data, another "
+                    "validation_fraction or early_stopping=False."
+                )
         if per_sequence:
-            return samples
-        return self._cut_windows(samples)
+            return train, held_out
+        if held_out is not None:
+            held_out = self._cut_windows(held_out)
+        return self._cut_windows(train), held_out
+
+    def _hold_out(self, samples, per_sequence, rng):
+        """Split ``samples`` into training and held-out parts (see :meth:`_training_samples`)."""
+        if not per_sequence:
+            return targets.hold_out_tails(samples, self.validation_fraction)
+        n_val = int(round(self.validation_fraction * len(samples)))
+        order = rng.permutation(len(samples))
+        return samples.take(np.sort(order[n_val:])), samples.take(np.sort(order[:n_val]))
 
     def _cut_windows(self, samples):
         stride = self.window_stride
@@ -611,7 +608,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             )
         if not with_std:
             return out
-        mean, std = out if gaussian else (out, np.broadcast_to(self.residual_std_, out.shape))
+        # A writable array, not a broadcast view: it is handed to the caller.
+        mean, std = out if gaussian else (out, np.tile(self.residual_std_, out.shape[:-1] + (1,)))
         if not np.isfinite(std[seqs.real_steps()]).all():
             raise ValueError(
                 "The predicted standard deviations are not finite: X holds values too "

@@ -115,7 +115,10 @@ class Trainer:
         return standardised_target - x / self.module.output_scale
 
     def batch_loss(self, index, noise=False):
-        """Masked mean squared error of samples ``index``, in standardised units.
+        """The loss of samples ``index``, in standardised units, over their real steps.
+
+        The mean squared error, or for a Gaussian network the mean negative
+        log-likelihood.
 
         ``noise`` marks a training batch: input noise and rollouts apply.
         Returns the loss tensor and the number of target values it averages.
