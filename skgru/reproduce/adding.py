@@ -20,7 +20,7 @@ import numpy as np
 
 from ..datasets import make_adding_problem
 from . import findings
-from .fitting import MODELS, fit_quietly, make_model, run_tasks
+from .fitting import MODELS, RUN_PARAMS, fit_quietly, make_model, run_tasks
 from .results import SeedSummary
 
 # Every parameter of the regressors, so that the experiment does not move when
@@ -50,11 +50,7 @@ _ESTIMATOR_PARAMS = {
     "input_noise": 0.0,
     "rollout_steps": 0,
     "loss": "squared_error",
-    "dtype": "float32",
-    "device": "cpu",
-    "n_threads": 1,
-    "verbose": False,
-    "warm_start": False,
+    **RUN_PARAMS,
 }
 
 

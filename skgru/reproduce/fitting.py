@@ -17,6 +17,17 @@ MODELS = {
 }
 
 
+#: How every experiment's fits run: on the CPU, one torch thread each, quietly,
+#: from scratch, in float32.
+RUN_PARAMS = {
+    "dtype": "float32",
+    "device": "cpu",
+    "n_threads": 1,
+    "verbose": False,
+    "warm_start": False,
+}
+
+
 def make_model(model, params, random_state):
     """An unfitted regressor: ``model`` is a key of MODELS, ``params`` its parameters."""
     _, cls, cell_params = MODELS[model]

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..datasets import make_memory_task
-from .fitting import MODELS, fit_quietly, make_model, run_tasks
+from .fitting import MODELS, RUN_PARAMS, fit_quietly, make_model, run_tasks
 from .results import NOT_IN_REPORT, SeedSummary
 
 #: Optimisers compared, by their stable key: (label, estimator parameters).
@@ -45,11 +45,7 @@ _TRAINING_PARAMS = {
     "residual": False,
     "input_noise": 0.0,
     "rollout_steps": 0,
-    "dtype": "float32",
-    "device": "cpu",
-    "n_threads": 1,
-    "verbose": False,
-    "warm_start": False,
+    **RUN_PARAMS,
 }
 
 
