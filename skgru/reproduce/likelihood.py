@@ -113,7 +113,7 @@ def _long_generations(pipeline, data, settings):
     return out
 
 
-def run(data, settings, ridge_params):
+def run(data, settings, ridge_params, pipeline=None, fit_time_s=None):
     """The likelihood experiment on the protocol's split.
 
     Parameters
@@ -124,12 +124,16 @@ def run(data, settings, ridge_params):
         ``random_state``.
     ridge_params : dict
         ``order`` and ``alpha`` of the ridge AR chosen on the validation tail.
+    pipeline : Pipeline or None, default=None
+        The recipe already fitted with ``loss="gaussian"`` (and ``random_state``),
+        with ``fit_time_s`` its fit's seconds; None fits it here.
     """
     context = settings.seed_length
     truth = data.test[context:]
-    start = time.perf_counter()
-    pipeline = fit_gaussian(data, settings.recurrent_params, settings.random_state)
-    fit_time = time.perf_counter() - start
+    if pipeline is None:
+        start = time.perf_counter()
+        pipeline = fit_gaussian(data, settings.recurrent_params, settings.random_state)
+        fit_time_s = time.perf_counter() - start
     ridge = RidgeAR(ridge_params["order"], ridge_params["alpha"]).fit(data.train)
     scores, per_frame = {}, {}
     for key, label, (mean, std) in (
@@ -141,7 +145,7 @@ def run(data, settings, ridge_params):
     return LikelihoodResult(
         models=scores,
         long=_long_generations(pipeline, data, settings),
-        fit_time_s=fit_time,
+        fit_time_s=fit_time_s,
         params=dict(settings.recurrent_params, loss="gaussian"),
         per_frame=per_frame,
     )

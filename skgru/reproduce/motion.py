@@ -369,7 +369,11 @@ def _baselines(data, settings, models, generated):
 
 
 def fit_and_evaluate(model, data, settings, random_state, verbose=False):
-    """Fit one recurrent pipeline and score it: (ModelResult, generation, figure 6's)."""
+    """Fit one recurrent pipeline and score it.
+
+    Returns the ModelResult, the long generation, figure 6's generation and
+    the fitted pipeline.
+    """
     forecaster, info = fit_recurrent(model, data, settings, verbose=verbose,
                                      random_state=random_state)
     evaluation = evaluate(forecaster, data, settings)
@@ -377,7 +381,8 @@ def fit_and_evaluate(model, data, settings, random_state, verbose=False):
     seed = data.train[-1][None, : settings.seed_length]
     train_generated = forecaster.rollout(seed, settings.n_generate)[0]
     info["label"] = f"{info['label']}, seed {random_state}"
-    return ModelResult.from_evaluation(evaluation, **info), evaluation.generated, train_generated
+    return (ModelResult.from_evaluation(evaluation, **info), evaluation.generated,
+            train_generated, forecaster.pipeline)
 
 
 def _run_likelihood(data, settings, ridge):
@@ -411,6 +416,12 @@ def _data_summary(data):
     )
 
 
+def _reuses_the_recipe(settings):
+    """Whether the likelihood experiment can score a GRU the recipe fits anyway."""
+    return (settings.recurrent_params.get("loss") == "gaussian" and "gru" in settings.models
+            and settings.random_state in settings.gru_seeds)
+
+
 def _recurrent_tasks(data, settings, ridge, verbose):
     """The fits of the experiment, as keyword arguments for :func:`run_tasks`."""
     tasks = []
@@ -418,7 +429,8 @@ def _recurrent_tasks(data, settings, ridge, verbose):
         for seed in (settings.gru_seeds if key == "gru" else (settings.random_state,)):
             tasks.append(dict(function=fit_and_evaluate, model=key, data=data,
                               settings=settings, random_state=seed, verbose=verbose))
-    tasks.append(dict(function=_run_likelihood, data=data, settings=settings, ridge=ridge))
+    if not _reuses_the_recipe(settings):
+        tasks.append(dict(function=_run_likelihood, data=data, settings=settings, ridge=ridge))
     return tasks
 
 
@@ -439,8 +451,9 @@ def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
     verbose : bool, default=False
         Show the recurrent models' epoch progress bars (with ``n_jobs=1``).
     n_jobs : int, default=1
-        Processes for the recurrent fits (the GRU's seeds, the tanh RNN and
-        the Gaussian GRU), each with one torch thread.
+        Processes for the recurrent fits (the GRU's seeds, the tanh RNN and,
+        unless the recipe is already Gaussian, the Gaussian GRU), each with
+        one torch thread.
 
     Returns
     -------
@@ -458,13 +471,20 @@ def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
 
     tasks = _recurrent_tasks(data, settings, validation["ridge_ar"], verbose and n_jobs == 1)
     say(f"training and scoring {len(tasks)} recurrent models (the GRU over seeds "
-        f"{settings.gru_seeds}, the tanh RNN, the Gaussian GRU) in {n_jobs} process(es)")
-    *fits, likelihood_result = run_tasks(_call, tasks, n_jobs)
+        f"{settings.gru_seeds} and the tanh RNN; the Gaussian GRU is "
+        f"{'the recipe' if _reuses_the_recipe(settings) else 'fitted apart'}) in "
+        f"{n_jobs} process(es)")
+    outputs = run_tasks(_call, tasks, n_jobs)
+    likelihood_result = None if _reuses_the_recipe(settings) else outputs.pop()
     gru_results, train_generated = [], None
-    for task, (result, generation, train_generation) in zip(tasks, fits):
+    for task, (result, generation, train_generation, pipeline) in zip(tasks, outputs):
         key = task["model"]
         if key == "gru":
             gru_results.append(result)
+            if likelihood_result is None and task["random_state"] == settings.random_state:
+                likelihood_result = likelihood.run(data, settings, validation["ridge_ar"],
+                                                   pipeline=pipeline,
+                                                   fit_time_s=result.fit_time_s)
         if key in models:
             continue  # the GRU's later seeds enter the summary only
         models[key], generated[key] = result, generation
