@@ -31,6 +31,40 @@ from ._version import __version__
 
 _HALF_LOG_TWO_PI = 0.5 * np.log(2.0 * np.pi)
 
+# What sample() accepts, shared with the ensembles of these regressors.
+SAMPLE_PARAMETERS = {
+    "X": ["array-like"],
+    "n_steps": [StrictInterval(Integral, 1, None, closed="left")],
+    "noise_scale": [FiniteInterval(Real, 0, None, closed="left")],
+    "random_state": ["random_state"],
+}
+
+
+def gaussian_log_density(true, mean, std):
+    """Each row's Gaussian log-density, summed over the last axis (outputs).
+
+    Refuses a standard deviation of 0 (training residuals of a perfect fit).
+    """
+    if not (std > 0).all():
+        raise ValueError(
+            "The Gaussian log-likelihood needs standard deviations above 0, but the "
+            "training residuals of some output are exactly 0 (a perfect fit): "
+            "refit with loss='gaussian', which learns a standard deviation."
+        )
+    z = (true - mean) / std
+    return (-0.5 * z**2 - np.log(std) - _HALF_LOG_TWO_PI).sum(axis=-1)
+
+
+def check_finite_outputs(values, what):
+    """Refuse non-finite outputs: they come from inputs far outside the training scale."""
+    if not np.isfinite(values).all():
+        raise ValueError(
+            f"The {what} are not finite: X holds values too large for the network "
+            "(scale the inputs as the training data were)."
+        )
+    return values
+
+
 _PER_STEP_MODEL = (
     "This model predicts one output per step; y must be 3D or a list of 2D arrays "
     "matching X, or None for next-step scoring."
@@ -41,6 +75,13 @@ _MIN_HELD_OUT = 10
 # Steps generated from the model's own outputs in each minibatch of next-step
 # training with rollout_steps="auto".
 _AUTO_ROLLOUT_STEPS = 10
+# learning_rate_init="auto": next-step training learns small changes from
+# the last frame and does better with smaller steps (MIT walking, validation
+# tail, 3 seeds: next-step error 0.0387-0.0400 at 0.003 against 0.0402-0.0431
+# at 0.005), while the targets of the memory task need the larger ones to
+# converge in time (held-out R^2 0.989-0.993 at 0.003, 0.993-0.997 at 0.005).
+_AUTO_LEARNING_RATE_NEXT_STEP = 0.003
+_AUTO_LEARNING_RATE_TARGETS = 0.005
 
 # Sequences longer than this are run in chunks at inference when no
 # window_length is set, to bound torch's memory.
@@ -142,7 +183,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     _parameter_constraints = {
         "hidden_size": [Interval(Integral, 1, None, closed="left")],
         "num_layers": [Interval(Integral, 1, None, closed="left")],
-        "learning_rate_init": [Interval(Real, 0, None, closed="neither")],
+        "learning_rate_init": [Interval(Real, 0, None, closed="neither"),
+                               StrOptions({"auto"})],
         "learning_rate": [StrOptions({"constant", "cosine", "adaptive"})],
         "solver": [StrOptions({"adam", "sgd"})],
         "momentum": [Interval(Real, 0, 1, closed="both")],
@@ -157,6 +199,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "window_length": [Interval(Integral, 1, None, closed="left"), None],
         "window_stride": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"}), None],
         "residual": ["boolean", StrOptions({"auto"})],
+        "input_differences": ["boolean", StrOptions({"auto"})],
         "input_noise": [Interval(Real, 0, None, closed="left")],
         "rollout_steps": [Interval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
         "loss": [StrOptions({"squared_error", "gaussian"})],
@@ -177,7 +220,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         hidden_size=64,
         *,
         num_layers=1,
-        learning_rate_init=0.005,
+        learning_rate_init="auto",
         learning_rate="cosine",
         solver="adam",
         momentum=0.9,
@@ -192,6 +235,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         window_length=100,
         window_stride="auto",
         residual="auto",
+        input_differences="auto",
         input_noise=0.0,
         rollout_steps="auto",
         loss="squared_error",
@@ -219,6 +263,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.window_length = window_length
         self.window_stride = window_stride
         self.residual = residual
+        self.input_differences = input_differences
         self.input_noise = input_noise
         self.rollout_steps = rollout_steps
         self.loss = loss
@@ -358,12 +403,13 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         rng, generator = np.random.default_rng(seed), devices.make_generator(seed)
         samples, held_out = self._training_samples(seqs, target_type, y_values, rng)
         start = self._start_training(seqs, samples, target_type, n_outputs, generator)
-        trainer = self._make_trainer(start, samples, generator, target_type)
+        learning_rate = self._learning_rate_init(target_type)
+        trainer = self._make_trainer(start, samples, generator, target_type, learning_rate)
         validation = (None if held_out is None else training.RealSteps(
             start.module, held_out.inputs, held_out.targets, held_out.mask))
         monitor = StoppingMonitor(tol=self.tol, n_iter_no_change=self.n_iter_no_change,
                                   early_stopping=validation is not None)
-        self._run_epochs(trainer, start, monitor, rng, validation)
+        self._run_epochs(trainer, start, monitor, rng, validation, learning_rate)
         if monitor.best_weights is not None:
             start.module.load_state_dict(monitor.best_weights)
         start.module.eval()
@@ -388,10 +434,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     def _start_training(self, seqs, samples, target_type, n_outputs, generator):
         """The network, optimiser state and history a fit starts from: new or continued."""
         if not (self.warm_start and hasattr(self, "module_")):
-            residual = (target_type == targets.NEXT_STEP if self.residual == "auto"
-                        else self.residual)
             module = self._build_module(seqs.n_features, n_outputs, samples, generator,
-                                        residual)
+                                        target_type)
             module = module.to(device=devices.resolve_device(self.device),
                                dtype=devices.TORCH_DTYPES[self.dtype])
             return _TrainingStart(module, None, None, TrainingHistory())
@@ -420,9 +464,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         return _TrainingStart(self.module_, optimizer_state, devices.snapshot(self.module_),
                               history)
 
-    def _make_trainer(self, start, samples, generator, target_type):
+    def _make_trainer(self, start, samples, generator, target_type, learning_rate):
         optimizer = training.make_optimizer(
-            start.module, solver=self.solver, learning_rate=self.learning_rate_init,
+            start.module, solver=self.solver, learning_rate=learning_rate,
             momentum=self.momentum, alpha=self.alpha, state=start.optimizer_state,
         )
         return training.Trainer(
@@ -430,6 +474,14 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             optimizer=optimizer, generator=generator, max_grad_norm=self.max_grad_norm,
             input_noise=self.input_noise, rollout_steps=self._rollout_steps(target_type),
         )
+
+    def _learning_rate_init(self, target_type):
+        """The initial learning rate, with "auto" resolved by the type of target."""
+        if self.learning_rate_init != "auto":
+            return self.learning_rate_init
+        if target_type == targets.NEXT_STEP:
+            return _AUTO_LEARNING_RATE_NEXT_STEP
+        return _AUTO_LEARNING_RATE_TARGETS
 
     def _rollout_steps(self, target_type):
         """The rollout length, with "auto" resolved (next-step training only)."""
@@ -446,13 +498,12 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             return int(np.clip(round(np.sqrt(n_train)), 1, 32))
         return min(self.batch_size, n_train)
 
-    def _run_epochs(self, trainer, start, monitor, rng, validation):
+    def _run_epochs(self, trainer, start, monitor, rng, validation, learning_rate):
         """Train epoch after epoch until the monitor stops it or max_iter is reached."""
         history = start.history
         n_train = len(trainer.real_steps)
         batch_size = self._train_batch_size(n_train)
-        schedule = LearningRateSchedule(self.learning_rate, self.learning_rate_init,
-                                        self.max_iter)
+        schedule = LearningRateSchedule(self.learning_rate, learning_rate, self.max_iter)
         if validation is not None:
             # The starting weights are the first candidate: a fit that never
             # improves on them on held-out steps keeps them.
@@ -476,7 +527,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             if start.previous_weights is not None:
                 start.module.load_state_dict(start.previous_weights)
             raise ValueError(self._divergence_message(
-                history.n_iter, kept=start.previous_weights is not None)) from None
+                history.n_iter, learning_rate,
+                kept=start.previous_weights is not None)) from None
         except KeyboardInterrupt:
             warnings.warn(
                 f"Training interrupted after {history.n_iter} complete epoch(s); the "
@@ -492,7 +544,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                     ConvergenceWarning,
                 )
 
-    def _divergence_message(self, n_iter, *, kept):
+    def _divergence_message(self, n_iter, learning_rate, *, kept):
         """Why training diverged, and what to change."""
         clip = (
             ", and gradients are not clipped (max_grad_norm=None)"
@@ -501,12 +553,17 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         )
         return (
             f"Training diverged: the loss became NaN or infinite after {n_iter} "
-            f"epoch(s). The learning rate (learning_rate_init={self.learning_rate_init}) "
+            f"epoch(s). The learning rate (learning_rate_init={learning_rate}) "
             f"is likely too high{clip}; inputs of very large magnitude can also cause "
             "this (scale them)." + (" The previous fitted state was kept." if kept else "")
         )
 
-    def _build_module(self, n_features, n_outputs, samples, generator, residual):
+    def _build_module(self, n_features, n_outputs, samples, generator, target_type):
+        # "auto": both for next-step training, neither with targets.
+        next_step = target_type == targets.NEXT_STEP
+        residual = next_step if self.residual == "auto" else self.residual
+        differences = (next_step if self.input_differences == "auto"
+                       else self.input_differences)
         module = build_network(
             generator,
             self._cell,
@@ -516,6 +573,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             num_layers=self.num_layers,
             residual=residual,
             gaussian=self.loss == "gaussian",
+            input_differences=differences,
             **self._cell_options(),
         )
         offset, scale = _target_standardisation(samples, residual)
@@ -606,15 +664,14 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 chunk_length=self._chunk_length(),
                 with_std=gaussian,
             )
+        real = seqs.real_steps()
         if not with_std:
+            check_finite_outputs(out[real], "predictions")
             return out
         # A writable array, not a broadcast view: it is handed to the caller.
         mean, std = out if gaussian else (out, np.tile(self.residual_std_, out.shape[:-1] + (1,)))
-        if not np.isfinite(std[seqs.real_steps()]).all():
-            raise ValueError(
-                "The predicted standard deviations are not finite: X holds values too "
-                "large for the network (scale the inputs as the training data were)."
-            )
+        check_finite_outputs(mean[real], "predictions")
+        check_finite_outputs(std[real], "predicted standard deviations")
         return mean, std
 
     def _in_target_structure(self, seqs, values):
@@ -753,27 +810,12 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         check_is_fitted(self)
         seqs = check_sequences(self, X, reset=False)
         true, mean, std, owner = self._paired_rows(seqs, y, "score_samples", with_std=True)
-        if not (std > 0).all():
-            raise ValueError(
-                "The Gaussian log-likelihood needs standard deviations above 0, but the "
-                "training residuals of some output are exactly 0 (a perfect fit): "
-                "refit with loss='gaussian', which learns a standard deviation."
-            )
-        z = (true - mean) / std
-        per_row = (-0.5 * z**2 - np.log(std) - _HALF_LOG_TWO_PI).sum(axis=1)
+        per_row = gaussian_log_density(true, mean, std)
         return np.bincount(owner, weights=per_row, minlength=seqs.n_sequences)
 
     # ---------------------------------------------------------------- sample
 
-    @validate_params(
-        {
-            "X": ["array-like"],
-            "n_steps": [StrictInterval(Integral, 1, None, closed="left")],
-            "noise_scale": [FiniteInterval(Real, 0, None, closed="left")],
-            "random_state": ["random_state"],
-        },
-        prefer_skip_nested_validation=True,
-    )
+    @validate_params(SAMPLE_PARAMETERS, prefer_skip_nested_validation=True)
     def sample(self, X, n_steps, *, noise_scale=0.0, random_state=None):
         """Generate ``n_steps`` frames after each seed sequence in ``X``.
 
@@ -803,27 +845,32 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         frames : ndarray of shape (n_sequences, n_steps, n_features), float64
         """
         check_is_fitted(self)
-        if self.n_outputs_ != self.n_features_in_:
-            raise ValueError(
-                "sample() feeds each output back as the next input, but this model "
-                f"has {self.n_outputs_} output(s) for {self.n_features_in_} input "
-                "feature(s); fit with y=None (next-step training) or with targets "
-                "as wide as X."
-            )
+        self._check_feeds_back()
         seqs = check_sequences(self, X, reset=False)
         shape = dict(batch_size=self._inference_batch(), chunk_length=self._chunk_length())
         module = devices.as_float64(self.module_)
         generator = devices.make_generator(_seed_from(random_state)) if noise_scale else None
         with devices.torch_threads(self.n_threads):
             if noise_scale and self._is_gaussian():
-                return inference.generate_sampled(
+                frames = inference.generate_sampled(
                     module, seqs.padded, seqs.lengths, int(n_steps),
                     noise_scale=float(noise_scale), generator=generator, **shape,
                 )
-            noise_std = noise_scale * self.residual_std_ if noise_scale else None
-            return inference.generate(
-                module, seqs.padded, seqs.lengths, int(n_steps),
-                noise_std=noise_std, generator=generator, **shape,
+            else:
+                noise_std = noise_scale * self.residual_std_ if noise_scale else None
+                frames = inference.generate(
+                    module, seqs.padded, seqs.lengths, int(n_steps),
+                    noise_std=noise_std, generator=generator, **shape,
+                )
+        return check_finite_outputs(frames, "generated frames")
+
+    def _check_feeds_back(self):
+        if self.n_outputs_ != self.n_features_in_:
+            raise ValueError(
+                "sample() feeds each output back as the next input, but this model "
+                f"has {self.n_outputs_} output(s) for {self.n_features_in_} input "
+                "feature(s); fit with y=None (next-step training) or with targets "
+                "as wide as X."
             )
 
     # ----------------------------------------------------------- persistence

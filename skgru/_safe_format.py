@@ -39,6 +39,7 @@ from sklearn.pipeline import Pipeline
 
 from ._nn.network import SequenceNetwork
 from .preprocessing import MocapNormalizer
+from .ensemble import SeedEnsembleRegressor
 from .regressors import GRUSequenceRegressor, TanhSequenceRegressor
 
 __all__ = ["ESTIMATORS", "InvalidModelData", "dump", "load"]
@@ -49,6 +50,7 @@ ESTIMATORS = {
     "skgru.GRUSequenceRegressor": GRUSequenceRegressor,
     "skgru.TanhSequenceRegressor": TanhSequenceRegressor,
     "skgru.MocapNormalizer": MocapNormalizer,
+    "skgru.SeedEnsembleRegressor": SeedEnsembleRegressor,
     "sklearn.pipeline.Pipeline": Pipeline,
 }
 _NAMES = {cls: name for name, cls in ESTIMATORS.items()}

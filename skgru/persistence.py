@@ -4,7 +4,8 @@ Two formats share one container:
 
 * the **safe** format (the default) stores the model as data only: which
   estimator it is, from a fixed list (the two regressors,
-  :class:`~skgru.MocapNormalizer` and scikit-learn Pipelines of them), its
+  :class:`~skgru.SeedEnsembleRegressor`, :class:`~skgru.MocapNormalizer` and
+  scikit-learn Pipelines of them), its
   parameters as JSON, and its fitted attributes and tensors as arrays in an
   ``.npz`` archive read with ``allow_pickle=False``. Opening such a file never
   runs code from it, so files from other people can be opened;
@@ -130,8 +131,9 @@ def save(model, path, *, format="safe", metadata=None):
     model : object
         A fitted estimator or pipeline. The safe format holds
         :class:`~skgru.GRUSequenceRegressor`,
-        :class:`~skgru.TanhSequenceRegressor`, :class:`~skgru.MocapNormalizer`
-        and :class:`~sklearn.pipeline.Pipeline` objects of them; the pickle
+        :class:`~skgru.TanhSequenceRegressor`, :class:`~skgru.SeedEnsembleRegressor`,
+        :class:`~skgru.MocapNormalizer` and :class:`~sklearn.pipeline.Pipeline`
+        objects of them; the pickle
         format, anything picklable. skgru estimators fitted on a GPU are
         saved with CPU tensors, so the file loads on machines without CUDA.
     path : str or os.PathLike

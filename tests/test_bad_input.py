@@ -1,5 +1,7 @@
 """Bad input gets a ValueError or TypeError that names the problem, one test each."""
 
+import warnings
+
 import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
@@ -147,3 +149,25 @@ def test_score_with_y_none_needs_a_next_step_model(X):
     model = GRUSequenceRegressor(hidden_size=3, max_iter=1).fit(X, np.ones(4))
     with pytest.raises(ValueError, match="pass y"):
         model.score(X)
+
+
+def test_input_changes_near_the_float_limit_give_finite_outputs_not_nan():
+    # Changes between huge values of opposite sign overflow to inf; a network
+    # fed its input differences keeps them finite, so the gates saturate
+    # instead of turning NaN.
+    X = np.sin(np.arange(40)[None, :, None] * 0.3 + np.arange(8).reshape(4, 1, 2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = GRUSequenceRegressor(hidden_size=4, max_iter=2, random_state=0).fit(X)
+    assert model.module_.input_differences
+    huge = np.tile([[1e308, -1e308], [-1e308, 1e308]], (5, 1))[None]
+    assert np.isfinite(model.predict(huge)).all()
+    assert np.isfinite(model.sample(huge, 3)).all()
+
+
+def test_non_finite_outputs_are_refused_naming_the_cause():
+    from skgru._base import check_finite_outputs
+
+    with pytest.raises(ValueError, match="generated frames are not finite.*scale the inputs"):
+        check_finite_outputs(np.array([1.0, np.nan]), "generated frames")
+    np.testing.assert_array_equal(check_finite_outputs(np.ones(2), "predictions"), 1.0)

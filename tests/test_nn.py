@@ -235,3 +235,26 @@ def test_standardised_targets_follow_the_output_buffers():
         expected = (((net(x)[0] - y) / 2.0) ** 2).mean().item()
     assert trainer().batch_loss(index)[0].item() == pytest.approx(expected, rel=1e-12)
     assert expected != pytest.approx(before)
+
+
+# ------------------------------------------------------------ input differences
+
+
+def test_networks_pickled_before_input_differences_load_without_them():
+    import pickle
+
+    network = SequenceNetwork("gru", 2, 3, 2)
+    del network.__dict__["input_differences"]
+    loaded = pickle.loads(pickle.dumps(network))
+    assert loaded.input_differences is False
+    assert loaded.config["input_differences"] is False and loaded.config["input_size"] == 2
+
+
+@pytest.mark.parametrize("cell", ["gru", "tanh"])
+def test_a_network_with_input_differences_rebuilds_from_its_config(cell):
+    network = SequenceNetwork(cell, 3, 4, 3, residual=True, input_differences=True)
+    rebuilt = SequenceNetwork(**network.config)
+    assert rebuilt.rnn.input_size == 6 and rebuilt.config == network.config
+    rebuilt.load_state_dict(network.state_dict())
+    x = torch.randn(2, 5, 3)
+    torch.testing.assert_close(rebuilt(x)[0], network(x)[0])

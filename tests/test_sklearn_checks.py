@@ -3,7 +3,7 @@
 import pytest
 from sklearn.utils.estimator_checks import check_param_validation, parametrize_with_checks
 
-from skgru import GRUSequenceRegressor, TanhSequenceRegressor
+from skgru import GRUSequenceRegressor, SeedEnsembleRegressor, TanhSequenceRegressor
 
 ESTIMATORS = [
     GRUSequenceRegressor(),
@@ -11,6 +11,7 @@ ESTIMATORS = [
     TanhSequenceRegressor(),
     GRUSequenceRegressor(loss="gaussian"),
     TanhSequenceRegressor(loss="gaussian"),
+    SeedEnsembleRegressor(n_estimators=2),
 ]
 
 

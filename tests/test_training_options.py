@@ -239,8 +239,8 @@ def test_window_stride_reaches_the_estimator():
 # ------------------------------------------------------ learning-rate schedules
 
 
-def _rates(schedule, monkeypatch, **params):
-    """The learning rate of every epoch of a fit, read from the trainer."""
+def _spy_on_learning_rates(monkeypatch):
+    """A list that receives the learning rate of every epoch the trainer runs."""
     seen = []
     original = training.Trainer.train_epoch
 
@@ -249,6 +249,12 @@ def _rates(schedule, monkeypatch, **params):
         return original(self, order, batch_size)
 
     monkeypatch.setattr(training.Trainer, "train_epoch", spy)
+    return seen
+
+
+def _rates(schedule, monkeypatch, **params):
+    """The learning rate of every epoch of a fit, read from the trainer."""
+    seen = _spy_on_learning_rates(monkeypatch)
     X = _walks(length=12)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -340,3 +346,67 @@ def test_auto_rollouts_apply_to_next_step_training_only(monkeypatch):
 def test_a_stride_longer_than_the_window_is_refused():
     with pytest.raises(ValueError, match="never be trained on"):
         GRUSequenceRegressor(window_length=20, window_stride=50).fit(_walks(length=40))
+
+
+def test_auto_learning_rate_depends_on_the_type_of_target(monkeypatch):
+    seen = _spy_on_learning_rates(monkeypatch)
+    X = _walks(length=12)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        for y in (None, X):
+            TanhSequenceRegressor(hidden_size=3, max_iter=1, learning_rate="constant",
+                                  random_state=0).fit(X, y)
+        TanhSequenceRegressor(hidden_size=3, max_iter=1, learning_rate="constant",
+                              learning_rate_init=0.02, random_state=0).fit(X)
+    assert seen == [0.003, 0.005, 0.02]
+
+
+def test_auto_input_differences_apply_to_next_step_training_only():
+    X = _walks(length=12)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        next_step = TanhSequenceRegressor(hidden_size=3, max_iter=1).fit(X)
+        targets = TanhSequenceRegressor(hidden_size=3, max_iter=1).fit(X, X)
+        forced = TanhSequenceRegressor(hidden_size=3, max_iter=1,
+                                       input_differences=True).fit(X, X)
+        off = TanhSequenceRegressor(hidden_size=3, max_iter=1, input_differences=False).fit(X)
+    assert next_step.module_.input_differences and next_step.module_.rnn.input_size == 6
+    assert not targets.module_.input_differences and targets.module_.rnn.input_size == 3
+    assert forced.module_.input_differences and not off.module_.input_differences
+
+
+@pytest.mark.parametrize("Estimator", ESTIMATORS)
+def test_input_differences_feed_the_change_from_the_previous_step(Estimator):
+    """The recurrent layers see [x_t, x_t - x_{t-1}], the change 0 at the first step."""
+    X = _walks(length=12)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model = Estimator(hidden_size=3, max_iter=2, input_differences=True,
+                          dtype="float64", random_state=0).fit(X)
+    network = model.module_
+    seen = []
+    handle = network.rnn.register_forward_hook(lambda m, args, out: seen.append(args[0]))
+    try:
+        model.predict(X)
+    finally:
+        handle.remove()
+    fed = torch.cat(seen, dim=1).numpy()
+    changes = np.diff(X, axis=1, prepend=X[:, :1])
+    np.testing.assert_allclose(fed, np.concatenate([X, changes], axis=-1), atol=1e-12)
+
+
+def test_input_differences_give_the_same_outputs_whole_in_chunks_and_generated():
+    """The state carries the last input: chunks and generation see the same changes."""
+    X = _walks(length=30)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        whole = GRUSequenceRegressor(hidden_size=4, max_iter=3, input_differences=True,
+                                     window_length=None, random_state=0).fit(X)
+    chunked = copy.deepcopy(whole).set_params(window_length=7)
+    np.testing.assert_allclose(chunked.predict(X), whole.predict(X), atol=1e-12)
+    seed, frames = X[:, :10], []
+    generated = whole.sample(seed, 4)
+    for _ in range(4):
+        frames.append(whole.predict(seed)[:, -1:])
+        seed = np.concatenate([seed, frames[-1]], axis=1)
+    np.testing.assert_allclose(generated, np.concatenate(frames, axis=1), atol=1e-12)

@@ -88,6 +88,14 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
     -------
     ndarray of shape (n, n_steps, d), float64
     """
+    if module.input_differences:
+        # The Stepper folds the readout into the next input projection, which
+        # the change from the last input does not go through: step plainly.
+        fixed = noise_std if noise_std is not None else np.zeros(seeds.shape[2])
+        return generate_stepwise([module], [fixed], seeds, lengths, n_steps,
+                                 noise_scale=1.0 if noise_std is not None else 0.0,
+                                 generator=generator, batch_size=batch_size,
+                                 chunk_length=chunk_length)
     device = module_device(module)
     dtype = next(module.parameters()).dtype
     n, _, d = seeds.shape
@@ -149,3 +157,63 @@ def _frame_noise(scale, batch, generator, device):
         return (eps * scale).to(device)
 
     return noise
+
+
+def generate_stepwise(modules, fixed_stds, seeds, lengths, n_steps, *, noise_scale, generator,
+                      batch_size, chunk_length):
+    """Generate from one network or several at once, feeding back the mean of their frames.
+
+    The general loop, one step at a time through each network's own forward
+    pass (for networks the Stepper cannot fold, and for ensembles). Every
+    network runs the seeds; then at each step each predicts a frame,
+    their mean (plus, with ``noise_scale``, Gaussian noise of ``noise_scale``
+    times the standard deviation of the equal mixture of their Gaussians) is
+    the generated frame, and it is every network's next input.
+
+    Parameters
+    ----------
+    modules : list of SequenceNetwork
+        Of one dtype and device.
+    fixed_stds : list of (ndarray of shape (d,) or None)
+        A network's standard deviation when it outputs none (None for a
+        Gaussian network).
+    seeds, lengths, n_steps, generator, batch_size, chunk_length
+        As in :func:`generate_sampled`.
+
+    Returns
+    -------
+    ndarray of shape (n, n_steps, d), float64
+    """
+    first = modules[0]
+    device = module_device(first)
+    dtype = next(first.parameters()).dtype
+    n, _, d = seeds.shape
+    result = np.empty((n, n_steps, d), dtype=np.float64)
+    fixed = [None if s is None else torch.as_tensor(s, dtype=dtype, device=device)
+             for s in fixed_stds]
+    for module in modules:
+        module.eval()
+    with torch.no_grad():
+        for length, rows in _seed_groups(lengths, batch_size):
+            runs = [_run_seed(module, seeds, rows, length, chunk_length) for module in modules]
+            states = [run[0] for run in runs]
+            outputs = [run[1] for run in runs]
+            x = runs[0][2]
+            for step in range(n_steps):
+                means = torch.stack([module.from_standardised(out, x)
+                                     for module, out in zip(modules, outputs)])
+                x = means.mean(dim=0)
+                if noise_scale:
+                    stds = torch.stack([
+                        module.standardised_std(out) * module.output_scale if std is None
+                        else std.expand_as(x)
+                        for module, out, std in zip(modules, outputs, fixed)])
+                    second = (stds**2 + means**2).mean(dim=0)
+                    spread = torch.sqrt(torch.clamp(second - x**2, min=0.0))
+                    eps = torch.randn(x.shape, generator=generator, dtype=x.dtype)
+                    x = x + noise_scale * spread * eps.to(device)
+                result[rows, step] = x[:, 0].cpu().numpy()
+                if step + 1 < n_steps:
+                    for k, module in enumerate(modules):
+                        outputs[k], states[k] = module.standardised(x, states[k])
+    return result

@@ -33,6 +33,12 @@ class SequenceNetwork(nn.Module):
     gaussian : bool, default=False
         Also output a standard deviation for every output: the readout has
         ``2 * output_size`` units, the means' and the standard deviations'.
+    input_differences : bool, default=False
+        Feed the recurrent layers each step's change from the previous step
+        beside the step itself (``[x_t, x_t - x_{t-1}]``, the change 0 at a
+        sequence's first step). The recurrent state then also carries the last
+        input: it is the pair ``(h, x_last)``, which every caller passes back
+        unchanged.
 
     The output is ``output_offset + output_scale * readout(h_t)`` (plus
     ``x_t`` when residual); the two buffers hold the targets' mean and scale.
@@ -50,8 +56,11 @@ class SequenceNetwork(nn.Module):
         reset_after=True,
         residual=False,
         gaussian=False,
+        input_differences=False,
     ):
         super().__init__()
+        self.input_differences = bool(input_differences)
+        rnn_input = 2 * input_size if input_differences else input_size
         if cell not in CELLS:
             raise ValueError(f"cell must be one of {CELLS}, got {cell!r}")
         if residual and output_size != input_size:
@@ -63,12 +72,12 @@ class SequenceNetwork(nn.Module):
         self.output_size = output_size
         if cell == "tanh":
             self.rnn = nn.RNN(
-                input_size, hidden_size, num_layers, nonlinearity="tanh", batch_first=True
+                rnn_input, hidden_size, num_layers, nonlinearity="tanh", batch_first=True
             )
         elif reset_after:
-            self.rnn = nn.GRU(input_size, hidden_size, num_layers, batch_first=True)
+            self.rnn = nn.GRU(rnn_input, hidden_size, num_layers, batch_first=True)
         else:
-            self.rnn = PaperGRU(input_size, hidden_size, num_layers)
+            self.rnn = PaperGRU(rnn_input, hidden_size, num_layers)
         self.readout = nn.Linear(hidden_size, 2 * output_size if gaussian else output_size)
         # Outputs are learnt standardised and mapped back to the targets' units
         # here, so one learning rate suits targets of any scale and generation
@@ -82,6 +91,8 @@ class SequenceNetwork(nn.Module):
         if "gaussian" not in self.__dict__:
             self.gaussian = False
             self.output_size = self.readout.out_features
+        if "input_differences" not in self.__dict__:
+            self.input_differences = False
 
     @property
     def num_layers(self):
@@ -102,13 +113,14 @@ class SequenceNetwork(nn.Module):
         """
         return {
             "cell": self.cell,
-            "input_size": self.rnn.input_size,
+            "input_size": self.rnn.input_size // (2 if self.input_differences else 1),
             "hidden_size": self.hidden_size,
             "output_size": self.output_size,
             "num_layers": self.num_layers,
             "reset_after": self.reset_after,
             "residual": self.residual,
             "gaussian": self.gaussian,
+            "input_differences": self.input_differences,
         }
 
     def forward(self, x, h0=None):
@@ -124,8 +136,19 @@ class SequenceNetwork(nn.Module):
         A Gaussian output's last ``output_size`` columns are its deviations'
         units (see :meth:`standardised_std`).
         """
-        states, h_n = self.rnn(x, h0)
-        return self.readout(states), h_n
+        if not self.input_differences:
+            states, h_n = self.rnn(x, h0)
+            return self.readout(states), h_n
+        # The state carries the last input, so that a sequence run in chunks
+        # (or step by step, in generation) sees the same changes as in one go.
+        h_rnn, previous = (None, x[:, :1]) if h0 is None else h0
+        # The change between finite values near the float limit of opposite
+        # signs overflows; kept finite, it saturates the gates like the values.
+        big = torch.finfo(x.dtype).max
+        changes = torch.nan_to_num(x - torch.cat([previous, x[:, :-1]], dim=1),
+                                   posinf=big, neginf=-big)
+        states, h_n = self.rnn(torch.cat([x, changes], dim=-1), h_rnn)
+        return self.readout(states), (h_n, x[:, -1:])
 
     def from_standardised(self, standardised, x):
         """Outputs (means) in the targets' units from :meth:`standardised` ones at inputs ``x``."""

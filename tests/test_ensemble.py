@@ -1,0 +1,408 @@
+"""SeedEnsembleRegressor: members by seed, mean and mixture outputs, generation, persistence."""
+
+import joblib
+import numpy as np
+import pytest
+import torch
+from scipy.special import logsumexp
+from scipy.stats import norm
+from sklearn.base import clone
+from sklearn.exceptions import NotFittedError
+from sklearn.linear_model import LinearRegression
+from sklearn.metrics import r2_score
+from sklearn.model_selection import KFold, cross_val_score
+from sklearn.neural_network import MLPRegressor
+from sklearn.pipeline import Pipeline
+from sklearn.utils._param_validation import InvalidParameterError
+
+import skgru
+from skgru import GRUSequenceRegressor, MocapNormalizer, SeedEnsembleRegressor
+
+pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+
+N_SEQ, N_STEPS, N_FEATURES = 6, 30, 2
+
+
+def _sines(n_sequences=N_SEQ, n_steps=N_STEPS, n_features=N_FEATURES, random_state=0):
+    """Sine waves of random phase, one frequency per feature: (n, T, d)."""
+    rng = np.random.default_rng(random_state)
+    phase = rng.uniform(0, 2 * np.pi, size=(n_sequences, 1, n_features))
+    freq = 0.3 + 0.1 * np.arange(n_features)
+    return np.sin(np.arange(n_steps)[None, :, None] * freq + phase)
+
+
+def _member(**params):
+    return GRUSequenceRegressor(**{"hidden_size": 6, "max_iter": 5, **params})
+
+
+def _ensemble(n_estimators=3, random_state=0, **member_params):
+    return SeedEnsembleRegressor(_member(**member_params), n_estimators=n_estimators,
+                                 random_state=random_state)
+
+
+@pytest.fixture(scope="module")
+def X():
+    return _sines()
+
+
+@pytest.fixture(scope="module")
+def ragged(X):
+    return [X[0], X[1, :22], X[2, :15]]
+
+
+@pytest.fixture(scope="module")
+def fitted(X):
+    """Three next-step members trained with the squared error."""
+    return _ensemble().fit(X)
+
+
+@pytest.fixture(scope="module")
+def gaussian(X):
+    """Three next-step members with loss="gaussian"."""
+    return _ensemble(loss="gaussian").fit(X)
+
+
+@pytest.fixture(scope="module")
+def last_target(X):
+    """Three members trained with one (1D) target per sequence."""
+    return _ensemble().fit(X, X[:, -1, 0] + X[:, 0, 1])
+
+
+def _mixture_std_by_hand(means, stds):
+    means, stds = np.asarray(means), np.asarray(stds)
+    mean = means.mean(axis=0)
+    return np.sqrt(np.mean(stds**2 + means**2, axis=0) - mean**2)
+
+
+# ---------------------------------------------------------------- the seeds
+
+
+def test_members_get_distinct_seeds_drawn_from_random_state(X, fitted):
+    seeds = fitted.seeds_
+    assert len(fitted.estimators_) == len(seeds) == 3
+    assert len(set(seeds.tolist())) == 3
+    assert [m.random_state for m in fitted.estimators_] == seeds.tolist()
+    # The seeds follow from random_state alone.
+    np.testing.assert_array_equal(_ensemble(random_state=0)._draw_seeds(), seeds)
+    assert not np.array_equal(_ensemble(random_state=1)._draw_seeds(), seeds)
+    # The template itself is left unseeded, and the members really differ.
+    assert fitted.estimator.random_state is None
+    preds = [m.predict(X) for m in fitted.estimators_]
+    assert not np.allclose(preds[0], preds[1])
+
+
+def test_same_random_state_gives_identical_predictions(X, fitted):
+    again = _ensemble(random_state=0).fit(X)
+    np.testing.assert_array_equal(again.seeds_, fitted.seeds_)
+    np.testing.assert_array_equal(again.predict(X), fitted.predict(X))
+    other = _ensemble(random_state=1).fit(X)
+    assert not np.allclose(other.predict(X), fitted.predict(X))
+
+
+def test_fitting_in_parallel_gives_the_same_members(X, fitted):
+    # Threads rather than processes: starting processes that import torch is slow.
+    with joblib.parallel_backend("threading"):
+        parallel = _ensemble(random_state=0).set_params(n_jobs=2).fit(X)
+    np.testing.assert_array_equal(parallel.seeds_, fitted.seeds_)
+    np.testing.assert_array_equal(parallel.predict(X), fitted.predict(X))
+
+
+@pytest.mark.parametrize("random_state", [0, None])
+def test_fit_and_sample_leave_the_global_random_states_alone(X, random_state):
+    np.random.seed(123)
+    torch.manual_seed(123)
+    numpy_before = np.random.get_state()
+    torch_before = torch.random.get_rng_state().clone()
+    ensemble = _ensemble(n_estimators=2, random_state=random_state).fit(X)
+    ensemble.sample(X[:, :10], n_steps=3, noise_scale=1.0, random_state=random_state)
+    numpy_after = np.random.get_state()
+    assert numpy_after[0] == numpy_before[0]
+    np.testing.assert_array_equal(numpy_after[1], numpy_before[1])
+    assert numpy_after[2:] == numpy_before[2:]
+    assert torch.equal(torch.random.get_rng_state(), torch_before)
+    if random_state is None:
+        # Fresh entropy, not the (reset) global generators: two fits differ.
+        other = _ensemble(n_estimators=2, random_state=None)._draw_seeds()
+        assert not np.array_equal(other, ensemble.seeds_)
+
+
+# -------------------------------------------------------------- predictions
+
+
+def test_predict_is_the_mean_of_the_members_for_3d_input(X, fitted):
+    pred = fitted.predict(X)
+    assert pred.shape == X.shape and pred.dtype == np.float64
+    expected = np.mean([m.predict(X) for m in fitted.estimators_], axis=0)
+    np.testing.assert_allclose(pred, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_predict_on_a_list_of_sequences_returns_a_list_of_means(fitted, ragged):
+    pred = fitted.predict(ragged)
+    assert isinstance(pred, list) and len(pred) == len(ragged)
+    members = [m.predict(ragged) for m in fitted.estimators_]
+    for i, seq in enumerate(ragged):
+        assert pred[i].shape == seq.shape
+        expected = np.mean([member[i] for member in members], axis=0)
+        np.testing.assert_allclose(pred[i], expected, rtol=1e-12, atol=1e-12)
+
+
+def test_predict_with_per_step_targets(X):
+    y = np.cos(X[..., :1] * 2.0)  # one output per step
+    ensemble = _ensemble().fit(X, y)
+    pred = ensemble.predict(X)
+    assert pred.shape == y.shape
+    expected = np.mean([m.predict(X) for m in ensemble.estimators_], axis=0)
+    np.testing.assert_allclose(pred, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_predict_with_one_target_per_sequence(X, last_target):
+    pred = last_target.predict(X)
+    assert pred.shape == (N_SEQ,)
+    expected = np.mean([m.predict(X) for m in last_target.estimators_], axis=0)
+    np.testing.assert_allclose(pred, expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", ["fitted", "gaussian"])
+def test_predict_std_is_the_std_of_the_members_mixture(X, ragged, model, request):
+    ensemble = request.getfixturevalue(model)
+    mean, std = ensemble.predict(X, return_std=True)
+    pairs = [m.predict(X, return_std=True) for m in ensemble.estimators_]
+    means, stds = [p[0] for p in pairs], [p[1] for p in pairs]
+    np.testing.assert_allclose(mean, np.mean(means, axis=0), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(std, _mixture_std_by_hand(means, stds), rtol=1e-9, atol=1e-12)
+    # The members' disagreement widens the mixture beyond their average std.
+    assert (std >= np.sqrt(np.mean(np.square(stds), axis=0)) - 1e-12).all()
+    assert (std > np.sqrt(np.mean(np.square(stds), axis=0)) + 1e-9).any()
+    # The same on a list of sequences of different lengths.
+    mean_list, std_list = ensemble.predict(ragged, return_std=True)
+    pairs = [m.predict(ragged, return_std=True) for m in ensemble.estimators_]
+    for i in range(len(ragged)):
+        means_i = [p[0][i] for p in pairs]
+        stds_i = [p[1][i] for p in pairs]
+        np.testing.assert_allclose(mean_list[i], np.mean(means_i, axis=0), rtol=1e-12)
+        np.testing.assert_allclose(std_list[i], _mixture_std_by_hand(means_i, stds_i),
+                                   rtol=1e-9, atol=1e-12)
+
+
+# ------------------------------------------------------------------ scoring
+
+
+def _mixture_log_likelihood_by_hand(ensemble, sequences):
+    """Next-step mixture log-density per sequence, from the members' predict(return_std)."""
+    totals = []
+    for seq in sequences:
+        per_member = []
+        for member in ensemble.estimators_:
+            mean, std = member.predict(seq[None], return_std=True)
+            # Step t predicts X[t + 1]; outputs are independent given the past.
+            log_pdf = norm.logpdf(seq[1:], loc=mean[0, :-1], scale=std[0, :-1]).sum(axis=1)
+            per_member.append(log_pdf)
+        per_step = logsumexp(per_member, axis=0) - np.log(len(ensemble.estimators_))
+        totals.append(per_step.sum())
+    return np.array(totals)
+
+
+@pytest.mark.parametrize("model", ["fitted", "gaussian"])
+def test_score_samples_is_the_mixture_log_density(X, ragged, model, request):
+    ensemble = request.getfixturevalue(model)
+    scores = ensemble.score_samples(X)
+    assert scores.shape == (N_SEQ,)
+    np.testing.assert_allclose(scores, _mixture_log_likelihood_by_hand(ensemble, X),
+                               rtol=1e-9)
+    np.testing.assert_allclose(ensemble.score_samples(ragged),
+                               _mixture_log_likelihood_by_hand(ensemble, ragged), rtol=1e-9)
+    # A mixture is not the average of its members' log-likelihoods (Jensen).
+    members = np.mean([m.score_samples(X) for m in ensemble.estimators_], axis=0)
+    assert (scores >= members - 1e-9).all() and (scores > members + 1e-6).any()
+
+
+def test_score_samples_of_one_member_is_the_members_own(X):
+    ensemble = _ensemble(n_estimators=1, loss="gaussian").fit(X)
+    np.testing.assert_allclose(ensemble.score_samples(X),
+                               ensemble.estimators_[0].score_samples(X), rtol=1e-10)
+
+
+def test_score_samples_is_not_offered_for_one_target_per_sequence(X, last_target):
+    assert not hasattr(last_target, "score_samples")
+    with pytest.raises(AttributeError, match="score_samples") as error:
+        last_target.score_samples(X)
+    # The members' reason is the error's cause.
+    assert "one target per sequence" in str(error.value.__cause__)
+    # Offered again once refitted on sequences.
+    assert hasattr(clone(last_target), "score_samples")
+
+
+def test_score_is_r2_of_the_mean_next_step_prediction(X, ragged, fitted):
+    pred = fitted.predict(X)
+    expected = r2_score(X[:, 1:].reshape(-1, N_FEATURES),
+                        pred[:, :-1].reshape(-1, N_FEATURES))
+    assert fitted.score(X) == pytest.approx(expected, rel=1e-12)
+    # Over real steps only, for sequences of different lengths.
+    preds = fitted.predict(ragged)
+    true = np.concatenate([s[1:] for s in ragged])
+    flat = np.concatenate([p[:-1] for p in preds])
+    assert fitted.score(ragged) == pytest.approx(r2_score(true, flat), rel=1e-12)
+    # The ensemble's, not a member's.
+    assert fitted.score(X) != pytest.approx(fitted.estimators_[0].score(X), rel=1e-9)
+
+
+def test_score_with_one_target_per_sequence(X, last_target):
+    y = X[:, -1, 0] + X[:, 0, 1]
+    assert last_target.score(X, y) == pytest.approx(r2_score(y, last_target.predict(X)))
+
+
+# ------------------------------------------------------------------- sample
+
+
+def test_sample_of_one_member_without_noise_is_the_members_own(X):
+    ensemble = _ensemble(n_estimators=1).fit(X)
+    seed = X[:, :12]
+    np.testing.assert_allclose(ensemble.sample(seed, n_steps=8),
+                               ensemble.estimators_[0].sample(seed, n_steps=8),
+                               rtol=1e-10, atol=1e-12)
+
+
+def test_sample_feeds_the_members_mean_back_to_every_member(X):
+    ensemble = _ensemble(n_estimators=2).fit(X)
+    seed = X[:, :12]
+    frames = ensemble.sample(seed, n_steps=3)
+    assert frames.shape == (N_SEQ, 3, N_FEATURES)
+    first = np.mean([m.predict(seed)[:, -1] for m in ensemble.estimators_], axis=0)
+    np.testing.assert_allclose(frames[:, 0], first, rtol=1e-10, atol=1e-12)
+    # Each later frame: every member runs the seed and the mean frames so far.
+    history = seed
+    for step in range(3):
+        expected = np.mean([m.predict(history)[:, -1] for m in ensemble.estimators_], axis=0)
+        np.testing.assert_allclose(frames[:, step], expected, rtol=1e-9, atol=1e-12)
+        history = np.concatenate([history, frames[:, step:step + 1]], axis=1)
+    # Not what a member generates from its own outputs.
+    own = ensemble.estimators_[0].sample(seed, n_steps=3)
+    assert not np.allclose(frames, own)
+
+
+@pytest.mark.parametrize("model", ["fitted", "gaussian"])
+def test_sample_with_noise_is_reproducible_by_random_state(X, model, request):
+    ensemble = request.getfixturevalue(model)
+    seed = X[:, :10]
+    a = ensemble.sample(seed, n_steps=6, noise_scale=1.0, random_state=0)
+    b = ensemble.sample(seed, n_steps=6, noise_scale=1.0, random_state=0)
+    c = ensemble.sample(seed, n_steps=6, noise_scale=1.0, random_state=1)
+    plain = ensemble.sample(seed, n_steps=6)
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, c)
+    assert not np.allclose(a, plain)
+    # noise_scale=0 ignores random_state.
+    np.testing.assert_array_equal(ensemble.sample(seed, n_steps=6, random_state=3), plain)
+
+
+@pytest.mark.parametrize("n_steps", [0, True, -1, 2.0])
+def test_sample_refuses_bad_n_steps(X, fitted, n_steps):
+    with pytest.raises(ValueError, match="n_steps"):
+        fitted.sample(X[:, :10], n_steps=n_steps)
+
+
+def test_sample_refuses_targets_of_another_width(X, last_target):
+    with pytest.raises(ValueError, match="feeds each output back"):
+        last_target.sample(X[:, :10], n_steps=2)
+
+
+# ---------------------------------------------------- unfitted and invalid
+
+
+@pytest.mark.parametrize("method", ["predict", "sample", "score"])
+def test_unfitted_ensemble_raises_not_fitted(X, method):
+    ensemble = _ensemble()
+    call = {
+        "predict": lambda: ensemble.predict(X),
+        "sample": lambda: ensemble.sample(X, n_steps=2),
+        "score": lambda: ensemble.score(X),
+    }[method]
+    with pytest.raises(NotFittedError):
+        call()
+
+
+def test_n_estimators_must_be_positive(X):
+    ensemble = _ensemble(n_estimators=0)
+    with pytest.raises(InvalidParameterError, match="'n_estimators'"):
+        ensemble.fit(X)
+    assert not hasattr(ensemble, "estimators_")
+
+
+@pytest.mark.parametrize("estimator", [LinearRegression(), MLPRegressor(max_iter=5)],
+                         ids=["LinearRegression", "MLPRegressor"])
+def test_an_estimator_that_cannot_sample_is_refused(X, estimator):
+    # MLPRegressor takes a random_state, so only the missing sample() stops it.
+    ensemble = SeedEnsembleRegressor(estimator, n_estimators=2, random_state=0)
+    with pytest.raises(InvalidParameterError, match="'estimator'.*'sample'"):
+        ensemble.fit(X[:, 0], X[:, 1, 0])
+    assert not hasattr(ensemble, "estimators_")
+
+
+# -------------------------------------------------------------- persistence
+
+
+def test_safe_save_and_load_give_the_same_predictions_and_samples(X, gaussian, tmp_path):
+    path = tmp_path / "ensemble.skgru"
+    skgru.save(gaussian, path, format="safe")
+    loaded = skgru.load(path)
+    assert type(loaded) is SeedEnsembleRegressor
+    np.testing.assert_array_equal(loaded.seeds_, gaussian.seeds_)
+    np.testing.assert_array_equal(loaded.predict(X), gaussian.predict(X))
+    np.testing.assert_array_equal(loaded.predict(X, return_std=True)[1],
+                                  gaussian.predict(X, return_std=True)[1])
+    np.testing.assert_array_equal(loaded.score_samples(X), gaussian.score_samples(X))
+    seed = X[:, :10]
+    np.testing.assert_array_equal(loaded.sample(seed, n_steps=5),
+                                  gaussian.sample(seed, n_steps=5))
+    np.testing.assert_array_equal(
+        loaded.sample(seed, n_steps=5, noise_scale=1.0, random_state=0),
+        gaussian.sample(seed, n_steps=5, noise_scale=1.0, random_state=0))
+    assert loaded.get_params()["n_estimators"] == 3
+    assert loaded.estimator.get_params() == gaussian.estimator.get_params()
+
+
+def test_safe_save_of_a_pipeline_with_a_normalizer(tmp_path):
+    data = 3.0 * _sines(n_features=3, random_state=1) + np.array([1.0, -2.0, 5.0])
+    pipeline = Pipeline([
+        ("normalizer", MocapNormalizer()),
+        ("regressor", _ensemble(n_estimators=2)),
+    ]).fit(data)
+    path = tmp_path / "pipeline.skgru"
+    skgru.save(pipeline, path)  # the safe format is the default
+    loaded = skgru.load(path)
+    assert isinstance(loaded.named_steps["regressor"], SeedEnsembleRegressor)
+    np.testing.assert_array_equal(loaded.predict(data), pipeline.predict(data))
+    assert loaded.score(data) == pipeline.score(data)
+    normalised = pipeline.named_steps["normalizer"].transform(data)
+    np.testing.assert_array_equal(
+        loaded.named_steps["regressor"].sample(normalised[:, :10], n_steps=4),
+        pipeline.named_steps["regressor"].sample(normalised[:, :10], n_steps=4))
+
+
+def test_joblib_round_trip(X, fitted, tmp_path):
+    path = tmp_path / "ensemble.joblib"
+    joblib.dump(fitted, path)
+    loaded = joblib.load(path)
+    np.testing.assert_array_equal(loaded.predict(X), fitted.predict(X))
+    np.testing.assert_array_equal(loaded.sample(X[:, :10], n_steps=4),
+                                  fitted.sample(X[:, :10], n_steps=4))
+
+
+# ------------------------------------------------------------ model selection
+
+
+def test_clone_gives_an_unfitted_copy_that_refits_the_same(X, fitted):
+    copy = clone(fitted)
+    assert not hasattr(copy, "estimators_")
+    assert copy.get_params()["random_state"] == 0
+    assert copy.estimator is not fitted.estimator
+    np.testing.assert_array_equal(copy.fit(X).predict(X), fitted.predict(X))
+
+
+def test_cross_val_score_with_next_step_scoring(X):
+    ensemble = _ensemble(n_estimators=2)
+    scores = cross_val_score(ensemble, X, cv=2)
+    assert scores.shape == (2,) and np.isfinite(scores).all()
+    by_hand = [clone(ensemble).fit(X[train]).score(X[test])
+               for train, test in KFold(2).split(X)]
+    np.testing.assert_allclose(scores, by_hand, rtol=1e-12)
