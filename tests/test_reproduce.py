@@ -134,10 +134,11 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert set(likelihood) == {"gru_gaussian", "ridge_ar_gaussian"}
     assert all(np.isfinite(m["log_likelihood_per_frame"]) and 0 <= m["coverage_95"] <= 1
                for m in likelihood.values())
-    assert set(motion["likelihood"]["long"]) == {"deterministic", "sampled, noise_scale=0.5",
+    assert set(motion["likelihood"]["long"]) == {"deterministic", "sampled, noise_scale=0.25",
                                                  "sampled, noise_scale=1"}
     assert "### The next frame as a distribution" in text
-    assert "nearest neighbours" in text and "over seeds (0, 1)" in text
+    assert "nearest neighbours" in text and "The 2 networks of the GRU recipe" in text
+    assert motion["models"]["gru"]["label"] == "GRU, 16 units, mean of 2 networks"
 
 
 def test_quick_run_without_the_file_still_does_the_memory_task(tmp_path):
@@ -494,7 +495,7 @@ def test_without_matplotlib_the_command_says_what_to_install(tmp_path, monkeypat
     assert not (tmp_path / "report.json").exists()
 
 
-def test_the_recipe_targets_use_the_mean_over_seeds_and_the_likelihood_gain():
+def test_the_recipe_targets_use_the_recipe_and_the_likelihood_gain():
     from skgru.reproduce.likelihood import GaussianScore, LikelihoodResult
     from skgru.reproduce.memory import FitScores
     from skgru.reproduce.motion import MotionResult, seed_summary
@@ -505,15 +506,16 @@ def test_the_recipe_targets_use_the_mean_over_seeds_and_the_likelihood_gain():
     from skgru.reproduce.motion import ModelResult
 
     rollout = {k: 0.5 for k in ("h1", "h5", "h10", "h25", "mean_1_25")}
-    seeds = [ModelResult(label="GRU", fit_time_s=1.0, next_step_mse=v, rollout_mse=rollout,
-                         rollout_curve=[], long=long)
-             for v in (0.040, 0.041, 0.048)]  # mean 0.043
+    # The recipe (the mean of its networks) and its networks, each on its own.
+    recipe, *networks = [ModelResult(label="GRU", fit_time_s=1.0, next_step_mse=v,
+                                     rollout_mse=rollout, rollout_curve=[], long=long)
+                         for v in (0.043, 0.040, 0.041, 0.039)]
     likelihood = LikelihoodResult(
         models={"gru_gaussian": GaussianScore("GRU", 20.0, 0.95, 0.05),
                 "ridge_ar_gaussian": GaussianScore("AR", 15.5, 0.96, 0.05)},
         long={}, fit_time_s=1.0, params={}, per_frame={})
-    motion = MotionResult(data=None, validation={}, arrays=None, models={"gru": seeds[0]},
-                          seeds=seed_summary(seeds), likelihood=likelihood)
+    motion = MotionResult(data=None, validation={}, arrays=None, models={"gru": recipe},
+                          seeds=seed_summary(networks), likelihood=likelihood)
     result = targets.evaluate_targets(paper, motion)
     assert result["motion_next_step_mse"].value == pytest.approx(0.043)
     assert result["motion_next_step_mse"].status == "missed"

@@ -47,6 +47,7 @@ _ESTIMATOR_PARAMS = {
     "window_length": None,
     "window_stride": None,
     "residual": False,
+    "input_differences": False,
     "input_noise": 0.0,
     "rollout_steps": 0,
     "loss": "squared_error",

@@ -7,8 +7,10 @@ prediction seeing every real frame before it), in the protocol's z-units,
 against a ridge AR whose Gaussian has a per-feature standard deviation from
 its training residuals: the log-likelihood per frame (nats, summed over the
 49 features) and the share of values inside the 95% intervals. The long
-generation is drawn from the Gaussian (``noise_scale`` 1, and 0.5 for a
-narrower draw) beside the deterministic mean rollout.
+generation is drawn from the Gaussian (``noise_scale`` 1, and the motion
+settings' ``generation_noise`` for a narrower draw) beside the deterministic
+mean rollout. For a :class:`~skgru.SeedEnsembleRegressor` the density is the
+equal mixture of its networks' Gaussians.
 """
 
 import time
@@ -16,6 +18,7 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.special import logsumexp
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.pipeline import Pipeline
 
@@ -55,8 +58,17 @@ def _log_density(truth, mean, std):
     return -0.5 * z**2 - np.log(std) - 0.5 * np.log(2 * np.pi)
 
 
-def _score(label, truth, mean, std):
-    per_frame = _log_density(truth, mean, std).sum(axis=1)
+def _score(label, truth, means, stds):
+    """Scores of an equal mixture of Gaussians, one per row of ``means`` and ``stds``.
+
+    ``means`` and ``stds`` are (n_members, n_frames, d); one member is one
+    Gaussian. The interval is the mixture's mean plus or minus Z95 times its
+    standard deviation.
+    """
+    per_member = _log_density(truth[None], means, stds).sum(axis=2)
+    per_frame = logsumexp(per_member, axis=0) - np.log(means.shape[0])
+    mean = means.mean(axis=0)
+    std = np.sqrt(np.maximum((stds**2 + means**2).mean(axis=0) - mean**2, 0.0))
     return GaussianScore(
         label=label,
         log_likelihood_per_frame=float(per_frame.mean()),
@@ -66,14 +78,22 @@ def _score(label, truth, mean, std):
 
 
 def _pipeline_gaussian(pipeline, data, context):
-    """Means and stds of the next frames of the test part, in protocol units."""
+    """Means and stds of the next frames of the test part, in protocol units.
+
+    One row per network: (n_networks, n_frames, d), a single network or the
+    members of a :class:`~skgru.SeedEnsembleRegressor`.
+    """
     normalizer, regressor = pipeline[0], pipeline[-1]
     model_frames = normalizer.transform(data.protocol.inverse_transform(data.test))
-    mean, std = regressor.predict(model_frames[None], return_std=True)
-    mean = data.protocol.transform(normalizer.inverse_transform(mean))[0]
-    # Both normalisers are affine per feature: a std scales by the ratio of scales.
-    std = std[0] * normalizer.scale_ / data.protocol.scale_
-    return mean[context - 1 : -1], std[context - 1 : -1]
+    means, stds = [], []
+    for network in getattr(regressor, "estimators_", [regressor]):
+        mean, std = network.predict(model_frames[None], return_std=True)
+        mean = data.protocol.transform(normalizer.inverse_transform(mean))[0]
+        # Both normalisers are affine per feature: a std scales by the ratio of scales.
+        std = std[0] * normalizer.scale_ / data.protocol.scale_
+        means.append(mean[context - 1 : -1])
+        stds.append(std[context - 1 : -1])
+    return np.stack(means), np.stack(stds)
 
 
 def _ridge_gaussian(ridge, data, context):
@@ -82,7 +102,7 @@ def _ridge_gaussian(ridge, data, context):
     residuals = np.concatenate([ridge.next_step(s)[k - 1 : -1] - s[k:] for s in data.train])
     std = residuals.std(axis=0)
     mean = ridge.next_step(data.test)[context - 1 : -1]
-    return mean, np.broadcast_to(std, mean.shape)
+    return mean[None], np.broadcast_to(std, mean.shape)[None]
 
 
 def fit_gaussian(data, params, random_state):
@@ -103,8 +123,9 @@ def _long_generations(pipeline, data, settings):
     seed = normalizer.transform(data.protocol.inverse_transform(
         data.test[None, : settings.seed_length]))
     out = {}
-    for name, noise in (("deterministic", 0.0), ("sampled, noise_scale=0.5", 0.5),
-                        ("sampled, noise_scale=1", 1.0)):
+    noises = sorted({0.0, float(settings.generation_noise), 1.0})
+    for name, noise in ((f"sampled, noise_scale={n:g}" if n else "deterministic", n)
+                        for n in noises):
         frames = regressor.sample(seed, settings.n_generate, noise_scale=noise,
                                   random_state=settings.random_state)
         frames = data.protocol.transform(normalizer.inverse_transform(frames))[0]
@@ -136,8 +157,10 @@ def run(data, settings, ridge_params, pipeline=None, fit_time_s=None):
         fit_time_s = time.perf_counter() - start
     ridge = RidgeAR(ridge_params["order"], ridge_params["alpha"]).fit(data.train)
     scores, per_frame = {}, {}
+    size = len(getattr(pipeline[-1], "estimators_", [None]))
+    gru_label = "GRU, Gaussian output" + (f", mixture of {size} networks" if size > 1 else "")
     for key, label, (mean, std) in (
-        ("gru_gaussian", "GRU, Gaussian output", _pipeline_gaussian(pipeline, data, context)),
+        ("gru_gaussian", gru_label, _pipeline_gaussian(pipeline, data, context)),
         ("ridge_ar_gaussian", f"{ridge.name}, Gaussian residuals",
          _ridge_gaussian(ridge, data, context)),
     ):

@@ -43,6 +43,7 @@ _TRAINING_PARAMS = {
     "window_length": None,
     "window_stride": None,
     "residual": False,
+    "input_differences": False,
     "input_noise": 0.0,
     "rollout_steps": 0,
     **RUN_PARAMS,

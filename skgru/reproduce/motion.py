@@ -13,12 +13,14 @@ sequence 3, never on the test part.
 
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.pipeline import Pipeline
 
+from ..ensemble import SeedEnsembleRegressor
 from ..preprocessing import MocapNormalizer
 from ..regressors import GRUSequenceRegressor, TanhSequenceRegressor
 from . import metrics
@@ -53,8 +55,12 @@ RECURRENT = {
 # (0.34 to 0.43). Trained as a Gaussian (loss="gaussian", the means scored),
 # the same recipe did better still on the validation tail (next-step 0.036 and
 # 0.038 against 0.039 and 0.038, mean rollout 0.30 and 0.36 against 0.33 and
-# 0.33), so the recipe is a Gaussian GRU. Every parameter is set, so that the
-# recipe does not move with the estimators' defaults.
+# 0.33), so the recipe is a Gaussian GRU. Feeding the networks each frame's
+# change beside the frame (input_differences=True) then lowered the next-step
+# error of three networks from 0.037-0.040 to 0.035-0.039 (the mean of the
+# three: 0.0376 to 0.0346) and the mean rollout error of their mean from 0.34
+# to 0.32. Every parameter is set, so that the recipe does not move with the
+# estimators' defaults.
 _RECURRENT_PARAMS = {
     "hidden_size": 120,
     "num_layers": 1,
@@ -75,6 +81,7 @@ _RECURRENT_PARAMS = {
     "validation_fraction": 0.1,
     "max_grad_norm": 1.0,
     "loss": "gaussian",
+    "input_differences": True,
 }
 
 
@@ -89,8 +96,24 @@ class MotionSettings:
     recurrent_params: dict = field(default_factory=lambda: dict(_RECURRENT_PARAMS))
     models: tuple = tuple(RECURRENT)
     random_state: int = 0
-    #: The GRU recipe is fitted once per seed; the report gives mean and spread.
-    gru_seeds: tuple = (0, 1, 2)
+    #: The GRU recipe is the mean of this many networks fitted with different
+    #: seeds (a SeedEnsembleRegressor; 1 is a single network), its networks
+    #: fitted in parallel; each network is also scored on its own, and their
+    #: mean and spread are the report's figures over seeds. On the
+    #: validation tail, the mean of 3 networks had a next-step error of 0.0346
+    #: where the networks had 0.0353 to 0.0388 (0.0376 against 0.0373 to
+    #: 0.0404 without input differences), and a mixture of 2 scored 22.1 nats
+    #: a frame where its networks scored 17.8 and 20.9.
+    ensemble_size: int = 3
+    #: The long generation of the recurrent models draws each frame from the
+    #: predicted Gaussian with this noise_scale (0 feeds back the means): the
+    #: largest of 0.15, 0.25, 0.35 and 0.5 with no blow-up in any draw on the
+    #: validation tail. The recipe's mean rollout shrinks towards the average
+    #: pose (median std ratio 0.49 there). Over 10 draws of each of two single
+    #: networks, 0.25 gave std ratios of 0.81 to 0.95 and no blow-up, 0.35
+    #: blew up twice and 0.5 twelve times; the recipe (3 networks, 3 draws)
+    #: gave 0.77 to 0.81 at 0.25. The rollout errors always score the means.
+    generation_noise: float = 0.25
     neighbour_windows: tuple = (5, 10, 20)
     neighbour_counts: tuple = (1, 5, 20, 50)
     seed_length: int = metrics.CONTEXT
@@ -107,8 +130,8 @@ class MotionSettings:
         params = dict(_RECURRENT_PARAMS, hidden_size=16, max_iter=2)
         return cls(recurrent_params=params, n_generate=150, long_window=(50, 150),
                    ar_orders=(1, 3), ar_alphas=(1.0,), filmstrip_frames=(100, 110, 120),
-                   gif_step=10, gru_seeds=(0, 1), neighbour_windows=(5,),
-                   neighbour_counts=(20,))
+                   gif_step=10, neighbour_windows=(5,),
+                   neighbour_counts=(20,), ensemble_size=2)
 
 
 @dataclass
@@ -178,13 +201,27 @@ class PipelineForecaster:
         raw = self.protocol.inverse_transform(np.asarray(frames)[None])
         return self._from_model(self.pipeline.predict(raw))[0]
 
-    def rollout(self, seeds, n_steps):
-        return self._from_model(self.pipeline[-1].sample(self._to_model(seeds), n_steps))
+    def rollout(self, seeds, n_steps, noise_scale=0.0, random_state=None):
+        frames = self.pipeline[-1].sample(self._to_model(seeds), n_steps,
+                                          noise_scale=noise_scale, random_state=random_state)
+        return self._from_model(frames)
+
+
+def _ensemble_size(model, settings):
+    # The tanh RNN, the paper's contrast, stays one network of the same recipe.
+    return settings.ensemble_size if model == "gru" else 1
 
 
 def label(model, settings):
-    """A recurrent model's name with its size, e.g. "GRU, 120 units"."""
-    return f"{RECURRENT[model][0]}, {settings.recurrent_params['hidden_size']} units"
+    """A recurrent model's name with its size, e.g. "GRU, 120 units, mean of 3 seeds"."""
+    name = f"{RECURRENT[model][0]}, {settings.recurrent_params['hidden_size']} units"
+    size = _ensemble_size(model, settings)
+    return f"{name}, mean of {size} networks" if size > 1 else name
+
+
+def networks_of(regressor):
+    """The fitted networks of a regressor: its members, or itself."""
+    return getattr(regressor, "estimators_", [regressor])
 
 
 def make_pipeline(model, settings, random_state=None):
@@ -195,29 +232,36 @@ def make_pipeline(model, settings, random_state=None):
     _, cls = RECURRENT[model]
     params = dict(settings.recurrent_params)
     seed = settings.random_state if random_state is None else random_state
-    return Pipeline([
-        ("normalizer", MocapNormalizer()),
-        ("regressor", cls(random_state=seed, **params)),
-    ])
+    size = _ensemble_size(model, settings)
+    regressor = cls(random_state=seed, **params)
+    if size > 1:
+        regressor = SeedEnsembleRegressor(cls(**params), n_estimators=size, random_state=seed)
+    return Pipeline([("normalizer", MocapNormalizer()), ("regressor", regressor)])
 
 
-def fit_recurrent(model, data, settings, *, verbose=False, random_state=None):
-    """Fit one recurrent pipeline on the raw training part; returns (forecaster, info)."""
-    pipeline = make_pipeline(model, settings, random_state)
-    pipeline.set_params(regressor__verbose=verbose)
+def fit_recurrent(model, data, settings, *, verbose=False, random_state=None, pipeline=None):
+    """Fit one recurrent pipeline on the raw training part; returns (forecaster, info).
+
+    ``pipeline`` None is :func:`make_pipeline`'s.
+    """
+    if pipeline is None:
+        pipeline = make_pipeline(model, settings, random_state)
+    member = "regressor__estimator" if _ensemble_size(model, settings) > 1 else "regressor"
+    pipeline.set_params(**{f"{member}__verbose": verbose})
     start = time.perf_counter()
     with warnings.catch_warnings():
         # The number of epochs is a chosen hyper-parameter, so reaching it is expected.
         warnings.simplefilter("ignore", ConvergenceWarning)
         pipeline.fit(data.raw_train)
-    regressor = pipeline[-1]
+    networks = networks_of(pipeline[-1])
     info = {
         "label": label(model, settings),
-        "params": {k: v for k, v in regressor.get_params().items()
+        "params": {k: v for k, v in networks[0].get_params().items()
                    if k in settings.recurrent_params},
         "fit_time_s": time.perf_counter() - start,
-        "n_iter": int(regressor.n_iter_),
-        "final_loss": float(regressor.loss_curve_[-1]),
+        # Over the networks of an ensemble, their mean.
+        "n_iter": int(round(np.mean([n.n_iter_ for n in networks]))),
+        "final_loss": float(np.mean([n.loss_curve_[-1] for n in networks])),
     }
     return PipelineForecaster(pipeline, data.protocol), info
 
@@ -310,8 +354,12 @@ class MotionResult:
     likelihood: object = field(default=None, metadata=OMIT_IF_NONE)
 
 
-def evaluate(forecaster, data, settings):
+def evaluate(forecaster, data, settings, generation_noise=0.0):
     """Every metric of the protocol for one model, on the test part.
+
+    The rollouts feed back the predicted means; the long generation draws
+    its frames with ``generation_noise`` (a recurrent model's noise_scale)
+    when it is above 0.
 
     Returns
     -------
@@ -320,7 +368,11 @@ def evaluate(forecaster, data, settings):
     curve = metrics.rollout_mse(forecaster.rollout, data.test, context=settings.seed_length,
                                 horizon=settings.horizon)
     seed = data.test[None, : settings.seed_length]
-    generated = forecaster.rollout(seed, settings.n_generate)[0]
+    if generation_noise:
+        generated = forecaster.rollout(seed, settings.n_generate, noise_scale=generation_noise,
+                                       random_state=settings.random_state)[0]
+    else:
+        generated = forecaster.rollout(seed, settings.n_generate)[0]
     long = metrics.long_generation_stats(generated, data.real_std, data.gait_feature,
                                          window=settings.long_window)
     return Evaluation(
@@ -376,13 +428,19 @@ def fit_and_evaluate(model, data, settings, random_state, verbose=False):
     """
     forecaster, info = fit_recurrent(model, data, settings, verbose=verbose,
                                      random_state=random_state)
-    evaluation = evaluate(forecaster, data, settings)
+    info["label"] = f"{info['label']}, seed {random_state}"
+    return (*_score_recurrent(forecaster, info, data, settings), forecaster.pipeline)
+
+
+def _score_recurrent(forecaster, info, data, settings):
+    """A fitted recurrent model's ModelResult, long generation and figure 6's generation."""
+    evaluation = evaluate(forecaster, data, settings, settings.generation_noise)
     # Figure 6 seeds with training frames, so its real continuation is long.
     seed = data.train[-1][None, : settings.seed_length]
-    train_generated = forecaster.rollout(seed, settings.n_generate)[0]
-    info["label"] = f"{info['label']}, seed {random_state}"
-    return (ModelResult.from_evaluation(evaluation, **info), evaluation.generated,
-            train_generated, forecaster.pipeline)
+    train_generated = forecaster.rollout(seed, settings.n_generate,
+                                         noise_scale=settings.generation_noise,
+                                         random_state=settings.random_state)[0]
+    return ModelResult.from_evaluation(evaluation, **info), evaluation.generated, train_generated
 
 
 def _run_likelihood(data, settings, ridge):
@@ -417,18 +475,41 @@ def _data_summary(data):
 
 
 def _reuses_the_recipe(settings):
-    """Whether the likelihood experiment can score a GRU the recipe fits anyway."""
-    return (settings.recurrent_params.get("loss") == "gaussian" and "gru" in settings.models
-            and settings.random_state in settings.gru_seeds)
+    """Whether the likelihood experiment can score the GRU recipe itself."""
+    return settings.recurrent_params.get("loss") == "gaussian" and "gru" in settings.models
+
+
+def fit_recipe(data, settings, *, n_jobs=1, verbose=False):
+    """Fit the GRU recipe (its networks in ``n_jobs`` processes) and score it.
+
+    Returns the recipe's ModelResult, its long generation, figure 6's
+    generation, the fitted pipeline, and one ModelResult per network of the
+    recipe scored on its own (the recipe itself when it is one network).
+    """
+    pipeline = make_pipeline("gru", settings)
+    if _ensemble_size("gru", settings) > 1:
+        pipeline.set_params(regressor__n_jobs=n_jobs)
+    forecaster, info = fit_recurrent("gru", data, settings, verbose=verbose,
+                                     pipeline=pipeline)
+    result, generated, train_generated = _score_recurrent(forecaster, info, data, settings)
+    networks = []
+    for network in networks_of(pipeline[-1]):
+        alone = PipelineForecaster(
+            Pipeline([("normalizer", pipeline[0]), ("regressor", network)]), data.protocol)
+        evaluation = evaluate(alone, data, settings, settings.generation_noise)
+        networks.append(ModelResult.from_evaluation(
+            evaluation, label=f"{RECURRENT['gru'][0]}, one network, seed "
+                              f"{network.random_state}",
+            fit_time_s=info["fit_time_s"], n_iter=int(network.n_iter_),
+            final_loss=float(network.loss_curve_[-1])))
+    return result, generated, train_generated, pipeline, networks
 
 
 def _recurrent_tasks(data, settings, ridge, verbose):
-    """The fits of the experiment, as keyword arguments for :func:`run_tasks`."""
-    tasks = []
-    for key in settings.models:
-        for seed in (settings.gru_seeds if key == "gru" else (settings.random_state,)):
-            tasks.append(dict(function=fit_and_evaluate, model=key, data=data,
-                              settings=settings, random_state=seed, verbose=verbose))
+    """The fits other than the GRU recipe, as keyword arguments for :func:`run_tasks`."""
+    tasks = [dict(function=fit_and_evaluate, model=key, data=data, settings=settings,
+                  random_state=settings.random_state, verbose=verbose)
+             for key in settings.models if key != "gru"]
     if not _reuses_the_recipe(settings):
         tasks.append(dict(function=_run_likelihood, data=data, settings=settings, ridge=ridge))
     return tasks
@@ -451,15 +532,16 @@ def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
     verbose : bool, default=False
         Show the recurrent models' epoch progress bars (with ``n_jobs=1``).
     n_jobs : int, default=1
-        Processes for the recurrent fits (the GRU's seeds, the tanh RNN and,
-        unless the recipe is already Gaussian, the Gaussian GRU), each with
-        one torch thread.
+        Processes for the recurrent fits (the GRU recipe's networks, then the
+        tanh RNN and, unless the recipe is already Gaussian, the Gaussian GRU),
+        each with one torch thread.
 
     Returns
     -------
     result : MotionResult
-        The split, the baselines' choices, every model's metrics (the GRU's
-        first seed as ``models["gru"]``, its seeds summarised in ``seeds``),
+        The split, the baselines' choices, every model's metrics (the GRU
+        recipe, the mean of its networks, as ``models["gru"]``; its networks
+        each on their own summarised in ``seeds``),
         the log-likelihoods and, for the figures, the generations and the data.
     """
     say = stage or (lambda text: None)
@@ -469,34 +551,35 @@ def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
     say("baselines: ridge AR(k) and nearest neighbours chosen on the validation tail")
     validation = _baselines(data, settings, models, generated)
 
+    likelihood_result, networks, train_generated = None, [], None
     tasks = _recurrent_tasks(data, settings, validation["ridge_ar"], verbose and n_jobs == 1)
-    say(f"training and scoring {len(tasks)} recurrent models (the GRU over seeds "
-        f"{settings.gru_seeds} and the tanh RNN; the Gaussian GRU is "
-        f"{'the recipe' if _reuses_the_recipe(settings) else 'fitted apart'}) in "
-        f"{n_jobs} process(es)")
-    outputs = run_tasks(_call, tasks, n_jobs)
-    likelihood_result = None if _reuses_the_recipe(settings) else outputs.pop()
-    gru_results, train_generated = [], None
-    for task, (result, generation, train_generation, pipeline) in zip(tasks, outputs):
-        key = task["model"]
-        if key == "gru":
-            gru_results.append(result)
-            if likelihood_result is None and task["random_state"] == settings.random_state:
+    with ThreadPoolExecutor(max_workers=1) as background:
+        # With several processes, the other fits run here beside the recipe's
+        # networks: 3 networks in 2 processes leave a core free for the last
+        # network's whole fit.
+        others = background.submit(run_tasks, _call, tasks, 1) if n_jobs > 1 else None
+        if "gru" in settings.models:
+            size = _ensemble_size("gru", settings)
+            say(f"training the GRU recipe ({size} network(s) in {min(n_jobs, size)} "
+                f"process(es)) and {len(tasks)} other recurrent fit(s)")
+            models["gru"], generated["gru"], train_generated, pipeline, networks = fit_recipe(
+                data, settings, n_jobs=n_jobs, verbose=verbose and n_jobs == 1)
+            if _reuses_the_recipe(settings):
                 likelihood_result = likelihood.run(data, settings, validation["ridge_ar"],
                                                    pipeline=pipeline,
-                                                   fit_time_s=result.fit_time_s)
-        if key in models:
-            continue  # the GRU's later seeds enter the summary only
-        models[key], generated[key] = result, generation
-        if key == "gru":
-            train_generated = train_generation
+                                                   fit_time_s=models["gru"].fit_time_s)
+        outputs = others.result() if others is not None else run_tasks(_call, tasks, 1)
+    if not _reuses_the_recipe(settings):
+        likelihood_result = outputs.pop()
+    for task, (result, generation, _, _) in zip(tasks, outputs):
+        models[task["model"]], generated[task["model"]] = result, generation
 
     arrays = MotionArrays(generated=generated, train_generated=train_generated,
                           train_real=data.train[-1], test_real=data.test,
                           protocol=data.protocol, skeleton=data.skeleton,
                           frame_rate=data.frame_rate)
     return MotionResult(data=_data_summary(data), validation=validation, models=models,
-                        arrays=arrays, seeds=seed_summary(gru_results) if gru_results else None,
+                        arrays=arrays, seeds=seed_summary(networks) if len(networks) > 1 else None,
                         likelihood=likelihood_result)
 
 

@@ -249,12 +249,13 @@ def _motion_seeds(motion, settings):
               "median std ratio", "gait period"]
     seeds = motion.seeds
     n_blow_ups = int(sum(seeds["blow_up"].values))
-    return [f"The GRU recipe over seeds {tuple(settings.gru_seeds)} (the tables above show "
-            "the first seed; the quality targets use these means):", "",
+    return [f"The {len(seeds['next_step_mse'].values)} networks of the GRU recipe, each "
+            "scored on its own (the tables above and the quality targets show the recipe, "
+            "their mean; these numbers give the spread over seeds of one network):", "",
             *_table(header, [["mean ± std"] + [_pm(seeds[k], 4 if k == "next_step_mse" else 3)
                                                for k in keys]]),
             "", f"Blow-ups in the long generation: {n_blow_ups} of {len(seeds['blow_up'].values)} "
-            "seeds.", ""]
+            "networks.", ""]
 
 
 def _likelihood(motion):
@@ -272,7 +273,9 @@ def _likelihood(motion):
         "for each of the 49 features of the next frame. On the test part (targets from "
         "frame 50 on, in z-units), its log-likelihood per frame (nats, summed over the "
         "features) and the share of values inside its 95% intervals, against a ridge AR "
-        "whose Gaussian has each feature's standard deviation of its training residuals:",
+        "whose Gaussian has each feature's standard deviation of its training residuals. "
+        "The density of a recipe that averages several seeds is the equal mixture of its "
+        "networks' Gaussians:",
         "", *_table(["model", "log-likelihood per frame", "95% coverage", "MSE of the means"],
                     rows), "",
         f"Long generation of the Gaussian GRU (fitted in {result.fit_time_s:.0f} s), the "
@@ -305,7 +308,12 @@ def motion(report):
         f"Long generation from the first 50 test frames: {settings.n_generate} frames "
         f"(statistics over generated frames {settings.long_window[0]}-"
         f"{settings.long_window[1]}; the real gait period of {data.gait_feature} is "
-        f"{_f(data.real_gait_period, 1)} frames).", "", *_motion_long(result), "",
+        f"{_f(data.real_gait_period, 1)} frames). The recurrent models draw each generated "
+        "frame from their predicted Gaussian with "
+        f"`noise_scale={settings.generation_noise:g}` (chosen on the validation tail; their "
+        "rollout errors above feed back the means); the other models feed back their "
+        "predictions. The deterministic mean rollout of the GRU recipe is in the last "
+        "table below.", "", *_motion_long(result), "",
         _motion_fits(result, settings), "",
         *_likelihood(result),
         "![figure 6](figure6_train_seed.png)", "",

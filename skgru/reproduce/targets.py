@@ -15,9 +15,9 @@ TARGETS = {
     "memory_gru_reset_before_heldout_r2": (
         "memory task, GRU (reset before, the paper's), 7 units: held-out R²", ">= 0.99"),
     "motion_next_step_mse": (
-        "motion, GRU recipe: teacher-forced next-step MSE (test, mean over seeds)", "<= 0.042"),
+        "motion, GRU recipe: teacher-forced next-step MSE (test)", "<= 0.042"),
     "motion_rollout_h25_mse": (
-        "motion, GRU recipe: open-loop rollout MSE at 25 steps (test, mean over seeds)",
+        "motion, GRU recipe: open-loop rollout MSE at 25 steps (test)",
         "<= 0.58"),
     "motion_long_std_ratio": (
         "motion, 1,000 generated frames: median std ratio of frames 300-1,000", "in [0.7, 1.3]"),
@@ -53,20 +53,13 @@ def _status(met):
 
 
 def _gru_values(motion):
-    """The GRU recipe's numbers: means over its seeds where there are several."""
+    """The GRU recipe's numbers (the mean of its networks, when it has several)."""
     gru = motion.models["gru"]
-    values = {
+    return {
         "next_step": gru.next_step_mse, "h25": gru.rollout_mse["h25"],
         "std_ratio": gru.long["std_ratio_median"], "gait_period": gru.long["gait_period"],
         "blow_up": gru.long["blow_up"],
     }
-    seeds = getattr(motion, "seeds", None)
-    if seeds:
-        values.update(next_step=seeds["next_step_mse"].mean, h25=seeds["h25"].mean,
-                      std_ratio=seeds["std_ratio_median"].mean,
-                      gait_period=seeds["gait_period"].mean,
-                      blow_up=any(v > 0 for v in seeds["blow_up"].values))
-    return values
 
 
 def _likelihood_checks(motion):
