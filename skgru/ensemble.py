@@ -11,7 +11,13 @@ from sklearn.utils._available_if import available_if
 from sklearn.utils._param_validation import HasMethods, Interval, validate_params
 from sklearn.utils.validation import check_is_fitted
 
-from ._base import SAMPLE_PARAMETERS, _r2_score, check_finite_outputs, gaussian_log_density
+from ._base import (
+    SAMPLE_PARAMETERS,
+    _r2_score,
+    _seed_from,
+    check_finite_outputs,
+    gaussian_log_density,
+)
 from ._nn import devices, inference
 from ._sequences import check_sequences, is_sequence_input
 from .regressors import GRUSequenceRegressor
@@ -24,10 +30,10 @@ def _mean_of(predictions):
     return np.mean(predictions, axis=0)
 
 
-def _mixture_std(means, stds, mean):
+def mixture_std(means, stds, mean):
     """The standard deviation of an equal mixture of Gaussians with ``mean`` its mean."""
     if isinstance(mean, list):
-        return [_mixture_std(m, s, c) for m, s, c in zip(zip(*means), zip(*stds), mean)]
+        return [mixture_std(m, s, c) for m, s, c in zip(zip(*means), zip(*stds), mean)]
     second_moment = np.mean(np.square(stds) + np.square(means), axis=0)
     return np.sqrt(np.maximum(second_moment - np.square(mean), 0.0))
 
@@ -183,7 +189,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         pairs = [m.predict(X, return_std=True) for m in self.estimators_]
         means, stds = [p[0] for p in pairs], [p[1] for p in pairs]
         mean = _mean_of(means)
-        return mean, _mixture_std(means, stds, mean)
+        return mean, mixture_std(means, stds, mean)
 
     def _scored_rows(self, X, y, method, with_std=False):
         """The members' paired rows at the scored steps: (true, outputs, [stds,] owner, seqs)."""
@@ -286,12 +292,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         seqs = check_sequences(first, X, reset=False)
         modules = [devices.as_float64(m.module_) for m in self.estimators_]
         fixed_stds = [None if m._is_gaussian() else m.residual_std_ for m in self.estimators_]
-        generator = None
-        if noise_scale:
-            generator = devices.make_generator(
-                int(check_random_state(random_state).randint(np.iinfo(np.int32).max))
-                if random_state is not None else
-                int(np.random.SeedSequence().generate_state(1)[0] >> 1))
+        generator = devices.make_generator(_seed_from(random_state)) if noise_scale else None
         with devices.torch_threads(first.n_threads):
             frames = inference.generate_stepwise(
                 modules, fixed_stds, seqs.padded, seqs.lengths, int(n_steps),

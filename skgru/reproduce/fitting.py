@@ -45,6 +45,11 @@ def fit_quietly(estimator, X, y):
         return estimator.fit(X, y)
 
 
+def networks_of(regressor):
+    """The fitted networks of a regressor: a SeedEnsembleRegressor's members, or itself."""
+    return getattr(regressor, "estimators_", [regressor])
+
+
 def run_tasks(function, tasks, n_jobs, progress=None):
     """``[function(**task) for task in tasks]``, in ``n_jobs`` processes.
 

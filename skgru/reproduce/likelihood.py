@@ -22,10 +22,12 @@ from scipy.special import logsumexp
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.pipeline import Pipeline
 
+from ..ensemble import mixture_std
 from ..preprocessing import MocapNormalizer
 from ..regressors import GRUSequenceRegressor
 from . import metrics
 from .baselines import RidgeAR
+from .fitting import networks_of
 from .results import NOT_IN_REPORT
 
 #: The two-sided 95% point of the standard normal.
@@ -68,7 +70,7 @@ def _score(label, truth, means, stds):
     per_member = _log_density(truth[None], means, stds).sum(axis=2)
     per_frame = logsumexp(per_member, axis=0) - np.log(means.shape[0])
     mean = means.mean(axis=0)
-    std = np.sqrt(np.maximum((stds**2 + means**2).mean(axis=0) - mean**2, 0.0))
+    std = mixture_std(means, stds, mean)
     return GaussianScore(
         label=label,
         log_likelihood_per_frame=float(per_frame.mean()),
@@ -86,7 +88,7 @@ def _pipeline_gaussian(pipeline, data, context):
     normalizer, regressor = pipeline[0], pipeline[-1]
     model_frames = normalizer.transform(data.protocol.inverse_transform(data.test))
     means, stds = [], []
-    for network in getattr(regressor, "estimators_", [regressor]):
+    for network in networks_of(regressor):
         mean, std = network.predict(model_frames[None], return_std=True)
         mean = data.protocol.transform(normalizer.inverse_transform(mean))[0]
         # Both normalisers are affine per feature: a std scales by the ratio of scales.
@@ -157,7 +159,7 @@ def run(data, settings, ridge_params, pipeline=None, fit_time_s=None):
         fit_time_s = time.perf_counter() - start
     ridge = RidgeAR(ridge_params["order"], ridge_params["alpha"]).fit(data.train)
     scores, per_frame = {}, {}
-    size = len(getattr(pipeline[-1], "estimators_", [None]))
+    size = len(networks_of(pipeline[-1]))
     gru_label = "GRU, Gaussian output" + (f", mixture of {size} networks" if size > 1 else "")
     for key, label, (mean, std) in (
         ("gru_gaussian", gru_label, _pipeline_gaussian(pipeline, data, context)),

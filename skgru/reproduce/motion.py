@@ -26,7 +26,7 @@ from ..regressors import GRUSequenceRegressor, TanhSequenceRegressor
 from . import metrics
 from . import likelihood
 from .baselines import RidgeAR, ZeroVelocity, select_ridge_ar
-from .fitting import run_tasks
+from .fitting import networks_of, run_tasks
 from .neighbours import Blend, NearestNeighbourContinuation, RidgeARFrames, select_neighbours
 from .results import NOT_IN_REPORT, OMIT_IF_NONE, SeedSummary
 
@@ -217,11 +217,6 @@ def label(model, settings):
     name = f"{RECURRENT[model][0]}, {settings.recurrent_params['hidden_size']} units"
     size = _ensemble_size(model, settings)
     return f"{name}, mean of {size} networks" if size > 1 else name
-
-
-def networks_of(regressor):
-    """The fitted networks of a regressor: its members, or itself."""
-    return getattr(regressor, "estimators_", [regressor])
 
 
 def make_pipeline(model, settings, random_state=None):
