@@ -385,11 +385,19 @@ def test_input_differences_feed_the_change_from_the_previous_step(Estimator):
                           dtype="float64", random_state=0).fit(X)
     network = model.module_
     seen = []
-    handle = network.rnn.register_forward_hook(lambda m, args, out: seen.append(args[0]))
+    recur = network._recur
+
+    def recording(x, h0):
+        seen.append(x)
+        return recur(x, h0)
+
+    # What the recurrent layers are given, whichever runs them (torch's
+    # layer or the CPU recurrence of the reset-after GRU).
+    network._recur = recording
     try:
         model.predict(X)
     finally:
-        handle.remove()
+        del network._recur
     fed = torch.cat(seen, dim=1).numpy()
     changes = np.diff(X, axis=1, prepend=X[:, :1])
     np.testing.assert_allclose(fed, np.concatenate([X, changes], axis=-1), atol=1e-12)

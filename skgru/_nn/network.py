@@ -6,6 +6,7 @@ import torch
 from torch import nn
 
 from .paper_gru import PaperGRU
+from .reset_after_gru import run_gru
 
 CELLS = ("gru", "tanh")
 #: The smallest standard deviation of a Gaussian output, in standardised units:
@@ -137,7 +138,7 @@ class SequenceNetwork(nn.Module):
         units (see :meth:`standardised_std`).
         """
         if not self.input_differences:
-            states, h_n = self.rnn(x, h0)
+            states, h_n = self._recur(x, h0)
             return self.readout(states), h_n
         # The state carries the last input, so that a sequence run in chunks
         # (or step by step, in generation) sees the same changes as in one go.
@@ -147,8 +148,14 @@ class SequenceNetwork(nn.Module):
         big = torch.finfo(x.dtype).max
         changes = torch.nan_to_num(x - torch.cat([previous, x[:, :-1]], dim=1),
                                    posinf=big, neginf=-big)
-        states, h_n = self.rnn(torch.cat([x, changes], dim=-1), h_rnn)
+        states, h_n = self._recur(torch.cat([x, changes], dim=-1), h_rnn)
         return self.readout(states), (h_n, x[:, -1:])
+
+    def _recur(self, x, h0):
+        if self.cell == "gru" and self.reset_after:
+            # On the CPU, nn.GRU's weights through a hand-written backward.
+            return run_gru(self.rnn, x, h0)
+        return self.rnn(x, h0)
 
     def from_standardised(self, standardised, x):
         """Outputs (means) in the targets' units from :meth:`standardised` ones at inputs ``x``."""
