@@ -172,8 +172,8 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
     ----------"""
         + _SHARED_PARAMETERS
         + """    reset_after : bool, default=True
-        True: torch's fused ``nn.GRU`` (cuDNN's variant), the reset gate applied
-        after the recurrent product, fast. False: Cho et al. (2014) as the
+        True: torch's ``nn.GRU`` (cuDNN's variant, fused on a GPU), the reset
+        gate applied after the recurrent product. False: Cho et al. (2014) as the
         paper writes it, ``h~ = tanh(W x + U (r * h))`` and
         ``h = (1 - z) h_prev + z h~``.
 """

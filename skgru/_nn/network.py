@@ -6,7 +6,7 @@ import torch
 from torch import nn
 
 from .paper_gru import PaperGRU
-from .reset_after_gru import run_gru
+from .cpu_recurrence import run_recurrent
 
 CELLS = ("gru", "tanh")
 #: The smallest standard deviation of a Gaussian output, in standardised units:
@@ -152,10 +152,11 @@ class SequenceNetwork(nn.Module):
         return self.readout(states), (h_n, x[:, -1:])
 
     def _recur(self, x, h0):
-        if self.cell == "gru" and self.reset_after:
-            # On the CPU, nn.GRU's weights through a hand-written backward.
-            return run_gru(self.rnn, x, h0)
-        return self.rnn(x, h0)
+        # torch's layers run on the CPU through a hand-written backward (the
+        # reset-before GRU is skgru's own layer, built that way already).
+        if isinstance(self.rnn, PaperGRU):
+            return self.rnn(x, h0)
+        return run_recurrent(self.rnn, x, h0)
 
     def from_standardised(self, standardised, x):
         """Outputs (means) in the targets' units from :meth:`standardised` ones at inputs ``x``."""

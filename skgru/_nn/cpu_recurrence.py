@@ -1,26 +1,29 @@
-"""torch's ``nn.GRU`` (``reset_after=True``) run on the CPU with a hand-written backward.
+"""torch's ``nn.GRU`` and tanh ``nn.RNN`` run on the CPU with a hand-written backward.
 
-On a GPU, ``nn.GRU`` calls cuDNN's fused kernels. On the CPU it records every
-step of every gate in autograd, and for the layer sizes of sequence models
-(tens to a few hundred units) the bookkeeping of those graph nodes costs more
-than the arithmetic: training ran 1.4 to 2.2 times slower than the reset-before
-GRU of :mod:`~skgru._nn.paper_gru`, which has a hand-written backward. This
-module gives ``nn.GRU``'s own weights the same treatment, so the default cell
-is not the slow one. The module stays an ``nn.GRU``: parameters, state dicts,
-saved files and the GPU path are untouched, and the outputs are torch's up to
-rounding (the tests compare values and gradients).
+On a GPU, torch's recurrent layers call cuDNN's fused kernels. On the CPU they
+record every step of every gate in autograd, and for the layer sizes of
+sequence models (tens to a few hundred units) the bookkeeping of those graph
+nodes costs more than the arithmetic: the default ``reset_after=True`` GRU
+trained 1.4 to 2.3 times slower than the reset-before GRU of
+:mod:`~skgru._nn.paper_gru`, which has a hand-written backward. This module
+gives the weights of ``nn.GRU`` and of the tanh ``nn.RNN`` the same treatment.
+The modules stay torch's: parameters, state dicts, saved files and the GPU
+path are untouched, and the outputs are torch's up to rounding (the tests
+compare values and gradients).
 
-torch's equations, with ``[r, z, n]`` the row blocks of both weight matrices::
+torch's GRU, with ``[r, z, n]`` the row blocks of both weight matrices::
 
     r_t = sigmoid(W_ir x_t + b_ir + W_hr h_{t-1} + b_hr)
     z_t = sigmoid(W_iz x_t + b_iz + W_hz h_{t-1} + b_hz)
     n_t = tanh(W_in x_t + b_in + r_t * (W_hn h_{t-1} + b_hn))
     h_t = (1 - z_t) * n_t + z_t * h_{t-1}
 
+and its tanh RNN, ``h_t = tanh(W_ih x_t + b_ih + W_hh h_{t-1} + b_hh)``.
+
 The input projections of all steps are one matrix product left to autograd;
 the recurrence is a :class:`torch.autograd.Function` whose backward computes
-the gates' elementwise derivatives of all steps at once before its loop, and
-the recurrent weight's gradient in one product after it.
+the elementwise derivatives of all steps at once before its loop, and the
+recurrent weight's gradient in one product after it.
 """
 
 import torch
@@ -94,25 +97,66 @@ class _ResetAfterRecurrence(torch.autograd.Function):
         return grad_projected, grad_h, grad_weight_hh, grad_bias_hh
 
 
-def uses_hand_written_backward(gru, x):
-    """Whether :func:`run_gru` takes the hand-written path for ``gru`` on ``x``.
+class _TanhRecurrence(torch.autograd.Function):
+    """The recurrence of one tanh ``nn.RNN`` layer, time major.
 
-    The CPU only (cuDNN is faster on a GPU), a plain ``nn.GRU`` with biases,
-    batch first, one direction and no dropout, as skgru builds it.
+    ``forward(projected, h0, weight_hh)`` takes the input projections of every
+    step (time, batch, hidden), both biases included, and returns the states.
     """
-    return (x.device.type == "cpu" and gru.bias and gru.batch_first
-            and not gru.bidirectional and gru.dropout == 0 and gru.proj_size == 0)
+
+    @staticmethod
+    def forward(ctx, projected, h0, weight_hh):
+        states = torch.empty_like(projected)
+        w_hh = weight_hh.t()
+        h = h0
+        for t in range(projected.shape[0]):
+            torch.addmm(projected[t], h, w_hh, out=states[t])
+            h = states[t].tanh_()
+        ctx.save_for_backward(h0, states, weight_hh)
+        return states
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad_states):
+        h0, states, weight_hh = ctx.saved_tensors
+        n_steps, batch, H = states.shape
+        d_tanh = 1.0 - states * states
+        grad_projected = torch.empty_like(grad_states)
+        grad_h = grad_states[-1] if n_steps else grad_states.new_zeros((batch, H))
+        for t in range(n_steps - 1, -1, -1):
+            g = grad_projected[t]
+            torch.mul(grad_h, d_tanh[t], out=g)
+            grad_h = g.mm(weight_hh) if t == 0 else torch.addmm(grad_states[t - 1], g, weight_hh)
+        previous = torch.cat([h0.unsqueeze(0), states[:-1]], dim=0)
+        grad_weight_hh = grad_projected.reshape(-1, H).t().mm(previous.reshape(-1, H))
+        return grad_projected, grad_h, grad_weight_hh
 
 
-def run_gru(gru, x, h0=None):
-    """``gru(x, h0)`` for a batch-first ``nn.GRU``, the same outputs and gradients.
+def uses_hand_written_backward(rnn, x):
+    """Whether :func:`run_recurrent` takes the hand-written path for ``rnn`` on ``x``.
+
+    The CPU only (cuDNN is faster on a GPU), an ``nn.GRU`` or a tanh
+    ``nn.RNN`` with biases, batch first, one direction, no dropout and no
+    projection, as skgru builds them.
+    """
+    if type(rnn) is torch.nn.RNN:
+        if rnn.nonlinearity != "tanh":
+            return False
+    elif type(rnn) is not torch.nn.GRU:
+        return False
+    return (x.device.type == "cpu" and rnn.bias and rnn.batch_first
+            and not rnn.bidirectional and rnn.dropout == 0 and rnn.proj_size == 0)
+
+
+def run_recurrent(rnn, x, h0=None):
+    """``rnn(x, h0)`` for a batch-first ``nn.GRU`` or tanh ``nn.RNN``: the same outputs and gradients.
 
     Parameters
     ----------
-    gru : torch.nn.GRU
+    rnn : torch.nn.GRU or torch.nn.RNN
     x : Tensor of shape (batch, time, input_size)
     h0 : Tensor of shape (num_layers, batch, hidden_size) or None
-        None starts from zeros, as ``nn.GRU`` does.
+        None starts from zeros, as torch does.
 
     Returns
     -------
@@ -120,19 +164,26 @@ def run_gru(gru, x, h0=None):
         The top layer's state at every step.
     h_n : Tensor of shape (num_layers, batch, hidden_size)
     """
-    if not uses_hand_written_backward(gru, x):
-        return gru(x, h0)
-    batch = x.shape[0]
+    if not uses_hand_written_backward(rnn, x):
+        return rnn(x, h0)
+    gru = type(rnn) is torch.nn.GRU
     if h0 is None:
-        h0 = x.new_zeros((gru.num_layers, batch, gru.hidden_size))
+        h0 = x.new_zeros((rnn.num_layers, x.shape[0], rnn.hidden_size))
     layer_input = x.transpose(0, 1)
     last = []
-    for i in range(gru.num_layers):
-        projected = torch.nn.functional.linear(
-            layer_input, getattr(gru, f"weight_ih_l{i}"), getattr(gru, f"bias_ih_l{i}"))
-        states = _ResetAfterRecurrence.apply(
-            projected.contiguous(), h0[i].contiguous(),
-            getattr(gru, f"weight_hh_l{i}"), getattr(gru, f"bias_hh_l{i}"))
+    for i in range(rnn.num_layers):
+        weight_ih, bias_ih, weight_hh, bias_hh = (
+            getattr(rnn, f"{name}_l{i}")
+            for name in ("weight_ih", "bias_ih", "weight_hh", "bias_hh"))
+        if gru:
+            projected = torch.nn.functional.linear(layer_input, weight_ih, bias_ih)
+            states = _ResetAfterRecurrence.apply(projected.contiguous(), h0[i].contiguous(),
+                                                 weight_hh, bias_hh)
+        else:
+            # The tanh cell's two biases are one sum: both go into the projection.
+            projected = torch.nn.functional.linear(layer_input, weight_ih, bias_ih + bias_hh)
+            states = _TanhRecurrence.apply(projected.contiguous(), h0[i].contiguous(),
+                                           weight_hh)
         last.append(states[-1] if states.shape[0] else h0[i])
         layer_input = states
     return layer_input.transpose(0, 1), torch.stack(last)
