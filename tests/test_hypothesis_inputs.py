@@ -93,13 +93,21 @@ class Recipe:
 
 
 @st.composite
-def recipes(draw, n_features=None, families=("3d", "list", "2d", "bad")):
+def recipes(draw, n_features=None, families=("3d", "list", "2d", "bad"), clean=False):
+    """A recipe for an input; ``clean`` only valid ones (at most the container varies).
+
+    ``clean`` input is 3D, a list or 2D, float64 or float32, of moderate
+    magnitude, finite, with ``n_features`` features (if given) and every
+    sequence at least one step long.
+    """
     # The categorical choices (container, dtype, magnitude, poison) come from
     # a drawn seed: hypothesis favours the first entries of sampled_from so
     # strongly that huge magnitudes or rare dtypes would hardly ever be tried.
     # Weighted towards input that should work, so that both outcomes occur.
     pick = random.Random(draw(st.integers(0, 2**32 - 1)))
     weighted = ("3d",) * 3 + ("list",) * 3 + ("2d",) * 2 + ("bad",)
+    if clean:
+        families = tuple(f for f in families if f != "bad")
     family = pick.choice([f for f in weighted if f in families])
     if family == "bad":
         container = pick.choice(NOT_ARRAYS)
@@ -108,9 +116,14 @@ def recipes(draw, n_features=None, families=("3d", "list", "2d", "bad")):
     width = st.one_of(st.integers(1, 4), st.integers(1, 4), st.integers(0, 4))
     if n_features is not None:
         width = st.one_of(st.just(n_features), st.just(n_features), width)
+    if clean:
+        width = st.just(n_features) if n_features is not None else st.integers(1, 4)
     d = draw(width)
-    n = draw(st.one_of(st.integers(1, 4), st.integers(1, 4), st.integers(0, 4)))
+    n = draw(st.one_of(st.integers(1, 4), st.integers(1, 4), st.integers(0, 4))
+             if not clean else st.integers(1, 4))
     length = st.one_of(st.integers(2, 6), st.integers(2, 6), st.integers(0, 6))
+    if clean:
+        length = st.integers(1, 6)
     if family == "list":
         lengths = draw(st.lists(length, min_size=n, max_size=n))
     elif family == "2d":
@@ -127,11 +140,12 @@ def recipes(draw, n_features=None, families=("3d", "list", "2d", "bad")):
     cells = [(i, t, f) for i, length in enumerate(lengths)
              for t in range(length) for f in range(d)]
     poison = []
-    if cells and pick.random() < 0.2:
+    if cells and pick.random() < 0.2 and not clean:
         poison = [(pick.choice(cells), pick.choice([np.nan, np.inf, -np.inf]))
                   for _ in range(pick.randint(1, 3))]
-    dtype = pick.choice(("float64",) * 4 + ("float32",) * 2 + DTYPES)
-    scale = pick.choice(MODERATE + (1.0,) * 3 + HUGE)
+    dtype = pick.choice(("float64",) * 4 + ("float32",) * 2 + DTYPES
+                        if not clean else ("float64", "float32"))
+    scale = pick.choice(MODERATE + (1.0,) * 3 + HUGE if not clean else MODERATE + (1.0,) * 3)
     junk = pick.choice(["none", "None", "string"]) if dtype == "object" else "none"
     return Recipe(family, container, values, d, dtype, scale, junk, poison)
 
@@ -594,8 +608,19 @@ def test_sample_returns_finite_frames_or_a_clear_error(fitted, folder, max_examp
     @settings(max_examples=max_examples, **SETTINGS)
     @given(data=st.data(), key=keys, n_steps=steps, noise_scale=noise)
     def prop(data, key, n_steps, noise_scale):
+        # A quarter of the examples are valid calls. Left to chance, valid
+        # ones are rare, and how rare depends on which modules are loaded:
+        # hypothesis favours the literal constants of the local modules it
+        # finds in sys.modules, so the same seed draws other examples after
+        # another test has imported more of them.
+        if random.Random(data.draw(st.integers(0, 2**32 - 1))).random() < 0.25:
+            key = (key[0], "next")
+            n_steps = data.draw(st.integers(1, 4))
+            noise_scale = data.draw(st.sampled_from([0.0, 0.5, 1.0]))
+            recipe = data.draw(recipes(n_features=N_FEATURES, clean=True))
+        else:
+            recipe = data.draw(recipes(n_features=N_FEATURES))
         model = fitted[key]
-        recipe = data.draw(recipes(n_features=N_FEATURES))
         X, real = build(recipe, folder)
         f = facts(recipe, real)
         note(f"{recipe}\n{f}")
@@ -615,10 +640,7 @@ def test_sample_returns_finite_frames_or_a_clear_error(fitted, folder, max_examp
         assert_finite_shaped(result, (f.n_sequences, int(n_steps), N_FEATURES))
 
     prop()
-    # Run after the benchmark smoke test, hypothesis draws far fewer clean
-    # seeds here (3 of 300, against 32 alone; every refusal was of bad input),
-    # so the floor on each outcome is 1% rather than 5%.
-    tally.report(min_each=max_examples // 100)
+    tally.report(min_each=max_examples // 20)
 
 
 # ------------------------------------------------------------- normalizer
