@@ -132,9 +132,13 @@ def next_step_windows(recording, window_length):
 def skgru_regressor(cls, hidden_size, batch_size, epochs, **params):
     """A regressor that runs exactly ``epochs`` epochs, configured like the hand loop.
 
-    No gradient clipping (the hand loop has none), no early stop, one thread.
+    The same work as the hand loop: the plain mean squared error of each
+    step's output at a constant learning rate over windows that do not
+    overlap, and nothing the defaults add for sequences (no held-out windows,
+    rollouts, residual output, input differences, weight decay or gradient
+    clipping); one thread.
     """
-    return cls(
+    like_the_loop = dict(
         hidden_size=hidden_size,
         batch_size=batch_size,
         max_iter=epochs,
@@ -142,9 +146,17 @@ def skgru_regressor(cls, hidden_size, batch_size, epochs, **params):
         tol=0.0,
         max_grad_norm=None,
         learning_rate_init=0.01,
+        learning_rate="constant",
+        alpha=0.0,
+        early_stopping=False,
+        residual=False,
+        input_differences=False,
+        rollout_steps=0,
+        # The hand loop's windows do not overlap ("auto" would cut twice as many).
+        window_stride=None,
         random_state=0,
-        **params,
     )
+    return cls(**dict(like_the_loop, **params))
 
 
 def quiet(run):

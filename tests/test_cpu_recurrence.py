@@ -101,3 +101,15 @@ def test_the_network_runs_its_layers_through_it(cell):
     out, got_h = network.standardised(x)
     torch.testing.assert_close(out, network.readout(states), rtol=0, atol=1e-12)
     torch.testing.assert_close(got_h, h_n, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["gru", "tanh"])
+def test_inference_is_torchs_own_forward(kind):
+    # Without gradients nothing is recorded: torch's forward, its memory.
+    gru = _gru(1, kind=kind)
+    x, h0 = _inputs(6, 1)
+    with torch.no_grad():
+        assert not uses_hand_written_backward(gru, x)
+        got = run_recurrent(gru, x, h0)
+        expected = gru(x, h0)
+    torch.testing.assert_close(got[0], expected[0], rtol=0, atol=0)

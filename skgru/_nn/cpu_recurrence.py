@@ -135,10 +135,14 @@ class _TanhRecurrence(torch.autograd.Function):
 def uses_hand_written_backward(rnn, x):
     """Whether :func:`run_recurrent` takes the hand-written path for ``rnn`` on ``x``.
 
-    The CPU only (cuDNN is faster on a GPU), an ``nn.GRU`` or a tanh
-    ``nn.RNN`` with biases, batch first, one direction, no dropout and no
-    projection, as skgru builds them.
+    Training on the CPU only: without gradients torch's own forward records
+    nothing and keeps no gate buffers, so inference stays torch's (and its
+    memory). On a GPU cuDNN is faster. An ``nn.GRU`` or a tanh ``nn.RNN``
+    with biases, batch first, one direction, no dropout and no projection,
+    as skgru builds them.
     """
+    if not torch.is_grad_enabled():
+        return False
     if type(rnn) is torch.nn.RNN:
         if rnn.nonlinearity != "tanh":
             return False
