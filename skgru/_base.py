@@ -88,14 +88,20 @@ _AUTO_LEARNING_RATE_TARGETS = 0.005
 _DEFAULT_CHUNK = 1000
 
 
-def _seed_from(random_state):
-    """An int seed drawn from ``random_state``, leaving global RNGs alone.
+def _seeds_from(random_state, n_seeds):
+    """``n_seeds`` int seeds (int64 array) drawn from ``random_state``, leaving global RNGs alone.
 
     None draws fresh entropy rather than from numpy's global generator.
     """
     if random_state is None:
-        return int(np.random.SeedSequence().generate_state(1)[0] >> 1)
-    return int(check_random_state(random_state).randint(np.iinfo(np.int32).max))
+        return (np.random.SeedSequence().generate_state(n_seeds) >> 1).astype(np.int64)
+    rng = check_random_state(random_state)
+    return rng.randint(np.iinfo(np.int32).max, size=n_seeds).astype(np.int64)
+
+
+def _seed_from(random_state):
+    """One int seed drawn from ``random_state`` (see :func:`_seeds_from`)."""
+    return int(_seeds_from(random_state, 1)[0])
 
 
 def _r2_score(y_true, y_pred):

@@ -6,7 +6,6 @@ import numpy as np
 from joblib import Parallel, delayed
 from scipy.special import logsumexp
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context, clone
-from sklearn.utils import check_random_state
 from sklearn.utils._available_if import available_if
 from sklearn.utils._param_validation import HasMethods, Interval, validate_params
 from sklearn.utils.validation import check_is_fitted
@@ -15,6 +14,7 @@ from ._base import (
     SAMPLE_PARAMETERS,
     _r2_score,
     _seed_from,
+    _seeds_from,
     check_finite_outputs,
     gaussian_log_density,
 )
@@ -36,6 +36,16 @@ def mixture_std(means, stds, mean):
         return [mixture_std(m, s, c) for m, s, c in zip(zip(*means), zip(*stds), mean)]
     second_moment = np.mean(np.square(stds) + np.square(means), axis=0)
     return np.sqrt(np.maximum(second_moment - np.square(mean), 0.0))
+
+
+def mixture_log_density(true, means, stds):
+    """Each row's log-density under the equal mixture of the Gaussians along axis 0.
+
+    ``means`` and ``stds`` are (n_members, ...) over ``true``'s shape; the
+    density of a row is over its last axis (the outputs).
+    """
+    per_member = gaussian_log_density(true[None], means, stds)
+    return logsumexp(per_member, axis=0) - np.log(len(means))
 
 
 class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
@@ -127,12 +137,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
     # --------------------------------------------------------------- fitting
 
     def _draw_seeds(self):
-        if self.random_state is None:
-            # Fresh entropy rather than numpy's global generator.
-            state = np.random.SeedSequence().generate_state(self.n_estimators)
-            return (state >> 1).astype(np.int64)
-        rng = check_random_state(self.random_state)
-        return rng.randint(np.iinfo(np.int32).max, size=self.n_estimators).astype(np.int64)
+        return _seeds_from(self.random_state, self.n_estimators)
 
     @_fit_context(prefer_skip_nested_validation=False)
     def fit(self, X, y=None):
@@ -254,8 +259,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self)
         true, means, stds, owner, seqs = self._scored_rows(X, y, "score_samples", True)
-        per_member = gaussian_log_density(true[None], means, stds)
-        per_row = logsumexp(per_member, axis=0) - np.log(len(self.estimators_))
+        per_row = mixture_log_density(true, means, stds)
         return np.bincount(owner, weights=per_row, minlength=seqs.n_sequences)
 
     # ---------------------------------------------------------------- sample

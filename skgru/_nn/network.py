@@ -152,10 +152,8 @@ class SequenceNetwork(nn.Module):
         return self.readout(states), (h_n, x[:, -1:])
 
     def _recur(self, x, h0):
-        # torch's layers run on the CPU through a hand-written backward (the
-        # reset-before GRU is skgru's own layer, built that way already).
-        if isinstance(self.rnn, PaperGRU):
-            return self.rnn(x, h0)
+        # torch's layers train on the CPU through a hand-written backward; the
+        # reset-before GRU, skgru's own layer built that way, is called as is.
         return run_recurrent(self.rnn, x, h0)
 
     def from_standardised(self, standardised, x):

@@ -18,11 +18,10 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.special import logsumexp
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.pipeline import Pipeline
 
-from ..ensemble import mixture_std
+from ..ensemble import mixture_log_density, mixture_std
 from ..preprocessing import MocapNormalizer
 from ..regressors import GRUSequenceRegressor
 from . import metrics
@@ -55,11 +54,6 @@ class LikelihoodResult:
     per_frame: dict = field(repr=False, metadata=NOT_IN_REPORT)
 
 
-def _log_density(truth, mean, std):
-    z = (truth - mean) / std
-    return -0.5 * z**2 - np.log(std) - 0.5 * np.log(2 * np.pi)
-
-
 def _score(label, truth, means, stds):
     """Scores of an equal mixture of Gaussians, one per row of ``means`` and ``stds``.
 
@@ -67,8 +61,7 @@ def _score(label, truth, means, stds):
     Gaussian. The interval is the mixture's mean plus or minus Z95 times its
     standard deviation.
     """
-    per_member = _log_density(truth[None], means, stds).sum(axis=2)
-    per_frame = logsumexp(per_member, axis=0) - np.log(means.shape[0])
+    per_frame = mixture_log_density(truth, means, stds)
     mean = means.mean(axis=0)
     std = mixture_std(means, stds, mean)
     return GaussianScore(
