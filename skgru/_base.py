@@ -65,6 +65,26 @@ def check_finite_outputs(values, what):
     return values
 
 
+# About 8 MiB of float64 per block of check_finite_steps.
+_FINITE_CHECK_BLOCK = 1 << 20
+
+
+def check_finite_steps(values, lengths, what):
+    """:func:`check_finite_outputs` on the real steps of padded ``values`` (n, max_length, k).
+
+    A block of sequences at a time: selecting every real step at once would
+    copy the whole output, and predict's memory would grow with it.
+    """
+    n, length = values.shape[:2]
+    per_sequence = max(1, values[0].size) if n else 1
+    block = max(1, _FINITE_CHECK_BLOCK // per_sequence)
+    steps = np.arange(length)
+    for start in range(0, n, block):
+        real = steps[None, :] < lengths[start : start + block, None]
+        check_finite_outputs(values[start : start + block][real], what)
+    return values
+
+
 _PER_STEP_MODEL = (
     "This model predicts one output per step; y must be 3D or a list of 2D arrays "
     "matching X, or None for next-step scoring."
@@ -670,14 +690,12 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 chunk_length=self._chunk_length(),
                 with_std=gaussian,
             )
-        real = seqs.real_steps()
         if not with_std:
-            check_finite_outputs(out[real], "predictions")
-            return out
+            return check_finite_steps(out, seqs.lengths, "predictions")
         # A writable array, not a broadcast view: it is handed to the caller.
         mean, std = out if gaussian else (out, np.tile(self.residual_std_, out.shape[:-1] + (1,)))
-        check_finite_outputs(mean[real], "predictions")
-        check_finite_outputs(std[real], "predicted standard deviations")
+        check_finite_steps(mean, seqs.lengths, "predictions")
+        check_finite_steps(std, seqs.lengths, "predicted standard deviations")
         return mean, std
 
     def _in_target_structure(self, seqs, values):

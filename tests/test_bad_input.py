@@ -171,3 +171,22 @@ def test_non_finite_outputs_are_refused_naming_the_cause():
     with pytest.raises(ValueError, match="generated frames are not finite.*scale the inputs"):
         check_finite_outputs(np.array([1.0, np.nan]), "generated frames")
     np.testing.assert_array_equal(check_finite_outputs(np.ones(2), "predictions"), 1.0)
+
+
+@pytest.mark.parametrize("block", [8, 16, 24, 1 << 20])  # 1, 2, 3 and all 4 sequences
+def test_the_finite_check_of_predictions_reads_real_steps_only(monkeypatch, block):
+    # predict checks its padded outputs a block of sequences at a time (so
+    # that it never copies them whole): padding may hold anything, a real
+    # step that is not finite is found in whichever block it falls.
+    from skgru import _base
+
+    monkeypatch.setattr(_base, "_FINITE_CHECK_BLOCK", block)
+    lengths = np.array([3, 1, 4, 2])
+    values = np.zeros((4, 4, 2))
+    values[0, 3] = values[1, 1:] = values[3, 2:] = np.nan
+    assert _base.check_finite_steps(values, lengths, "predictions") is values
+    for row, step in [(0, 2), (1, 0), (2, 3), (3, 1)]:
+        bad = values.copy()
+        bad[row, step, 1] = np.inf
+        with pytest.raises(ValueError, match="predictions are not finite"):
+            _base.check_finite_steps(bad, lengths, "predictions")
