@@ -111,20 +111,21 @@ def _replay(noise):
 
 
 CONFIGS = [
-    pytest.param(cell, reset_after, residual, layers, id=f"{name}-res{residual}-L{layers}")
-    for (name, cell, reset_after), residual, layers in itertools.product(
+    pytest.param(cell, reset_after, residual, layers, differences,
+                 id=f"{name}-res{residual}-L{layers}" + ("-diff" if differences else ""))
+    for (name, cell, reset_after), residual, layers, differences in itertools.product(
         [("gru", "gru", True), ("paper", "gru", False), ("tanh", "tanh", True)],
-        [False, True], [1, 2])
+        [False, True], [1, 2], [False, True])
 ]
 
 
-@pytest.mark.parametrize("cell, reset_after, residual, layers", CONFIGS)
+@pytest.mark.parametrize("cell, reset_after, residual, layers, differences", CONFIGS)
 @pytest.mark.parametrize("noisy", [False, True], ids=["quiet", "noisy"])
 @pytest.mark.parametrize("batch", [4, 1])
-def test_stepper_equals_stepping_the_network(cell, reset_after, residual, layers, noisy,
-                                             batch):
+def test_stepper_equals_stepping_the_network(cell, reset_after, residual, layers, differences,
+                                             noisy, batch):
     net = SequenceNetwork(cell, 3, 5, 3, num_layers=layers, reset_after=reset_after,
-                          residual=residual).double()
+                          residual=residual, input_differences=differences).double()
     net.reset_parameters(devices.make_generator(0))
     net.output_offset.copy_(torch.tensor([0.1, -0.2, 0.3]))
     net.output_scale.copy_(torch.tensor([0.5, 2.0, 1.5]))
@@ -135,14 +136,26 @@ def test_stepper_equals_stepping_the_network(cell, reset_after, residual, layers
     expected = _stepped_reference(net, seeds, n_steps, noise)
     with torch.no_grad():
         y, h = net(seeds)
+    if differences:
+        # The network's state also holds its last input; the stepper is handed it.
+        h, last_input = h
+        np.testing.assert_array_equal(last_input[:, 0].numpy(), seeds[:, -1].numpy())
     stepper = Stepper(net)
     for chunk_length in (1000, 3, 1):
-        got = stepper.run(h, y[:, -1], n_steps, chunk_length=chunk_length,
-                          noise=_replay(noise) if noisy else None)
+        got = stepper.run(h, y[:, -1], n_steps, previous_frame=seeds[:, -1],
+                          chunk_length=chunk_length, noise=_replay(noise) if noisy else None)
         np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
     # The state handed in is left as it was.
     with torch.no_grad():
-        np.testing.assert_array_equal(h.numpy(), net(seeds)[1].numpy())
+        after = net(seeds)[1]
+        np.testing.assert_array_equal(h.numpy(), (after[0] if differences else after).numpy())
+
+
+def test_the_stepper_asks_for_the_frame_before_the_first_where_it_needs_it():
+    net = SequenceNetwork("gru", 3, 5, 3, residual=True).double()
+    h = torch.zeros(1, 2, 5, dtype=torch.float64)
+    with pytest.raises(ValueError, match="previous_frame is needed"):
+        Stepper(net).run(h, torch.zeros(2, 3, dtype=torch.float64), 4)
 
 
 @pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")

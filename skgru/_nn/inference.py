@@ -88,14 +88,6 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
     -------
     ndarray of shape (n, n_steps, d), float64
     """
-    if module.input_differences:
-        # The Stepper folds the readout into the next input projection, which
-        # the change from the last input does not go through: step plainly.
-        fixed = noise_std if noise_std is not None else np.zeros(seeds.shape[2])
-        return generate_stepwise([module], [fixed], seeds, lengths, n_steps,
-                                 noise_scale=1.0 if noise_std is not None else 0.0,
-                                 generator=generator, batch_size=batch_size,
-                                 chunk_length=chunk_length)
     device = module_device(module)
     dtype = next(module.parameters()).dtype
     n, _, d = seeds.shape
@@ -109,12 +101,17 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
         for length, rows in _seed_groups(lengths, batch_size):
             h, last, x_last = _run_seed(module, seeds, rows, length, chunk_length)
             first_frame = module.from_standardised(last, x_last)[:, -1]
+            if module.input_differences:
+                # The network's state also holds its last input, which the
+                # Stepper is handed as previous_frame.
+                h = h[0]
             noise = None
             if noise_scale is not None:
                 noise = _frame_noise(noise_scale, len(rows), generator, device)
             contiguous = rows[-1] - rows[0] + 1 == len(rows)
             frames = stepper.run(
-                h, first_frame, n_steps, noise=noise, chunk_length=chunk_length,
+                h, first_frame, n_steps, previous_frame=x_last[:, -1], noise=noise,
+                chunk_length=chunk_length,
                 # Written in place where the rows are a slice: no second copy.
                 out=result[rows[0] : rows[-1] + 1] if contiguous else None,
             )
@@ -164,7 +161,7 @@ def generate_stepwise(modules, fixed_stds, seeds, lengths, n_steps, *, noise_sca
     """Generate from one network or several at once, feeding back the mean of their frames.
 
     The general loop, one step at a time through each network's own forward
-    pass (for networks the Stepper cannot fold, and for ensembles). Every
+    pass (for ensembles, whose members feed back their mean frame). Every
     network runs the seeds; then at each step each predicts a frame,
     their mean (plus, with ``noise_scale``, Gaussian noise of ``noise_scale``
     times the standard deviation of the equal mixture of their Gaussians) is

@@ -15,16 +15,24 @@ into one matrix, and where gate pre-activations are plain sums (the GRU's
 update and reset gates, the tanh cell) their blocks are added into one. The
 frames themselves are computed afterwards from the stored states of a chunk
 in one matrix product. Noise added to a frame before it is fed back enters
-the next step through ``W_ih``, projected for a whole chunk at once; with
-``residual`` the fed input accumulates, so the projected input is carried
-from step to step and the frames are a cumulative sum.
+the next step through ``W_ih``, projected for a whole chunk at once.
 
-For one layer without residual (the paper's models) a step is then one
-matrix product (two for the reset-before GRU, whose reset gate acts before
-its recurrent product) and three or four elementwise calls, all writing into buffers
-made once per chunk, so nothing is allocated inside the loop; several layers
-or residual take the general loop, one product more per step. Nothing is
-compiled: the first call is as fast as the others.
+What a step needs of the frames before the one it consumes is carried as a
+projection. With input differences the first layer sees
+``[x_t, x_t - x_{t-1}]``, that is ``(W + V) x_t - V x_{t-1}``: the fed frame
+goes through ``W + V`` and ``-V x_{t-1}`` is carried (without them, V is 0).
+With ``residual`` the fed frame is the previous frame plus the new change,
+``x_t = x_{t-1} + c_t``, so the input is ``W x_{t-1} + (W + V) c_t``: the
+change goes through ``W + V``, and ``W x_{t-1}`` is carried and grows by
+``W c_t`` each step (the frames themselves are a cumulative sum). The carried projection is itself an affine map of
+the state that made the frame, so its rows join the same product.
+
+For one layer a step is then one matrix product (two for the reset-before
+GRU, whose reset gate acts before its recurrent product) and three to six
+elementwise calls, all writing into buffers made once per chunk, so nothing
+is allocated inside the loop; several layers take the general loop, one
+product more per step. Nothing is compiled: the first call is as fast as
+the others.
 """
 
 import numpy as np
@@ -88,6 +96,7 @@ class Stepper:
 
     def __init__(self, network):
         self.residual = network.residual
+        self.differences = network.input_differences
         self.layers = _layers_of(network)
         weight, bias = network.mean_readout()
         scale = network.output_scale.detach()
@@ -97,54 +106,84 @@ class Stepper:
         bias = bias.detach() if bias is not None else 0.0
         self.readout_bias = offset + scale * bias
         first = self.layers[0]
-        # The next step's input projection, as a map of the top state.
-        self.fold_weight = first.weight_ih @ self.readout_weight
-        self.fold_bias = first.weight_ih @ self.readout_bias
-        if not self.residual:
-            self.fold_bias = self.fold_bias + first.bias_ih
-        self.fused = len(self.layers) == 1 and not self.residual
+        d = self.readout_weight.shape[0]
+        # The first layer sees [x_t, x_t - x_{t-1}] with input differences:
+        # W x_t + V (x_t - x_{t-1}) = (W + V) x_t - V x_{t-1}.
+        if self.differences:
+            w_frame, w_change = first.weight_ih[:, :d], first.weight_ih[:, d:]
+            self.input_weight = w_frame + w_change
+        else:
+            w_frame, w_change = first.weight_ih, None
+            self.input_weight = w_frame
+        # What a step's input projection needs of the frames before the one it
+        # consumes, ``carry_weight`` times the previous frame: with residual the
+        # frames accumulate, so W x_{t-1} is carried along (the fed frame is
+        # x_{t-1} plus the new change); without, only the input differences
+        # look back, through -V x_{t-1}. None: nothing is carried.
+        if self.residual:
+            self.carry_weight = w_frame
+        elif self.differences:
+            self.carry_weight = -w_change
+        else:
+            self.carry_weight = None
+        # The next step's input projection, as a map of the top state: the fed
+        # frame is M h + m (the change, with residual), plus what is carried.
+        self.fold_weight = self.input_weight @ self.readout_weight
+        self.fold_bias = self.input_weight @ self.readout_bias + first.bias_ih
+        if self.carry_weight is not None:
+            self.carry_fold_weight = self.carry_weight @ self.readout_weight
+            self.carry_fold_bias = self.carry_weight @ self.readout_bias
+        self.fused = len(self.layers) == 1
         if self.fused:
             self._fuse_single_layer()
 
     # -------------------------------------------------------------- weights
 
     def _fuse_single_layer(self):
-        """Stack the folded input map and the recurrent matrix into one."""
+        """Stack the folded input map, the recurrent matrix and the carried map into one."""
         layer = self.layers[0]
         H = layer.hidden_size
         A, c = self.fold_weight, self.fold_bias
         rec = layer.recurrent
         if layer.cell == "gru":
             # Columns: r and z summed | input part of n | recurrent part of n.
-            weight = torch.cat([A[: 2 * H] + rec["w"][: 2 * H], A[2 * H :], rec["w"][2 * H :]])
-            bias = torch.cat([c[: 2 * H] + rec["b"][: 2 * H], c[2 * H :], rec["b"][2 * H :]])
+            weight = [A[: 2 * H] + rec["w"][: 2 * H], A[2 * H :], rec["w"][2 * H :]]
+            bias = [c[: 2 * H] + rec["b"][: 2 * H], c[2 * H :], rec["b"][2 * H :]]
         elif layer.cell == "paper":
             # Columns: z and r summed | input part of the candidate.
-            weight = torch.cat([A[: 2 * H] + rec["zr"], A[2 * H :]])
-            bias = c
+            weight, bias = [A[: 2 * H] + rec["zr"], A[2 * H :]], [c]
         else:
-            weight = A + rec["w"]
-            bias = c + rec["b"]
+            weight, bias = [A + rec["w"]], [c + rec["b"]]
+        # Noise, and what is carried, enter only the columns that come from the input.
+        self.fused_noise_columns = {"gru": 3 * H, "paper": 3 * H, "tanh": H}[layer.cell]
+        # Then the columns of the next carried projection.
+        self.fused_carry_start = sum(w.shape[0] for w in weight)
+        if self.carry_weight is not None:
+            weight.append(self.carry_fold_weight)
+            bias.append(self.carry_fold_bias)
+        weight = torch.cat(weight)
         # Both layouts: h @ W.t() for a batch, W @ h for a single sequence.
         self.fused_weight = weight.contiguous()
         self.fused_weight_t = weight.t().contiguous()
-        self.fused_bias = bias
-        # Noise enters only the columns that come from the input.
-        self.fused_noise_columns = {"gru": 3 * H, "paper": 3 * H, "tanh": H}[layer.cell]
+        self.fused_bias = torch.cat(bias)
 
     # ----------------------------------------------------------------- run
 
-    def run(self, h0, first_frame, n_steps, *, noise=None, chunk_length=1000, out=None):
+    def run(self, h0, first_frame, n_steps, *, previous_frame=None, noise=None,
+            chunk_length=1000, out=None):
         """Generate ``n_steps`` frames after a seed.
 
         Parameters
         ----------
         h0 : tensor of shape (num_layers, batch, hidden)
-            The state after the seed.
+            The recurrent layers' state after the seed.
         first_frame : tensor of shape (batch, d)
             The network's output at the seed's last step: the first frame,
             before noise.
         n_steps : int
+        previous_frame : tensor of shape (batch, d), optional
+            The seed's last input, the frame before ``first_frame``; needed
+            by a residual network and by one fed input differences.
         noise : callable or None
             ``noise(k)`` returns the noise of the next ``k`` frames, a tensor
             of shape (k, batch, d), added to each frame before it is fed back.
@@ -161,12 +200,23 @@ class Stepper:
         if out is None:
             out = np.empty((batch, n_steps, d), dtype=np.float64)
         state = [h.clone() for h in h0.unbind(0)]
+        carried = None
+        if self.carry_weight is not None:
+            if previous_frame is None:
+                raise ValueError("previous_frame is needed by a residual network or one "
+                                 "fed input differences")
+            carried = previous_frame @ self.carry_weight.t()
         last_noise = noise(1)[0] if noise is not None else None
         frame = first_frame if last_noise is None else first_frame + last_noise
         out[:, 0] = frame.cpu().numpy()
-        # With residual the fed input accumulates, so W_ih x is carried along.
-        carried = frame @ self.layers[0].weight_ih.t() if self.residual else None
         done = 1
+        # Buffers for a chunk's states and frames, made once: chunks made
+        # afresh each time leave the allocator's heap fragmented, and the
+        # resident memory of a long generation would grow with its length.
+        longest = min(chunk_length, n_steps - 1)
+        top = state[-1]
+        tops_buffer = top.new_empty((longest,) + tuple(top.shape))
+        frames_buffer = top.new_empty((longest, batch, d))
         while done < n_steps:
             k = min(chunk_length, n_steps - done)
             produced_noise = fed_noise = None
@@ -175,74 +225,101 @@ class Stepper:
                 # Step j consumes the frame before the one it produces.
                 fed_noise = torch.cat([last_noise[None], produced_noise[:-1]])
                 last_noise = produced_noise[-1]
-            tops = self._recur(state, k, fed_noise, produced_noise, carried)
-            frames = self._frames(tops, produced_noise, frame)
-            frame = frames[-1]
+            tops = self._recur(state, tops_buffer[:k], fed_noise, carried)
+            frames = self._frames(tops, produced_noise, frame, frames_buffer[:k])
+            frame = frames[-1].clone()
             out[:, done : done + k] = frames.transpose(0, 1).cpu().numpy()
             done += k
         return out
 
-    def _frames(self, states, noise, previous):
-        """Frames from the top states of a chunk (k, batch, H) in one product."""
-        frames = torch.matmul(states, self.readout_weight.t()).add_(self.readout_bias)
+    def _frames(self, states, noise, previous, frames):
+        """Frames from the top states of a chunk (k, batch, H) in one product, into ``frames``."""
+        torch.matmul(states, self.readout_weight.t(), out=frames).add_(self.readout_bias)
         if noise is not None:
             frames += noise
         if self.residual:
-            frames = torch.cumsum(frames, dim=0).add_(previous)
+            frames.cumsum_(dim=0).add_(previous)
         return frames
 
-    def _recur(self, state, k, fed_noise, produced_noise, carried):
-        """Advance ``state`` (a list of per-layer states) ``k`` steps in place.
+    def _recur(self, state, tops, fed_noise, carried):
+        """Advance ``state`` (a list of per-layer states) ``len(tops)`` steps in place.
 
-        Step j consumes a frame, made from the top state before it (or, with
-        residual, carried in ``carried``, updated in place), and returns the
-        top state after each step, (k, batch, H).
+        Step j consumes a frame, made from the top state before it and its
+        noise ``fed_noise[j]``, plus ``carried`` (updated in place), and
+        writes the top state after each step into ``tops`` (k, batch, H).
         """
-        top = state[-1]
-        tops = top.new_empty((k,) + tuple(top.shape))
+        k = tops.shape[0]
         if self.fused:
-            self._recur_fused(state[0], tops, fed_noise)
+            self._recur_fused(state[0], tops, fed_noise, carried)
         else:
-            self._recur_general(state, tops, fed_noise, produced_noise, carried)
+            self._recur_general(state, tops, fed_noise, carried)
         state[-1] = tops[-1].clone()
         return tops
 
-    def _recur_fused(self, h, tops, eps):
+    def _step_inputs(self, k, batch, eps):
+        """The fused product's bias at each of ``k`` steps, with the fed frames' noise."""
+        width = self.fused_weight_t.shape[1]
+        if eps is None:
+            return [self.fused_bias.expand(batch, width)] * k
+        # Each frame's noise reaches the next step through the input weights
+        # (and the carried projection).
+        shifted = self.fused_bias.expand(k, batch, width).clone()
+        cols = self.fused_noise_columns
+        shifted[..., :cols] += torch.matmul(eps, self.input_weight.t())
+        if self.carry_weight is not None:
+            shifted[..., self.fused_carry_start :] += torch.matmul(eps, self.carry_weight.t())
+        return shifted.unbind(0)
+
+    def _recur_fused(self, h, tops, eps, carried):
         layer = self.layers[0]
         H = layer.hidden_size
         k, batch = tops.shape[0], tops.shape[1]
         width = self.fused_weight_t.shape[1]
-        if eps is None:
-            inputs = [self.fused_bias.expand(batch, width)] * k
-        else:
-            # Each frame's noise reaches the next step through W_ih.
-            shifted = self.fused_bias.expand(k, batch, width).clone()
-            cols = self.fused_noise_columns
-            shifted[..., :cols] += torch.matmul(eps, layer.weight_ih.t())
-            inputs = shifted.unbind(0)
+        inputs = self._step_inputs(k, batch, eps)
         outputs = tops.unbind(0)
         vector = batch == 1
         if vector:
             # One sequence: matrix-vector products, a little cheaper per call.
             h, outputs = h[0], tops[:, 0].unbind(0)
             inputs = [bias[0] for bias in inputs]
+            if carried is not None:
+                carried = carried[0]
         fused = _product(self.fused_weight, self.fused_weight_t, vector)
-        if layer.cell == "paper":
-            weight_h = layer.recurrent["h"]
-            recurrent_h = _product(weight_h, weight_h.t(), vector)
         pre = h.new_empty(h.shape[:-1] + (width,))
+        cols, start = self.fused_noise_columns, self.fused_carry_start
+        if carried is None:
+            carry = None
+        else:
+            from_input, next_carried = pre[..., :cols], pre[..., start:]
+            if self.residual:
+                def carry():
+                    from_input.add_(carried)
+                    carried.add_(next_carried)
+            else:
+                def carry():
+                    from_input.add_(carried)
+                    carried.copy_(next_carried)
         if layer.cell == "tanh":
+            if carry is None:
+                for bias, h_new in zip(inputs, outputs):
+                    fused(bias, h, h_new).tanh_()
+                    h = h_new
+                return
             for bias, h_new in zip(inputs, outputs):
-                fused(bias, h, h_new).tanh_()
+                fused(bias, h, pre)
+                carry()
+                torch.tanh(pre[..., :H], out=h_new)
                 h = h_new
             return
         if layer.cell == "gru":
             # pre: [r, z] pre-activations | input part of n | recurrent part of n
             gates, r = pre[..., : 2 * H], pre[..., :H]
-            z, n_in, n_rec = pre[..., H : 2 * H], pre[..., 2 * H : 3 * H], pre[..., 3 * H :]
+            z, n_in, n_rec = pre[..., H : 2 * H], pre[..., 2 * H : 3 * H], pre[..., 3 * H : 4 * H]
             n = torch.empty_like(h)
             for bias, h_new in zip(inputs, outputs):
                 fused(bias, h, pre)
+                if carry is not None:
+                    carry()
                 gates.sigmoid_()
                 torch.addcmul(n_in, r, n_rec, out=n).tanh_()
                 torch.lerp(n, h, z, out=h_new)  # (1 - z) n + z h
@@ -250,45 +327,49 @@ class Stepper:
             return
         # The paper's GRU: pre is [z, r] pre-activations | input part of h~.
         gates, z, r = pre[..., : 2 * H], pre[..., :H], pre[..., H : 2 * H]
-        cand_in = pre[..., 2 * H :]
+        cand_in = pre[..., 2 * H : 3 * H]
+        weight_h = layer.recurrent["h"]
+        recurrent_h = _product(weight_h, weight_h.t(), vector)
         rh = torch.empty_like(h)
         cand = torch.empty_like(h)
         for bias, h_new in zip(inputs, outputs):
             fused(bias, h, pre)
+            if carry is not None:
+                carry()
             gates.sigmoid_()
             torch.mul(r, h, out=rh)
             recurrent_h(cand_in, rh, cand).tanh_()
             torch.lerp(h, cand, z, out=h_new)  # (1 - z) h + z h~
             h = h_new
 
-    def _recur_general(self, state, tops, fed_noise, produced_noise, carried):
-        """Several layers or residual: the folded input map is a product of its own."""
-        first = self.layers[0]
+    def _recur_general(self, state, tops, fed_noise, carried):
+        """Several layers: the folded input map is a product of its own."""
         fold_t = self.fold_weight.t()
-        w_ih_t = first.weight_ih.t()
-        if self.residual:
-            noise = produced_noise
-        else:
-            noise = fed_noise
-        noise_in = torch.matmul(noise, w_ih_t).unbind(0) if noise is not None else None
+        noise_in = noise_carried = None
+        if fed_noise is not None:
+            noise_in = torch.matmul(fed_noise, self.input_weight.t()).unbind(0)
+            if carried is not None:
+                noise_carried = torch.matmul(fed_noise, self.carry_weight.t()).unbind(0)
         for j, top in enumerate(tops.unbind(0)):
-            if self.residual:
-                projected = carried + first.bias_ih
-            else:
-                # The fed frame's projection, from the top state that made it.
-                projected = torch.addmm(self.fold_bias, state[-1], fold_t)
-                if noise_in is not None:
-                    projected += noise_in[j]
+            # The fed frame's projection, from the top state that made it.
+            projected = torch.addmm(self.fold_bias, state[-1], fold_t)
+            if noise_in is not None:
+                projected += noise_in[j]
+            if carried is not None:
+                projected += carried
+                following = torch.addmm(self.carry_fold_bias, state[-1],
+                                         self.carry_fold_weight.t())
+                if noise_carried is not None:
+                    following += noise_carried[j]
+                if self.residual:
+                    carried += following
+                else:
+                    carried.copy_(following)
             for i, layer in enumerate(self.layers):
                 if i > 0:
                     projected = torch.addmm(layer.bias_ih, state[i - 1], layer.weight_ih.t())
                 state[i] = _cell_step(layer, projected, state[i])
             top.copy_(state[-1])
-            if self.residual:
-                # The next fed frame adds the readout of the new state (and its noise).
-                carried.addmm_(state[-1], fold_t).add_(self.fold_bias)
-                if noise_in is not None:
-                    carried += noise_in[j]
 
 
 def _product(weight, weight_t, vector):
