@@ -1,5 +1,6 @@
 """``skgru reproduce``: the command, its report, and the protocol's metrics."""
 
+import dataclasses
 import json
 import math
 import os
@@ -137,6 +138,13 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert set(motion["likelihood"]["long"]) == {"deterministic", "sampled, noise_scale=0.25",
                                                  "sampled, noise_scale=1"}
     assert "### The next frame as a distribution" in text
+    # Its Gaussian GRU is the recipe with the likelihood's own input noise,
+    # as many networks as the recipe, and the report says so.
+    assert motion["likelihood"]["recipe_changes"] == {"input_noise": 0.05}
+    assert motion["likelihood"]["params"]["input_noise"] == 0.05
+    assert motion["likelihood"]["params"]["loss"] == "gaussian"
+    assert likelihood["gru_gaussian"]["label"] == "GRU, Gaussian output, mixture of 2 networks"
+    assert "`input_noise=0.05`" in text
     assert "nearest neighbours" in text and "The 2 networks of the GRU recipe" in text
     assert motion["models"]["gru"]["label"] == "GRU, 16 units, mean of 2 networks"
 
@@ -522,3 +530,16 @@ def test_the_recipe_targets_use_the_recipe_and_the_likelihood_gain():
     assert result["motion_gaussian_log_likelihood"].value == pytest.approx(4.5)
     assert result["motion_gaussian_log_likelihood"].status == "missed"
     assert result["motion_gaussian_coverage"].status == "met"
+
+
+def test_the_likelihood_scores_the_recipe_itself_only_when_it_changes_nothing():
+    from skgru.reproduce import likelihood, motion
+
+    settings = motion.MotionSettings()
+    assert likelihood.gaussian_params(settings) == dict(
+        settings.recurrent_params, input_noise=0.05, loss="gaussian")
+    assert not motion._reuses_the_recipe(settings)
+    unchanged = dataclasses.replace(settings, likelihood_params={})
+    assert motion._reuses_the_recipe(unchanged)
+    assert likelihood.gaussian_params(unchanged) == dict(settings.recurrent_params,
+                                                         loss="gaussian")

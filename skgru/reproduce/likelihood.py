@@ -1,6 +1,7 @@
 """The next frame as a distribution: log-likelihoods on the motion protocol.
 
-A GRU trained with ``loss="gaussian"`` (the motion recipe otherwise) predicts
+A GRU trained with ``loss="gaussian"`` (the motion recipe, with the changes
+of the motion settings' ``likelihood_params``) predicts
 a mean and a standard deviation for each of the 49 features of the next
 frame. Scored on the protocol's test part (targets from frame 50 on, each
 prediction seeing every real frame before it), in the protocol's z-units,
@@ -21,7 +22,7 @@ import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.pipeline import Pipeline
 
-from ..ensemble import mixture_log_density, mixture_std
+from ..ensemble import SeedEnsembleRegressor, mixture_log_density, mixture_std
 from ..preprocessing import MocapNormalizer
 from ..regressors import GRUSequenceRegressor
 from . import metrics
@@ -52,6 +53,8 @@ class LikelihoodResult:
     fit_time_s: float
     params: dict
     per_frame: dict = field(repr=False, metadata=NOT_IN_REPORT)
+    #: The parameters in which the Gaussian GRU differs from the recipe.
+    recipe_changes: dict = field(default_factory=dict)
 
 
 def _score(label, truth, means, stds):
@@ -100,13 +103,16 @@ def _ridge_gaussian(ridge, data, context):
     return mean[None], np.broadcast_to(std, mean.shape)[None]
 
 
-def fit_gaussian(data, params, random_state):
-    """The recipe with ``loss="gaussian"``, fitted on the raw training part."""
-    pipeline = Pipeline([
-        ("normalizer", MocapNormalizer()),
-        ("regressor", GRUSequenceRegressor(**dict(params, loss="gaussian"),
-                                           random_state=random_state)),
-    ])
+def fit_gaussian(data, params, random_state, n_networks=1):
+    """A GRU of ``params`` with ``loss="gaussian"``, fitted on the raw training part.
+
+    ``n_networks`` above 1 fits a :class:`~skgru.SeedEnsembleRegressor` of that many.
+    """
+    network = GRUSequenceRegressor(**dict(params, loss="gaussian"), random_state=random_state)
+    if n_networks > 1:
+        network = SeedEnsembleRegressor(network, n_estimators=n_networks,
+                                        random_state=random_state)
+    pipeline = Pipeline([("normalizer", MocapNormalizer()), ("regressor", network)])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         pipeline.fit(data.raw_train)
@@ -136,19 +142,24 @@ def run(data, settings, ridge_params, pipeline=None, fit_time_s=None):
     ----------
     data : ProtocolData
     settings : MotionSettings
-        Its recipe (``recurrent_params``), seed length, generation length and
-        ``random_state``.
+        Its recipe (``recurrent_params``) and the Gaussian GRU's changes to it
+        (``likelihood_params``), the recipe's number of networks, seed
+        length, generation length and ``random_state``.
     ridge_params : dict
         ``order`` and ``alpha`` of the ridge AR chosen on the validation tail.
     pipeline : Pipeline or None, default=None
         The recipe already fitted with ``loss="gaussian"`` (and ``random_state``),
-        with ``fit_time_s`` its fit's seconds; None fits it here.
+        with ``fit_time_s`` its fit's seconds, where ``likelihood_params``
+        changes nothing; None fits the Gaussian GRU here, with as many
+        networks as the recipe.
     """
     context = settings.seed_length
     truth = data.test[context:]
+    params = gaussian_params(settings)
     if pipeline is None:
         start = time.perf_counter()
-        pipeline = fit_gaussian(data, settings.recurrent_params, settings.random_state)
+        pipeline = fit_gaussian(data, params, settings.random_state,
+                                n_networks=settings.ensemble_size)
         fit_time_s = time.perf_counter() - start
     ridge = RidgeAR(ridge_params["order"], ridge_params["alpha"]).fit(data.train)
     scores, per_frame = {}, {}
@@ -164,6 +175,12 @@ def run(data, settings, ridge_params, pipeline=None, fit_time_s=None):
         models=scores,
         long=_long_generations(pipeline, data, settings),
         fit_time_s=fit_time_s,
-        params=dict(settings.recurrent_params, loss="gaussian"),
+        params=params,
         per_frame=per_frame,
+        recipe_changes=dict(settings.likelihood_params),
     )
+
+
+def gaussian_params(settings):
+    """The likelihood experiment's Gaussian GRU: the recipe with ``likelihood_params``."""
+    return dict(settings.recurrent_params, **settings.likelihood_params, loss="gaussian")

@@ -84,6 +84,19 @@ _RECURRENT_PARAMS = {
     "input_differences": True,
 }
 
+# The likelihood experiment's Gaussian GRU differs from the recipe in its
+# input noise. Noise on the inputs while training widens the predicted
+# standard deviations (the network learns the error it makes from noisy
+# frames, and is then given clean ones), which costs likelihood. On the
+# validation tail, a mixture of 3 networks (the ensemble of random_state 0)
+# scored 24.0 nats per frame at input_noise 0.1 (the recipe's), 26.41 at
+# 0.05, 25.35 at 0.02 and 25.97 at 0 (95% coverage 0.97, 0.97, 0.96, 0.94);
+# the mixture of the networks of seeds 0, 1 and 2, 24.23 at 0.1 and 27.62 at
+# 0.05. Less noise is worse for the point predictions and the rollouts
+# (next-step 0.0368 against 0.0346, mean rollout error 0.38 against 0.32),
+# which is why the recipe keeps 0.1.
+_LIKELIHOOD_PARAMS = {"input_noise": 0.05}
+
 
 @dataclass(frozen=True)
 class MotionSettings:
@@ -114,6 +127,11 @@ class MotionSettings:
     #: blew up twice and 0.5 twelve times; the recipe (3 networks, 3 draws)
     #: gave 0.77 to 0.81 at 0.25. The rollout errors always score the means.
     generation_noise: float = 0.25
+    #: What the likelihood experiment's Gaussian GRU changes from the recipe
+    #: (``recurrent_params``), as many networks as the recipe; empty scores the
+    #: recipe itself. Chosen on the validation tail by the mixture's
+    #: log-likelihood per frame: see _LIKELIHOOD_PARAMS.
+    likelihood_params: dict = field(default_factory=lambda: dict(_LIKELIHOOD_PARAMS))
     neighbour_windows: tuple = (5, 10, 20)
     neighbour_counts: tuple = (1, 5, 20, 50)
     seed_length: int = metrics.CONTEXT
@@ -471,7 +489,8 @@ def _data_summary(data):
 
 def _reuses_the_recipe(settings):
     """Whether the likelihood experiment can score the GRU recipe itself."""
-    return settings.recurrent_params.get("loss") == "gaussian" and "gru" in settings.models
+    return (settings.recurrent_params.get("loss") == "gaussian" and "gru" in settings.models
+            and not settings.likelihood_params)
 
 
 def fit_recipe(data, settings, *, n_jobs=1, verbose=False):
@@ -528,7 +547,7 @@ def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
         Show the recurrent models' epoch progress bars (with ``n_jobs=1``).
     n_jobs : int, default=1
         Processes for the recurrent fits (the GRU recipe's networks, then the
-        tanh RNN and, unless the recipe is already Gaussian, the Gaussian GRU),
+        tanh RNN and, unless the recipe itself is scored, the Gaussian GRU),
         each with one torch thread.
 
     Returns

@@ -267,9 +267,14 @@ def _likelihood(motion):
             for m in result.models.values()]
     long_rows = [[name, _f(stats["std_ratio_median"]), _f(stats["gait_period"], 1),
                   _f(stats["blow_up"])] for name, stats in result.long.items()]
+    changes = ", ".join(f"`{k}={v!r}`" for k, v in result.recipe_changes.items())
+    model = ("The GRU recipe with `loss=\"gaussian\"`" if not changes else
+             f"A GRU of the recipe with `loss=\"gaussian\"` and {changes} (chosen on the "
+             "validation tail by the log-likelihood: the recipe's input noise, there for "
+             "the rollouts, widens the predicted standard deviations)")
     return [
         "### The next frame as a distribution", "",
-        "The GRU recipe with `loss=\"gaussian\"` predicts a mean and a standard deviation "
+        f"{model} predicts a mean and a standard deviation "
         "for each of the 49 features of the next frame. On the test part (targets from "
         "frame 50 on, in z-units), its log-likelihood per frame (nats, summed over the "
         "features) and the share of values inside its 95% intervals, against a ridge AR "
