@@ -14,17 +14,11 @@ mean rollout. For a :class:`~skgru.SeedEnsembleRegressor` the density is the
 equal mixture of its networks' Gaussians.
 """
 
-import time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from sklearn.exceptions import ConvergenceWarning
-from sklearn.pipeline import Pipeline
 
-from ..ensemble import SeedEnsembleRegressor, mixture_log_density, mixture_std
-from ..preprocessing import MocapNormalizer
-from ..regressors import GRUSequenceRegressor
+from ..ensemble import mixture_log_density, mixture_std
 from . import metrics
 from .baselines import RidgeAR
 from .fitting import networks_of
@@ -103,22 +97,6 @@ def _ridge_gaussian(ridge, data, context):
     return mean[None], np.broadcast_to(std, mean.shape)[None]
 
 
-def fit_gaussian(data, params, random_state, n_networks=1):
-    """A GRU of ``params`` with ``loss="gaussian"``, fitted on the raw training part.
-
-    ``n_networks`` above 1 fits a :class:`~skgru.SeedEnsembleRegressor` of that many.
-    """
-    network = GRUSequenceRegressor(**dict(params, loss="gaussian"), random_state=random_state)
-    if n_networks > 1:
-        network = SeedEnsembleRegressor(network, n_estimators=n_networks,
-                                        random_state=random_state)
-    pipeline = Pipeline([("normalizer", MocapNormalizer()), ("regressor", network)])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        pipeline.fit(data.raw_train)
-    return pipeline
-
-
 def _long_generations(pipeline, data, settings):
     normalizer, regressor = pipeline[0], pipeline[-1]
     seed = normalizer.transform(data.protocol.inverse_transform(
@@ -135,7 +113,7 @@ def _long_generations(pipeline, data, settings):
     return out
 
 
-def run(data, settings, ridge_params, pipeline=None, fit_time_s=None):
+def run(data, settings, ridge_params, pipeline, fit_time_s):
     """The likelihood experiment on the protocol's split.
 
     Parameters
@@ -147,20 +125,13 @@ def run(data, settings, ridge_params, pipeline=None, fit_time_s=None):
         length, generation length and ``random_state``.
     ridge_params : dict
         ``order`` and ``alpha`` of the ridge AR chosen on the validation tail.
-    pipeline : Pipeline or None, default=None
-        The recipe already fitted with ``loss="gaussian"`` (and ``random_state``),
-        with ``fit_time_s`` its fit's seconds, where ``likelihood_params``
-        changes nothing; None fits the Gaussian GRU here, with as many
-        networks as the recipe.
+    pipeline : Pipeline
+        The Gaussian GRU of :func:`gaussian_params`, fitted on the raw
+        training part (the recipe itself where ``likelihood_params`` changes
+        nothing); ``fit_time_s`` its fit's seconds.
     """
     context = settings.seed_length
     truth = data.test[context:]
-    params = gaussian_params(settings)
-    if pipeline is None:
-        start = time.perf_counter()
-        pipeline = fit_gaussian(data, params, settings.random_state,
-                                n_networks=settings.ensemble_size)
-        fit_time_s = time.perf_counter() - start
     ridge = RidgeAR(ridge_params["order"], ridge_params["alpha"]).fit(data.train)
     scores, per_frame = {}, {}
     size = len(networks_of(pipeline[-1]))
@@ -175,7 +146,7 @@ def run(data, settings, ridge_params, pipeline=None, fit_time_s=None):
         models=scores,
         long=_long_generations(pipeline, data, settings),
         fit_time_s=fit_time_s,
-        params=params,
+        params=gaussian_params(settings),
         per_frame=per_frame,
         recipe_changes=dict(settings.likelihood_params),
     )

@@ -14,7 +14,7 @@ sequence 3, never on the test part.
 import time
 import warnings
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
@@ -457,7 +457,10 @@ def _score_recurrent(forecaster, info, data, settings):
 
 
 def _run_likelihood(data, settings, ridge):
-    return likelihood.run(data, settings, ridge)
+    # The Gaussian GRU: the recipe with likelihood_params, as many networks.
+    gaussian = replace(settings, recurrent_params=likelihood.gaussian_params(settings))
+    forecaster, info = fit_recurrent("gru", data, gaussian)
+    return likelihood.run(data, settings, ridge, forecaster.pipeline, info["fit_time_s"])
 
 
 def seed_summary(results):
