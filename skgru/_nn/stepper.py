@@ -24,8 +24,9 @@ goes through ``W + V`` and ``-V x_{t-1}`` is carried (without them, V is 0).
 With ``residual`` the fed frame is the previous frame plus the new change,
 ``x_t = x_{t-1} + c_t``, so the input is ``W x_{t-1} + (W + V) c_t``: the
 change goes through ``W + V``, and ``W x_{t-1}`` is carried and grows by
-``W c_t`` each step (the frames themselves are a cumulative sum). The carried projection is itself an affine map of
-the state that made the frame, so its rows join the same product.
+``W c_t`` each step (the frames themselves are a cumulative sum). The
+carried projection is itself an affine map of the state that made the frame,
+so its rows join the same product.
 
 For one layer a step is then one matrix product (two for the reset-before
 GRU, whose reset gate acts before its recurrent product) and three to six
@@ -96,7 +97,6 @@ class Stepper:
 
     def __init__(self, network):
         self.residual = network.residual
-        self.differences = network.input_differences
         self.layers = _layers_of(network)
         weight, bias = network.mean_readout()
         scale = network.output_scale.detach()
@@ -109,7 +109,7 @@ class Stepper:
         d = self.readout_weight.shape[0]
         # The first layer sees [x_t, x_t - x_{t-1}] with input differences:
         # W x_t + V (x_t - x_{t-1}) = (W + V) x_t - V x_{t-1}.
-        if self.differences:
+        if network.input_differences:
             w_frame, w_change = first.weight_ih[:, :d], first.weight_ih[:, d:]
             self.input_weight = w_frame + w_change
         else:
@@ -122,7 +122,7 @@ class Stepper:
         # look back, through -V x_{t-1}. None: nothing is carried.
         if self.residual:
             self.carry_weight = w_frame
-        elif self.differences:
+        elif network.input_differences:
             self.carry_weight = -w_change
         else:
             self.carry_weight = None
@@ -256,6 +256,14 @@ class Stepper:
         state[-1] = tops[-1].clone()
         return tops
 
+    def _advance(self, carried):
+        """``advance(following)``: ``carried`` in place for the next step.
+
+        Residual frames accumulate, so the carried projection grows by the
+        new change's; otherwise it is the new frame's.
+        """
+        return carried.add_ if self.residual else carried.copy_
+
     def _step_inputs(self, k, batch, eps):
         """The fused product's bias at each of ``k`` steps, with the fed frames' noise."""
         width = self.fused_weight_t.shape[1]
@@ -287,18 +295,14 @@ class Stepper:
         fused = _product(self.fused_weight, self.fused_weight_t, vector)
         pre = h.new_empty(h.shape[:-1] + (width,))
         cols, start = self.fused_noise_columns, self.fused_carry_start
-        if carried is None:
-            carry = None
-        else:
+        carry = None
+        if carried is not None:
             from_input, next_carried = pre[..., :cols], pre[..., start:]
-            if self.residual:
-                def carry():
-                    from_input.add_(carried)
-                    carried.add_(next_carried)
-            else:
-                def carry():
-                    from_input.add_(carried)
-                    carried.copy_(next_carried)
+            advance = self._advance(carried)
+
+            def carry():
+                from_input.add_(carried)
+                advance(next_carried)
         if layer.cell == "tanh":
             if carry is None:
                 for bias, h_new in zip(inputs, outputs):
@@ -361,10 +365,7 @@ class Stepper:
                                          self.carry_fold_weight.t())
                 if noise_carried is not None:
                     following += noise_carried[j]
-                if self.residual:
-                    carried += following
-                else:
-                    carried.copy_(following)
+                self._advance(carried)(following)
             for i, layer in enumerate(self.layers):
                 if i > 0:
                     projected = torch.addmm(layer.bias_ih, state[i - 1], layer.weight_ih.t())
