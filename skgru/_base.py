@@ -24,6 +24,7 @@ from ._sequences import (
     check_sequences,
     is_sequence_input,
     ndim,
+    real_steps_finite,
     validate_on_copy,
 )
 from ._validation import FiniteInterval, StrictInterval
@@ -55,33 +56,24 @@ def gaussian_log_density(true, mean, std):
     return (-0.5 * z**2 - np.log(std) - _HALF_LOG_TWO_PI).sum(axis=-1)
 
 
+def _refuse_non_finite(what):
+    raise ValueError(
+        f"The {what} are not finite: X holds values too large for the network "
+        "(scale the inputs as the training data were)."
+    )
+
+
 def check_finite_outputs(values, what):
     """Refuse non-finite outputs: they come from inputs far outside the training scale."""
     if not np.isfinite(values).all():
-        raise ValueError(
-            f"The {what} are not finite: X holds values too large for the network "
-            "(scale the inputs as the training data were)."
-        )
+        _refuse_non_finite(what)
     return values
 
 
-# About 8 MiB of float64 per block of check_finite_steps.
-_FINITE_CHECK_BLOCK = 1 << 20
-
-
 def check_finite_steps(values, lengths, what):
-    """:func:`check_finite_outputs` on the real steps of padded ``values`` (n, max_length, k).
-
-    A block of sequences at a time: selecting every real step at once would
-    copy the whole output, and predict's memory would grow with it.
-    """
-    n, length = values.shape[:2]
-    per_sequence = max(1, values[0].size) if n else 1
-    block = max(1, _FINITE_CHECK_BLOCK // per_sequence)
-    steps = np.arange(length)
-    for start in range(0, n, block):
-        real = steps[None, :] < lengths[start : start + block, None]
-        check_finite_outputs(values[start : start + block][real], what)
+    """:func:`check_finite_outputs` on the real steps of padded ``values`` (n, max_length, k)."""
+    if not real_steps_finite(values, lengths):
+        _refuse_non_finite(what)
     return values
 
 

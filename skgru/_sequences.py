@@ -23,6 +23,26 @@ FLOAT_DTYPES = (np.float64, np.float32)
 # What validating fit's input records on an estimator.
 INPUT_ATTRIBUTES = ("n_features_in_", "feature_names_in_")
 
+# About 8 MiB of float64 per block of real_steps_finite.
+_FINITE_CHECK_BLOCK = 1 << 20
+
+
+def real_steps_finite(values, lengths):
+    """Whether the real steps of padded ``values`` (n, max_length, ...) are all finite.
+
+    A block of sequences at a time: selecting every real step at once would
+    copy the whole array, and the memory of a call would grow with it.
+    """
+    n, length = values.shape[:2]
+    per_sequence = max(1, values[0].size) if n else 1
+    block = max(1, _FINITE_CHECK_BLOCK // per_sequence)
+    steps = np.arange(length)
+    for start in range(0, n, block):
+        real = steps[None, :] < lengths[start : start + block, None]
+        if not np.isfinite(values[start : start + block][real]).all():
+            return False
+    return True
+
 
 @dataclass
 class Sequences:

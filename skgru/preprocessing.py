@@ -18,7 +18,8 @@ from sklearn.utils.validation import (
     check_is_fitted,
 )
 
-from ._sequences import adopt_input_attributes, check_sequences, validate_on_copy
+from ._sequences import (adopt_input_attributes, check_sequences, real_steps_finite,
+                         validate_on_copy)
 from .mocap._root import absolute_to_ground_invariant, ground_invariant_to_absolute
 
 __all__ = ["MocapNormalizer"]
@@ -32,8 +33,8 @@ def _finite_result(values, data, method):
     """
     with np.errstate(over="ignore", invalid="ignore"):
         values = values.astype(data.padded.dtype, copy=False)
-    real = np.arange(values.shape[1])[None, :] < data.lengths[:, None]
-    if not np.isfinite(values[real]).all():
+    if not real_steps_finite(values, data.lengths):
+        real = data.real_steps()
         largest = float(np.max(np.abs(data.padded[real]))) if real.any() else 0.0
         raise ValueError(
             f"MocapNormalizer.{method} overflowed: X holds values too large "

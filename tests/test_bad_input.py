@@ -178,9 +178,9 @@ def test_the_finite_check_of_predictions_reads_real_steps_only(monkeypatch, bloc
     # predict checks its padded outputs a block of sequences at a time (so
     # that it never copies them whole): padding may hold anything, a real
     # step that is not finite is found in whichever block it falls.
-    from skgru import _base
+    from skgru import _base, _sequences
 
-    monkeypatch.setattr(_base, "_FINITE_CHECK_BLOCK", block)
+    monkeypatch.setattr(_sequences, "_FINITE_CHECK_BLOCK", block)
     lengths = np.array([3, 1, 4, 2])
     values = np.zeros((4, 4, 2))
     values[0, 3] = values[1, 1:] = values[3, 2:] = np.nan
