@@ -115,11 +115,16 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     for key, model in motion["models"].items():
         assert set(model["rollout_mse"]) == {"h1", "h5", "h10", "h25", "mean_1_25"}
         # The keys of schema version 1, with the fit's details for the models that have one.
-        common = {"label", "fit_time_s", "next_step_mse", "rollout_mse", "rollout_curve", "long"}
+        common = {"label", "fit_time_s", "next_step_mse", "rollout_mse", "rollout_curve", "long",
+                  "next_step_by_feature"}
         extra = {"zero_velocity": set(), "ridge_ar": {"params"}, "blend": set(),
                  "nearest_neighbours": {"params"}}.get(key, {"params", "n_iter", "final_loss"})
         assert set(model) == common | extra, key
         assert len(model["rollout_curve"]) == 25
+        # Each feature's next-step error; the next-step error is their mean.
+        assert len(model["next_step_by_feature"]) == motion["data"]["n_features"] == 49
+        assert np.mean(model["next_step_by_feature"]) == pytest.approx(model["next_step_mse"],
+                                                                      rel=1e-12)
         assert {"std_ratio_median", "gait_period", "blow_up", "max_abs"} <= set(model["long"])
     # A repeated frame has no rhythm: its period is undefined, written as null.
     assert motion["models"]["zero_velocity"]["long"]["gait_period"] is None
@@ -128,6 +133,8 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     with PIL.open(out / data["figures"]["gif"]) as gif:
         assert gif.n_frames == 15  # 150 generated frames, every 10th
     assert "ridge AR" in text and "figure6_train_seed.png" in text
+    assert len(motion["data"]["feature_names"]) == 49 and "rtoe_ry" in motion["data"]["feature_names"]
+    assert "Next-step errors feature by feature" in text
     # The recipe over its seeds, and the Gaussian output against the ridge AR's.
     assert set(motion["seeds"]["next_step_mse"]["values"]) and len(
         motion["seeds"]["next_step_mse"]["values"]) == 2
@@ -249,6 +256,57 @@ def test_a_perfect_model_scores_zero_and_a_wrong_one_does_not():
     ar = RidgeAR(1, 1e-10).fit([frames[:150]])
     assert metrics.teacher_forced_mse(ar.next_step, frames[150:]) < 1e-12
     assert metrics.rollout_mse(ar.rollout, frames[150:]).max() < 1e-10
+
+
+def test_feature_errors_are_each_features_own_and_average_to_the_mse():
+    A, frames = _rotation_walk()
+    truth = _TrueDynamics(A)
+
+    def wrong_in_feature_1(frames):
+        out = truth.next_step(frames).copy()
+        out[:, 1] += 0.5
+        return out
+
+    errors = metrics.teacher_forced_feature_mse(wrong_in_feature_1, frames)
+    assert errors.shape == (frames.shape[1],)
+    np.testing.assert_allclose(np.delete(errors, 1), 0, atol=1e-25)
+    assert errors[1] == pytest.approx(0.25, rel=1e-12)
+    assert metrics.teacher_forced_mse(wrong_in_feature_1, frames) == pytest.approx(
+        0.25 / frames.shape[1], rel=1e-12)
+    with pytest.raises(ValueError, match="shape"):
+        metrics.teacher_forced_feature_mse(lambda f: f[:, :1], frames)
+
+
+def test_the_report_shows_the_features_where_the_gru_errs_most():
+    from types import SimpleNamespace
+
+    from skgru.reproduce import sections
+    from skgru.reproduce.motion import ModelResult
+
+    def result(label, by_feature):
+        return ModelResult(label=label, fit_time_s=1.0, next_step_mse=float(np.mean(by_feature)),
+                           rollout_mse={}, rollout_curve=[], long={},
+                           next_step_by_feature=list(by_feature))
+
+    names = [f"f{i}" for i in range(10)]
+    gru = [0.1, 0.9, 0.1, 0.1, 0.5, 0.1, 0.8, 0.1, 0.7, 0.6]
+    neighbours = [0.2, 0.3, 0.2, 0.2, 0.6, 0.2, 0.2, 0.2, 0.2, 0.2]
+    motion = SimpleNamespace(
+        data=SimpleNamespace(feature_names=names),
+        models={"gru": result("GRU", gru), "nearest_neighbours": result("NN", neighbours),
+                # A result made without the errors by feature stays out of the table.
+                "old": ModelResult(label="old", fit_time_s=1.0, next_step_mse=0.1,
+                                   rollout_mse={}, rollout_curve=[], long={})})
+    text, blank, header, rule, *rows = sections._motion_features(motion)
+    # The six largest, largest first, then the mean of the other four.
+    assert header == "| model | f1 | f6 | f8 | f9 | f4 | f0 | other 4 (mean) |"
+    assert rows[:2] == ["| GRU | 0.900 | 0.800 | 0.700 | 0.600 | 0.500 | 0.100 | 0.100 |",
+                        "| NN | 0.300 | 0.200 | 0.200 | 0.200 | 0.600 | 0.200 | 0.200 |"]
+    assert rows[2] == ""
+    assert "hold 90% of it" in text  # 3.6 of 4.0
+    assert "below the GRU recipe on 4 of the 10 features, 4 of these 6" in text
+    # Without the GRU or the features' names, no table.
+    assert sections._motion_features(SimpleNamespace(data=motion.data, models={})) == []
 
 
 def test_rollout_windows_follow_the_protocol():

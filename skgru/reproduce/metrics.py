@@ -30,8 +30,8 @@ def _check_frames(frames, name="frames"):
     return frames
 
 
-def teacher_forced_mse(next_step, frames, *, context=CONTEXT):
-    """Mean squared error of next-frame predictions that see the real past.
+def teacher_forced_feature_mse(next_step, frames, *, context=CONTEXT):
+    """Each feature's mean squared error of next-frame predictions that see the real past.
 
     Parameters
     ----------
@@ -45,7 +45,7 @@ def teacher_forced_mse(next_step, frames, *, context=CONTEXT):
 
     Returns
     -------
-    mse : float
+    mse : ndarray of shape (n_features,)
     """
     frames = _check_frames(frames)
     if frames.shape[0] <= context:
@@ -55,7 +55,20 @@ def teacher_forced_mse(next_step, frames, *, context=CONTEXT):
     pred = np.asarray(next_step(frames), dtype=np.float64)
     if pred.shape != frames.shape:
         raise ValueError(f"next_step returned shape {pred.shape}, expected {frames.shape}.")
-    return float(np.mean((pred[context - 1 : -1] - frames[context:]) ** 2))
+    return np.mean((pred[context - 1 : -1] - frames[context:]) ** 2, axis=0)
+
+
+def teacher_forced_mse(next_step, frames, *, context=CONTEXT):
+    """Mean squared error of next-frame predictions that see the real past.
+
+    The mean over features of :func:`teacher_forced_feature_mse`, whose
+    parameters it takes.
+
+    Returns
+    -------
+    mse : float
+    """
+    return float(np.mean(teacher_forced_feature_mse(next_step, frames, context=context)))
 
 
 def rollout_windows(frames, *, context=CONTEXT, horizon=25):

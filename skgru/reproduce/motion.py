@@ -163,6 +163,7 @@ class ProtocolData:
     test: np.ndarray       # the test part in protocol units
     real_std: np.ndarray   # each feature's std over all real frames
     gait_feature: int      # column of the gait feature among the 49
+    feature_names: list    # the 49 features' channel names
     skeleton: object
     frame_rate: float
 
@@ -193,6 +194,7 @@ def protocol_data(walking):
         test=protocol.transform(raw_test),
         real_std=np.concatenate(protocol.transform(sequences)).std(axis=0),
         gait_feature=names.index(GAIT_CHANNEL),
+        feature_names=names,
         skeleton=walking.skeleton,
         frame_rate=float(walking.frame_rate),
     )
@@ -287,12 +289,15 @@ class Evaluation:
     ``rollout_curve`` is h = 1..25; ``long`` comes from
     :func:`~skgru.reproduce.metrics.long_generation_stats`; ``generated`` is
     the long generation itself (for the figures, not the report).
+    ``next_step_by_feature`` is the next-step error of each feature, in the
+    order of ``DataSummary.feature_names``; ``next_step_mse`` is their mean.
     """
 
     next_step_mse: float
     rollout_mse: dict
     rollout_curve: list
     long: dict
+    next_step_by_feature: list
     generated: np.ndarray = field(repr=False, metadata=NOT_IN_REPORT)
 
 
@@ -301,7 +306,8 @@ class ModelResult:
     """One model of the motion experiment: its metrics, and how it was fitted.
 
     ``params``, ``n_iter`` and ``final_loss`` are None (and left out of the
-    report's JSON) for models that have none.
+    report's JSON) for models that have none, and so is
+    ``next_step_by_feature`` for results made without it.
     """
 
     label: str
@@ -313,11 +319,13 @@ class ModelResult:
     params: dict = field(default=None, metadata=OMIT_IF_NONE)
     n_iter: int = field(default=None, metadata=OMIT_IF_NONE)
     final_loss: float = field(default=None, metadata=OMIT_IF_NONE)
+    next_step_by_feature: list = field(default=None, metadata=OMIT_IF_NONE)
 
     @classmethod
     def from_evaluation(cls, evaluation, **info):
         return cls(next_step_mse=evaluation.next_step_mse, rollout_mse=evaluation.rollout_mse,
-                   rollout_curve=evaluation.rollout_curve, long=evaluation.long, **info)
+                   rollout_curve=evaluation.rollout_curve, long=evaluation.long,
+                   next_step_by_feature=evaluation.next_step_by_feature, **info)
 
 
 @dataclass
@@ -331,6 +339,8 @@ class DataSummary:
     units: str
     gait_feature: str
     real_gait_period: float
+    #: The 49 features' channel names, in the order of the protocol's columns.
+    feature_names: list = field(default=None, metadata=OMIT_IF_NONE)
 
 
 @dataclass
@@ -388,9 +398,11 @@ def evaluate(forecaster, data, settings, generation_noise=0.0):
         generated = forecaster.rollout(seed, settings.n_generate)[0]
     long = metrics.long_generation_stats(generated, data.real_std, data.gait_feature,
                                          window=settings.long_window)
+    by_feature = metrics.teacher_forced_feature_mse(forecaster.next_step, data.test,
+                                                    context=settings.seed_length)
     return Evaluation(
-        next_step_mse=metrics.teacher_forced_mse(forecaster.next_step, data.test,
-                                                 context=settings.seed_length),
+        next_step_mse=float(np.mean(by_feature)),
+        next_step_by_feature=[float(v) for v in by_feature],
         rollout_mse={
             **{f"h{h}": float(curve[h - 1]) for h in metrics.HORIZONS if h <= settings.horizon},
             "mean_1_25": float(curve.mean()),
@@ -487,6 +499,7 @@ def _data_summary(data):
         gait_feature=GAIT_CHANNEL,
         # The longest stretch of real walking without a seam.
         real_gait_period=metrics.dominant_period(data.train[-1][:, data.gait_feature]),
+        feature_names=list(data.feature_names),
     )
 
 

@@ -6,12 +6,16 @@ returns the section's lines, ending with a blank one.
 
 import math
 
+import numpy as np
+
 from . import findings
 from .fitting import MODELS
 from .memory import SOLVERS
 from .motion import RECURRENT
 
 _SOLVER_NAMES = {"adam": "Adam", "sgd": "SGD"}
+#: Features shown one by one in the table of next-step errors by feature.
+_WORST_FEATURES = 6
 
 
 def _f(value, digits=3):
@@ -224,6 +228,31 @@ def _motion_errors(motion):
                    "mean h=1..25"], rows)
 
 
+def _motion_features(motion):
+    """The next-step errors on the features where the GRU recipe's is largest."""
+    gru = motion.models.get("gru")
+    names = motion.data.feature_names
+    if gru is None or gru.next_step_by_feature is None or names is None:
+        return []
+    errors = np.asarray(gru.next_step_by_feature)
+    worst = np.argsort(-errors, kind="stable")[:_WORST_FEATURES]
+    rest = np.setdiff1d(np.arange(errors.size), worst)
+    scored = [m for m in motion.models.values() if m.next_step_by_feature is not None]
+    rows = [[m.label] + [_f(m.next_step_by_feature[i]) for i in worst]
+            + [_f(float(np.mean(np.asarray(m.next_step_by_feature)[rest])))] for m in scored]
+    text = (f"Next-step errors feature by feature. The {worst.size} features where the GRU "
+            f"recipe's error is largest hold {errors[worst].sum() / errors.sum():.0%} of it "
+            f"(the last column is the mean over the other {rest.size}).")
+    neighbours = motion.models.get("nearest_neighbours")
+    if neighbours is not None and neighbours.next_step_by_feature is not None:
+        below = np.asarray(neighbours.next_step_by_feature) < errors
+        text += (f" The nearest-neighbour continuation is below the GRU recipe on "
+                 f"{int(below.sum())} of the {errors.size} features, "
+                 f"{int(below[worst].sum())} of these {worst.size}.")
+    header = ["model", *(names[i] for i in worst), f"other {rest.size} (mean)"]
+    return [text, "", *_table(header, rows), ""]
+
+
 def _motion_long(motion):
     rows = [[m.label, _f(m.long["std_ratio_median"]), _f(m.long["gait_period"], 1),
              _f(m.long["blow_up"]), _f(m.long["max_abs"], 2)] for m in motion.models.values()]
@@ -309,6 +338,7 @@ def motion(report):
         f"validation tail (the last {data.validation_frames} training frames of sequence 3) "
         "by the mean rollout error over h = 1..25; the recurrent models' hyper-parameters "
         "were chosen there too." + chosen_nn, "", *_motion_errors(result), "",
+        *_motion_features(result),
         *_motion_seeds(result, settings),
         f"Long generation from the first 50 test frames: {settings.n_generate} frames "
         f"(statistics over generated frames {settings.long_window[0]}-"
