@@ -220,6 +220,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "input_differences": ["boolean", StrOptions({"auto"})],
         "input_noise": [Interval(Real, 0, None, closed="left")],
         "rollout_steps": [Interval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
+        "rollout_weight": [Interval(Real, 0, None, closed="left")],
         "loss": [StrOptions({"squared_error", "gaussian"})],
         "dtype": [StrOptions({"float32", "float64"})],
         "device": [str],
@@ -256,6 +257,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         input_differences="auto",
         input_noise=0.0,
         rollout_steps="auto",
+        rollout_weight=1.0,
         loss="squared_error",
         dtype="float32",
         device="cpu",
@@ -284,6 +286,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.input_differences = input_differences
         self.input_noise = input_noise
         self.rollout_steps = rollout_steps
+        self.rollout_weight = rollout_weight
         self.loss = loss
         self.dtype = dtype
         self.device = device
@@ -491,6 +494,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             start.module, samples.inputs, samples.targets, samples.mask,
             optimizer=optimizer, generator=generator, max_grad_norm=self.max_grad_norm,
             input_noise=self.input_noise, rollout_steps=self._rollout_steps(target_type),
+            rollout_weight=self.rollout_weight,
         )
 
     def _learning_rate_init(self, target_type):

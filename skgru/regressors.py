@@ -88,6 +88,14 @@ _SHARED_PARAMETERS = """
         model learns to recover from its own mistakes when it generates. 0
         trains with teacher forcing alone (the real previous frame as input).
         "auto" is 10 for next-step training and 0 with targets.
+    rollout_weight : float, default=1.0
+        The weight in the loss of each generated step of ``rollout_steps``,
+        relative to a step with the real previous frame as input: 1 weighs
+        them alike. The rollout's errors grow with the horizon and pull the
+        network towards predictions that are safe to feed back; below 1 they
+        only correct them, and the teacher-forced next-step error, which the
+        rollouts would otherwise raise, is kept (see the user guide's
+        "choosing parameters" page). 0 trains as ``rollout_steps=0``.
     loss : {"squared_error", "gaussian"}, default="squared_error"
         "squared_error" trains point predictions by their mean squared error.
         "gaussian" makes the network output a mean and a standard deviation
@@ -225,6 +233,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         input_differences="auto",
         input_noise=0.0,
         rollout_steps="auto",
+        rollout_weight=1.0,
         loss="squared_error",
         dtype="float32",
         device="cpu",
@@ -255,6 +264,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
             input_differences=input_differences,
             input_noise=input_noise,
             rollout_steps=rollout_steps,
+            rollout_weight=rollout_weight,
             loss=loss,
             dtype=dtype,
             device=device,

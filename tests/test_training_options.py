@@ -130,9 +130,12 @@ def test_rollout_steps_needs_next_step_training():
         GRUSequenceRegressor(rollout_steps=-1).fit(_walks())
 
 
-@pytest.mark.parametrize("reset_after", [True, False])
-def test_rollout_loss_matches_a_step_by_step_computation(reset_after):
-    """Teacher-forced error on every step plus the error of k steps fed back from p."""
+@pytest.mark.parametrize("reset_after, rollout_weight", [(True, 1.0), (False, 1.0), (True, 0.25)])
+def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_weight):
+    """Teacher-forced error on every step plus the error of k steps fed back from p.
+
+    Each fed-back step weighs ``rollout_weight`` in the mean.
+    """
     X = _walks()
     model = GRUSequenceRegressor(hidden_size=4, max_iter=1, dtype="float64", random_state=0,
                                  reset_after=reset_after, residual=True, window_length=None)
@@ -146,7 +149,7 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after):
         module, inputs, targets, np.ones(inputs.shape[:2]),
         optimizer=training.make_optimizer(module, learning_rate=0.01),
         max_grad_norm=None, input_noise=0.0, generator=devices.make_generator(seed),
-        rollout_steps=k,
+        rollout_steps=k, rollout_weight=rollout_weight,
     )
     loss, weight = trainer.batch_loss(np.arange(len(X)), noise=True)
 
@@ -162,13 +165,32 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after):
             frame, h = module(step, h)
             if t >= p:
                 free.append(frame)
-    errors = np.concatenate([
-        ((teacher.numpy() - targets) / scale).reshape(-1),
-        # Outputs at steps p .. p+k-1 predict frames p+1 .. p+k, i.e. targets p .. p+k-1.
-        ((torch.cat(free, 1).numpy() - targets[:, p : p + k]) / scale).reshape(-1),
-    ])
-    assert float(weight) == errors.size
-    np.testing.assert_allclose(float(loss.detach()), np.mean(errors**2), rtol=1e-10)
+    forced = ((teacher.numpy() - targets) / scale).reshape(-1)
+    # Outputs at steps p .. p+k-1 predict frames p+1 .. p+k, i.e. targets p .. p+k-1.
+    fed_back = ((torch.cat(free, 1).numpy() - targets[:, p : p + k]) / scale).reshape(-1)
+    total = forced.size + rollout_weight * fed_back.size
+    assert float(weight) == pytest.approx(total, rel=1e-12)
+    expected = (np.sum(forced**2) + rollout_weight * np.sum(fed_back**2)) / total
+    np.testing.assert_allclose(float(loss.detach()), expected, rtol=1e-10)
+
+
+def test_rollout_weight_zero_trains_as_teacher_forcing_alone():
+    X = _walks(length=20)
+    fits = []
+    for params in ({"rollout_steps": 5, "rollout_weight": 0.0}, {"rollout_steps": 0},
+                   {"rollout_steps": 5, "rollout_weight": 0.5}):
+        model = GRUSequenceRegressor(hidden_size=5, max_iter=3, window_length=8, input_noise=0.05,
+                                     random_state=1, **params)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            fits.append(model.fit(X).predict(X))
+    np.testing.assert_array_equal(fits[0], fits[1])
+    assert not np.allclose(fits[2], fits[1])
+
+
+def test_rollout_weight_must_not_be_negative():
+    with pytest.raises(ValueError, match="rollout_weight"):
+        GRUSequenceRegressor(rollout_weight=-0.5).fit(_walks())
 
 
 def test_rollout_training_is_deterministic_and_tolerates_long_rollouts():

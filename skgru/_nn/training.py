@@ -67,16 +67,21 @@ class Trainer:
         training batch also generates this many steps from the model's own
         outputs, from a random step of the window, and adds their error to
         the loss. 0 trains with teacher forcing alone.
+    rollout_weight : float, default=1.0
+        Weight of each generated step's error in the loss, relative to a
+        teacher-forced step's.
     """
 
     def __init__(self, module, inputs, targets, mask, *, optimizer, generator,
-                 max_grad_norm=None, input_noise=0.0, rollout_steps=0):
+                 max_grad_norm=None, input_noise=0.0, rollout_steps=0,
+                 rollout_weight=1.0):
         self.module = module
         self.optimizer = optimizer
         self.generator = generator
         self.max_grad_norm = max_grad_norm
         self.input_noise = float(input_noise)
         self.rollout_steps = int(rollout_steps)
+        self.rollout_weight = float(rollout_weight)
         param = next(module.parameters())
         as_tensor = lambda a: torch.tensor(a, dtype=param.dtype, device=param.device)  # noqa: E731
         # torch.tensor copies, so read-only or memory-mapped input is fine.
@@ -126,7 +131,7 @@ class Trainer:
         x, target, mask = self._batch(index)
         if noise:
             x = self._noisy(x)
-        if noise and self.rollout_steps and x.shape[1] > 1:
+        if noise and self.rollout_steps and self.rollout_weight and x.shape[1] > 1:
             output, target, mask = self._with_rollout(x, target, mask)
         else:
             output = self.module.standardised(x)[0]
@@ -159,8 +164,11 @@ class Trainer:
             outputs.append(output)
             targets.append(self._relative_to(target[:, step : step + 1], frame))
             frame = network.from_standardised(output, frame)
+        if mask is None and self.rollout_weight != 1.0:
+            mask = torch.ones(x.shape[:2], dtype=x.dtype, device=x.device)
         if mask is not None:
-            mask = torch.cat([mask, mask[:, p : p + k]], dim=1)
+            # The mask doubles as each step's weight in the masked mean.
+            mask = torch.cat([mask, self.rollout_weight * mask[:, p : p + k]], dim=1)
         return torch.cat(outputs, dim=1), torch.cat(targets, dim=1), mask
 
     def set_learning_rate(self, learning_rate):

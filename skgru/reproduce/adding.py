@@ -50,6 +50,7 @@ _ESTIMATOR_PARAMS = {
     "input_differences": False,
     "input_noise": 0.0,
     "rollout_steps": 0,
+    "rollout_weight": 1.0,
     "loss": "squared_error",
     **RUN_PARAMS,
 }

@@ -46,6 +46,7 @@ _TRAINING_PARAMS = {
     "input_differences": False,
     "input_noise": 0.0,
     "rollout_steps": 0,
+    "rollout_weight": 1.0,
     **RUN_PARAMS,
 }
 
