@@ -68,6 +68,16 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         Its ``random_state`` is replaced by each member's own.
     n_estimators : int, default=5
         The number of members.
+    member_params : list of dict or None, default=None
+        Parameters that differ among the members: member ``i`` is
+        ``estimator`` with ``member_params[i % len(member_params)]`` set, so
+        ``[{"rollout_steps": 0}, {}]`` alternates members trained with
+        teacher forcing alone and members of ``estimator`` itself. Members
+        trained differently make errors that are less alike, and their mean
+        can be better than either kind's (the motion recipe of ``skgru
+        reproduce`` mixes teacher-forced networks, the more accurate a step
+        ahead, with networks trained on rollouts, the steadier when they
+        generate). None: every member is ``estimator``.
     random_state : int, RandomState instance or None, default=None
         Draws the members' seeds. An int makes the whole ensemble
         reproducible; the global random state is never used.
@@ -116,13 +126,16 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
     _parameter_constraints = {
         "estimator": [HasMethods(["fit", "predict", "sample"]), None],
         "n_estimators": [Interval(Integral, 1, None, closed="left")],
+        "member_params": [list, None],
         "random_state": ["random_state"],
         "n_jobs": [Integral, None],
     }
 
-    def __init__(self, estimator=None, *, n_estimators=5, random_state=None, n_jobs=None):
+    def __init__(self, estimator=None, *, n_estimators=5, member_params=None,
+                 random_state=None, n_jobs=None):
         self.estimator = estimator
         self.n_estimators = n_estimators
+        self.member_params = member_params
         self.random_state = random_state
         self.n_jobs = n_jobs
 
@@ -139,9 +152,30 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
     def _draw_seeds(self):
         return _seeds_from(self.random_state, self.n_estimators)
 
+    def _members(self, seeds):
+        """Unfitted members: the estimator with each member's parameters and seed."""
+        member = self.estimator if self.estimator is not None else GRUSequenceRegressor()
+        variants = self.member_params if self.member_params is not None else [{}]
+        if not variants or not all(isinstance(v, dict) for v in variants):
+            raise ValueError("member_params must be a non-empty list of dicts of the "
+                             f"estimator's parameters, got {self.member_params!r}.")
+        if any("random_state" in v for v in variants):
+            raise ValueError("member_params cannot set random_state: each member's seed "
+                             "is drawn from the ensemble's random_state.")
+        valid = member.get_params()
+        for v in variants:
+            unknown = sorted(set(v) - set(valid))
+            if unknown:
+                raise ValueError(f"member_params names parameters that "
+                                 f"{type(member).__name__} does not have: {unknown}.")
+        return [clone(member).set_params(**variants[i % len(variants)], random_state=int(seed))
+                for i, seed in enumerate(seeds)]
+
     @_fit_context(prefer_skip_nested_validation=False)
     def fit(self, X, y=None):
         """Fit ``n_estimators`` clones of the estimator, each with its own seed.
+
+        And with its own ``member_params``, when they are given.
 
         Parameters
         ----------
@@ -156,9 +190,8 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         -------
         self : SeedEnsembleRegressor
         """
-        member = self.estimator if self.estimator is not None else GRUSequenceRegressor()
         seeds = self._draw_seeds()
-        members = [clone(member).set_params(random_state=int(seed)) for seed in seeds]
+        members = self._members(seeds)
         fitted = Parallel(n_jobs=self.n_jobs)(delayed(_fit_member)(m, X, y) for m in members)
         self.estimators_ = list(fitted)
         self.seeds_ = seeds

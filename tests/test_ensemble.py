@@ -328,6 +328,47 @@ def test_n_estimators_must_be_positive(X):
     assert not hasattr(ensemble, "estimators_")
 
 
+def test_member_params_cycle_over_the_members(X):
+    variants = [{"rollout_steps": 0, "input_noise": 0.05}, {"rollout_steps": 3}]
+    ensemble = SeedEnsembleRegressor(_member(), n_estimators=3, member_params=variants,
+                                     random_state=0).fit(X)
+    assert [m.rollout_steps for m in ensemble.estimators_] == [0, 3, 0]
+    assert [m.input_noise for m in ensemble.estimators_] == [0.05, 0.0, 0.05]
+    # The template is left as it was.
+    assert ensemble.estimator.rollout_steps == "auto"
+    # Each member is the estimator with its parameters and seed, fitted alone.
+    for member, params in zip(ensemble.estimators_, variants + variants):
+        alone = _member(**params, random_state=member.random_state).fit(X)
+        np.testing.assert_array_equal(alone.predict(X), member.predict(X))
+    # Same seeds as without member_params: only the training differs.
+    np.testing.assert_array_equal(ensemble.seeds_, _ensemble(random_state=0)._draw_seeds())
+    expected = np.mean([m.predict(X) for m in ensemble.estimators_], axis=0)
+    np.testing.assert_allclose(ensemble.predict(X), expected, rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "member_params, message",
+    [([], "non-empty list of dicts"), (["rollout_steps"], "non-empty list of dicts"),
+     ([{"random_state": 3}], "cannot set random_state"),
+     ([{}, {"hiden_size": 3}], r"does not have: \['hiden_size'\]")],
+)
+def test_bad_member_params_are_refused_before_any_fit(X, member_params, message):
+    ensemble = SeedEnsembleRegressor(_member(), n_estimators=2, member_params=member_params)
+    with pytest.raises(ValueError, match=message):
+        ensemble.fit(X)
+    assert not hasattr(ensemble, "estimators_")
+
+
+def test_member_params_survive_safe_save_and_load(X, tmp_path):
+    ensemble = SeedEnsembleRegressor(_member(), n_estimators=2, random_state=0,
+                                     member_params=[{"rollout_steps": 0}, {}]).fit(X)
+    path = tmp_path / "mixed.skgru"
+    skgru.save(ensemble, path)
+    loaded = skgru.load(path)
+    assert loaded.get_params()["member_params"] == [{"rollout_steps": 0}, {}]
+    np.testing.assert_array_equal(loaded.predict(X), ensemble.predict(X))
+
+
 @pytest.mark.parametrize("estimator", [LinearRegression(), MLPRegressor(max_iter=5)],
                          ids=["LinearRegression", "MLPRegressor"])
 def test_an_estimator_that_cannot_sample_is_refused(X, estimator):
