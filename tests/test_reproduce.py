@@ -135,25 +135,30 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert "ridge AR" in text and "figure6_train_seed.png" in text
     assert len(motion["data"]["feature_names"]) == 49 and "rtoe_ry" in motion["data"]["feature_names"]
     assert "Next-step errors feature by feature" in text
-    # The recipe over its seeds, and the Gaussian output against the ridge AR's.
-    assert set(motion["seeds"]["next_step_mse"]["values"]) and len(
-        motion["seeds"]["next_step_mse"]["values"]) == 2
+    # The recipe's networks over their seeds, each kind on its own (4 networks,
+    # 2 of each), and the Gaussian output against the ridge AR's.
+    assert set(motion["seeds"]) == {"rollout_steps=0, input_noise=0.05",
+                                    "the recipe's parameters"}
+    assert all(len(kind["next_step_mse"]["values"]) == 2 for kind in motion["seeds"].values())
+    assert "2 with rollout_steps=0, input_noise=0.05" in text
     likelihood = motion["likelihood"]["models"]
     assert set(likelihood) == {"gru_gaussian", "ridge_ar_gaussian"}
     assert all(np.isfinite(m["log_likelihood_per_frame"]) and 0 <= m["coverage_95"] <= 1
                for m in likelihood.values())
-    assert set(motion["likelihood"]["long"]) == {"deterministic", "sampled, noise_scale=0.25",
+    assert set(motion["likelihood"]["long"]) == {"deterministic", "sampled, noise_scale=0.5",
                                                  "sampled, noise_scale=1"}
     assert "### The next frame as a distribution" in text
-    # Its Gaussian GRU is the recipe with the likelihood's own input noise,
-    # as many networks as the recipe, and the report says so.
-    assert motion["likelihood"]["recipe_changes"] == {"input_noise": 0.05}
-    assert motion["likelihood"]["params"]["input_noise"] == 0.05
+    # Its Gaussian GRU is the recipe itself, its 4 networks, and the report says so.
+    assert motion["likelihood"]["recipe_changes"] == {}
     assert motion["likelihood"]["params"]["loss"] == "gaussian"
-    assert likelihood["gru_gaussian"]["label"] == "GRU, Gaussian output, mixture of 2 networks"
-    assert "`input_noise=0.05`" in text
-    assert "nearest neighbours" in text and "The 2 networks of the GRU recipe" in text
-    assert motion["models"]["gru"]["label"] == "GRU, 16 units, mean of 2 networks"
+    assert likelihood["gru_gaussian"]["label"] == "GRU, Gaussian output, mixture of 4 networks"
+    assert 'The GRU recipe with `loss="gaussian"`' in text
+    assert "nearest neighbours" in text and "The networks of the GRU recipe" in text
+    assert motion["models"]["gru"]["label"] == (
+        "GRU, 16 units, mean of 4 networks (2 with rollout_steps=0, input_noise=0.05, "
+        "2 with the recipe's parameters)")
+    # The recipe's parameters are the template's, not its first network's.
+    assert motion["models"]["gru"]["params"]["rollout_steps"] == 25
 
 
 def test_quick_run_without_the_file_still_does_the_memory_task(tmp_path):
@@ -594,10 +599,32 @@ def test_the_likelihood_scores_the_recipe_itself_only_when_it_changes_nothing():
     from skgru.reproduce import likelihood, motion
 
     settings = motion.MotionSettings()
-    assert likelihood.gaussian_params(settings) == dict(
+    assert motion._reuses_the_recipe(settings)
+    assert likelihood.gaussian_params(settings) == dict(settings.recurrent_params,
+                                                        loss="gaussian")
+    changed = dataclasses.replace(settings, likelihood_params={"input_noise": 0.05})
+    assert not motion._reuses_the_recipe(changed)
+    assert likelihood.gaussian_params(changed) == dict(
         settings.recurrent_params, input_noise=0.05, loss="gaussian")
-    assert not motion._reuses_the_recipe(settings)
-    unchanged = dataclasses.replace(settings, likelihood_params={})
-    assert motion._reuses_the_recipe(unchanged)
-    assert likelihood.gaussian_params(unchanged) == dict(settings.recurrent_params,
-                                                         loss="gaussian")
+
+
+def test_the_recipe_alternates_teacher_forced_and_rollout_networks():
+    from skgru import SeedEnsembleRegressor, TanhSequenceRegressor
+    from skgru.reproduce import motion
+
+    settings = motion.MotionSettings()
+    regressor = motion.make_pipeline("gru", settings)[-1]
+    assert isinstance(regressor, SeedEnsembleRegressor) and regressor.n_estimators == 6
+    assert regressor.member_params == [{"rollout_steps": 0, "input_noise": 0.05}, {}]
+    # The template is the readable recipe, which the member_params change.
+    assert regressor.estimator.get_params()["rollout_steps"] == \
+        settings.recurrent_params["rollout_steps"] == 25
+    assert motion.network_kinds(settings) == [
+        "rollout_steps=0, input_noise=0.05", "the recipe's parameters"] * 3
+    # The tanh RNN, the paper's contrast, stays one network of the recipe.
+    tanh = motion.make_pipeline("tanh", settings)[-1]
+    assert isinstance(tanh, TanhSequenceRegressor) and tanh.rollout_steps == 25
+    # Without member_params every network is the recipe.
+    same = dataclasses.replace(settings, member_params=())
+    assert motion.make_pipeline("gru", same)[-1].member_params is None
+    assert motion.label("gru", same) == "GRU, 120 units, mean of 6 networks"

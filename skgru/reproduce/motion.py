@@ -84,18 +84,28 @@ _RECURRENT_PARAMS = {
     "input_differences": True,
 }
 
-# The likelihood experiment's Gaussian GRU differs from the recipe in its
-# input noise. Noise on the inputs while training widens the predicted
-# standard deviations (the network learns the error it makes from noisy
-# frames, and is then given clean ones), which costs likelihood. On the
-# validation tail, a mixture of 3 networks (the ensemble of random_state 0)
-# scored 24.0 nats per frame at input_noise 0.1 (the recipe's), 26.41 at
-# 0.05, 25.35 at 0.02 and 25.97 at 0 (95% coverage 0.97, 0.97, 0.96, 0.94);
-# the mixture of the networks of seeds 0, 1 and 2, 24.23 at 0.1 and 27.62 at
-# 0.05. Less noise is worse for the point predictions and the rollouts
-# (next-step 0.0368 against 0.0346, mean rollout error 0.38 against 0.32),
-# which is why the recipe keeps 0.1.
-_LIKELIHOOD_PARAMS = {"input_noise": 0.05}
+# The likelihood experiment scores the GRU recipe itself. Noise on the inputs
+# while training widens the predicted standard deviations (the network learns
+# the error it makes from noisy frames, and is then given clean ones), which
+# costs likelihood: when every network of the recipe had rollouts and input
+# noise 0.1, a mixture of 3 of them scored 24.0 nats per frame on the
+# validation tail, and 26.41 with input noise 0.05, so the experiment fitted
+# networks of its own. The recipe's teacher-forced networks have the lower
+# noise, and its mixture of 6 (random_state 0) scores 28.68 there (95%
+# coverage 0.971; the ridge AR's Gaussian 12.43).
+_LIKELIHOOD_PARAMS = {}
+
+# What the GRU recipe's members change from _RECURRENT_PARAMS, in turn (see
+# SeedEnsembleRegressor's member_params). Rollouts make a network steady when
+# it generates, and cost it accuracy one step ahead; on the validation tail,
+# 3 networks trained with teacher forcing alone (rollout_steps=0, with less
+# input noise, 0.05) had a mean with a next-step error of 0.0312, 0.0310 and
+# 0.0307 (seeds 0, 1, 2) against 0.0346 for 3 of the rollout networks, but
+# an error 25 frames ahead of 0.52, 0.49, 0.49 against 0.44, and a gait of
+# 36 to 38 frames where the real one is 33. The mean of 3 of each had 0.0318
+# and 0.0314 at next step, 0.45 and 0.44 at 25 frames (seeds 0, 1), with a
+# mean rollout error (0.31, 0.30) below either kind's, and no blow-up.
+_MEMBER_PARAMS = ({"rollout_steps": 0, "input_noise": 0.05}, {})
 
 
 @dataclass(frozen=True)
@@ -112,21 +122,30 @@ class MotionSettings:
     #: The GRU recipe is the mean of this many networks fitted with different
     #: seeds (a SeedEnsembleRegressor; 1 is a single network), its networks
     #: fitted in parallel; each network is also scored on its own, and their
-    #: mean and spread are the report's figures over seeds. On the
-    #: validation tail, the mean of 3 networks had a next-step error of 0.0346
-    #: where the networks had 0.0353 to 0.0388 (0.0376 against 0.0373 to
-    #: 0.0404 without input differences), and a mixture of 2 scored 22.1 nats
-    #: a frame where its networks scored 17.8 and 20.9.
-    ensemble_size: int = 3
+    #: mean and spread (each kind of ``member_params`` apart) are the report's
+    #: figures over seeds. On the validation tail, the mean of 3 networks
+    #: with rollouts had a next-step error of 0.0346 where the networks had
+    #: 0.0353 to 0.0388, and the mean of 6 (3 of each kind) 0.0313 where they
+    #: had 0.0319 to 0.0358.
+    ensemble_size: int = 6
+    #: What the networks of the recipe change from ``recurrent_params``, in
+    #: turn (SeedEnsembleRegressor's ``member_params``): with 6 networks and
+    #: the two entries of _MEMBER_PARAMS, 3 are trained with teacher forcing
+    #: alone and 3 with rollouts. Empty: every network is ``recurrent_params``.
+    member_params: tuple = _MEMBER_PARAMS
     #: The long generation of the recurrent models draws each frame from the
     #: predicted Gaussian with this noise_scale (0 feeds back the means): the
-    #: largest of 0.15, 0.25, 0.35 and 0.5 with no blow-up in any draw on the
-    #: validation tail. The recipe's mean rollout shrinks towards the average
-    #: pose (median std ratio 0.49 there). Over 10 draws of each of two single
-    #: networks, 0.25 gave std ratios of 0.81 to 0.95 and no blow-up, 0.35
-    #: blew up twice and 0.5 twelve times; the recipe (3 networks, 3 draws)
-    #: gave 0.77 to 0.81 at 0.25. The rollout errors always score the means.
-    generation_noise: float = 0.25
+    #: largest of 0.25, 0.3, 0.35, 0.5 and 0.75 with no blow-up in any draw
+    #: of the recipe on the validation tail (4 draws of the recipe of
+    #: random_state 0 at 0.25 to 0.5, and of random_state 1 at 0.35 to 0.75).
+    #: The recipe's mean rollout shrinks towards the average pose; at 0.25
+    #: the median std ratio of the draws was 0.57 to 0.71, at 0.5 0.81 to
+    #: 0.96 (gait 32.1 to 35.4 frames, the real one 32.9), and at 0.75 2 of
+    #: 4 draws blew up. A network
+    #: alone is less steady than the mean of 6 (when the recipe was 3
+    #: networks with rollouts, two single networks blew up in 12 of 20 draws
+    #: at 0.5); the rollout errors always score the means.
+    generation_noise: float = 0.5
     #: What the likelihood experiment's Gaussian GRU changes from the recipe
     #: (``recurrent_params``), as many networks as the recipe; empty scores the
     #: recipe itself. Chosen on the validation tail by the mixture's
@@ -149,7 +168,7 @@ class MotionSettings:
         return cls(recurrent_params=params, n_generate=150, long_window=(50, 150),
                    ar_orders=(1, 3), ar_alphas=(1.0,), filmstrip_frames=(100, 110, 120),
                    gif_step=10, neighbour_windows=(5,),
-                   neighbour_counts=(20,), ensemble_size=2)
+                   neighbour_counts=(20,), ensemble_size=4)
 
 
 @dataclass
@@ -232,11 +251,39 @@ def _ensemble_size(model, settings):
     return settings.ensemble_size if model == "gru" else 1
 
 
+def _member_params(model, settings):
+    """The ensemble's member_params (None: identical members)."""
+    if model != "gru" or not settings.member_params or _ensemble_size(model, settings) < 2:
+        return None
+    return [dict(p) for p in settings.member_params]
+
+
+def member_kind(changes):
+    """How a kind of network differs from ``recurrent_params``, for the report."""
+    if not changes:
+        return "the recipe's parameters"
+    return ", ".join(f"{k}={v!r}" for k, v in changes.items())
+
+
+def network_kinds(settings):
+    """The kind of each network of the GRU recipe, in the order of its members."""
+    variants = _member_params("gru", settings) or [{}]
+    size = _ensemble_size("gru", settings)
+    return [member_kind(variants[i % len(variants)]) for i in range(size)]
+
+
 def label(model, settings):
-    """A recurrent model's name with its size, e.g. "GRU, 120 units, mean of 3 seeds"."""
+    """A recurrent model's name with its size, e.g. "GRU, 120 units, mean of 3 networks"."""
     name = f"{RECURRENT[model][0]}, {settings.recurrent_params['hidden_size']} units"
     size = _ensemble_size(model, settings)
-    return f"{name}, mean of {size} networks" if size > 1 else name
+    if size < 2:
+        return name
+    variants = _member_params(model, settings)
+    if variants is None:
+        return f"{name}, mean of {size} networks"
+    counts = [sum(1 for i in range(size) if i % len(variants) == j) for j in range(len(variants))]
+    kinds = ", ".join(f"{n} with {member_kind(v)}" for n, v in zip(counts, variants) if n)
+    return f"{name}, mean of {size} networks ({kinds})"
 
 
 def make_pipeline(model, settings, random_state=None):
@@ -250,7 +297,9 @@ def make_pipeline(model, settings, random_state=None):
     size = _ensemble_size(model, settings)
     regressor = cls(random_state=seed, **params)
     if size > 1:
-        regressor = SeedEnsembleRegressor(cls(**params), n_estimators=size, random_state=seed)
+        regressor = SeedEnsembleRegressor(cls(**params), n_estimators=size,
+                                          member_params=_member_params(model, settings),
+                                          random_state=seed)
     return Pipeline([("normalizer", MocapNormalizer()), ("regressor", regressor)])
 
 
@@ -269,9 +318,11 @@ def fit_recurrent(model, data, settings, *, verbose=False, random_state=None, pi
         warnings.simplefilter("ignore", ConvergenceWarning)
         pipeline.fit(data.raw_train)
     networks = networks_of(pipeline[-1])
+    # The template's parameters: an ensemble's members may each change some.
+    template = getattr(pipeline[-1], "estimator", None) or networks[0]
     info = {
         "label": label(model, settings),
-        "params": {k: v for k, v in networks[0].get_params().items()
+        "params": {k: v for k, v in template.get_params().items()
                    if k in settings.recurrent_params},
         "fit_time_s": time.perf_counter() - start,
         # Over the networks of an ensemble, their mean.
@@ -371,7 +422,8 @@ class MotionResult:
     validation: dict
     models: dict
     arrays: MotionArrays = field(repr=False, metadata=NOT_IN_REPORT)
-    #: The GRU recipe over its seeds: metric name -> SeedSummary.
+    #: The GRU recipe's networks over their seeds, each kind on its own
+    #: (:func:`network_kinds`): kind -> metric name -> SeedSummary.
     seeds: dict = field(default=None, metadata=OMIT_IF_NONE)
     #: The Gaussian output's log-likelihoods (a LikelihoodResult).
     likelihood: object = field(default=None, metadata=OMIT_IF_NONE)
@@ -523,16 +575,27 @@ def fit_recipe(data, settings, *, n_jobs=1, verbose=False):
                                      pipeline=pipeline)
     result, generated, train_generated = _score_recurrent(forecaster, info, data, settings)
     networks = []
-    for network in networks_of(pipeline[-1]):
+    for network, kind in zip(networks_of(pipeline[-1]), network_kinds(settings)):
         alone = PipelineForecaster(
             Pipeline([("normalizer", pipeline[0]), ("regressor", network)]), data.protocol)
         evaluation = evaluate(alone, data, settings, settings.generation_noise)
         networks.append(ModelResult.from_evaluation(
             evaluation, label=f"{RECURRENT['gru'][0]}, one network, seed "
-                              f"{network.random_state}",
+                              f"{network.random_state}, {kind}",
             fit_time_s=info["fit_time_s"], n_iter=int(network.n_iter_),
             final_loss=float(network.loss_curve_[-1])))
     return result, generated, train_generated, pipeline, networks
+
+
+def seeds_by_kind(networks, settings):
+    """:func:`seed_summary` of each kind of the recipe's networks with more than one."""
+    kinds = network_kinds(settings)
+    out = {}
+    for kind in dict.fromkeys(kinds):
+        alike = [n for n, k in zip(networks, kinds) if k == kind]
+        if len(alike) > 1:
+            out[kind] = seed_summary(alike)
+    return out or None
 
 
 def _recurrent_tasks(data, settings, ridge, verbose):
@@ -609,7 +672,7 @@ def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
                           protocol=data.protocol, skeleton=data.skeleton,
                           frame_rate=data.frame_rate)
     return MotionResult(data=_data_summary(data), validation=validation, models=models,
-                        arrays=arrays, seeds=seed_summary(networks) if len(networks) > 1 else None,
+                        arrays=arrays, seeds=seeds_by_kind(networks, settings),
                         likelihood=likelihood_result)
 
 

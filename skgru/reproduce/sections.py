@@ -11,7 +11,7 @@ import numpy as np
 from . import findings
 from .fitting import MODELS
 from .memory import SOLVERS
-from .motion import RECURRENT
+from .motion import RECURRENT, member_kind
 
 _SOLVER_NAMES = {"adam": "Adam", "sgd": "SGD"}
 #: Features shown one by one in the table of next-step errors by feature.
@@ -265,26 +265,34 @@ def _motion_fits(motion, settings):
                      f"{motion.models[k].fit_time_s:.0f} s"
                      for k in RECURRENT if k in motion.models)
     params = ", ".join(f"{k}={v!r}" for k, v in settings.recurrent_params.items())
-    return f"Recurrent models: {fits}. Parameters: {params}."
+    text = f"Recurrent models: {fits}. Parameters: {params}."
+    if settings.member_params and settings.ensemble_size > 1:
+        kinds = "; ".join(member_kind(p) for p in settings.member_params)
+        text += (f" The GRU recipe's networks change these in turn "
+                 f"(SeedEnsembleRegressor's member_params): {kinds}.")
+    return text
 
 
 def _motion_seeds(motion, settings):
-    """The GRU recipe's numbers over its seeds, mean ± std."""
+    """The GRU recipe's networks over their seeds, mean ± std, one row per kind."""
     if not motion.seeds:
         return []
     keys = ("next_step_mse", "h1", "h5", "h10", "h25", "mean_1_25", "std_ratio_median",
             "gait_period")
-    header = ["", "next-step", "h=1", "h=5", "h=10", "h=25", "mean h=1..25",
-              "median std ratio", "gait period"]
-    seeds = motion.seeds
-    n_blow_ups = int(sum(seeds["blow_up"].values))
-    return [f"The {len(seeds['next_step_mse'].values)} networks of the GRU recipe, each "
-            "scored on its own (the tables above and the quality targets show the recipe, "
-            "their mean; these numbers give the spread over seeds of one network):", "",
-            *_table(header, [["mean ± std"] + [_pm(seeds[k], 4 if k == "next_step_mse" else 3)
-                                               for k in keys]]),
-            "", f"Blow-ups in the long generation: {n_blow_ups} of {len(seeds['blow_up'].values)} "
-            "networks.", ""]
+    header = ["networks", "next-step", "h=1", "h=5", "h=10", "h=25", "mean h=1..25",
+              "median std ratio", "gait period", "blow-ups"]
+    rows = []
+    for kind, seeds in motion.seeds.items():
+        blow_ups = seeds["blow_up"].values
+        rows.append([f"{len(blow_ups)} with {kind}"]
+                    + [_pm(seeds[k], 4 if k == "next_step_mse" else 3) for k in keys]
+                    + [f"{int(sum(blow_ups))} of {len(blow_ups)}"])
+    return ["The networks of the GRU recipe, each scored on its own, mean ± std over the "
+            "seeds of each kind (the tables above and the quality targets show the recipe, "
+            "their mean; these rows give the spread over seeds of one network). Their long "
+            f"generations draw with the recipe's `noise_scale={settings.generation_noise:g}`, "
+            "chosen for the mean of the networks, which is steadier than a network alone:", "",
+            *_table(header, rows), ""]
 
 
 def _likelihood(motion):
