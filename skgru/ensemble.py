@@ -52,14 +52,16 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
     """One recurrent regressor fitted with several random seeds, its predictions averaged.
 
     Each member is a clone of ``estimator`` fitted on all the data with its
-    own ``random_state``; the members differ only by their initial weights,
-    the order of their minibatches and their noise. The ensemble predicts the
-    mean of the members' predictions, and generates by feeding that mean back
-    to every member. On small data the members' errors are partly
-    independent, so the mean is usually more accurate than any one member:
-    on the validation tail of the MIT walking data, the mean of 3 networks
-    of the motion recipe had a next-step error of 0.0346 where its members
-    had 0.0353 to 0.0388.
+    own ``random_state``; the members differ by their initial weights, the
+    order of their minibatches and their noise, and by ``member_params``
+    when it is given. The ensemble predicts the mean of the members'
+    predictions, and generates by feeding that mean back to every member. On
+    small data the members' errors are partly independent, so the mean is
+    usually more accurate than any one member: on the validation tail of the
+    MIT walking data, the mean of 3 networks trained with rollouts had a
+    next-step error of 0.0346 where its members had 0.0353 to 0.0388, and
+    the motion recipe (6 networks, 3 of them trained with teacher forcing
+    alone) 0.0313 where its members had 0.0319 to 0.0358.
 
     Parameters
     ----------
