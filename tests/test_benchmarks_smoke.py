@@ -256,3 +256,33 @@ def test_resampling_interpolates_each_channel_at_the_new_rate():
     np.testing.assert_allclose(up[:, 0], np.arange(13) / 2)
     np.testing.assert_allclose(up[:, 1], np.arange(13.0))
     np.testing.assert_allclose(resample(frames, 15), frames[::2])
+
+
+# ------------------------------------------------------- recipe on the validation tail
+
+
+def test_the_recipe_validation_never_reads_the_test_part(mit_path, tmp_path):
+    from benchmarks import recipe_validation
+    from skgru.datasets import load_mit_walking
+    from skgru.reproduce import motion
+
+    data = motion.protocol_data(load_mit_walking(mit_path))
+    split = data.validation_split()
+    np.testing.assert_array_equal(split.test, data.validation())
+    assert sum(len(s) for s in split.raw_train) == sum(len(s) for s in data.raw_train) - 500
+    # The validation tail is the last 500 raw training frames, in the protocol's units.
+    np.testing.assert_allclose(split.protocol.transform(split.raw_test), split.test, atol=1e-9)
+
+    status = recipe_validation.main([
+        "--mocap", str(mit_path), "--quick", "--jobs", "1", "--noise-scales", "0.5",
+        "--draws", "1", "--out", str(tmp_path)])
+    assert status == 0
+    results = json.loads((tmp_path / "recipe_validation.json").read_text())
+    run = results["runs"][0]
+    # The quick recipe: 4 networks, alternating its two kinds.
+    assert len(run["networks"]) == 4 and "rollout_steps=0" in run["networks"][0]["label"]
+    assert np.isfinite(run["recipe"]["next_step"]) and run["recipe"]["next_step"] > 0
+    assert [g["noise_scale"] for g in run["generation"]] == [0.5]
+    assert set(run["log_likelihood"]) == {"gru_gaussian", "ridge_ar_gaussian"}
+    text = (tmp_path / "recipe_validation.md").read_text()
+    assert "# The GRU recipe on the validation tail" in text and "| noise_scale |" in text

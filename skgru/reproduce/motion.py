@@ -194,6 +194,16 @@ class ProtocolData:
     def validation(self):
         return self.train[-1][-VALIDATION_FRAMES:]
 
+    def validation_split(self):
+        """The same split one level down: the fit part to train, the validation tail to test.
+
+        What the recipe was chosen on; the units stay the protocol's.
+        """
+        *first, last = self.raw_train
+        return replace(self, raw_train=[*first, last[:-VALIDATION_FRAMES]],
+                       raw_test=last[-VALIDATION_FRAMES:], train=self.fit_part(),
+                       test=self.validation())
+
 
 def protocol_data(walking):
     """Split the output of :func:`~skgru.datasets.load_mit_walking` by the protocol."""
