@@ -93,10 +93,15 @@ def jsonable(value):
     return value
 
 
+def write_results(out, name, results, text):
+    """Write ``name.json`` (``results``) and ``name.md`` (``text``) into the folder ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps(results, indent=2, default=float))
+    (out / f"{name}.md").write_text(text)
+
+
 def write(result, out):
     """Write ``benchmarks.json`` and ``benchmarks.md`` into the folder ``out``; return the table."""
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "benchmarks.json").write_text(json.dumps(result, indent=2))
     table = markdown(result)
-    (out / "benchmarks.md").write_text(table)
+    write_results(out, "benchmarks", result, table)
     return table

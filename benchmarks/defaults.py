@@ -26,7 +26,6 @@ mean over seeds, with the spread (min to max).
 """
 
 import argparse
-import json
 import time
 import warnings
 from pathlib import Path
@@ -41,6 +40,8 @@ from skgru.preprocessing import MocapNormalizer
 from skgru.reproduce import metrics
 from skgru.reproduce.baselines import RidgeAR, ZeroVelocity, select_ridge_ar
 from skgru.reproduce.motion import PipelineForecaster, protocol_data
+
+from ._report import write_results
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 DEFAULT_MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "motion.mat"
@@ -248,10 +249,8 @@ def main(argv=None):
     seeds = range(1 if args.quick else args.seeds)
     mocap = args.mocap if args.mocap.is_file() else None
     results = run(mocap, seeds, quick=args.quick)
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "defaults.json").write_text(json.dumps(results, indent=2, default=float))
     text = markdown(results)
-    (args.out / "defaults.md").write_text(text)
+    write_results(args.out, "defaults", results, text)
     print(text)
     return 0
 

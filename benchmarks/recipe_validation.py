@@ -37,8 +37,8 @@ from skgru.datasets import load_mit_walking
 from skgru.reproduce import likelihood, metrics, motion
 from skgru.reproduce.baselines import select_ridge_ar
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "results"
-DEFAULT_MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "motion.mat"
+from ._report import write_results
+from .defaults import DEFAULT_MOCAP, DEFAULT_OUT
 
 
 def _scores(result):
@@ -152,10 +152,8 @@ def main(argv=None):
     results = run(args.mocap, args.random_state, member_params=args.member_params,
                   noise_scales=args.noise_scales, draws=args.draws, quick=args.quick,
                   n_jobs=args.jobs)
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "recipe_validation.json").write_text(json.dumps(results, indent=2, default=float))
     text = markdown(results)
-    (args.out / "recipe_validation.md").write_text(text)
+    write_results(args.out, "recipe_validation", results, text)
     print(text)
     return 0
 
