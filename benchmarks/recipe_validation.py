@@ -71,10 +71,9 @@ def run_one(split, settings, noise_scales, draws, n_jobs=2):
     start = time.perf_counter()
     result, _, _, pipeline, networks = motion.fit_recipe(split, settings, n_jobs=n_jobs)
     fit_seconds = time.perf_counter() - start
-    *first, last = split.train
-    (order, alpha), _ = select_ridge_ar(
-        [*first, last[: -motion.VALIDATION_FRAMES]], last[-motion.VALIDATION_FRAMES:],
-        orders=settings.ar_orders, alphas=settings.ar_alphas)
+    # The ridge AR of the likelihood's comparison, chosen one level down again.
+    (order, alpha), _ = select_ridge_ar(split.fit_part(), split.validation(),
+                                        orders=settings.ar_orders, alphas=settings.ar_alphas)
     scored = likelihood.run(split, settings, {"order": order, "alpha": alpha}, pipeline,
                             fit_seconds) if settings.recurrent_params.get("loss") == "gaussian" \
         else None

@@ -48,6 +48,12 @@ def mixture_log_density(true, means, stds):
     return logsumexp(per_member, axis=0) - np.log(len(means))
 
 
+def member_variants(member_params, n_estimators):
+    """Each member's entry of ``member_params``, in turn ({} each when it is None)."""
+    variants = member_params if member_params is not None else [{}]
+    return [variants[i % len(variants)] for i in range(n_estimators)]
+
+
 class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
     """One recurrent regressor fitted with several random seeds, its predictions averaged.
 
@@ -170,8 +176,8 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
             if unknown:
                 raise ValueError(f"member_params names parameters that "
                                  f"{type(member).__name__} does not have: {unknown}.")
-        return [clone(member).set_params(**variants[i % len(variants)], random_state=int(seed))
-                for i, seed in enumerate(seeds)]
+        return [clone(member).set_params(**params, random_state=int(seed))
+                for params, seed in zip(member_variants(variants, len(seeds)), seeds)]
 
     @_fit_context(prefer_skip_nested_validation=False)
     def fit(self, X, y=None):

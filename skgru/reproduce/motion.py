@@ -13,6 +13,7 @@ sequence 3, never on the test part.
 
 import time
 import warnings
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 
@@ -20,7 +21,7 @@ import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.pipeline import Pipeline
 
-from ..ensemble import SeedEnsembleRegressor
+from ..ensemble import SeedEnsembleRegressor, member_variants
 from ..preprocessing import MocapNormalizer
 from ..regressors import GRUSequenceRegressor, TanhSequenceRegressor
 from . import metrics
@@ -277,9 +278,8 @@ def member_kind(changes):
 
 def network_kinds(settings):
     """The kind of each network of the GRU recipe, in the order of its members."""
-    variants = _member_params("gru", settings) or [{}]
-    size = _ensemble_size("gru", settings)
-    return [member_kind(variants[i % len(variants)]) for i in range(size)]
+    variants = member_variants(_member_params("gru", settings), _ensemble_size("gru", settings))
+    return [member_kind(v) for v in variants]
 
 
 def label(model, settings):
@@ -288,11 +288,9 @@ def label(model, settings):
     size = _ensemble_size(model, settings)
     if size < 2:
         return name
-    variants = _member_params(model, settings)
-    if variants is None:
+    if _member_params(model, settings) is None:
         return f"{name}, mean of {size} networks"
-    counts = [sum(1 for i in range(size) if i % len(variants) == j) for j in range(len(variants))]
-    kinds = ", ".join(f"{n} with {member_kind(v)}" for n, v in zip(counts, variants) if n)
+    kinds = ", ".join(f"{n} with {kind}" for kind, n in Counter(network_kinds(settings)).items())
     return f"{name}, mean of {size} networks ({kinds})"
 
 
