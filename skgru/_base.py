@@ -214,6 +214,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
         "max_grad_norm": [Interval(Real, 0, None, closed="neither"), None],
         "alpha": [Interval(Real, 0, None, closed="left")],
+        "ema_momentum": [Interval(Real, 0, 1, closed="left")],
         "window_length": [Interval(Integral, 1, None, closed="left"), None],
         "window_stride": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"}), None],
         "residual": ["boolean", StrOptions({"auto"})],
@@ -251,6 +252,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         validation_fraction=0.1,
         max_grad_norm=1.0,
         alpha=1e-4,
+        ema_momentum=0.995,
         window_length=100,
         window_stride="auto",
         residual="auto",
@@ -280,6 +282,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.validation_fraction = validation_fraction
         self.max_grad_norm = max_grad_norm
         self.alpha = alpha
+        self.ema_momentum = ema_momentum
         self.window_length = window_length
         self.window_stride = window_stride
         self.residual = residual
@@ -494,7 +497,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             start.module, samples.inputs, samples.targets, samples.mask,
             optimizer=optimizer, generator=generator, max_grad_norm=self.max_grad_norm,
             input_noise=self.input_noise, rollout_steps=self._rollout_steps(target_type),
-            rollout_weight=self.rollout_weight,
+            rollout_weight=self.rollout_weight, ema_momentum=self.ema_momentum,
         )
 
     def _learning_rate_init(self, target_type):

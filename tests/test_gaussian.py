@@ -31,8 +31,9 @@ def _quiet_fit(model, X, y=None):
 @pytest.fixture(scope="module")
 def heteroscedastic_model():
     X, y, _ = _heteroscedastic(300, random_state=0)
+    # 360 updates: a moving average of the weights would lag behind them.
     model = GRUSequenceRegressor(hidden_size=8, loss="gaussian", batch_size=30, max_iter=40,
-                                 learning_rate_init=0.01, random_state=0)
+                                 learning_rate_init=0.01, random_state=0, ema_momentum=0.0)
     return _quiet_fit(model, X, y)
 
 

@@ -81,7 +81,7 @@ def test_sgd_and_adam_train_differently_and_both_learn():
     for solver, lr in (("adam", 0.02), ("sgd", 0.2)):
         model = GRUSequenceRegressor(
             hidden_size=6, max_iter=40, batch_size=10, solver=solver, learning_rate_init=lr,
-            random_state=0,
+            random_state=0, ema_momentum=0.0,  # the solvers' own weights, not an average
         )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)

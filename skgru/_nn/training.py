@@ -70,11 +70,18 @@ class Trainer:
     rollout_weight : float, default=1.0
         Weight of each generated step's error in the loss, relative to a
         teacher-forced step's.
+    ema_momentum : float, default=0.0
+        Momentum of an exponential moving average of the weights, updated
+        after every optimiser step; 0 keeps no average. Between epochs the
+        module holds the average (what validation, the kept snapshots and
+        the fitted model see), and each epoch trains on from the raw weights.
+        The average starts at the weights after the first update (as
+        ``torch.optim.swa_utils.AveragedModel`` does).
     """
 
     def __init__(self, module, inputs, targets, mask, *, optimizer, generator,
                  max_grad_norm=None, input_noise=0.0, rollout_steps=0,
-                 rollout_weight=1.0):
+                 rollout_weight=1.0, ema_momentum=0.0):
         self.module = module
         self.optimizer = optimizer
         self.generator = generator
@@ -82,6 +89,10 @@ class Trainer:
         self.input_noise = float(input_noise)
         self.rollout_steps = int(rollout_steps)
         self.rollout_weight = float(rollout_weight)
+        self.ema_momentum = float(ema_momentum)
+        # The moving average, and the raw weights while the module holds it.
+        self._average = None
+        self._raw = None
         param = next(module.parameters())
         as_tensor = lambda a: torch.tensor(a, dtype=param.dtype, device=param.device)  # noqa: E731
         # torch.tensor copies, so read-only or memory-mapped input is fine.
@@ -179,6 +190,7 @@ class Trainer:
         """One pass over the samples in ``order``; returns the mean loss."""
         module = self.module
         module.train()
+        self._load_raw_weights()
         total, count = 0.0, 0.0
         for start in range(0, len(order), batch_size):
             loss, weight = self.batch_loss(order[start : start + batch_size], noise=True)
@@ -190,6 +202,7 @@ class Trainer:
             if self.max_grad_norm is not None:
                 torch.nn.utils.clip_grad_norm_(module.parameters(), self.max_grad_norm)
             self.optimizer.step()
+            self._update_average()
             total += value * weight
             count += weight
         # A finite loss can still be followed by a step to non-finite weights;
@@ -197,7 +210,36 @@ class Trainer:
         weights = torch.cat([p.detach().reshape(-1) for p in module.parameters()])
         if not bool(torch.isfinite(weights).all()):
             raise DivergenceError("weights are not finite")
+        self._load_average()
         return total / count
+
+    def _update_average(self):
+        if not self.ema_momentum:
+            return
+        params = [p.detach() for p in self.module.parameters()]
+        if self._average is None:
+            self._average = [p.clone() for p in params]
+            return
+        with torch.no_grad():
+            for average, p in zip(self._average, params):
+                average.lerp_(p, 1.0 - self.ema_momentum)
+
+    def _load_average(self):
+        """Put the average in the module, keeping the raw weights to train on."""
+        if self._average is None:
+            return
+        with torch.no_grad():
+            self._raw = [p.detach().clone() for p in self.module.parameters()]
+            for p, average in zip(self.module.parameters(), self._average):
+                p.copy_(average)
+
+    def _load_raw_weights(self):
+        if self._raw is None:
+            return
+        with torch.no_grad():
+            for p, raw in zip(self.module.parameters(), self._raw):
+                p.copy_(raw)
+        self._raw = None
 
     def predict_real_steps(self, index, batch_size):
         """:meth:`RealSteps.predict` on the training samples ``index``."""

@@ -47,6 +47,7 @@ _TRAINING_PARAMS = {
     "input_noise": 0.0,
     "rollout_steps": 0,
     "rollout_weight": 1.0,
+    "ema_momentum": 0.0,
     **RUN_PARAMS,
 }
 

@@ -83,6 +83,10 @@ _RECURRENT_PARAMS = {
     "max_grad_norm": 1.0,
     "loss": "gaussian",
     "input_differences": True,
+    "rollout_weight": 1.0,
+    # The recipe was chosen without a moving average of the weights; its
+    # mean of 6 networks already averages out their noise.
+    "ema_momentum": 0.0,
 }
 
 # The likelihood experiment scores the GRU recipe itself. Noise on the inputs
