@@ -286,3 +286,44 @@ def test_the_recipe_validation_never_reads_the_test_part(mit_path, tmp_path):
     assert set(run["log_likelihood"]) == {"gru_gaussian", "ridge_ar_gaussian"}
     text = (tmp_path / "recipe_validation.md").read_text()
     assert "# The GRU recipe on the validation tail" in text and "| noise_scale |" in text
+
+
+# ------------------------------------------------- defaults over blocks of training
+
+
+def test_the_defaults_validation_folds_hold_out_blocks_of_the_training_part(mit_path):
+    from benchmarks import defaults_validation
+    from skgru.datasets import load_mit_walking
+    from skgru.reproduce import motion
+
+    data = motion.protocol_data(load_mit_walking(mit_path))
+    n_train = sum(len(s) for s in data.raw_train)
+    folds = list(defaults_validation.folds(data))
+    assert len(folds) == len(defaults_validation.BLOCKS)
+    long = data.raw_train[2]
+    for (start, stop), (train, held_out) in zip(defaults_validation.BLOCKS, folds):
+        np.testing.assert_allclose(held_out, data.protocol.transform(long[start:stop]))
+        # Every frame trained on is a training frame outside the block.
+        assert sum(len(s) for s in train) + (stop - start) <= n_train
+        assert not any(np.shares_memory(s, data.raw_test) for s in train)
+        for piece in train[2:]:
+            assert any(np.array_equal(piece, part) for part in (long[:start], long[stop:]))
+
+
+def test_the_defaults_validation_command_writes_its_table(mit_path, tmp_path):
+    from benchmarks import defaults_validation
+
+    status = defaults_validation.main([
+        "--mocap", str(mit_path), "--quick", "--seeds", "1", "--jobs", "1",
+        "--params", "{}", '{"ema_momentum": 0}', "--out", str(tmp_path)])
+    assert status == 0
+    results = json.loads((tmp_path / "defaults_validation.json").read_text())
+    assert [c["params"] for c in results["candidates"]] == [{}, {"ema_momentum": 0}]
+    for candidate in results["candidates"]:
+        assert len(candidate["by_fold"]["next_step"]) == len(results["blocks"]) == 2
+        assert np.isfinite(candidate["next_step"]) and candidate["next_step"] > 0
+    # Different parameters, different fits.
+    first, second = results["candidates"]
+    assert first["by_fold"]["next_step"] != second["by_fold"]["next_step"]
+    text = (tmp_path / "defaults_validation.md").read_text()
+    assert "| defaults |" in text and '| {"ema_momentum": 0} |' in text

@@ -1,0 +1,141 @@
+"""The defaults cross-validated over blocks of the MIT walk's training part.
+
+Usage::
+
+    python -m benchmarks.defaults_validation [--mocap PATH] [--params JSON ...]
+        [--seeds N] [--jobs N] [--quick] [--out DIR]
+
+For each parameter set of ``--params`` (a JSON dict of what changes from the
+defaults; ``{}`` is the defaults themselves), fits
+``Pipeline([MocapNormalizer(), GRUSequenceRegressor(**params)])`` once per
+fold and seed and writes ``DIR/defaults_validation.md`` and ``.json``. Each
+fold holds out one block of 550 frames of the training part's long recording
+(sequence 3, frames 0 to 2,502) and trains on the rest of the training part;
+the block is scored as the protocol scores its test part (next-step MSE, and
+the rollout error 25 frames ahead from every seed point). The test part is
+never read.
+
+The 500-frame validation tail alone is the end of one recording, and
+defaults chosen on it did worse on the test part; four blocks from the whole
+recording give a choice that rests on more of the data. The first blocks
+are harder to predict than the last, so compare candidates block by block.
+"""
+
+import argparse
+import json
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+from joblib import Parallel, delayed
+from sklearn.pipeline import Pipeline
+
+from skgru import GRUSequenceRegressor
+from skgru.datasets import load_mit_walking
+from skgru.preprocessing import MocapNormalizer
+from skgru.reproduce import metrics
+from skgru.reproduce.motion import PipelineForecaster, protocol_data
+
+from ._report import write_results
+from .defaults import DEFAULT_MOCAP, DEFAULT_OUT
+
+#: The held-out blocks: frames of sequence 3's training part.
+BLOCKS = ((0, 550), (650, 1200), (1300, 1850), (1952, 2502))
+#: Pieces of sequence 3 shorter than this around a block are not trained on.
+_MIN_PIECE = 100
+
+
+def folds(data, blocks=BLOCKS):
+    """``(raw training sequences, held-out block in protocol units)`` for each block."""
+    first, second, long = data.raw_train
+    for start, stop in blocks:
+        pieces = [p for p in (long[:start], long[stop:]) if len(p) >= _MIN_PIECE]
+        yield [first, second, *pieces], data.protocol.transform(long[start:stop])
+
+
+def score_fold(mocap, params, seed, fold, blocks=BLOCKS):
+    """The pipeline with ``params`` fitted without block ``fold``, scored on it."""
+    torch.set_num_threads(1)
+    data = protocol_data(load_mit_walking(mocap))
+    train, held_out = list(folds(data, blocks))[fold]
+    pipeline = Pipeline([("normalize", MocapNormalizer()),
+                         ("gru", GRUSequenceRegressor(random_state=seed, **params))])
+    start = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pipeline.fit(train)
+    seconds = time.perf_counter() - start
+    forecaster = PipelineForecaster(pipeline, data.protocol)
+    curve = metrics.rollout_mse(forecaster.rollout, held_out)
+    return {"next_step": metrics.teacher_forced_mse(forecaster.next_step, held_out),
+            "h25": float(curve[-1]), "fit_seconds": seconds,
+            "n_iter": int(pipeline[-1].n_iter_)}
+
+
+def run(mocap, param_sets, seeds, *, quick=False, n_jobs=2):
+    blocks = BLOCKS[-2:] if quick else BLOCKS
+    candidates = []
+    for params in param_sets:
+        fitted = dict(params, hidden_size=4, max_iter=2) if quick else params
+        jobs = [(seed, fold) for seed in seeds for fold in range(len(blocks))]
+        scores = Parallel(n_jobs=n_jobs)(
+            delayed(score_fold)(mocap, fitted, seed, fold, blocks) for seed, fold in jobs)
+        shape = (len(seeds), len(blocks))
+        by_fold = {key: np.array([s[key] for s in scores]).reshape(shape).mean(axis=0).tolist()
+                   for key in ("next_step", "h25")}
+        candidates.append({
+            "params": params,
+            "next_step": float(np.mean(by_fold["next_step"])),
+            "h25": float(np.mean(by_fold["h25"])),
+            "by_fold": by_fold,
+            "fit_seconds": float(np.median([s["fit_seconds"] for s in scores])),
+            "n_iter": float(np.mean([s["n_iter"] for s in scores])),
+        })
+    return {"blocks": [list(b) for b in blocks], "seeds": list(seeds), "candidates": candidates}
+
+
+def markdown(results):
+    blocks = ", ".join(f"{a}-{b}" for a, b in results["blocks"])
+    lines = ["# The defaults cross-validated over blocks of the training part", "",
+             f"Held-out blocks of sequence 3 (frames {blocks}); seeds {results['seeds']}; "
+             "per-feature MSE in z-units, the mean over seeds.", "",
+             "| parameters | next-step, mean | next-step by block | h=25, mean | "
+             "h=25 by block | fit s (median) | epochs |",
+             "|---|---|---|---|---|---|---|"]
+    for c in results["candidates"]:
+        label = json.dumps(c["params"]) if c["params"] else "defaults"
+        folds_ns = " / ".join(f"{v:.4f}" for v in c["by_fold"]["next_step"])
+        folds_h = " / ".join(f"{v:.3f}" for v in c["by_fold"]["h25"])
+        lines.append(f"| {label} | {c['next_step']:.4f} | {folds_ns} | {c['h25']:.3f} | "
+                     f"{folds_h} | {c['fit_seconds']:.1f} | {c['n_iter']:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.defaults_validation",
+                                     description=__doc__.split("\n")[0])
+    parser.add_argument("--mocap", type=Path, default=DEFAULT_MOCAP)
+    parser.add_argument("--params", type=json.loads, nargs="+", default=[{}],
+                        help='JSON dicts of parameters changed from the defaults, e.g. '
+                             '\'{}\' \'{"ema_momentum": 0}\'')
+    parser.add_argument("--seeds", type=int, default=2)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--quick", action="store_true", help="tiny networks, to check the command")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    args = parser.parse_args(argv)
+    if not args.mocap.is_file():
+        parser.error(f"the MIT walking file is needed: {args.mocap} does not exist")
+    if not all(isinstance(p, dict) for p in args.params):
+        parser.error("each --params must be a JSON object")
+    results = run(args.mocap, args.params, range(args.seeds), quick=args.quick,
+                  n_jobs=args.jobs)
+    text = markdown(results)
+    write_results(args.out, "defaults_validation", results, text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
