@@ -198,6 +198,12 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
 
     _cell = None
 
+    # Parameters added after the first release, with the value that trains
+    # as skgru did before each existed: a model saved without one (a pickle,
+    # or a safe file) loads with that value, so a refit or a warm start goes
+    # on as the model was trained rather than with a newer default.
+    _parameters_added = {"rollout_weight": 1.0, "ema_momentum": 0.0}
+
     _parameter_constraints = {
         "hidden_size": [Interval(Integral, 1, None, closed="left")],
         "num_layers": [Interval(Integral, 1, None, closed="left")],
@@ -921,6 +927,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         # Models saved before the attribute was renamed.
         if "_target_kind" in state:
             state["_target_type"] = state.pop("_target_kind")
+        for name, value in self._parameters_added.items():
+            state.setdefault(name, value)
         super().__setstate__(state)
         module = getattr(self, "module_", None)
         if module is not None:

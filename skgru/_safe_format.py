@@ -372,9 +372,11 @@ class _Decoder:
         _expect(set(params) <= names, where,
                 f"has parameters {sorted(set(params) - names)} that {name} lacks")
         state = {}
+        added = getattr(cls, "_parameters_added", {})
         for key in sorted(names - set(params)):
-            # A parameter added after the file was written takes its default.
-            default = signature[key].default
+            # A parameter added after the file was written takes the value
+            # that trains as before it existed, or else its default.
+            default = added.get(key, signature[key].default)
             _expect(default is not inspect.Parameter.empty, where, f"lacks parameter {key!r}")
             state[key] = default
         for key, sub in params.items():

@@ -972,3 +972,33 @@ def test_safe_round_trip_of_a_pipeline_fitted_on_the_mit_data(walk_windows, tmp_
     assert loaded.score(windows) == pipe.score(windows)
     seed = pipe["norm"].transform(windows[:2])
     np.testing.assert_array_equal(loaded["gru"].sample(seed, 7), pipe["gru"].sample(seed, 7))
+
+
+# ------------------------------------------- parameters newer than the file
+
+
+@pytest.mark.parametrize("cls", [GRUSequenceRegressor, TanhSequenceRegressor])
+def test_a_pickle_saved_before_ema_momentum_loads_as_it_was_trained(cls, seqs):
+    model = _small(cls, {}).fit(seqs)
+    state = model.__getstate__()
+    # What a model pickled before the parameters existed holds.
+    del state["ema_momentum"], state["rollout_weight"]
+    old = cls.__new__(cls)
+    old.__setstate__(state)
+    assert old.get_params()["ema_momentum"] == 0.0
+    assert old.get_params()["rollout_weight"] == 1.0
+    np.testing.assert_array_equal(old.predict(seqs), model.predict(seqs))
+    assert cls().ema_momentum == 0.995  # a new model has the new default
+
+
+def test_a_safe_file_written_before_ema_momentum_loads_as_it_was_trained(seqs, tmp_path):
+    model = _small(GRUSequenceRegressor, {}).fit(seqs)
+    path = save(model, tmp_path / "m.skgru")
+
+    def drop(document, arrays):
+        del document["root"]["params"]["ema_momentum"]
+
+    loaded = load(_rewrite(path, drop, tmp_path / "old.skgru"))
+    assert loaded.ema_momentum == 0.0
+    assert load(path).ema_momentum == 0.995
+    np.testing.assert_array_equal(loaded.predict(seqs), model.predict(seqs))
