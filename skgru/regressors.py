@@ -59,10 +59,11 @@ _SHARED_PARAMETERS = """
         updates' noise: on the MIT walking data, cross-validated over four
         blocks of the training part, 0.995 lowered the defaults' next-step
         error on the last block from 0.0389 to 0.0375, and their error 25
-        frames ahead, over the four blocks, from 0.74 to 0.66. The average spans about
-        ``1 / (1 - ema_momentum)`` updates (200 at 0.995): a fit of only a
-        few hundred updates that is still learning fast ends behind its last
-        weights, and 0 keeps those. ``warm_start`` continues from the average.
+        frames ahead, over the four blocks, from 0.74 to 0.66. The average
+        spans about ``1 / (1 - ema_momentum)`` updates (200 at 0.995): a fit
+        of only a few hundred updates that is still learning fast ends
+        behind its last weights, and 0 keeps those. ``warm_start`` continues
+        from the average.
     window_length : int or None, default=100
         Sequences with per-step targets (and next-step training) longer than
         this are cut into windows of this many steps that train together as a

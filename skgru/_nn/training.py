@@ -13,6 +13,8 @@ import math
 import numpy as np
 import torch
 
+from . import devices
+
 _HALF_LOG_TWO_PI = 0.5 * math.log(2.0 * math.pi)
 
 
@@ -228,17 +230,16 @@ class Trainer:
         """Put the average in the module, keeping the raw weights to train on."""
         if self._average is None:
             return
+        self._raw = devices.snapshot(self.module)
         with torch.no_grad():
-            self._raw = [p.detach().clone() for p in self.module.parameters()]
             for p, average in zip(self.module.parameters(), self._average):
                 p.copy_(average)
 
     def _load_raw_weights(self):
         if self._raw is None:
             return
-        with torch.no_grad():
-            for p, raw in zip(self.module.parameters(), self._raw):
-                p.copy_(raw)
+        # In place, so the optimiser's references to the parameters hold.
+        self.module.load_state_dict(self._raw)
         self._raw = None
 
     def predict_real_steps(self, index, batch_size):
