@@ -100,6 +100,13 @@ def write_results(out, name, results, text):
     (out / f"{name}.md").write_text(text)
 
 
+def publish(out, name, results, text):
+    """The end of a benchmark command: :func:`write_results`, the table printed; exit status 0."""
+    write_results(out, name, results, text)
+    print(text)
+    return 0
+
+
 def write(result, out):
     """Write ``benchmarks.json`` and ``benchmarks.md`` into the folder ``out``; return the table."""
     table = markdown(result)

@@ -41,7 +41,7 @@ from skgru.reproduce import metrics
 from skgru.reproduce.baselines import RidgeAR, ZeroVelocity, select_ridge_ar
 from skgru.reproduce.motion import PipelineForecaster, protocol_data
 
-from ._report import write_results
+from ._report import publish
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 DEFAULT_MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "motion.mat"
@@ -249,10 +249,7 @@ def main(argv=None):
     seeds = range(1 if args.quick else args.seeds)
     mocap = args.mocap if args.mocap.is_file() else None
     results = run(mocap, seeds, quick=args.quick)
-    text = markdown(results)
-    write_results(args.out, "defaults", results, text)
-    print(text)
-    return 0
+    return publish(args.out, "defaults", results, markdown(results))
 
 
 if __name__ == "__main__":

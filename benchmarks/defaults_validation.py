@@ -28,7 +28,6 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import torch
 from joblib import Parallel, delayed
 from sklearn.pipeline import Pipeline
 
@@ -38,7 +37,7 @@ from skgru.preprocessing import MocapNormalizer
 from skgru.reproduce import metrics
 from skgru.reproduce.motion import PipelineForecaster, protocol_data
 
-from ._report import write_results
+from ._report import publish
 from .defaults import DEFAULT_MOCAP, DEFAULT_OUT
 
 #: The held-out blocks: frames of sequence 3's training part.
@@ -55,11 +54,11 @@ def folds(data, blocks=BLOCKS):
         yield [first, second, *pieces], data.protocol.transform(long[start:stop])
 
 
-def score_fold(mocap, params, seed, fold, blocks=BLOCKS):
-    """The pipeline with ``params`` fitted without block ``fold``, scored on it."""
-    torch.set_num_threads(1)
-    data = protocol_data(load_mit_walking(mocap))
-    train, held_out = list(folds(data, blocks))[fold]
+def score_fold(train, held_out, protocol, params, seed):
+    """The pipeline with ``params`` fitted on ``train``, scored on ``held_out``.
+
+    ``protocol`` is the normaliser whose units ``held_out`` is in.
+    """
     pipeline = Pipeline([("normalize", MocapNormalizer()),
                          ("gru", GRUSequenceRegressor(random_state=seed, **params))])
     start = time.perf_counter()
@@ -67,7 +66,7 @@ def score_fold(mocap, params, seed, fold, blocks=BLOCKS):
         warnings.simplefilter("ignore")
         pipeline.fit(train)
     seconds = time.perf_counter() - start
-    forecaster = PipelineForecaster(pipeline, data.protocol)
+    forecaster = PipelineForecaster(pipeline, protocol)
     curve = metrics.rollout_mse(forecaster.rollout, held_out)
     return {"next_step": metrics.teacher_forced_mse(forecaster.next_step, held_out),
             "h25": float(curve[-1]), "fit_seconds": seconds,
@@ -75,13 +74,15 @@ def score_fold(mocap, params, seed, fold, blocks=BLOCKS):
 
 
 def run(mocap, param_sets, seeds, *, quick=False, n_jobs=2):
+    data = protocol_data(load_mit_walking(mocap))
     blocks = BLOCKS[-2:] if quick else BLOCKS
+    splits = list(folds(data, blocks))
     candidates = []
     for params in param_sets:
         fitted = dict(params, hidden_size=4, max_iter=2) if quick else params
-        jobs = [(seed, fold) for seed in seeds for fold in range(len(blocks))]
         scores = Parallel(n_jobs=n_jobs)(
-            delayed(score_fold)(mocap, fitted, seed, fold, blocks) for seed, fold in jobs)
+            delayed(score_fold)(train, held_out, data.protocol, fitted, seed)
+            for seed in seeds for train, held_out in splits)
         shape = (len(seeds), len(blocks))
         by_fold = {key: np.array([s[key] for s in scores]).reshape(shape).mean(axis=0).tolist()
                    for key in ("next_step", "h25")}
@@ -131,10 +132,7 @@ def main(argv=None):
         parser.error("each --params must be a JSON object")
     results = run(args.mocap, args.params, range(args.seeds), quick=args.quick,
                   n_jobs=args.jobs)
-    text = markdown(results)
-    write_results(args.out, "defaults_validation", results, text)
-    print(text)
-    return 0
+    return publish(args.out, "defaults_validation", results, markdown(results))
 
 
 if __name__ == "__main__":

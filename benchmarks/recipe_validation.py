@@ -37,7 +37,7 @@ from skgru.datasets import load_mit_walking
 from skgru.reproduce import likelihood, metrics, motion
 from skgru.reproduce.baselines import select_ridge_ar
 
-from ._report import write_results
+from ._report import publish
 from .defaults import DEFAULT_MOCAP, DEFAULT_OUT
 
 
@@ -151,10 +151,7 @@ def main(argv=None):
     results = run(args.mocap, args.random_state, member_params=args.member_params,
                   noise_scales=args.noise_scales, draws=args.draws, quick=args.quick,
                   n_jobs=args.jobs)
-    text = markdown(results)
-    write_results(args.out, "recipe_validation", results, text)
-    print(text)
-    return 0
+    return publish(args.out, "recipe_validation", results, markdown(results))
 
 
 if __name__ == "__main__":
