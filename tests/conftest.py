@@ -1,9 +1,12 @@
 """Shared test fixtures.
 
 The MIT walking file is looked up through the ``SKGRU_MIT_WALKING`` environment
-variable, then at ``../shared/data/motion.mat`` beside the project root. Where it
-is absent, tests that need it are skipped with a reason, unless
-``SKGRU_REQUIRE_DATA=1`` is set (CI sets it), in which case they fail.
+variable, then at ``../shared/data/motion.mat`` beside the project root; the
+folder of the CMU motion-prediction benchmark (with ``train/`` and ``test/``)
+through ``SKGRU_CMU_MOTION_PREDICTION``, then at
+``../shared/data/cmu-motion-prediction/``. Where they are absent, tests that
+need them are skipped with a reason, unless ``SKGRU_REQUIRE_DATA=1`` is set (CI
+sets it), in which case they fail.
 """
 
 import os
@@ -33,6 +36,7 @@ MODEL_FACTORIES = [
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_MIT_PATH = PROJECT_ROOT.parent / "shared" / "data" / "motion.mat"
+DEFAULT_CMU_PATH = PROJECT_ROOT.parent / "shared" / "data" / "cmu-motion-prediction"
 
 
 def _mit_path():
@@ -54,6 +58,22 @@ def mit_path():
         reason = (
             f"MIT walking data not found at {path}; set SKGRU_MIT_WALKING to the "
             "path of motion.mat"
+        )
+        if os.environ.get("SKGRU_REQUIRE_DATA") == "1":
+            pytest.fail(reason)
+        pytest.skip(reason)
+    return path
+
+
+@pytest.fixture(scope="session")
+def cmu_path():
+    """The folder of the CMU motion-prediction benchmark (``train/``, ``test/``), or skip."""
+    env = os.environ.get("SKGRU_CMU_MOTION_PREDICTION")
+    path = Path(env) if env else DEFAULT_CMU_PATH
+    if not ((path / "train").is_dir() and (path / "test").is_dir()):
+        reason = (
+            f"CMU motion-prediction data not found at {path}; set "
+            "SKGRU_CMU_MOTION_PREDICTION to the folder that holds its train/ and test/"
         )
         if os.environ.get("SKGRU_REQUIRE_DATA") == "1":
             pytest.fail(reason)

@@ -281,17 +281,33 @@ def load_mit_walking(path, *, check_sha256=True):
     )
 
 
-def _download(url, target, sha256, timeout):
+_MIT_HINT = (
+    "If you have a copy of motion.mat, pass its path to "
+    "skgru.datasets.load_mit_walking(path)."
+)
+
+
+def _download(
+    url,
+    target,
+    sha256,
+    timeout,
+    *,
+    what="the MIT walking data",
+    expected="Taylor's motion.mat",
+    hint=_MIT_HINT,
+):
     """Download ``url`` to ``target``, atomically and only if it verifies.
 
     The bytes go to a temporary file in the same folder, which replaces
     ``target`` only once it is complete and its checksum matches; on any
     failure it is removed, so no partial file is ever left behind.
+
+    ``what`` names the data in the messages ("Could not download <what>
+    from <url>"), ``expected`` the file the checksum stands for ("it is not
+    <expected>, or it was damaged on the way") and ``hint`` says what else
+    the user can do; the defaults are the MIT walking file's.
     """
-    hint = (
-        "If you have a copy of motion.mat, pass its path to "
-        "skgru.datasets.load_mit_walking(path)."
-    )
     fd, partial = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".part")
     complete = False
     try:
@@ -307,7 +323,7 @@ def _download(url, target, sha256, timeout):
                         received += len(block)
             except (OSError, http.client.HTTPException) as exc:
                 raise OSError(
-                    f"Could not download the MIT walking data from {url}: {exc}. {hint}"
+                    f"Could not download {what} from {url}: {exc}. {hint}"
                 ) from exc
         if announced is not None and announced.strip().isdigit() and received != int(announced):
             raise OSError(
@@ -317,7 +333,7 @@ def _download(url, target, sha256, timeout):
         if sha256 is not None and digest.hexdigest() != sha256:
             raise ValueError(
                 f"The file downloaded from {url} has sha256 {digest.hexdigest()}, "
-                f"not the expected {sha256}: it is not Taylor's motion.mat, or it "
+                f"not the expected {sha256}: it is not {expected}, or it "
                 f"was damaged on the way. {hint}"
             )
         os.replace(partial, target)

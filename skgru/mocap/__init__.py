@@ -8,6 +8,7 @@ The world frame is z up; lengths are in the skeleton's ``units`` (mm for the
 MIT data). Files: BVH (:func:`read_bvh`, :func:`write_bvh`) and the Acclaim
 ASF/AMC pair of the CMU database (:func:`read_asf`, :func:`read_amc`), both
 read into a :class:`Motion`; :func:`resample` changes the frame rate.
+:func:`euler_angle_error` is the motion-prediction papers' error measure.
 
 Everything here is plain numpy; drawing (:mod:`skgru.mocap.plotting`) needs the
 optional matplotlib (``pip install skgru[plot]``) and imports it only when
@@ -27,6 +28,7 @@ from .asf import AcclaimSkeleton, read_asf
 from .bvh import read_bvh, write_bvh
 from .generation import generate_motion
 from .kinematics import check_channels, forward_kinematics
+from .metrics import euler_angle_error, expmap_frames_to_euler
 from .motion import Motion
 from .plotting import plot_feature_means, plot_filmstrip, render_mit_examples, save_gif
 from .resample import resample
@@ -45,7 +47,9 @@ __all__ = [
     "Skeleton",
     "absolute_to_ground_invariant",
     "check_channels",
+    "euler_angle_error",
     "euler_to_matrix",
+    "expmap_frames_to_euler",
     "expmap_to_matrix",
     "forward_kinematics",
     "generate_motion",
