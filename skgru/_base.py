@@ -14,6 +14,7 @@ from sklearn.utils._available_if import available_if
 from sklearn.utils._param_validation import Interval, Options, StrOptions, validate_params
 from sklearn.utils.validation import check_array, check_is_fitted, validate_data
 
+from . import _auto_parameters as auto_parameters
 from . import _targets as targets
 from ._monitor import LearningRateSchedule, StoppingMonitor, TrainingHistory
 from ._nn import devices, inference, training
@@ -81,19 +82,6 @@ _PER_STEP_MODEL = (
     "This model predicts one output per step; y must be 3D or a list of 2D arrays "
     "matching X, or None for next-step scoring."
 )
-
-# The fewest held-out targets with which early_stopping="auto" validates.
-_MIN_HELD_OUT = 10
-# Steps generated from the model's own outputs in each minibatch of next-step
-# training with rollout_steps="auto".
-_AUTO_ROLLOUT_STEPS = 10
-# learning_rate_init="auto": next-step training learns small changes from
-# the last frame and does better with smaller steps (MIT walking, validation
-# tail, 3 seeds: next-step error 0.0387-0.0400 at 0.003 against 0.0402-0.0431
-# at 0.005), while the targets of the memory task need the larger ones to
-# converge in time (held-out R^2 0.989-0.993 at 0.003, 0.993-0.997 at 0.005).
-_AUTO_LEARNING_RATE_NEXT_STEP = 0.003
-_AUTO_LEARNING_RATE_TARGETS = 0.005
 
 # Sequences longer than this are run in chunks at inference when no
 # window_length is set, to bound torch's memory.
@@ -431,17 +419,28 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self._check_training_options(seqs, target_type, n_outputs)
         seed = self._random_seed()
         rng, generator = np.random.default_rng(seed), devices.make_generator(seed)
-        samples, held_out = self._training_samples(seqs, target_type, y_values, rng)
-        start = self._start_training(seqs, samples, target_type, n_outputs, generator)
-        learning_rate = self._learning_rate_init(target_type)
-        trainer = self._make_trainer(start, samples, generator, target_type, learning_rate)
+        resolved = auto_parameters.resolve(self, target_type)
+        samples, held_out = self._training_samples(seqs, target_type, y_values, rng,
+                                                   resolved.window_stride)
+        resolved = resolved.with_samples(
+            early_stopping=held_out is not None,
+            batch_size=auto_parameters.training_batch_size(self.batch_size, len(samples)),
+        )
+        start = self._start_training(seqs, samples, target_type, n_outputs, generator,
+                                     resolved)
+        trainer = self._make_trainer(start, samples, generator, resolved)
         validation = (None if held_out is None else training.RealSteps(
             start.module, held_out.inputs, held_out.targets, held_out.mask))
         monitor = StoppingMonitor(tol=self.tol, n_iter_no_change=self.n_iter_no_change,
                                   early_stopping=validation is not None)
-        self._run_epochs(trainer, start, monitor, rng, validation, learning_rate)
+        first_epoch = start.history.n_iter
+        self._run_epochs(trainer, start, monitor, rng, validation, resolved)
         if monitor.best_weights is not None:
             start.module.load_state_dict(monitor.best_weights)
+        best_epoch = (first_epoch + monitor.best_epoch if validation is not None
+                      else start.history.n_iter)
+        if validation is not None and monitor.best_epoch == 0:
+            self._warn_kept_start(first_epoch > 0, start.history.n_iter - first_epoch)
         start.module.eval()
         # A forward pass only: the inference batch, larger, is faster.
         residual_std = self._residual_std(trainer, np.arange(len(samples)),
@@ -460,12 +459,30 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.best_loss_ = (float(np.min(self.loss_curve_))
                            if not validating and self.loss_curve_ else None)
         self.residual_std_ = residual_std
+        self.best_epoch_ = best_epoch
+        for name, value in resolved.fitted_attributes().items():
+            setattr(self, name, value)
 
-    def _start_training(self, seqs, samples, target_type, n_outputs, generator):
+    def _warn_kept_start(self, continued, n_epochs):
+        start = "the fitted weights it continued from" if continued else "its starting weights"
+        warnings.warn(
+            f"{type(self).__name__} kept {start}: in {n_epochs} epoch(s) of training, "
+            "no epoch scored better on the held-out steps (the last "
+            f"validation_fraction={self.validation_fraction} of each sequence) than "
+            "they did, so the model predicts as if untrained"
+            + (" (no change from the current frame, for next-step training)"
+               if not continued else "")
+            + ". The training data may hold too little to learn from, or the held-out "
+            "steps differ from the rest: try more data, a larger n_iter_no_change, "
+            "another validation_fraction or early_stopping=False.",
+            ConvergenceWarning,
+        )
+
+    def _start_training(self, seqs, samples, target_type, n_outputs, generator, resolved):
         """The network, optimiser state and history a fit starts from: new or continued."""
         if not (self.warm_start and hasattr(self, "module_")):
             module = self._build_module(seqs.n_features, n_outputs, samples, generator,
-                                        target_type)
+                                        resolved)
             module = module.to(device=devices.resolve_device(self.device),
                                dtype=devices.TORCH_DTYPES[self.dtype])
             return _TrainingStart(module, None, None, TrainingHistory())
@@ -494,46 +511,24 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         return _TrainingStart(self.module_, optimizer_state, devices.snapshot(self.module_),
                               history)
 
-    def _make_trainer(self, start, samples, generator, target_type, learning_rate):
+    def _make_trainer(self, start, samples, generator, resolved):
         optimizer = training.make_optimizer(
-            start.module, solver=self.solver, learning_rate=learning_rate,
+            start.module, solver=self.solver, learning_rate=resolved.learning_rate_init,
             momentum=self.momentum, alpha=self.alpha, state=start.optimizer_state,
         )
         return training.Trainer(
             start.module, samples.inputs, samples.targets, samples.mask,
             optimizer=optimizer, generator=generator, max_grad_norm=self.max_grad_norm,
-            input_noise=self.input_noise, rollout_steps=self._rollout_steps(target_type),
+            input_noise=self.input_noise, rollout_steps=resolved.rollout_steps,
             rollout_weight=self.rollout_weight, ema_momentum=self.ema_momentum,
         )
 
-    def _learning_rate_init(self, target_type):
-        """The initial learning rate, with "auto" resolved by the type of target."""
-        if self.learning_rate_init != "auto":
-            return self.learning_rate_init
-        if target_type == targets.NEXT_STEP:
-            return _AUTO_LEARNING_RATE_NEXT_STEP
-        return _AUTO_LEARNING_RATE_TARGETS
-
-    def _rollout_steps(self, target_type):
-        """The rollout length, with "auto" resolved (next-step training only)."""
-        if self.rollout_steps != "auto":
-            return self.rollout_steps
-        return _AUTO_ROLLOUT_STEPS if target_type == targets.NEXT_STEP else 0
-
-    def _train_batch_size(self, n_train):
-        if self.batch_size == "auto":
-            # Sequences, not rows: a few dozen windows of a recording are a
-            # typical training set, and an epoch of one update learns little.
-            # The square root keeps both the updates per epoch and the batch
-            # growing with the data.
-            return int(np.clip(round(np.sqrt(n_train)), 1, 32))
-        return min(self.batch_size, n_train)
-
-    def _run_epochs(self, trainer, start, monitor, rng, validation, learning_rate):
+    def _run_epochs(self, trainer, start, monitor, rng, validation, resolved):
         """Train epoch after epoch until the monitor stops it or max_iter is reached."""
         history = start.history
         n_train = len(trainer.real_steps)
-        batch_size = self._train_batch_size(n_train)
+        batch_size = resolved.batch_size
+        learning_rate = resolved.learning_rate_init
         schedule = LearningRateSchedule(self.learning_rate, learning_rate, self.max_iter)
         if validation is not None:
             # The starting weights are the first candidate: a fit that never
@@ -589,12 +584,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             "this (scale them)." + (" The previous fitted state was kept." if kept else "")
         )
 
-    def _build_module(self, n_features, n_outputs, samples, generator, target_type):
-        # "auto": both for next-step training, neither with targets.
-        next_step = target_type == targets.NEXT_STEP
-        residual = next_step if self.residual == "auto" else self.residual
-        differences = (next_step if self.input_differences == "auto"
-                       else self.input_differences)
+    def _build_module(self, n_features, n_outputs, samples, generator, resolved):
+        residual = resolved.residual
         module = build_network(
             generator,
             self._cell,
@@ -604,7 +595,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             num_layers=self.num_layers,
             residual=residual,
             gaussian=self.loss == "gaussian",
-            input_differences=differences,
+            input_differences=resolved.input_differences,
             **self._cell_options(),
         )
         offset, scale = _target_standardisation(samples, residual)
@@ -612,12 +603,12 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         module.output_scale.copy_(devices.as_tensor_like(scale, module.output_scale))
         return module
 
-    def _training_samples(self, seqs, target_type, y_values, rng):
+    def _training_samples(self, seqs, target_type, y_values, rng, window_stride):
         """The training samples, and the held-out ones (None without early stopping).
 
         Sequence targets hold out the end of every sequence; one target per
         sequence holds out whole sequences. "auto" validates when at least
-        ``_MIN_HELD_OUT`` targets can be held out, else trains on them all.
+        ``MIN_HELD_OUT`` targets can be held out, else trains on them all.
         The targets are counted before windows are cut, where overlapping
         windows would count a step twice.
         """
@@ -627,7 +618,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         if self.early_stopping is not False:
             train, held_out = self._hold_out(samples, per_sequence, rng)
             n_held, n_train = int(held_out.mask.sum()), int(train.mask.sum())
-            if self.early_stopping == "auto" and (n_held < _MIN_HELD_OUT or n_train < n_held):
+            if self.early_stopping == "auto" and not auto_parameters.validates(
+                    "auto", n_held, n_train):
                 train, held_out = samples, None
             elif n_held < 1 or n_train < 1:
                 raise ValueError(
@@ -640,8 +632,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         if per_sequence:
             return train, held_out
         if held_out is not None:
-            held_out = self._cut_windows(held_out)
-        return self._cut_windows(train), held_out
+            held_out = targets.cut_windows(held_out, self.window_length, window_stride)
+        return targets.cut_windows(train, self.window_length, window_stride), held_out
 
     def _hold_out(self, samples, per_sequence, rng):
         """Split ``samples`` into training and held-out parts (see :meth:`_training_samples`)."""
@@ -651,19 +643,11 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         order = rng.permutation(len(samples))
         return samples.take(np.sort(order[n_val:])), samples.take(np.sort(order[:n_val]))
 
-    def _cut_windows(self, samples):
-        stride = self.window_stride
-        if stride == "auto":
-            # Half a window: every step is also learnt far from a window's
-            # zero-state start, and short recordings give twice the windows.
-            stride = None if self.window_length is None else max(1, self.window_length // 2)
-        return targets.cut_windows(samples, self.window_length, stride)
-
     def _validation_score(self, validation, batch_size):
-        pred, true = validation.predict(np.arange(len(validation)), batch_size)
+        pred, true = validation.predict_change(np.arange(len(validation)), batch_size)
         if true.shape[0] < 2:
             return -float(np.mean((pred - true) ** 2))
-        return float(r2_score(true, pred))
+        return float(r2_score(true, pred, multioutput="variance_weighted"))
 
     def _residual_std(self, trainer, train_idx, batch_size):
         pred, true = trainer.predict_real_steps(train_idx, batch_size)

@@ -38,7 +38,8 @@ class StoppingMonitor:
     ``tol`` or, with ``early_stopping``, a validation score higher than the
     best by more than ``tol`` (scikit-learn's rule in ``MLPRegressor``). With
     early stopping, the weights of the best-scoring epoch are kept so that the
-    fit can end on them.
+    fit can end on them, and ``best_epoch`` counts the epochs up to it (0: the
+    weights that training started from).
     """
 
     def __init__(self, *, tol, n_iter_no_change, early_stopping):
@@ -48,6 +49,8 @@ class StoppingMonitor:
         self.best_loss = np.inf
         self.best_score = -np.inf
         self.best_weights = None
+        self.best_epoch = 0
+        self.n_epochs = 0
         self.n_stalled = 0
         self.converged = False
 
@@ -62,11 +65,13 @@ class StoppingMonitor:
         ``weights`` is a callable returning a copy of the current weights,
         called only when the validation score is the best so far.
         """
+        self.n_epochs += 1
         if self.early_stopping:
             improved = validation_score > self.best_score + self.tol
             if validation_score > self.best_score:
                 self.best_score = validation_score
                 self.best_weights = weights()
+                self.best_epoch = self.n_epochs
         else:
             improved = loss < self.best_loss - self.tol
             self.best_loss = min(self.best_loss, loss)

@@ -33,15 +33,18 @@ _SHARED_PARAMETERS = """
         few dozen sequences still give several updates per epoch.
     tol : float, default=1e-4
         Improvement of the training loss (or of the validation R^2 with
-        ``early_stopping``) below which an epoch counts as no progress.
+        ``early_stopping``, see ``validation_scores_``) below which an epoch
+        counts as no progress.
     n_iter_no_change : int, default=10
         Training stops after this many epochs without progress.
     early_stopping : bool or "auto", default="auto"
         Hold out the last ``validation_fraction`` of the steps of every
         sequence (whole sequences, with one target per sequence), stop on
-        their R^2 and restore the weights of the best epoch (the starting
-        weights count as a candidate). "auto" does so when at least 10
-        targets can be held out, and otherwise trains on all of them.
+        their R^2 (in the units the loss trains in: see
+        ``validation_scores_``) and restore the weights of the best epoch (the
+        starting weights count as a candidate; a fit that keeps them warns).
+        "auto" does so when at least 10 targets can be held out, and
+        otherwise trains on all of them.
     validation_fraction : float, default=0.1
         Share of each sequence's steps (or of the sequences) held out for
         early stopping.
@@ -160,10 +163,35 @@ _ATTRIBUTES = """
     best_loss_ : float or None
         Lowest training loss; None with early stopping.
     validation_scores_ : list of float or None
-        Validation R^2 of each epoch with early stopping, else None.
+        Validation R^2 of each epoch with early stopping, else None: the R^2
+        of the held-out targets in the units the loss trains in (each output
+        standardised by its training targets, and for a residual network the
+        change from the current input), pooled over the outputs.
     best_validation_score_ : float or None
         Best validation R^2 with early stopping (that of the starting weights
         included), else None.
+    best_epoch_ : int
+        The epoch whose weights the model holds, counted as ``n_iter_``
+        counts: with early stopping the best-scoring one, where 0 (or, with
+        ``warm_start``, the ``n_iter_`` that the fit continued from) means
+        that no epoch improved on the starting weights, which the fit warns
+        about; ``n_iter_`` without early stopping.
+    learning_rate_init_ : float
+        The initial learning rate the fit used (``learning_rate_init`` with
+        "auto" resolved).
+    batch_size_ : int
+        The minibatch size the fit used.
+    early_stopping_ : bool
+        Whether the fit held out targets and stopped on them.
+    window_stride_ : int or None
+        The steps between the starts of training windows (None: windows do
+        not overlap, or sequences are not cut).
+    residual_ : bool
+        Whether the network predicts the change from its input.
+    input_differences_ : bool
+        Whether the network is fed each step's change beside the step.
+    rollout_steps_ : int
+        The steps generated from the model's own outputs in each minibatch.
     residual_std_ : ndarray of shape (`n_outputs_`,)
         Standard deviation of each output's training residuals: the standard
         deviation of ``predict(X, return_std=True)`` and the noise scale of

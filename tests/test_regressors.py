@@ -440,3 +440,89 @@ def test_n_threads_is_applied_and_restored(seqs, monkeypatch):
 def test_convergence_warning_when_max_iter_is_reached(seqs):
     with pytest.warns(ConvergenceWarning, match="max_iter=2"):
         GRUSequenceRegressor(hidden_size=4, max_iter=2, random_state=0).fit(seqs)
+
+
+def test_kept_starting_weights_warn_and_show_in_best_epoch():
+    rng = np.random.RandomState(0)
+    X = np.cumsum(rng.normal(size=(4, 40, 2)), axis=1)
+    model = GRUSequenceRegressor(hidden_size=4, max_iter=3, residual=True, early_stopping=True,
+                                 learning_rate_init=5.0, max_grad_norm=None,
+                                 n_iter_no_change=5, random_state=0)
+    with pytest.warns(ConvergenceWarning, match="kept its starting weights.*no epoch scored "
+                      "better on the held-out steps.*no change from the current frame"):
+        model.fit(X)
+    assert model.best_epoch_ == 0 and model.n_iter_ == 3
+
+
+def test_best_epoch_is_the_epoch_of_the_kept_weights():
+    X = np.random.RandomState(0).normal(size=(20, 12, 2))
+    params = dict(hidden_size=6, early_stopping=True, validation_fraction=0.25,
+                  learning_rate_init=0.05, learning_rate="constant", random_state=0)
+    model = GRUSequenceRegressor(max_iter=200, n_iter_no_change=4, **params).fit(X)
+    scores = model.validation_scores_
+    assert model.best_epoch_ == int(np.argmax(scores)) + 1 < model.n_iter_
+    assert model.best_validation_score_ == scores[model.best_epoch_ - 1]
+    # Without early stopping the model holds the last epoch's weights.
+    last = GRUSequenceRegressor(hidden_size=6, max_iter=5, early_stopping=False,
+                                random_state=0).fit(X)
+    assert last.best_epoch_ == last.n_iter_ == 5
+
+
+def test_best_epoch_counts_on_from_a_warm_start():
+    X = np.random.RandomState(0).normal(size=(20, 12, 2))
+    model = GRUSequenceRegressor(hidden_size=6, max_iter=3, early_stopping=True,
+                                 n_iter_no_change=100, warm_start=True, random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(X)
+        first = model.best_epoch_
+        model.fit(X)
+    assert model.n_iter_ == 6
+    assert first <= 3 and (model.best_epoch_ == first or 3 < model.best_epoch_ <= 6)
+
+
+def test_the_validation_score_is_pooled_and_measures_the_change():
+    # A residual network's held-out R^2 measures the change from the current
+    # frame, pooled over outputs: an output that barely moves on the held-out
+    # steps cannot swamp it (with R^2 averaged per output, its near-zero
+    # variance made every score about -1e20).
+    rng = np.random.RandomState(0)
+    moving = np.cumsum(rng.normal(size=(6, 60, 1)), axis=1)
+    still = 1e-9 * rng.normal(size=(6, 60, 1))
+    X = np.concatenate([moving, still], axis=-1)
+    model = GRUSequenceRegressor(hidden_size=6, max_iter=4, early_stopping=True,
+                                 n_iter_no_change=100, ema_momentum=0.0, random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(X)
+    # The starting network predicts the mean change: an R^2 of about 0 on the
+    # change, where R^2 of the frames themselves would be close to 1.
+    assert -0.5 < model.best_validation_score_ < 0.5
+    assert all(-5 < s < 1 for s in model.validation_scores_)
+
+
+@pytest.mark.parametrize("y_kind", ["next_step", "targets"])
+def test_fitted_attributes_give_what_each_auto_parameter_resolved_to(y_kind):
+    rng = np.random.RandomState(0)
+    X = rng.normal(size=(30, 12, 2))
+    y = None if y_kind == "next_step" else rng.normal(size=(30, 12, 1))
+    model = GRUSequenceRegressor(hidden_size=4, max_iter=2, window_length=8,
+                                 random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(X, y)
+    next_step = y is None
+    assert model.learning_rate_init_ == (0.003 if next_step else 0.005)
+    assert model.residual_ is next_step and model.input_differences_ is next_step
+    assert model.rollout_steps_ == (10 if next_step else 0)
+    assert model.window_stride_ == 4
+    assert model.early_stopping_ is True
+    # Windows of 8 steps every 4: 2 windows per 11- or 12-step sequence.
+    assert model.batch_size_ == round(np.sqrt(60))
+    explicit = GRUSequenceRegressor(hidden_size=4, max_iter=2, learning_rate_init=0.01,
+                                    residual=False, input_differences=False, rollout_steps=0,
+                                    window_length=None, window_stride=None, batch_size=7,
+                                    early_stopping=False, random_state=0).fit(X, y)
+    assert (explicit.learning_rate_init_, explicit.residual_, explicit.input_differences_,
+            explicit.rollout_steps_, explicit.window_stride_, explicit.batch_size_,
+            explicit.early_stopping_) == (0.01, False, False, 0, None, 7, False)

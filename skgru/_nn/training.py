@@ -285,6 +285,22 @@ class RealSteps:
         real = self.real[index]
         return np.concatenate(predictions).astype(np.float64), self.targets[index][real]
 
+    def predict_change(self, index, batch_size):
+        """:meth:`predict` relative to the input, for a residual network.
+
+        A residual network learns the change from its input: its outputs and
+        the targets less the input at each real step, in the targets' units
+        (as :meth:`predict` for other networks). Returns two float64 arrays of
+        shape (n_real_steps, d_out).
+        """
+        predictions, targets = self.predict(index, batch_size)
+        if not self.module.residual:
+            return predictions, targets
+        real = self.real[index]
+        inputs = self.inputs[torch.as_tensor(index, device=self.inputs.device)]
+        base = inputs.cpu().numpy().astype(np.float64)[real]
+        return predictions - base, targets - base
+
 
 def _gaussian_nll(network, output, target):
     """Negative log-density of each standardised target under the network's Gaussian."""

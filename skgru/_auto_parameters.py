@@ -1,0 +1,95 @@
+"""What the estimators' "auto" parameters resolve to, decided in one place.
+
+A fit resolves them once, from the type of its targets and the size of its
+training set, and stores the result as fitted attributes (``batch_size_``,
+``learning_rate_init_``, ...), so that a user can read what a fit did.
+"""
+
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from . import _targets as targets
+
+# The fewest held-out targets with which early_stopping="auto" validates.
+MIN_HELD_OUT = 10
+# Steps generated from the model's own outputs in each minibatch of next-step
+# training with rollout_steps="auto".
+_ROLLOUT_STEPS = 10
+# learning_rate_init="auto": next-step training learns small changes from the
+# last frame and does better with smaller steps; the targets of the memory
+# task need larger ones to converge in time (the choosing-parameters page
+# has the figures).
+_LEARNING_RATE_NEXT_STEP = 0.003
+_LEARNING_RATE_TARGETS = 0.005
+
+
+@dataclass(frozen=True)
+class ResolvedParameters:
+    """The value that each "auto" parameter of a fit resolved to.
+
+    ``early_stopping`` and ``batch_size`` depend on the training samples and
+    are set by :meth:`with_samples` once those are cut.
+    """
+
+    learning_rate_init: float
+    residual: bool
+    input_differences: bool
+    rollout_steps: int
+    window_stride: object
+    early_stopping: object = None
+    batch_size: object = None
+
+    def with_samples(self, *, early_stopping, batch_size):
+        return replace(self, early_stopping=early_stopping, batch_size=batch_size)
+
+    def fitted_attributes(self):
+        """The fitted attributes, each parameter's name with a trailing underscore."""
+        return {f"{name}_": value for name, value in asdict(self).items()}
+
+
+def resolve(estimator, target_type):
+    """The "auto" values of ``estimator``'s parameters that the targets decide."""
+    next_step = target_type == targets.NEXT_STEP
+
+    def either(value, automatic):
+        return automatic if value == "auto" else value
+
+    stride = estimator.window_stride
+    if stride == "auto":
+        # Half a window: every step is also learnt far from a window's
+        # zero-state start, and short recordings give twice the windows.
+        length = estimator.window_length
+        stride = None if length is None else max(1, length // 2)
+    return ResolvedParameters(
+        learning_rate_init=either(
+            estimator.learning_rate_init,
+            _LEARNING_RATE_NEXT_STEP if next_step else _LEARNING_RATE_TARGETS,
+        ),
+        residual=bool(either(estimator.residual, next_step)),
+        input_differences=bool(either(estimator.input_differences, next_step)),
+        rollout_steps=int(either(estimator.rollout_steps, _ROLLOUT_STEPS if next_step else 0)),
+        window_stride=stride,
+    )
+
+
+def validates(early_stopping, n_held, n_train):
+    """Whether a fit holds out targets for early stopping.
+
+    ``n_held`` and ``n_train`` count the held-out and the training targets
+    of the split; "auto" validates when there are enough of both.
+    """
+    if early_stopping == "auto":
+        return n_held >= MIN_HELD_OUT and n_train >= n_held
+    return bool(early_stopping)
+
+
+def training_batch_size(batch_size, n_train):
+    """The minibatch size for ``n_train`` training samples."""
+    if batch_size == "auto":
+        # Sequences, not rows: a few dozen windows of a recording are a
+        # typical training set, and an epoch of one update learns little.
+        # The square root keeps both the updates per epoch and the batch
+        # growing with the data.
+        return int(np.clip(round(np.sqrt(n_train)), 1, 32))
+    return min(batch_size, n_train)
