@@ -440,7 +440,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         best_epoch = (first_epoch + monitor.best_epoch if validation is not None
                       else start.history.n_iter)
         if validation is not None and monitor.best_epoch == 0:
-            self._warn_kept_start(first_epoch > 0, start.history.n_iter - first_epoch)
+            self._warn_kept_start(first_epoch > 0, start.history.n_iter - first_epoch,
+                                  target_type, resolved.residual)
         start.module.eval()
         # A forward pass only: the inference batch, larger, is faster.
         residual_std = self._residual_std(trainer, np.arange(len(samples)),
@@ -463,18 +464,23 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         for name, value in resolved.fitted_attributes().items():
             setattr(self, name, value)
 
-    def _warn_kept_start(self, continued, n_epochs):
-        start = "the fitted weights it continued from" if continued else "its starting weights"
+    def _warn_kept_start(self, continued, n_epochs, target_type, residual):
+        whole = target_type in targets.ONE_PER_SEQUENCE
+        held_out = (f"sequences (validation_fraction={self.validation_fraction} of them)"
+                    if whole else f"steps (the last validation_fraction="
+                    f"{self.validation_fraction} of each sequence)")
+        if continued:
+            start, consequence = "the fitted weights it continued from", ""
+        else:
+            start = "its starting weights"
+            consequence = ", so the model predicts as if untrained" + (
+                " (no change from the current input)" if residual else "")
         warnings.warn(
             f"{type(self).__name__} kept {start}: in {n_epochs} epoch(s) of training, "
-            "no epoch scored better on the held-out steps (the last "
-            f"validation_fraction={self.validation_fraction} of each sequence) than "
-            "they did, so the model predicts as if untrained"
-            + (" (no change from the current frame, for next-step training)"
-               if not continued else "")
-            + ". The training data may hold too little to learn from, or the held-out "
-            "steps differ from the rest: try more data, a larger n_iter_no_change, "
-            "another validation_fraction or early_stopping=False.",
+            f"no epoch scored better on the held-out {held_out} than they "
+            f"did{consequence}. The training data may hold too little to learn from, "
+            "or the held-out part differs from the rest: try more data, a larger "
+            "n_iter_no_change, another validation_fraction or early_stopping=False.",
             ConvergenceWarning,
         )
 

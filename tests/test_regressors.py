@@ -449,7 +449,8 @@ def test_kept_starting_weights_warn_and_show_in_best_epoch():
                                  learning_rate_init=5.0, max_grad_norm=None,
                                  n_iter_no_change=5, random_state=0)
     with pytest.warns(ConvergenceWarning, match="kept its starting weights.*no epoch scored "
-                      "better on the held-out steps.*no change from the current frame"):
+                      r"better on the held-out steps \(the last validation_fraction=0.1 of "
+                      r"each sequence\).*no change from the current input"):
         model.fit(X)
     assert model.best_epoch_ == 0 and model.n_iter_ == 3
 
@@ -526,3 +527,31 @@ def test_fitted_attributes_give_what_each_auto_parameter_resolved_to(y_kind):
     assert (explicit.learning_rate_init_, explicit.residual_, explicit.input_differences_,
             explicit.rollout_steps_, explicit.window_stride_, explicit.batch_size_,
             explicit.early_stopping_) == (0.01, False, False, 0, None, 7, False)
+
+
+def test_a_warm_start_that_keeps_the_weights_it_continued_from_says_so():
+    rng = np.random.RandomState(0)
+    X = np.cumsum(rng.normal(size=(4, 40, 2)), axis=1)
+    model = GRUSequenceRegressor(hidden_size=4, max_iter=2, residual=True, early_stopping=True,
+                                 n_iter_no_change=5, warm_start=True, random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(X)
+    before = model.predict(X)
+    # Steps this large only make the held-out score worse.
+    model.set_params(learning_rate_init=5.0, max_grad_norm=None)
+    with pytest.warns(ConvergenceWarning, match="kept the fitted weights it continued from"):
+        model.fit(X)
+    assert model.best_epoch_ == 2 and model.n_iter_ == 4
+    np.testing.assert_allclose(model.predict(X), before)
+
+
+def test_kept_sequences_are_named_with_one_target_per_sequence():
+    rng = np.random.RandomState(0)
+    X, y = rng.normal(size=(40, 5, 2)), rng.normal(size=40)
+    model = GRUSequenceRegressor(hidden_size=4, max_iter=2, early_stopping=True,
+                                 learning_rate_init=5.0, max_grad_norm=None,
+                                 n_iter_no_change=5, random_state=0)
+    with pytest.warns(ConvergenceWarning, match=r"held-out sequences \(validation_fraction="):
+        model.fit(X, y)
+    assert model.best_epoch_ == 0
