@@ -19,7 +19,14 @@ Fits ``GRUSequenceRegressor()`` with every parameter at its default (only
   training part only: next-step MSE on the test part against zero velocity and
   a ridge AR chosen on the last 60 of those 300 frames (its next-step error);
 * the memory task with ``hidden_size=7``: held-out R^2 and the fit's wall
-  time with one torch thread.
+  time with one torch thread; and its held-out R^2 on the draws
+  ``make_memory_task(random_state=k)``, k = 0..4 (the model seeded with k),
+  and on the same task with standard normal inputs instead of uniform ones;
+* the CMU motion-prediction benchmark (``--cmu PATH``, by default the shared
+  copy when it is there), one default model per action as in
+  ``python -m benchmarks.cmu``: the mean over the actions of the error
+  relative to zero velocity at 80-400 ms and at 1000 ms, the worst action
+  and frame, and the networks that kept their starting weights.
 
 A change of default shows its effect on every task at once. Numbers are the
 mean over seeds, with the spread (min to max).
@@ -35,12 +42,13 @@ import torch
 from sklearn.pipeline import Pipeline
 
 from skgru import GRUSequenceRegressor
-from skgru.datasets import load_mit_walking, make_memory_task
+from skgru.datasets import load_cmu_motion_prediction, load_mit_walking, make_memory_task
 from skgru.preprocessing import MocapNormalizer
 from skgru.reproduce import metrics
 from skgru.reproduce.baselines import RidgeAR, ZeroVelocity, select_ridge_ar
 from skgru.reproduce.motion import PipelineForecaster, protocol_data
 
+from . import cmu
 from ._report import publish
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results"
@@ -54,7 +62,10 @@ TARGETS = {
     "memory_r2": 0.99,
     "memory_seconds": 10.0,
     "ridge_ar_margin": 1.10,
+    "cmu_short": cmu.TARGETS["defaults"]["short"],
+    "cmu_long": cmu.TARGETS["defaults"]["long"],
 }
+MEMORY_DRAWS = range(5)
 
 
 def _quiet_fit(estimator, X, y=None):
@@ -148,6 +159,53 @@ def memory(seed):
     return {"r2": model.score(X_test, y_test), "seconds": seconds, "n_iter": model.n_iter_}
 
 
+def memory_draw(k, inputs="uniform"):
+    """The memory task's draw ``k`` (the model seeded with ``k``), held-out R^2 on a fresh draw.
+
+    ``inputs="normal"`` replaces the uniform inputs by standard normal ones
+    (the targets are the same sums of lagged inputs).
+    """
+    def draw(seed):
+        X, y = make_memory_task(random_state=seed)
+        if inputs == "normal":
+            X = np.random.RandomState(seed).normal(size=X.shape)
+            y = np.zeros_like(y)
+            y[:, 3:, 0] += X[:, :-3, 0]
+            y[:, 5:, 0] += X[:, :-5, 1]
+        return X, y
+
+    X, y = draw(k)
+    X_test, y_test = draw(k + 1000)
+    model = _quiet_fit(GRUSequenceRegressor(hidden_size=7, random_state=k), X, y)
+    return model.score(X_test, y_test)
+
+
+def cmu_rows(path, seeds, quick=False):
+    """The defaults on the CMU benchmark, one model per action (``quick``: tiny networks)."""
+    data = load_cmu_motion_prediction(path)
+    ratios, facts = cmu.defaults_per_action(data, seeds, quick=quick)
+    short = [data.report_ms.index(ms) for ms in cmu.SHORT_MS]
+    frames = np.asarray(data.report_frames) - 1
+    mean = np.mean(list(ratios.values()), axis=0)[frames]
+    worst_action = max(ratios, key=lambda a: ratios[a].max())
+    worst = ratios[worst_action]
+    task = "CMU benchmark, one model per action"
+    return [
+        dict(task=task, measure="mean ratio to zero velocity, 80-400 ms",
+             gru=f"{mean[short].mean():.3f}", zero_velocity="1", ridge_ar="",
+             target=f"<= {TARGETS['cmu_short']}", met=mean[short].mean() <= TARGETS["cmu_short"]),
+        dict(task=task, measure="mean ratio to zero velocity, 1000 ms",
+             gru=f"{mean[-1]:.3f}", zero_velocity="1", ridge_ar="",
+             target=f"<= {TARGETS['cmu_long']}", met=mean[-1] <= TARGETS["cmu_long"]),
+        dict(task=task, measure="worst ratio, any action and frame (mean over seeds)",
+             gru=f"{worst.max():.3f} ({worst_action}, frame {int(worst.argmax()) + 1})",
+             zero_velocity="1", ridge_ar="", target="<= 1", met=worst.max() <= 1.0),
+        dict(task=task, measure="networks that kept their starting weights",
+             gru=f"{facts['kept_start']} of {facts['networks']}", zero_velocity="",
+             ridge_ar="", target="0", met=facts["kept_start"] == 0),
+    ], {a: r.tolist() for a, r in ratios.items()}
+
+
 def _spread(values):
     values = np.asarray(values, dtype=float)
     return f"{values.mean():.4g} ({values.min():.4g}-{values.max():.4g})"
@@ -222,10 +280,28 @@ def _memory_rows(mem):
     ]
 
 
-def run(mocap, seeds, quick=False):
+def _memory_draw_rows(draws):
+    rows = []
+    for inputs, scores in draws.items():
+        rows.append(dict(
+            task=f"memory task, {inputs} inputs, draws k=0..{len(scores) - 1}",
+            measure="held-out R^2", gru=_spread(scores), zero_velocity="", ridge_ar="",
+            target=f">= {TARGETS['memory_r2']}",
+            met=all(r >= TARGETS["memory_r2"] for r in scores)))
+    return rows
+
+
+def run(mocap, seeds, quick=False, cmu_path=None):
     results = {"seeds": list(seeds), "rows": []}
     mem = [memory(seed) for seed in seeds]
     results["memory"] = mem
+    draws = MEMORY_DRAWS[:1] if quick else MEMORY_DRAWS
+    # The seeds' own memory fits are the uniform draws of the same k.
+    fitted = {seed: m["r2"] for seed, m in zip(seeds, mem)}
+    results["memory_draws"] = {
+        "uniform": [fitted[k] if k in fitted else memory_draw(k) for k in draws],
+        "normal": [memory_draw(k, "normal") for k in draws],
+    }
     if mocap is not None:
         data = protocol_data(load_mit_walking(mocap))
         runs = [motion_protocol(data, seed, n_generate=400 if quick else 1000) for seed in seeds]
@@ -234,7 +310,11 @@ def run(mocap, seeds, quick=False):
         few = {rate: few_frames_task(data, rate, seeds) for rate in rates}
         results.update(motion=runs, motion_baselines=baselines, few_frames=few)
         results["rows"] += _motion_rows(runs, baselines) + _few_frames_rows(few)
-    results["rows"] += _memory_rows(mem)
+    results["rows"] += _memory_rows(mem) + _memory_draw_rows(results["memory_draws"])
+    if cmu_path is not None:
+        rows, ratios = cmu_rows(cmu_path, seeds, quick=quick)
+        results["cmu_ratios"] = ratios
+        results["rows"] += rows
     return results
 
 
@@ -244,11 +324,14 @@ def main(argv=None):
     parser.add_argument("--mocap", type=Path, default=DEFAULT_MOCAP)
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--quick", action="store_true", help="one seed, shorter generation")
+    parser.add_argument("--cmu", type=Path, default=cmu.DEFAULT_DATA,
+                        help="the CMU motion-prediction benchmark's folder")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     seeds = range(1 if args.quick else args.seeds)
     mocap = args.mocap if args.mocap.is_file() else None
-    results = run(mocap, seeds, quick=args.quick)
+    cmu_path = args.cmu if (args.cmu / "train").is_dir() else None
+    results = run(mocap, seeds, quick=args.quick, cmu_path=cmu_path)
     return publish(args.out, "defaults", results, markdown(results))
 
 

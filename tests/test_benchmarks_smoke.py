@@ -224,13 +224,43 @@ def test_memory_target_compares_the_longest_run_with_a_shorter_one():
 def test_the_defaults_table_without_the_mit_file_has_the_memory_rows():
     from benchmarks import defaults
 
-    results = defaults.run(None, seeds=range(1))
-    rows = {row["measure"]: row for row in results["rows"]}
-    assert set(rows) == {"held-out R^2", "fit seconds, one thread"}
+    results = defaults.run(None, seeds=range(1), quick=True)
+    rows = {(row["task"], row["measure"]): row for row in results["rows"]}
+    assert set(rows) == {("memory task, hidden_size=7", "held-out R^2"),
+                         ("memory task, hidden_size=7", "fit seconds, one thread"),
+                         ("memory task, uniform inputs, draws k=0..0", "held-out R^2"),
+                         ("memory task, normal inputs, draws k=0..0", "held-out R^2")}
     assert results["memory"][0]["r2"] > 0.9
-    assert rows["held-out R^2"]["met"] == (results["memory"][0]["r2"] >= 0.99)
+    assert rows["memory task, hidden_size=7", "held-out R^2"]["met"] == (
+        results["memory"][0]["r2"] >= 0.99)
+    normal = results["memory_draws"]["normal"][0]
+    assert rows["memory task, normal inputs, draws k=0..0", "held-out R^2"]["met"] == (
+        normal >= 0.99)
     text = defaults.markdown(results)
-    assert "memory task, hidden_size=7" in text and text.count("\n|") == 4  # header, rule, 2 rows
+    assert "memory task, hidden_size=7" in text and text.count("\n|") == 6  # header, rule, 4 rows
+
+
+def test_a_memory_draw_is_the_memory_row_of_the_same_seed():
+    # The table reuses the seeds' memory fits as the uniform draws of the same k.
+    from benchmarks import defaults
+
+    assert defaults.memory_draw(1) == defaults.memory(1)["r2"]
+
+
+def test_the_defaults_table_has_the_cmu_rows(cmu_path):
+    from benchmarks import defaults
+
+    rows, ratios = defaults.cmu_rows(cmu_path, seeds=range(1), quick=True)
+    assert set(ratios) == {"walking", "running", "soccer", "basketball", "jumping"}
+    assert all(len(r) == 25 and all(v > 0 for v in r) for r in ratios.values())
+    measures = [row["measure"] for row in rows]
+    assert measures == ["mean ratio to zero velocity, 80-400 ms",
+                        "mean ratio to zero velocity, 1000 ms",
+                        "worst ratio, any action and frame (mean over seeds)",
+                        "networks that kept their starting weights"]
+    short = np.mean([np.asarray(r)[[1, 3, 7, 9]] for r in ratios.values()])
+    assert float(rows[0]["gru"]) == pytest.approx(short, abs=5e-4)
+    assert rows[0]["met"] == (short <= 0.85)
 
 
 def test_the_defaults_table_judges_the_few_frames_rows_against_both_baselines():
@@ -327,3 +357,62 @@ def test_the_defaults_validation_command_writes_its_table(mit_path, tmp_path):
     assert first["by_fold"]["next_step"] != second["by_fold"]["next_step"]
     text = (tmp_path / "defaults_validation.md").read_text()
     assert "| defaults |" in text and '| {"ema_momentum": 0} |' in text
+
+
+# ------------------------------------------------------------ CMU benchmark
+
+
+def test_the_cmu_benchmark_command_writes_every_setting_and_target(cmu_path, tmp_path):
+    from benchmarks import cmu
+
+    assert cmu.main(["--quick", "--data", str(cmu_path), "--jobs", "1",
+                     "--out", str(tmp_path)]) == 0
+    result = json.loads((tmp_path / "cmu.json").read_text())
+    actions = ["walking", "running", "soccer", "basketball", "jumping"]
+    assert set(result["summary"]) == {"per action", "all actions"}
+    per_action = result["summary"]["per action"]
+    assert set(per_action) == {"zero velocity", "constant velocity", "ridge AR", "defaults",
+                               "recipe"}
+    assert set(result["summary"]["all actions"]) == {"zero velocity", "constant velocity",
+                                                     "ridge AR", "defaults"}
+    for entry in per_action.values():
+        assert list(entry["actions"]) == actions
+        for row in entry["actions"].values():
+            assert len(row["error"]) == 6 and all(v > 0 for v in row["error"])
+            assert row["error_min"] <= row["error"] <= row["error_max"]
+    assert per_action["zero velocity"]["mean_ratio"] == [1.0] * 6
+    zero = per_action["zero velocity"]["actions"]["walking"]["error"]
+    assert zero == pytest.approx([0.407, 0.602, 0.832, 0.951, 1.085, 1.338], abs=5e-4)
+    # Quick: one seed, the recipe's 4 quick networks per action.
+    facts = result["fits"]
+    assert facts["per action / recipe"]["networks"] == 20
+    assert facts["per action / defaults"]["networks"] == 5
+    assert facts["all actions / defaults"]["networks"] == 1
+    assert [t["met"] for t in result["targets"]] == [
+        t["value"] <= t["limit"] for t in result["targets"]]
+    text = (tmp_path / "cmu.md").read_text()
+    assert "## per action" in text and "## all actions" in text and "## Targets" in text
+
+
+def test_the_cmu_ridge_ar_is_chosen_without_the_test_windows(cmu_path, monkeypatch):
+    from benchmarks import cmu
+    from skgru.datasets import load_cmu_motion_prediction
+
+    data = load_cmu_motion_prediction(cmu_path)
+    scored = []
+    original = cmu.window_errors
+
+    def spy(forecaster, windows, data_):
+        scored.append(windows)
+        return original(forecaster, windows, data_)
+
+    monkeypatch.setattr(cmu, "window_errors", spy)
+    cmu.select_ridge(data, "per action", "walking", orders=(1, 2), alphas=(1.0,))
+    test = data.test_windows["walking"]
+    held = data.train["walking"][-1]
+    for windows in scored:
+        assert not any(np.array_equal(w, t) for w in windows for t in test)
+        # Every window is a stretch of the held-out last training take.
+        for w in windows:
+            assert any(np.array_equal(w, held[s : s + len(w)])
+                       for s in range(len(held) - len(w) + 1))

@@ -158,7 +158,7 @@ _CODE_BLOCK = re.compile(
 # Pages whose code needs files a user brings (motion.mat, a BVH file) and
 # minutes of training; their runnable form is the motion gallery example,
 # which the build above runs. Only their imports are run here.
-_IMPORTS_ONLY = {"motion_capture"}
+_IMPORTS_ONLY = {"motion_capture", "motion_prediction_benchmark"}
 
 
 def _python_blocks(page):
