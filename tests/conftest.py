@@ -50,6 +50,13 @@ def seqs():
     return np.random.RandomState(0).normal(size=(6, 9, 3))
 
 
+def _missing(reason):
+    """Skip a test whose data is absent, or fail it under ``SKGRU_REQUIRE_DATA=1`` (CI)."""
+    if os.environ.get("SKGRU_REQUIRE_DATA") == "1":
+        pytest.fail(reason)
+    pytest.skip(reason)
+
+
 @pytest.fixture(scope="session")
 def mit_path():
     """Path to the MIT walking ``motion.mat`` file, or skip."""
@@ -59,9 +66,7 @@ def mit_path():
             f"MIT walking data not found at {path}; set SKGRU_MIT_WALKING to the "
             "path of motion.mat"
         )
-        if os.environ.get("SKGRU_REQUIRE_DATA") == "1":
-            pytest.fail(reason)
-        pytest.skip(reason)
+        _missing(reason)
     return path
 
 
@@ -75,9 +80,7 @@ def cmu_path():
             f"CMU motion-prediction data not found at {path}; set "
             "SKGRU_CMU_MOTION_PREDICTION to the folder that holds its train/ and test/"
         )
-        if os.environ.get("SKGRU_REQUIRE_DATA") == "1":
-            pytest.fail(reason)
-        pytest.skip(reason)
+        _missing(reason)
     return path
 
 

@@ -11,6 +11,7 @@ from sklearn.utils import Bunch
 from sklearn.utils._param_validation import Interval, validate_params
 
 from ..mocap._textfile import FileFormatError, read_lines
+from ._data_home import data_home_path
 from ._mit_walking import _download, _sha256
 
 __all__ = [
@@ -606,10 +607,7 @@ def get_cmu_motion_prediction_path(data_home=None):
     >>> get_cmu_motion_prediction_path("/data").as_posix()
     '/data/cmu_motion_prediction'
     """
-    if data_home is None:
-        # sklearn.datasets.get_data_home would create the folder; a look-up must not.
-        data_home = os.environ.get("SCIKIT_LEARN_DATA", os.path.join("~", "scikit_learn_data"))
-    return Path(os.fspath(data_home)).expanduser() / _SUBFOLDER
+    return data_home_path(data_home) / _SUBFOLDER
 
 
 @validate_params(

@@ -17,6 +17,7 @@ from sklearn.utils import Bunch
 from sklearn.utils._param_validation import validate_params
 
 from ..mocap.skeleton import Skeleton
+from ._data_home import data_home_path
 
 __all__ = [
     "MIT_WALKING_SHA256",
@@ -183,10 +184,7 @@ def get_mit_walking_path(data_home=None):
     >>> get_mit_walking_path("/data").as_posix()
     '/data/mit_walking/motion.mat'
     """
-    if data_home is None:
-        # sklearn.datasets.get_data_home would create the folder; a look-up must not.
-        data_home = os.environ.get("SCIKIT_LEARN_DATA", os.path.join("~", "scikit_learn_data"))
-    return Path(os.fspath(data_home)).expanduser() / _SUBFOLDER / _FILENAME
+    return data_home_path(data_home) / _SUBFOLDER / _FILENAME
 
 
 def load_mit_walking(path, *, check_sha256=True):
