@@ -3,6 +3,9 @@
 A fit resolves them once, from the type of its targets and the size of its
 training set, and stores the result as fitted attributes (``batch_size_``,
 ``learning_rate_init_``, ...), so that a user can read what a fit did.
+Prediction and generation resolve ``batch_size`` with
+:func:`inference_batch_size`. ``device="auto"`` asks torch whether CUDA is
+present, so :mod:`skgru._nn.devices` resolves it, where the devices are.
 """
 
 from dataclasses import asdict, dataclass, replace
@@ -93,3 +96,12 @@ def training_batch_size(batch_size, n_train):
         # growing with the data.
         return int(np.clip(round(np.sqrt(n_train)), 1, 32))
     return min(batch_size, n_train)
+
+
+def inference_batch_size(batch_size):
+    """The sequences per batch of prediction and generation.
+
+    A forward pass without gradients holds far less than a training step, so
+    batches are larger than the training minibatch.
+    """
+    return 256 if batch_size == "auto" else max(batch_size, 64)

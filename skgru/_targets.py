@@ -18,7 +18,13 @@ from dataclasses import dataclass
 import numpy as np
 from sklearn.utils.validation import check_array
 
-from ._sequences import Sequences, check_sequence_list, is_sequence_list, pad
+from ._sequences import (
+    Sequences,
+    check_sequence_list,
+    is_sequence_input,
+    is_sequence_list,
+    pad,
+)
 
 NEXT_STEP = "next_step"
 LAST_1D = "last_1d"
@@ -26,6 +32,11 @@ LAST_2D = "last_2d"
 PER_STEP = "per_step"
 # The types whose target is read from the last step of each sequence.
 ONE_PER_SEQUENCE = (LAST_1D, LAST_2D)
+
+PER_STEP_MODEL = (
+    "This model predicts one output per step; y must be 3D or a list of 2D arrays "
+    "matching X, or None for next-step scoring."
+)
 
 
 @dataclass
@@ -160,6 +171,35 @@ def _overlapping_windows(samples, window_length, stride):
     return windows.take(np.flatnonzero(windows.mask.any(axis=1)))
 
 
+def scored_targets(y, X_seqs, *, name, method, outputs_match_inputs):
+    """The targets that ``method`` scores a model of sequences on, as rows.
+
+    ``y`` is None (next-step scoring: the output at step t against X at step
+    t + 1, which needs a model whose outputs have X's width) or per-step
+    targets; ``name`` is the estimator's, for the messages. Returns the rows
+    (n_rows, n_outputs), the type of target whose real steps
+    :func:`flatten_real_steps` takes from the outputs, and the number of rows
+    of each sequence.
+    """
+    if y is None:
+        if not outputs_match_inputs:
+            raise ValueError(
+                f"{method}(X) with y=None scores next-step prediction, which needs a "
+                "model whose outputs have X's width; pass y."
+            )
+        if int(X_seqs.lengths.min()) < 2:
+            raise ValueError(
+                f"{method}(X) with y=None needs sequences of at least 2 steps (the "
+                "output at step t is scored against X at step t + 1)."
+            )
+        true = np.concatenate([s[1:] for s in X_seqs.unpad()], axis=0)
+        return true, NEXT_STEP, X_seqs.lengths - 1
+    if is_sequence_input(y):
+        true_padded = check_step_targets(y, X_seqs, name)
+        return flatten_real_steps(true_padded, X_seqs, PER_STEP), PER_STEP, X_seqs.lengths
+    raise ValueError(PER_STEP_MODEL)
+
+
 def flatten_real_steps(values, X_seqs, target_type):
     """Rows of real targets from per-step ``values`` (n, length, k) -> (m, k)."""
     if target_type == NEXT_STEP:
@@ -175,6 +215,7 @@ __all__ = [
     "LAST_2D",
     "PER_STEP",
     "ONE_PER_SEQUENCE",
+    "PER_STEP_MODEL",
     "Sequences",
     "TrainingSamples",
     "build_samples",
@@ -182,4 +223,5 @@ __all__ = [
     "cut_windows",
     "hold_out_tails",
     "flatten_real_steps",
+    "scored_targets",
 ]

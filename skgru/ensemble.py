@@ -1,4 +1,20 @@
-"""Averaging one recurrent regressor over several random seeds."""
+"""Averaging one recurrent regressor over several random seeds.
+
+:class:`SeedEnsembleRegressor` drives its members through scikit-learn's API
+(their parameters, ``fit``, ``predict``, ``score`` and the input attributes)
+and, where it combines them below the level of their predictions, through
+the three private methods named by
+:class:`~skgru._sequence_member.SequenceMember`:
+
+* ``_scored_rows(seqs, y, method, with_std=False)``: a member's targets and
+  outputs (and standard deviations) at every scored step, which ``score``
+  averages and ``score_samples`` mixes;
+* ``_generation()``: a member's network in float64, the standard deviation
+  it feeds back with when it outputs none, and its batch and chunk sizes,
+  which ``sample`` runs together in one generation loop;
+* ``_check_score_samples()``: whether ``score_samples`` applies to the
+  members, for :func:`~sklearn.utils._available_if.available_if`.
+"""
 
 from numbers import Integral
 
@@ -10,15 +26,11 @@ from sklearn.utils._available_if import available_if
 from sklearn.utils._param_validation import HasMethods, Interval, validate_params
 from sklearn.utils.validation import check_is_fitted
 
-from ._base import (
-    SAMPLE_PARAMETERS,
-    _r2_score,
-    _seed_from,
-    _seeds_from,
-    check_finite_outputs,
-    gaussian_log_density,
-)
+from ._base import SAMPLE_PARAMETERS
+from ._finite_outputs import check_finite_outputs
 from ._nn import devices, inference
+from ._scoring import gaussian_log_density, score_r2
+from ._seeding import seed_from, seeds_from
 from ._sequences import check_sequences, is_sequence_input
 from .regressors import GRUSequenceRegressor
 
@@ -63,11 +75,8 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
     when it is given. The ensemble predicts the mean of the members'
     predictions, and generates by feeding that mean back to every member. On
     small data the members' errors are partly independent, so the mean is
-    usually more accurate than any one member: on the validation tail of the
-    MIT walking data, the mean of 3 networks trained with rollouts had a
-    next-step error of 0.0346 where its members had 0.0353 to 0.0388, and
-    the motion recipe (6 networks, 3 of them trained with teacher forcing
-    alone) 0.0313 where its members had 0.0319 to 0.0358.
+    usually more accurate than any one member (the user guide's page on
+    probabilistic outputs has the figures).
 
     Parameters
     ----------
@@ -158,7 +167,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
     # --------------------------------------------------------------- fitting
 
     def _draw_seeds(self):
-        return _seeds_from(self.random_state, self.n_estimators)
+        return seeds_from(self.random_state, self.n_estimators)
 
     def _members(self, seeds):
         """Unfitted members: the estimator with each member's parameters and seed."""
@@ -237,11 +246,11 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         mean = _mean_of(means)
         return mean, mixture_std(means, stds, mean)
 
-    def _scored_rows(self, X, y, method, with_std=False):
-        """The members' paired rows at the scored steps: (true, outputs, [stds,] owner, seqs)."""
+    def _stacked_rows(self, X, y, method, with_std=False):
+        """The members' rows at the scored steps: (true, outputs, [stds,] owner, seqs)."""
         first = self.estimators_[0]
         seqs = check_sequences(first, X, reset=False)
-        rows = [m._paired_rows(seqs, y, method, with_std=with_std) for m in self.estimators_]
+        rows = [m._scored_rows(seqs, y, method, with_std=with_std) for m in self.estimators_]
         true, owner = rows[0][0], rows[0][-1]
         outputs = np.stack([r[1] for r in rows])
         if not with_std:
@@ -265,12 +274,12 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self)
         if y is None or is_sequence_input(y):
-            true, outputs, _, _ = self._scored_rows(X, y, "score")
-            return _r2_score(true, outputs.mean(axis=0))
+            true, outputs, _, _ = self._stacked_rows(X, y, "score")
+            return score_r2(true, outputs.mean(axis=0))
         pred = self.predict(X)
         if isinstance(pred, list) or np.ndim(pred) == 3:
             return self.estimators_[0].score(X, y)  # raises the members' error
-        return _r2_score(y, pred)
+        return score_r2(y, pred)
 
     def _check_score_samples(self):
         members = getattr(self, "estimators_", None)
@@ -299,7 +308,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         log_likelihood : ndarray of shape (n_sequences,)
         """
         check_is_fitted(self)
-        true, means, stds, owner, seqs = self._scored_rows(X, y, "score_samples", True)
+        true, means, stds, owner, seqs = self._stacked_rows(X, y, "score_samples", True)
         per_row = mixture_log_density(true, means, stds)
         return np.bincount(owner, weights=per_row, minlength=seqs.n_sequences)
 
@@ -332,17 +341,18 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         frames : ndarray of shape (n_sequences, n_steps, n_features), float64
         """
         check_is_fitted(self)
-        first = self.estimators_[0]
-        first._check_feeds_back()
-        seqs = check_sequences(first, X, reset=False)
-        modules = [devices.as_float64(m.module_) for m in self.estimators_]
-        fixed_stds = [None if m._is_gaussian() else m.residual_std_ for m in self.estimators_]
-        generator = devices.make_generator(_seed_from(random_state)) if noise_scale else None
+        # The first member refuses outputs that cannot be fed back; the
+        # members share their width, and the first's loop settings serve all.
+        generations = [m._generation() for m in self.estimators_]
+        first = generations[0]
+        seqs = check_sequences(self.estimators_[0], X, reset=False)
+        generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
         with devices.torch_threads(first.n_threads):
             frames = inference.generate_stepwise(
-                modules, fixed_stds, seqs.padded, seqs.lengths, int(n_steps),
+                [g.network for g in generations], [g.fixed_std for g in generations],
+                seqs.padded, seqs.lengths, int(n_steps),
                 noise_scale=float(noise_scale), generator=generator,
-                batch_size=first._inference_batch(), chunk_length=first._chunk_length(),
+                batch_size=first.batch_size, chunk_length=first.chunk_length,
             )
         return check_finite_outputs(frames, "generated frames")
 

@@ -341,6 +341,22 @@ def _cannot_rebuild(path, header, exc):
     )
 
 
+def _unpickle(path, header, payload, allow_pickle):
+    """The model of a verified pickle payload, if ``allow_pickle`` trusts it."""
+    if not allow_pickle:
+        raise ValueError(
+            f"{path!r} holds a pickle (written with format='pickle', or by a "
+            "version of skgru before the safe format): loading it runs "
+            "whatever code the file carries. If you trust the file and its "
+            "source, load it with load(path, allow_pickle=True), then save "
+            "the model again to get a file in the safe format."
+        )
+    try:
+        return pickle.load(io.BytesIO(payload))
+    except Exception as exc:
+        raise _cannot_rebuild(path, header, exc) from exc
+
+
 @validate_params(
     {"path": [str, os.PathLike], "allow_pickle": ["boolean"]},
     prefer_skip_nested_validation=True,
@@ -381,7 +397,7 @@ def load(path, *, allow_pickle=False):
 
     Warns
     -----
-    VersionMismatchWarning
+    skgru.exceptions.VersionMismatchWarning
         When the model was saved by another version of skgru.
 
     See Also
@@ -410,18 +426,7 @@ def load(path, *, allow_pickle=False):
     path = os.fspath(path)
     header, payload = _read_verified(path)
     if header["encoding"] == "pickle":
-        if not allow_pickle:
-            raise ValueError(
-                f"{path!r} holds a pickle (written with format='pickle', or by a "
-                "version of skgru before the safe format): loading it runs "
-                "whatever code the file carries. If you trust the file and its "
-                "source, load it with load(path, allow_pickle=True), then save "
-                "the model again to get a file in the safe format."
-            )
-        try:
-            return pickle.load(io.BytesIO(payload))
-        except Exception as exc:
-            raise _cannot_rebuild(path, header, exc) from exc
+        return _unpickle(path, header, payload, allow_pickle)
     try:
         return _safe_format.load(payload, header["type"])
     except _safe_format.InvalidModelData as exc:

@@ -59,14 +59,12 @@ _SHARED_PARAMETERS = """
         ema_momentum) * weights``, starting at the first update's weights;
         early stopping scores and keeps the average, and training goes on
         from the weights themselves. The average smooths out the last
-        updates' noise: on the MIT walking data, cross-validated over four
-        blocks of the training part, 0.995 lowered the defaults' next-step
-        error on the last block from 0.0389 to 0.0375, and their error 25
-        frames ahead, over the four blocks, from 0.74 to 0.66. The average
-        spans about ``1 / (1 - ema_momentum)`` updates (200 at 0.995): a fit
-        of only a few hundred updates that is still learning fast ends
-        behind its last weights, and 0 keeps those. ``warm_start`` continues
-        from the average.
+        updates' noise, and lowers the error of next-step models both one
+        step and many steps ahead (see the user guide's "choosing
+        parameters" page). It spans about ``1 / (1 - ema_momentum)`` updates
+        (200 at 0.995): a fit of only a few hundred updates that is still
+        learning fast ends behind its last weights, and 0 keeps those.
+        ``warm_start`` continues from the average.
     window_length : int or None, default=100
         Sequences with per-step targets (and next-step training) longer than
         this are cut into windows of this many steps that train together as a
@@ -89,12 +87,11 @@ _SHARED_PARAMETERS = """
         Feed the recurrent layers each step's change from the previous step
         beside the step itself, ``[x_t, x_t - x_{t-1}]`` (the change is 0 at
         a sequence's first step), so the velocity need not be recovered from
-        the state. "auto" is True for next-step training, and False with
-        targets. On the MIT walking data (validation tail, 3 seeds) it lowered
-        the defaults' next-step error from 0.0387-0.0400 to 0.0374-0.0387 and
-        their error 25 frames ahead from 0.57-0.65 to 0.57-0.60. Generation
-        then steps through the network's forward pass rather than the folded
-        fast path.
+        the state. "auto" is True for next-step training, where it lowers the
+        error one step and 25 steps ahead (see the user guide's "choosing
+        parameters" page), and False with targets. Generation keeps its fast
+        loop with them: the previous frame's part of each step's input is
+        carried from one step to the next.
     input_noise : float, default=0.0
         Standard deviation of Gaussian noise added to the inputs while training,
         which makes generation from the model's own outputs more robust.

@@ -166,7 +166,7 @@ def test_input_changes_near_the_float_limit_give_finite_outputs_not_nan():
 
 
 def test_non_finite_outputs_are_refused_naming_the_cause():
-    from skgru._base import check_finite_outputs
+    from skgru._finite_outputs import check_finite_outputs
 
     with pytest.raises(ValueError, match="generated frames are not finite.*scale the inputs"):
         check_finite_outputs(np.array([1.0, np.nan]), "generated frames")
@@ -178,15 +178,15 @@ def test_the_finite_check_of_predictions_reads_real_steps_only(monkeypatch, bloc
     # predict checks its padded outputs a block of sequences at a time (so
     # that it never copies them whole): padding may hold anything, a real
     # step that is not finite is found in whichever block it falls.
-    from skgru import _base, _sequences
+    from skgru import _finite_outputs, _sequences
 
     monkeypatch.setattr(_sequences, "_FINITE_CHECK_BLOCK", block)
     lengths = np.array([3, 1, 4, 2])
     values = np.zeros((4, 4, 2))
     values[0, 3] = values[1, 1:] = values[3, 2:] = np.nan
-    assert _base.check_finite_steps(values, lengths, "predictions") is values
+    assert _finite_outputs.check_finite_steps(values, lengths, "predictions") is values
     for row, step in [(0, 2), (1, 0), (2, 3), (3, 1)]:
         bad = values.copy()
         bad[row, step, 1] = np.inf
         with pytest.raises(ValueError, match="predictions are not finite"):
-            _base.check_finite_steps(bad, lengths, "predictions")
+            _finite_outputs.check_finite_steps(bad, lengths, "predictions")

@@ -91,6 +91,7 @@ def test_members_get_distinct_seeds_drawn_from_random_state(X, fitted):
     assert not np.allclose(preds[0], preds[1])
 
 
+@pytest.mark.slow
 def test_same_random_state_gives_identical_predictions(X, fitted):
     again = _ensemble(random_state=0).fit(X)
     np.testing.assert_array_equal(again.seeds_, fitted.seeds_)
@@ -99,6 +100,7 @@ def test_same_random_state_gives_identical_predictions(X, fitted):
     assert not np.allclose(other.predict(X), fitted.predict(X))
 
 
+@pytest.mark.slow
 def test_fitting_in_parallel_gives_the_same_members(X, fitted):
     # Threads rather than processes: starting processes that import torch is slow.
     with joblib.parallel_backend("threading"):
@@ -306,6 +308,31 @@ def test_sample_refuses_targets_of_another_width(X, last_target):
         last_target.sample(X[:, :10], n_steps=2)
 
 
+# ------------------------------------------------- the members' interface
+
+
+def test_the_ensemble_calls_only_the_members_documented_private_methods():
+    import ast
+    import inspect
+
+    import skgru.ensemble
+    from skgru._sequence_member import SequenceMember
+
+    interface = {name for name, value in vars(SequenceMember).items()
+                 if inspect.isfunction(value) and not name.startswith("__")}
+    assert interface == {"_scored_rows", "_generation", "_check_score_samples"}
+    for name in interface:
+        expected = inspect.signature(getattr(SequenceMember, name))
+        for cls in (GRUSequenceRegressor, skgru.TanhSequenceRegressor):
+            assert inspect.signature(getattr(cls, name)) == expected, (cls, name)
+    tree = ast.parse(inspect.getsource(skgru.ensemble))
+    called = {node.attr for node in ast.walk(tree)
+              if isinstance(node, ast.Attribute) and node.attr.startswith("_")
+              and not node.attr.startswith("__")
+              and not (isinstance(node.value, ast.Name) and node.value.id == "self")}
+    assert called <= interface, called - interface
+
+
 # ---------------------------------------------------- unfitted and invalid
 
 
@@ -440,6 +467,7 @@ def test_clone_gives_an_unfitted_copy_that_refits_the_same(X, fitted):
     np.testing.assert_array_equal(copy.fit(X).predict(X), fitted.predict(X))
 
 
+@pytest.mark.slow
 def test_cross_val_score_with_next_step_scoring(X):
     ensemble = _ensemble(n_estimators=2)
     scores = cross_val_score(ensemble, X, cv=2)

@@ -14,6 +14,7 @@ from sklearn.exceptions import NotFittedError
 
 from conftest import MODELS
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
+from skgru import _fitting as fitting
 from skgru._nn import training
 from skgru.persistence import load, save
 
@@ -155,7 +156,8 @@ def test_an_interrupt_outside_the_epochs_leaves_the_previous_model_whole(
     if where == "Trainer.__init__":
         monkeypatch.setattr(training.Trainer, "__init__", interrupt)
     else:
-        monkeypatch.setattr(GRUSequenceRegressor, "_residual_std", interrupt)
+        # The last step of a fit before its attributes are set.
+        monkeypatch.setattr(fitting, "_residual_std", interrupt)
     wider = np.concatenate([seqs, seqs], axis=2)
     with pytest.raises(KeyboardInterrupt):
         model.fit(wider)

@@ -33,7 +33,7 @@ from sklearn.utils._param_validation import InvalidParameterError
 
 from conftest import small_mocap_pipeline
 from skgru import GRUSequenceRegressor, MocapNormalizer, TanhSequenceRegressor
-from skgru._base import VersionMismatchWarning
+from skgru.exceptions import VersionMismatchWarning
 from skgru._nn import devices
 from skgru._nn.network import SequenceNetwork
 from skgru.persistence import FORMAT_VERSION, MAGIC, load, read_metadata, save
@@ -640,6 +640,7 @@ def _load_bytes(data, tmp_path):
     return str(info.value)
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(data=st.data())
 def test_every_truncation_is_a_value_error(saved_bytes, tmp_path, data):
@@ -647,6 +648,7 @@ def test_every_truncation_is_a_value_error(saved_bytes, tmp_path, data):
     assert "is truncated" in _load_bytes(saved_bytes[:cut], tmp_path)
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(data=st.data())
 def test_every_flipped_byte_is_a_value_error(saved_bytes, tmp_path, data):
@@ -673,6 +675,7 @@ _FIELD_VALUES = {
 }
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(data=st.data())
 def test_every_altered_header_is_a_value_error(saved_bytes, tmp_path, data):
@@ -844,6 +847,7 @@ LOADER = textwrap.dedent(
 )
 
 
+@pytest.mark.slow
 def test_a_saved_model_loads_in_a_fresh_process_with_identical_predictions(seqs, tmp_path):
     expected = {}
     names = []
@@ -869,6 +873,16 @@ def test_a_saved_model_loads_in_a_fresh_process_with_identical_predictions(seqs,
     assert sorted(got.files) == sorted(expected)
     for key, value in expected.items():
         np.testing.assert_array_equal(got[key], value, err_msg=key)
+
+
+def test_the_version_warning_is_public_and_keeps_its_old_import_path():
+    import skgru._base
+    import skgru.exceptions
+
+    assert skgru.exceptions.VersionMismatchWarning is VersionMismatchWarning
+    assert skgru._base.VersionMismatchWarning is VersionMismatchWarning
+    assert issubclass(VersionMismatchWarning, UserWarning)
+    assert "VersionMismatchWarning" in skgru.exceptions.__all__
 
 
 @pytest.mark.parametrize("format", ["safe", "pickle"])

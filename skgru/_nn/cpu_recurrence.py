@@ -3,10 +3,10 @@
 On a GPU, torch's recurrent layers call cuDNN's fused kernels. On the CPU they
 record every step of every gate in autograd, and for the layer sizes of
 sequence models (tens to a few hundred units) the bookkeeping of those graph
-nodes costs more than the arithmetic: the default ``reset_after=True`` GRU
-trained 1.4 to 2.3 times slower than the reset-before GRU of
-:mod:`~skgru._nn.paper_gru`, which has a hand-written backward. This module
-gives the weights of ``nn.GRU`` and of the tanh ``nn.RNN`` the same treatment.
+nodes costs more than the arithmetic (the user guide's page on the GRU
+formulations has the speeds). This module gives the weights of ``nn.GRU``
+and of the tanh ``nn.RNN`` a hand-written backward, as
+:mod:`~skgru._nn.paper_gru` has for the reset-before GRU.
 The modules stay torch's: parameters, state dicts, saved files and the GPU
 path are untouched, and the outputs are torch's up to rounding (the tests
 compare values and gradients).

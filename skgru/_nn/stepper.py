@@ -248,7 +248,6 @@ class Stepper:
         noise ``fed_noise[j]``, plus ``carried`` (updated in place), and
         writes the top state after each step into ``tops`` (k, batch, H).
         """
-        k = tops.shape[0]
         if self.fused:
             self._recur_fused(state[0], tops, fed_noise, carried)
         else:

@@ -1,0 +1,272 @@
+"""One fit of a recurrent regressor: its starting network, its epochs, and when they stop.
+
+:func:`train` is the body of ``fit`` once the input is validated: it
+resolves the "auto" parameters, prepares the samples, builds the network (or
+continues the fitted one with ``warm_start``), runs the epochs under a
+:class:`~skgru._monitor.StoppingMonitor` and returns every fitted attribute,
+which the estimator sets at once.
+"""
+
+import copy
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.exceptions import ConvergenceWarning
+
+from . import _auto_parameters as auto_parameters
+from . import _targets as targets
+from ._fit_input import check_training_options
+from ._monitor import LearningRateSchedule, StoppingMonitor, TrainingHistory
+from ._nn import devices, training
+from ._nn.network import build_network
+from ._progress import EpochProgress
+from ._scoring import held_out_score
+from ._seeding import seed_from
+from ._training_samples import target_standardisation, training_and_held_out
+
+
+@dataclass
+class TrainingStart:
+    """Where a fit starts: a new network, or the fitted one with its optimiser state.
+
+    ``previous_weights`` (warm start only) are restored if the fit diverges.
+    """
+
+    module: object
+    optimizer_state: object
+    previous_weights: object
+    history: TrainingHistory
+
+
+def train(estimator, seqs, target_type, y_values):
+    """Train ``estimator``'s network on validated input; return its fitted attributes.
+
+    Nothing is set on ``estimator``, so that an error or an interrupt outside
+    the epochs leaves a previous fit whole; an interrupt during the epochs
+    ends them and keeps the model trained so far.
+    """
+    n_outputs = y_values.shape[-1] if y_values is not None else seqs.n_features
+    check_training_options(estimator, seqs, target_type, n_outputs)
+    seed = seed_from(estimator.random_state)
+    rng, generator = np.random.default_rng(seed), devices.make_generator(seed)
+    resolved = auto_parameters.resolve(estimator, target_type)
+    samples, held_out = training_and_held_out(
+        targets.build_samples(target_type, seqs, y_values), target_type, rng,
+        early_stopping=estimator.early_stopping,
+        validation_fraction=estimator.validation_fraction,
+        window_length=estimator.window_length, window_stride=resolved.window_stride,
+    )
+    resolved = resolved.with_samples(
+        early_stopping=held_out is not None,
+        batch_size=auto_parameters.training_batch_size(estimator.batch_size, len(samples)),
+    )
+    start = _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
+                            resolved)
+    trainer = _make_trainer(estimator, start, samples, generator, resolved)
+    validation = (None if held_out is None else training.RealSteps(
+        start.module, held_out.inputs, held_out.targets, held_out.mask))
+    monitor = StoppingMonitor(tol=estimator.tol, n_iter_no_change=estimator.n_iter_no_change,
+                              early_stopping=validation is not None)
+    first_epoch = start.history.n_iter
+    _run_epochs(estimator, trainer, start, monitor, rng, validation, resolved)
+    if monitor.best_weights is not None:
+        start.module.load_state_dict(monitor.best_weights)
+    best_epoch = (first_epoch + monitor.best_epoch if validation is not None
+                  else start.history.n_iter)
+    if validation is not None and monitor.best_epoch == 0:
+        _warn_kept_start(estimator, first_epoch > 0, start.history.n_iter - first_epoch,
+                         target_type, resolved.residual)
+    start.module.eval()
+    # A forward pass only: the inference batch, larger, is faster.
+    residuals = _residual_std(trainer, np.arange(len(samples)),
+                              auto_parameters.inference_batch_size(estimator.batch_size))
+    return _fitted_attributes(estimator, start, trainer, monitor, validation is not None,
+                              target_type, n_outputs, residuals, best_epoch, resolved)
+
+
+def _fitted_attributes(estimator, start, trainer, monitor, validating, target_type,
+                       n_outputs, residual_std, best_epoch, resolved):
+    """Every attribute a fit sets, by name, in the order they are set."""
+    history = start.history
+    fitted = {
+        "module_": start.module,
+        "_optimizer_state": trainer.optimizer.state_dict(),
+        "_optimizer_solver": estimator.solver,
+        "_target_type": target_type,
+        "n_outputs_": n_outputs,
+        "n_iter_": history.n_iter,
+        "loss_curve_": history.loss_curve,
+        "validation_scores_": history.validation_scores if validating else None,
+        "best_validation_score_": monitor.best_score if validating else None,
+        "best_loss_": (float(np.min(history.loss_curve))
+                       if not validating and history.loss_curve else None),
+        "residual_std_": residual_std,
+        "best_epoch_": best_epoch,
+    }
+    fitted.update(resolved.fitted_attributes())
+    return fitted
+
+
+def _validation_score(validation, batch_size):
+    pred, true = validation.predict_change(np.arange(len(validation)), batch_size)
+    return held_out_score(pred, true)
+
+
+def _residual_std(trainer, train_idx, batch_size):
+    pred, true = trainer.predict_real_steps(train_idx, batch_size)
+    return (true - pred).std(axis=0)
+
+
+def _warn_kept_start(estimator, continued, n_epochs, target_type, residual):
+    whole = target_type in targets.ONE_PER_SEQUENCE
+    fraction = estimator.validation_fraction
+    held_out = (f"sequences (validation_fraction={fraction} of them)"
+                if whole else f"steps (the last validation_fraction="
+                f"{fraction} of each sequence)")
+    if continued:
+        start, consequence = "the fitted weights it continued from", ""
+    else:
+        start = "its starting weights"
+        consequence = ", so the model predicts as if untrained" + (
+            " (no change from the current input)" if residual else "")
+    warnings.warn(
+        f"{type(estimator).__name__} kept {start}: in {n_epochs} epoch(s) of training, "
+        f"no epoch scored better on the held-out {held_out} than they "
+        f"did{consequence}. The training data may hold too little to learn from, "
+        "or the held-out part differs from the rest: try more data, a larger "
+        "n_iter_no_change, another validation_fraction or early_stopping=False.",
+        ConvergenceWarning,
+    )
+
+
+def _start_training(estimator, seqs, samples, target_type, n_outputs, generator, resolved):
+    """The network, optimiser state and history a fit starts from: new or continued."""
+    if not (estimator.warm_start and hasattr(estimator, "module_")):
+        module = _build_module(estimator, seqs.n_features, n_outputs, samples, generator,
+                               resolved)
+        module = module.to(device=devices.resolve_device(estimator.device),
+                           dtype=devices.TORCH_DTYPES[estimator.dtype])
+        return TrainingStart(module, None, None, TrainingHistory())
+    fitted_gaussian = estimator.module_.gaussian
+    if fitted_gaussian != (estimator.loss == "gaussian"):
+        raise ValueError(
+            f"warm_start=True continues the previous fit, so loss={estimator.loss!r} "
+            "cannot change the network's output; the model was fitted with loss="
+            f"{'gaussian' if fitted_gaussian else 'squared_error'!r}. Refit "
+            "with warm_start=False."
+        )
+    if target_type != estimator._target_type or n_outputs != estimator.n_outputs_:
+        raise ValueError(
+            "warm_start=True continues the previous fit, so the targets must "
+            f"have the same type and width; got {target_type} with {n_outputs} "
+            f"output(s), the model has {estimator._target_type} with "
+            f"{estimator.n_outputs_}."
+        )
+    # Moments of another optimiser do not carry over to this one. A copy:
+    # the optimiser updates its state in place, and a fit that diverges
+    # must leave the fitted model's state as it was.
+    same_solver = getattr(estimator, "_optimizer_solver", "adam") == estimator.solver
+    optimizer_state = copy.deepcopy(estimator._optimizer_state) if same_solver else None
+    history = TrainingHistory(list(estimator.loss_curve_),
+                              list(getattr(estimator, "validation_scores_", None) or []),
+                              estimator.n_iter_)
+    return TrainingStart(estimator.module_, optimizer_state,
+                         devices.snapshot(estimator.module_), history)
+
+
+def _build_module(estimator, n_features, n_outputs, samples, generator, resolved):
+    residual = resolved.residual
+    module = build_network(
+        generator,
+        estimator._cell,
+        n_features,
+        estimator.hidden_size,
+        n_outputs,
+        num_layers=estimator.num_layers,
+        residual=residual,
+        gaussian=estimator.loss == "gaussian",
+        input_differences=resolved.input_differences,
+        **estimator._cell_options(),
+    )
+    offset, scale = target_standardisation(samples, residual)
+    module.output_offset.copy_(devices.as_tensor_like(offset, module.output_offset))
+    module.output_scale.copy_(devices.as_tensor_like(scale, module.output_scale))
+    return module
+
+
+def _make_trainer(estimator, start, samples, generator, resolved):
+    optimizer = training.make_optimizer(
+        start.module, solver=estimator.solver, learning_rate=resolved.learning_rate_init,
+        momentum=estimator.momentum, alpha=estimator.alpha, state=start.optimizer_state,
+    )
+    return training.Trainer(
+        start.module, samples.inputs, samples.targets, samples.mask,
+        optimizer=optimizer, generator=generator, max_grad_norm=estimator.max_grad_norm,
+        input_noise=estimator.input_noise, rollout_steps=resolved.rollout_steps,
+        rollout_weight=estimator.rollout_weight, ema_momentum=estimator.ema_momentum,
+    )
+
+
+def _run_epochs(estimator, trainer, start, monitor, rng, validation, resolved):
+    """Train epoch after epoch until the monitor stops it or max_iter is reached."""
+    history = start.history
+    n_train = len(trainer.real_steps)
+    batch_size = resolved.batch_size
+    learning_rate = resolved.learning_rate_init
+    name = type(estimator).__name__
+    schedule = LearningRateSchedule(estimator.learning_rate, learning_rate, estimator.max_iter)
+    if validation is not None:
+        # The starting weights are the first candidate: a fit that never
+        # improves on them on held-out steps keeps them.
+        monitor.start(_validation_score(validation, batch_size),
+                      devices.snapshot(trainer.module))
+    try:
+        progress = EpochProgress(estimator.max_iter, estimator.verbose, name)
+        for epoch in progress:
+            trainer.set_learning_rate(schedule.rate(epoch))
+            loss = trainer.train_epoch(rng.permutation(n_train), batch_size)
+            score = (_validation_score(validation, batch_size)
+                     if validation is not None else None)
+            history.record(loss, score)
+            progress.report(loss, score)
+            stalled = monitor.update(loss, score, lambda: devices.snapshot(trainer.module))
+            if stalled and not schedule.reduce_on_plateau():
+                break
+            if stalled:
+                monitor.restart()
+    except training.DivergenceError:
+        if start.previous_weights is not None:
+            start.module.load_state_dict(start.previous_weights)
+        raise ValueError(_divergence_message(
+            estimator, history.n_iter, learning_rate,
+            kept=start.previous_weights is not None)) from None
+    except KeyboardInterrupt:
+        warnings.warn(
+            f"Training interrupted after {history.n_iter} complete epoch(s); the "
+            "model trained so far is kept.",
+            UserWarning,
+        )
+        history.n_iter = max(history.n_iter, 1)
+    else:
+        if not monitor.converged:
+            warnings.warn(
+                f"{name} reached max_iter={estimator.max_iter} without "
+                "converging (no n_iter_no_change epochs without improvement).",
+                ConvergenceWarning,
+            )
+
+
+def _divergence_message(estimator, n_iter, learning_rate, *, kept):
+    """Why training diverged, and what to change."""
+    clip = (
+        ", and gradients are not clipped (max_grad_norm=None)"
+        if estimator.max_grad_norm is None
+        else f", or max_grad_norm={estimator.max_grad_norm} is too loose"
+    )
+    return (
+        f"Training diverged: the loss became NaN or infinite after {n_iter} "
+        f"epoch(s). The learning rate (learning_rate_init={learning_rate}) "
+        f"is likely too high{clip}; inputs of very large magnitude can also cause "
+        "this (scale them)." + (" The previous fitted state was kept." if kept else "")
+    )

@@ -1,0 +1,58 @@
+"""What :class:`~skgru.SeedEnsembleRegressor` asks of its members beyond scikit-learn's API.
+
+A member is a fitted :class:`~skgru.GRUSequenceRegressor` or
+:class:`~skgru.TanhSequenceRegressor`. Besides ``fit``, ``predict`` and the
+input attributes, the ensemble combines the members at a level below those:
+their outputs at every scored step, and their networks inside one generation
+loop. :class:`SequenceMember` names the three private methods it calls for
+that, which the regressors' base class implements; nothing else of a
+member's internals is read.
+"""
+
+from dataclasses import dataclass
+from typing import Protocol
+
+
+@dataclass(frozen=True)
+class Generation:
+    """What generating from a fitted member takes: its network and the loop's settings.
+
+    Attributes
+    ----------
+    network : SequenceNetwork
+        The fitted network in float64 (a copy when it trained in float32).
+    fixed_std : ndarray of shape (n_outputs,) or None
+        The standard deviation of a network that outputs none (its training
+        residuals'); None for a Gaussian network.
+    batch_size : int
+        Sequences per batch.
+    chunk_length : int
+        Steps per chunk, which bounds torch's memory.
+    n_threads : int or None
+        The member's ``n_threads``, for :func:`~skgru._nn.devices.torch_threads`.
+    """
+
+    network: object
+    fixed_std: object
+    batch_size: int
+    chunk_length: int
+    n_threads: object
+
+
+class SequenceMember(Protocol):
+    """The private methods of a fitted member that an ensemble calls."""
+
+    def _scored_rows(self, seqs, y, method, with_std=False):
+        """Targets and outputs (and stds) at every scored step, and the sequence of each.
+
+        ``seqs`` are validated sequences (``check_sequences(member, X,
+        reset=False)``), ``y`` the targets as ``score`` takes them and
+        ``method`` the public method's name, for the messages. Returns the
+        tuple ``(true, pred[, std], owner)`` of row arrays.
+        """
+
+    def _generation(self):
+        """The :class:`Generation` of this member; raises if its outputs cannot be fed back."""
+
+    def _check_score_samples(self):
+        """True if ``score_samples`` applies to this member, else raise AttributeError."""
