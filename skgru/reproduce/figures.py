@@ -8,6 +8,7 @@ import os
 
 import numpy as np
 
+from ..mocap.html import save_html
 from ..mocap.kinematics import forward_kinematics
 from ..mocap.plotting import plot_feature_means, plot_filmstrip, save_gif
 from .fitting import MODELS
@@ -139,3 +140,14 @@ def filmstrip_figure(positions, skeleton, frames, path, *, frame_rate, title):
 def walking_gif(positions, skeleton, path, *, frame_rate, step):
     """An animated GIF of every ``step``-th frame, playing in real time."""
     return save_gif(positions, skeleton, path, frame_rate=frame_rate, step=step)
+
+
+def walking_page(real, generated, protocol, skeleton, path, *, frame_rate):
+    """A 3-D viewer page: the real frames after the seed (protocol units), if any, beside
+    the generated ones (positions, mm)."""
+    motions, labels = [(generated, skeleton)], ["generated (GRU)"]
+    if len(real):
+        motions.insert(0, (generated_positions(real, protocol, skeleton), skeleton))
+        labels.insert(0, "real continuation (test part)")
+    return save_html(path, motions, labels=labels, frame_rate=frame_rate,
+                     title="MIT walking: generated after a 50-frame seed from the test part")
