@@ -139,7 +139,7 @@ print(f"{normalizer.n_features_in_} channels -> {normalizer.n_features_out_} fea
 # 25 frames from its own outputs and learn from their error
 # (``rollout_steps``). These are a shorter version of the recipe of ``skgru
 # reproduce``, which was chosen on a validation part of the training data and
-# is readable as ``skgru.reproduce.motion.MotionSettings().recurrent_params``
+# is readable as ``skgru.recipes.motion_params()``
 # (it also trains a Gaussian output, feeds the networks each frame's change,
 # decays the learning rate and averages three seeds).
 import time

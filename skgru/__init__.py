@@ -1,17 +1,34 @@
-"""skgru: scikit-learn estimators for gated recurrent sequence models."""
+"""skgru: scikit-learn estimators for gated recurrent sequence models.
+
+The estimators load on first use, so that the plain-numpy subpackages
+(:mod:`skgru.mocap`) can be imported without torch.
+"""
+
+import importlib
 
 from ._version import __version__
-from .ensemble import SeedEnsembleRegressor
-from .persistence import load, save
-from .preprocessing import MocapNormalizer
-from .regressors import GRUSequenceRegressor, TanhSequenceRegressor
 
-__all__ = [
-    "GRUSequenceRegressor",
-    "MocapNormalizer",
-    "SeedEnsembleRegressor",
-    "TanhSequenceRegressor",
-    "__version__",
-    "load",
-    "save",
-]
+# Public name -> the module that defines it.
+_PUBLIC = {
+    "GRUSequenceRegressor": "regressors",
+    "MocapNormalizer": "preprocessing",
+    "SeedEnsembleRegressor": "ensemble",
+    "TanhSequenceRegressor": "regressors",
+    "load": "persistence",
+    "save": "persistence",
+}
+
+__all__ = sorted([*_PUBLIC, "__version__"])
+
+
+def __getattr__(name):
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later lookups skip this function
+    return value
+
+
+def __dir__():
+    return sorted({*globals(), *_PUBLIC})

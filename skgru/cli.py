@@ -1,93 +1,35 @@
-"""The ``skgru`` command line (also ``python -m skgru``)."""
+"""The ``skgru`` command line (also ``python -m skgru``): a dispatcher.
+
+Each command is a module of :mod:`skgru._commands` that gives
+``add_parser(commands)`` and ``run(args)``.
+"""
 
 import argparse
 import sys
-from pathlib import Path
 
+from ._commands import generate, reproduce, train
 
-def _reproduce_help():
-    from .reproduce.runner import ENV_VAR
-
-    return (
-        "Reproduce Pezeshki (2015): the memory task (GRU against tanh RNN, both GRU "
-        "formulations, Adam and plain SGD, R² against the lag), the adding problem "
-        "(held-out R² against the sequence length, the test of long-term dependencies) "
-        "and, with the MIT walking file, next-frame prediction and generation of walking "
-        "against zero-velocity and ridge AR baselines. Writes DIR/report.md, "
-        "DIR/report.json and the figures. The MIT file is looked for, when --mocap is not "
-        f"given, in the {ENV_VAR} environment variable, then in the cache of "
-        "skgru.datasets.fetch_mit_walking (skgru.datasets.get_mit_walking_path(): "
-        "~/scikit_learn_data/mit_walking/motion.mat, or under $SCIKIT_LEARN_DATA), then as "
-        "./motion.mat; without it, the memory task and the adding problem still run and "
-        "the report says how to get the file. The full run takes under 15 minutes on 2 "
-        "CPU cores with --jobs 2."
-    )
+#: Command name -> its module, in the order ``skgru --help`` lists them.
+COMMANDS = {"reproduce": reproduce, "train": train, "generate": generate}
 
 
 def build_parser():
+    """The argument parser of ``skgru`` and its commands."""
     parser = argparse.ArgumentParser(
         prog="skgru",
         description="skgru: scikit-learn estimators for gated recurrent sequence models.",
     )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
     commands.required = True
-    rep = commands.add_parser(
-        "reproduce", help="reproduce the paper's experiments and write a report",
-        description=_reproduce_help(),
-    )
-    rep.add_argument("--mocap", metavar="PATH", type=Path, default=None,
-                     help="path to the MIT walking motion.mat (default: looked for as above)")
-    rep.add_argument("--out", metavar="DIR", type=Path, default=Path("skgru-report"),
-                     help="folder for the report and figures (default: ./skgru-report)")
-    rep.add_argument("--quick", action="store_true",
-                     help="small sizes exercising every stage in under 2 minutes "
-                          "(a smoke test; not the reported numbers)")
-    rep.add_argument("--jobs", metavar="N", type=int, default=2,
-                     help="processes for the independent fits (memory task, adding problem, "
-                          "the motion models), each with one torch thread (default: 2)")
-    rep.add_argument("--download", action="store_true",
-                     help="download the MIT walking file into the cache first, if it is not "
-                          "there (skgru.datasets.fetch_mit_walking)")
-    rep.add_argument("--quiet", action="store_true", help="no progress output")
-    from . import _motion_cli
-
-    _motion_cli.add_commands(commands)
+    for module in COMMANDS.values():
+        module.add_parser(commands)
     return parser
 
 
 def main(argv=None):
     """Run the ``skgru`` command; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if args.command == "reproduce":
-        if args.jobs < 1:
-            parser.error(f"--jobs must be at least 1, got {args.jobs}")
-        if args.mocap is not None and not args.mocap.is_file():
-            parser.error(f"--mocap {args.mocap}: no such file")
-        from .reproduce import reproduce
-
-        mocap = args.mocap
-        if args.download and mocap is None:
-            from .datasets import fetch_mit_walking
-
-            try:
-                mocap = fetch_mit_walking().filename
-            except (OSError, ValueError) as exc:
-                print(f"skgru reproduce: {exc}", file=sys.stderr)
-        try:
-            result = reproduce(mocap, args.out, quick=args.quick, n_jobs=args.jobs,
-                               progress=not args.quiet)
-        except (ImportError, OSError, ValueError) as exc:
-            print(f"skgru reproduce: {exc}", file=sys.stderr)
-            return 1
-        missed = [t["description"] for t in result["targets"].values() if t["status"] == "missed"]
-        print(f"Report: {args.out / 'report.md'} ({len(missed)} quality target(s) missed)")
-        return 0
-    if args.command in ("train", "generate"):
-        from . import _motion_cli
-
-        return _motion_cli.run(args)
-    return 2  # pragma: no cover - argparse rejects unknown commands
+    args = build_parser().parse_args(argv)
+    return COMMANDS[args.command].run(args)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from skgru import load
-from skgru._motion_cli import parse_param
+from skgru._commands._options import parse_param
 from skgru.cli import main
 from skgru.mocap import Skeleton, read_bvh, write_bvh
 from skgru.persistence import read_metadata
@@ -210,3 +210,85 @@ def test_generate_motion_in_python(trained):
         generate_motion(model[-1], seed, 3)
     with pytest.raises(ValueError, match="'n_frames' parameter"):
         generate_motion(model, seed, 0)
+
+
+# --------------------------------------------------------------------------
+# generate --out PAGE.html, and --compare
+
+
+def _html_motions(path):
+    """The labels and positions that a viewer page of save_html carries."""
+    import base64
+    import json
+    import re
+
+    text = path.read_text(encoding="utf-8")
+    found = re.search(r'<script type="application/json" id="skgru-motion-data">(.*?)</script>',
+                      text, re.S)
+    data = json.loads(found.group(1))
+    return data, [
+        (m["label"], np.frombuffer(base64.b64decode(m["positions"]), dtype="<f4")
+         .reshape(m["nFrames"], -1, 3))
+        for m in data["motions"]
+    ]
+
+
+def test_generate_html_page(trained):
+    folder, walk, model = trained
+    out, npy = folder / "new.html", folder / "same.npy"
+    for target in (out, npy):
+        assert main(["generate", str(model), "--seed", str(walk), "--frames", "6", "--out",
+                     str(target), "--seed-frames", "20"]) == 0
+    data, motions = _html_motions(out)
+    assert [label for label, _ in motions] == ["generated"]
+    assert data["frameRate"] == pytest.approx(30.0) and data["units"] == "cm"
+    skeleton = Skeleton.from_dict(read_metadata(model)["skeleton"])
+    assert data["skeleton"]["names"] == list(skeleton.names)
+    from skgru.mocap import forward_kinematics
+
+    expected = forward_kinematics(skeleton, np.load(npy), ground_invariant=False)
+    np.testing.assert_allclose(motions[0][1], expected, rtol=1e-5, atol=1e-3)
+
+
+def test_generate_compare_shows_the_seed_files_continuation(trained, capsys):
+    from skgru.mocap import resample
+
+    folder, walk, model = trained
+    out = folder / "compare.html"
+    assert main(["generate", str(model), "--seed", str(walk), "--frames", "17", "--out", str(out),
+                 "--seed-frames", "20", "--compare"]) == 0
+    assert "--compare" not in capsys.readouterr().out  # the file has all 17 frames
+    _, motions = _html_motions(out)
+    assert [label for label, _ in motions] == ["real continuation (seed file)", "generated"]
+    real = resample(read_bvh(walk), 30.0).positions()
+    np.testing.assert_allclose(motions[0][1], real[20:37], rtol=1e-5, atol=1e-3)
+    assert motions[1][1].shape == (17, 9, 3)
+    # The generated motion starts where the real one goes on.
+    assert np.linalg.norm(motions[1][1][0, 0] - motions[0][1][0, 0]) < 20.0
+
+
+def test_generate_compare_with_a_short_or_used_up_seed_file(trained, capsys):
+    folder, walk, model = trained
+    out = folder / "short.html"
+    # 61 frames at 30 fps: 41 after a 20-frame seed
+    assert main(["generate", str(model), "--seed", str(walk), "--frames", "50", "--out", str(out),
+                 "--seed-frames", "20", "--compare"]) == 0
+    assert "has 41 frames after the seed, fewer than the 50 generated" in capsys.readouterr().out
+    _, motions = _html_motions(out)
+    assert [m.shape[0] for _, m in motions] == [41, 50]
+    # a seed that uses every frame of the file leaves nothing to compare with
+    assert main(["generate", str(model), "--seed", str(walk), "--frames", "5", "--out", str(out),
+                 "--seed-frames", "61", "--compare"]) == 0
+    assert "has no frames after the first 61" in capsys.readouterr().out
+    _, motions = _html_motions(out)
+    assert [label for label, _ in motions] == ["generated"]
+
+
+def test_generate_compare_needs_a_page(trained, tmp_path, capsys):
+    _, walk, model = trained
+    out = tmp_path / "new.gif"
+    assert main(["generate", str(model), "--seed", str(walk), "--frames", "5", "--out", str(out),
+                 "--compare"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("skgru generate: --compare") and ".html" in err
+    assert not out.exists()

@@ -10,6 +10,7 @@ so that nothing is written into the source tree.
 
 import ast
 import importlib
+import inspect
 import json
 import os
 import re
@@ -19,6 +20,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+pytestmark = pytest.mark.slow
 
 for _module in ("sphinx", "numpydoc", "sphinx_gallery", "matplotlib"):
     pytest.importorskip(
@@ -97,10 +100,13 @@ def test_distributed_page_is_built_when_present(docs_build):
 def _public_names():
     """Every name the public modules export, by module."""
     names = {}
-    modules = ("skgru", "skgru.preprocessing", "skgru.datasets", "skgru.mocap", "skgru.persistence")
+    modules = ("skgru", "skgru.preprocessing", "skgru.datasets", "skgru.mocap", "skgru.persistence",
+               "skgru.recipes", "skgru.forecasting", "skgru.exceptions")
     for module_name in modules:
         module = importlib.import_module(module_name)
-        names[module_name] = [n for n in module.__all__ if not n.startswith("__")]
+        # A submodule exported by name is documented through its members.
+        names[module_name] = [n for n in module.__all__ if not n.startswith("__")
+                              and not inspect.ismodule(getattr(module, n))]
     return names
 
 

@@ -9,12 +9,12 @@ matplotlib = pytest.importorskip("matplotlib")
 matplotlib.use("Agg")
 Image = pytest.importorskip("PIL.Image")
 
+from skgru.datasets import render_mit_examples  # noqa: E402
 from skgru.mocap import (  # noqa: E402
     Skeleton,
     forward_kinematics,
     plot_feature_means,
     plot_filmstrip,
-    render_mit_examples,
     save_gif,
 )
 

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from skgru.cli import main
-from skgru.reproduce import metrics, report, targets
-from skgru.reproduce.baselines import RidgeAR, ZeroVelocity
+from skgru.forecasting import RidgeAR, ZeroVelocity, metrics
+from skgru.reproduce import report, targets
 from skgru.reproduce.runner import candidate_paths, find_mit_walking
 
 PIL = pytest.importorskip("PIL.Image")
@@ -99,6 +99,7 @@ def _check_adding(data):
     assert params["n_iter_no_change"] >= params["max_iter"]
 
 
+@pytest.mark.slow
 def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     out = tmp_path / "report"
     status = main(["reproduce", "--quick", "--mocap", str(mit_path), "--out", str(out),
@@ -132,6 +133,10 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
         0, abs=1e-12)
     with PIL.open(out / data["figures"]["gif"]) as gif:
         assert gif.n_frames == 15  # 150 generated frames, every 10th
+    # Beside the GIF, a 3-D viewer page of the real continuation and the generated walk.
+    page = (out / "generated_walk.html").read_text(encoding="utf-8")
+    assert "real continuation (test part)" in page and "generated (GRU)" in page
+    assert "(generated_walk.html)" in text
     assert "ridge AR" in text and "figure6_train_seed.png" in text
     assert len(motion["data"]["feature_names"]) == 49 and "rtoe_ry" in motion["data"]["feature_names"]
     assert "Next-step errors feature by feature" in text
@@ -161,6 +166,7 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert motion["models"]["gru"]["params"]["rollout_steps"] == 25
 
 
+@pytest.mark.slow
 def test_quick_run_without_the_file_still_does_the_memory_task(tmp_path):
     env = dict(os.environ, SCIKIT_LEARN_DATA=str(tmp_path / "no-cache"), MPLBACKEND="Agg")
     env.pop("SKGRU_MIT_WALKING", None)
@@ -285,8 +291,8 @@ def test_feature_errors_are_each_features_own_and_average_to_the_mse():
 def test_the_report_shows_the_features_where_the_gru_errs_most():
     from types import SimpleNamespace
 
-    from skgru.reproduce import sections
-    from skgru.reproduce.motion import ModelResult
+    from skgru.reproduce import motion_sections
+    from skgru.reproduce.motion_results import ModelResult
 
     def result(label, by_feature):
         return ModelResult(label=label, fit_time_s=1.0, next_step_mse=float(np.mean(by_feature)),
@@ -302,7 +308,7 @@ def test_the_report_shows_the_features_where_the_gru_errs_most():
                 # A result made without the errors by feature stays out of the table.
                 "old": ModelResult(label="old", fit_time_s=1.0, next_step_mse=0.1,
                                    rollout_mse={}, rollout_curve=[], long={})})
-    text, blank, header, rule, *rows = sections._motion_features(motion)
+    text, blank, header, rule, *rows = motion_sections._motion_features(motion)
     # The six largest, largest first, then the mean of the other four.
     assert header == "| model | f1 | f6 | f8 | f9 | f4 | f0 | other 4 (mean) |"
     assert rows[:2] == ["| GRU | 0.900 | 0.800 | 0.700 | 0.600 | 0.500 | 0.100 | 0.100 |",
@@ -311,7 +317,7 @@ def test_the_report_shows_the_features_where_the_gru_errs_most():
     assert "hold 90% of it" in text  # 3.6 of 4.0
     assert "below the GRU recipe on 4 of the 10 features, 4 of these 6" in text
     # Without the GRU or the features' names, no table.
-    assert sections._motion_features(SimpleNamespace(data=motion.data, models={})) == []
+    assert motion_sections._motion_features(SimpleNamespace(data=motion.data, models={})) == []
 
 
 def test_rollout_windows_follow_the_protocol():
@@ -353,7 +359,7 @@ def test_long_generation_stats():
 
 def test_baselines_match_the_protocols_anchors(mit_path):
     from skgru.datasets import load_mit_walking
-    from skgru.reproduce.motion import protocol_data
+    from skgru.forecasting import protocol_data
 
     data = protocol_data(load_mit_walking(mit_path))
     assert data.test.shape == (626, 49) and sum(len(s) for s in data.train) == 3200
@@ -369,7 +375,7 @@ def test_baselines_match_the_protocols_anchors(mit_path):
 
 
 def _model_result(next_step, h25, long):
-    from skgru.reproduce.motion import ModelResult
+    from skgru.reproduce.motion_results import ModelResult
 
     return ModelResult(label="GRU", fit_time_s=1.0, next_step_mse=next_step,
                        rollout_mse={"h25": h25}, rollout_curve=[], long=long)
@@ -377,7 +383,7 @@ def _model_result(next_step, h25, long):
 
 def test_targets_are_marked_met_or_missed_at_their_thresholds():
     from skgru.reproduce.memory import FitScores
-    from skgru.reproduce.motion import MotionResult
+    from skgru.reproduce.motion_results import MotionResult
 
     paper = {"adam": {"gru_reset_after": FitScores(1.0, 0.99, 5),
                       "gru_reset_before": FitScores(1.0, 0.9899, 5)}}
@@ -404,6 +410,7 @@ def test_targets_are_marked_met_or_missed_at_their_thresholds():
     assert without["motion_next_step_mse"].value is None
 
 
+@pytest.mark.slow
 def test_parallel_fits_give_the_same_numbers():
     from skgru.reproduce import memory
     from skgru.reproduce.fitting import run_tasks
@@ -569,12 +576,12 @@ def test_without_matplotlib_the_command_says_what_to_install(tmp_path, monkeypat
 def test_the_recipe_targets_use_the_recipe_and_the_likelihood_gain():
     from skgru.reproduce.likelihood import GaussianScore, LikelihoodResult
     from skgru.reproduce.memory import FitScores
-    from skgru.reproduce.motion import MotionResult, seed_summary
+    from skgru.reproduce.motion_results import MotionResult, seed_summary
 
     paper = {"adam": {"gru_reset_after": FitScores(1.0, 0.99, 5),
                       "gru_reset_before": FitScores(1.0, 0.99, 5)}}
     long = {"std_ratio_median": 1.0, "gait_period": 33.0, "blow_up": False}
-    from skgru.reproduce.motion import ModelResult
+    from skgru.reproduce.motion_results import ModelResult
 
     rollout = {k: 0.5 for k in ("h1", "h5", "h10", "h25", "mean_1_25")}
     # The recipe (the mean of its networks) and its networks, each on its own.
@@ -610,9 +617,10 @@ def test_the_likelihood_scores_the_recipe_itself_only_when_it_changes_nothing():
 
 def test_the_recipe_alternates_teacher_forced_and_rollout_networks():
     from skgru import SeedEnsembleRegressor, TanhSequenceRegressor
-    from skgru.reproduce import motion
+    from skgru.reproduce import motion_models as motion
+    from skgru.reproduce.motion_settings import MotionSettings
 
-    settings = motion.MotionSettings()
+    settings = MotionSettings()
     regressor = motion.make_pipeline("gru", settings)[-1]
     assert isinstance(regressor, SeedEnsembleRegressor) and regressor.n_estimators == 6
     assert regressor.member_params == [{"rollout_steps": 0, "input_noise": 0.05}, {}]
@@ -628,3 +636,21 @@ def test_the_recipe_alternates_teacher_forced_and_rollout_networks():
     same = dataclasses.replace(settings, member_params=())
     assert motion.make_pipeline("gru", same)[-1].member_params is None
     assert motion.label("gru", same) == "GRU, 120 units, mean of 6 networks"
+
+
+def test_the_reproduction_and_skgru_train_fit_the_library_s_motion_recipe():
+    from skgru.recipes import make_motion_pipeline, motion_member_params, motion_params
+    from skgru.reproduce.motion_models import make_pipeline
+    from skgru.reproduce.motion_settings import MotionSettings
+
+    settings = MotionSettings()
+    assert settings.recurrent_params == motion_params()
+    assert list(settings.member_params) == motion_member_params()
+    ours = make_pipeline("gru", settings)[-1]
+    library = make_motion_pipeline(n_estimators=settings.ensemble_size, random_state=0)[-1]
+    assert ours.get_params(deep=False).keys() == library.get_params(deep=False).keys()
+    assert ours.estimator.get_params() == library.estimator.get_params()
+    assert ours.member_params == library.member_params
+    # A copy every call: changing one leaves the recipe as it is.
+    motion_params()["hidden_size"] = 3
+    assert motion_params()["hidden_size"] == 120

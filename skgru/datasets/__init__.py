@@ -10,6 +10,7 @@ from ._cmu_motion_prediction import (
     load_cmu_motion_prediction,
 )
 from ._memory_task import make_memory_task
+from ._mit_figures import render_mit_examples
 from ._mit_walking import (
     MIT_WALKING_SHA256,
     MIT_WALKING_URL,
@@ -32,4 +33,5 @@ __all__ = [
     "load_mit_walking",
     "make_adding_problem",
     "make_memory_task",
+    "render_mit_examples",
 ]

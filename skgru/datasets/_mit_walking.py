@@ -11,12 +11,13 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-from scipy.io import loadmat
-from scipy.io.matlab import MatReadError
 from sklearn.utils import Bunch
 from sklearn.utils._param_validation import validate_params
 
-from ..mocap.skeleton import Skeleton
+# The file's layout is parsed in skgru.mocap, whose read_motion_file reads
+# this file too (and skgru.mocap does not import skgru.datasets); here it
+# becomes the data set, with its checksum, description and download.
+from ..mocap.mit import _ORIGIN, MIT_WALKING_URL, read_mit_walking_file
 from ._data_home import data_home_path
 
 __all__ = [
@@ -27,27 +28,17 @@ __all__ = [
     "load_mit_walking",
 ]
 
-#: Where Graham Taylor published the file with his NIPS 2006 code.
-MIT_WALKING_URL = "http://www.uoguelph.ca/~gwtaylor/publications/nips2006mhmublv/motion.mat"
-
 #: sha256 of Taylor's ``motion.mat``.
 MIT_WALKING_SHA256 = "378bf28e6f3ac4f9b7271bd793b4fd03f0cc406f92e6525c0026a931df38a6e9"
 
 _FILENAME = "motion.mat"
 _SUBFOLDER = "mit_walking"
-_N_CHANNELS = 108  # 18 joints x (3 rotation + 3 offset) columns
-_FRAME_RATE = 30.0
 
 # The 49 channels that vary (0-based); the other 59 are constant in the file.
 _FEATURE_COLUMNS = np.r_[
     0:9, 13, 18:21, 25, 30:33, 37, 42:45, 49,
     54:57, 60:63, 66:69, 72:75, 78:81, 84:87, 90:93, 96:99, 102:105,
 ].astype(np.int64)
-
-_ORIGIN = (
-    "motion.mat is the file Graham Taylor published with his NIPS 2006 code "
-    f"({MIT_WALKING_URL}); that address may no longer answer"
-)
 
 DESCR = f"""\
 .. _mit_walking_dataset:
@@ -94,62 +85,6 @@ def _sha256(path):
         for block in iter(lambda: f.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
-
-
-def _not_this_data(path, problem):
-    return ValueError(
-        f"{path} is not the MIT walking file: {problem}. Expected Taylor's "
-        f"motion.mat; {_ORIGIN}."
-    )
-
-
-def _read_sequences(path, contents):
-    if "Motion" not in contents:
-        found = sorted(k for k in contents if not k.startswith("__"))
-        raise _not_this_data(path, f"it has no variable 'Motion' (found {found})")
-    motion = contents["Motion"]
-    if not isinstance(motion, np.ndarray) or motion.dtype != object or motion.size == 0:
-        raise _not_this_data(
-            path,
-            "'Motion' must be a cell array of sequences, got "
-            f"{type(motion).__name__} of shape {np.shape(motion)}",
-        )
-    sequences = []
-    for i, seq in enumerate(motion.ravel()):
-        if (
-            not isinstance(seq, np.ndarray)
-            or seq.dtype.kind not in "iuf"
-            or seq.ndim != 2
-            or seq.shape[1] != _N_CHANNELS
-            or seq.shape[0] == 0
-        ):
-            dtype = getattr(seq, "dtype", type(seq).__name__)
-            raise _not_this_data(
-                path,
-                f"'Motion' sequence {i} has shape {np.shape(seq)} and dtype {dtype}; "
-                f"expected real frames of shape (n_frames, {_N_CHANNELS})",
-            )
-        seq = np.ascontiguousarray(seq, dtype=np.float64)
-        if not np.all(np.isfinite(seq)):
-            raise _not_this_data(path, f"'Motion' sequence {i} has NaN or infinite values")
-        sequences.append(seq)
-    return sequences
-
-
-def _read_skeleton(path, contents, first_frames):
-    if "skel" not in contents:
-        found = sorted(k for k in contents if not k.startswith("__"))
-        raise _not_this_data(path, f"it has no variable 'skel' (found {found})")
-    skel = np.atleast_1d(contents["skel"]).ravel()
-    if skel.size != 1 or not hasattr(skel[0], "tree"):
-        raise _not_this_data(path, "'skel' must be a struct with a field 'tree'")
-    kind = getattr(skel[0], "type", None)
-    if kind is not None and np.size(kind) and str(np.ravel(kind)[0]).lower() != "mit":
-        raise _not_this_data(path, f"'skel.type' is {np.ravel(kind)[0]!r}, not 'mit'")
-    try:
-        return Skeleton.from_mit_tree(skel[0].tree, channels=first_frames)
-    except ValueError as exc:
-        raise _not_this_data(path, f"its skeleton 'skel.tree' is unusable ({exc})") from exc
 
 
 @validate_params(
@@ -249,15 +184,7 @@ def load_mit_walking(path, *, check_sha256=True):
             "skgru.datasets.fetch_mit_walking(), or pass the path of your copy: "
             "load_mit_walking('/path/to/motion.mat')."
         )
-    with open(path, "rb") as f:
-        try:
-            contents = loadmat(f, squeeze_me=False, struct_as_record=False)
-        except (MatReadError, ValueError, TypeError, OSError, NotImplementedError) as exc:
-            raise _not_this_data(
-                path, f"scipy.io.loadmat cannot read it as a MATLAB file ({exc})"
-            ) from exc
-    sequences = _read_sequences(path, contents)
-    skeleton = _read_skeleton(path, contents, sequences[0])
+    walking = read_mit_walking_file(path)
     # The layout is checked first: it says more about a wrong file than a
     # checksum does.
     if check_sha256:
@@ -269,10 +196,10 @@ def load_mit_walking(path, *, check_sha256=True):
                 "check_sha256=False to load a modified file anyway."
             )
     return Bunch(
-        data=sequences,
-        skeleton=skeleton,
-        channel_names=list(skeleton.channel_names()),
-        frame_rate=_FRAME_RATE,
+        data=walking.data,
+        skeleton=walking.skeleton,
+        channel_names=walking.channel_names,
+        frame_rate=walking.frame_rate,
         feature_columns=_FEATURE_COLUMNS.copy(),
         filename=str(path),
         DESCR=DESCR,

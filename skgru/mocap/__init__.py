@@ -7,12 +7,15 @@ either its absolute orientation and position or their ground-invariant form.
 The world frame is z up; lengths are in the skeleton's ``units`` (mm for the
 MIT data). Files: BVH (:func:`read_bvh`, :func:`write_bvh`) and the Acclaim
 ASF/AMC pair of the CMU database (:func:`read_asf`, :func:`read_amc`), both
-read into a :class:`Motion`; :func:`resample` changes the frame rate.
+read into a :class:`Motion`; :func:`read_motion_file` reads any of them, or
+the MIT walking ``.mat`` (:func:`read_mit_walking_file`), by its extension, and
+:func:`resample` changes the frame rate.
 :func:`euler_angle_error` is the motion-prediction papers' error measure.
 
 Everything here is plain numpy; drawing (:mod:`skgru.mocap.plotting`) needs the
 optional matplotlib (``pip install skgru[plot]``) and imports it only when
-called.
+called. :func:`save_html` writes a web page that plays motion in 3-D in a
+browser, and needs nothing more.
 """
 
 from ._root import absolute_to_ground_invariant, ground_invariant_to_absolute
@@ -26,11 +29,14 @@ from ._rotations import (
 from .amc import read_amc
 from .asf import AcclaimSkeleton, read_asf
 from .bvh import read_bvh, write_bvh
+from .files import MotionFileError, find_asf, read_motion_file, read_motions
 from .generation import generate_motion
+from .html import save_html
 from .kinematics import check_channels, forward_kinematics
 from .metrics import euler_angle_error, expmap_frames_to_euler
+from .mit import read_mit_walking_file
 from .motion import Motion
-from .plotting import plot_feature_means, plot_filmstrip, render_mit_examples, save_gif
+from .plotting import plot_feature_means, plot_filmstrip, save_gif
 from .resample import resample
 from .skeleton import MIT_JOINT_NAMES, Skeleton
 
@@ -44,6 +50,7 @@ __all__ = [
     "EULER_ORDERS",
     "MIT_JOINT_NAMES",
     "Motion",
+    "MotionFileError",
     "Skeleton",
     "absolute_to_ground_invariant",
     "check_channels",
@@ -51,6 +58,7 @@ __all__ = [
     "euler_to_matrix",
     "expmap_frames_to_euler",
     "expmap_to_matrix",
+    "find_asf",
     "forward_kinematics",
     "generate_motion",
     "ground_invariant_to_absolute",
@@ -61,8 +69,11 @@ __all__ = [
     "read_amc",
     "read_asf",
     "read_bvh",
-    "render_mit_examples",
+    "read_mit_walking_file",
+    "read_motion_file",
+    "read_motions",
     "resample",
     "save_gif",
+    "save_html",
     "write_bvh",
 ]

@@ -4,6 +4,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._bvh_writer import write_bvh
 from .kinematics import forward_kinematics
 from .skeleton import Skeleton
 
@@ -142,8 +143,6 @@ class Motion:
             the defaults taken from this motion (``order``, ``up_axis``,
             ``end_sites``).
         """
-        from .bvh import write_bvh  # bvh imports this module
-
         options = dict(order=self.rotation_orders, up_axis=self.up_axis, end_sites=self.end_sites)
         options.update(kwargs)
         write_bvh(path, self.skeleton, self.channels, self.frame_rate, ground_invariant=False, **options)

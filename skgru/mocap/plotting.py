@@ -13,7 +13,7 @@ from sklearn.utils._param_validation import Interval, StrOptions, validate_param
 
 from .skeleton import Skeleton
 
-__all__ = ["plot_filmstrip", "save_gif", "plot_feature_means", "render_mit_examples"]
+__all__ = ["plot_filmstrip", "save_gif", "plot_feature_means"]
 
 # Limb colours: left and right stay apart also for red-green colour blindness.
 _SIDE_COLOURS = {"left": "#1f77b4", "right": "#d62728", "center": "#333333"}
@@ -27,6 +27,7 @@ _WINDOW = Interval(Integral, 1, None, closed="left")
 
 
 def _require_matplotlib():
+    # Imported here, not at the top, so that matplotlib stays optional.
     try:
         import matplotlib  # noqa: F401
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -141,7 +142,7 @@ def _draw_figure(ax, xy, skeleton, linewidth, marker_size):
 
 
 def _add_side_legend(ax):
-    from matplotlib.lines import Line2D
+    from matplotlib.lines import Line2D  # optional: imported only to draw
 
     handles = [
         Line2D([], [], color=_SIDE_COLOURS["left"], linewidth=2.5, label="left limbs"),
@@ -521,7 +522,7 @@ def save_gif(
         The path written.
     """
     _require_matplotlib()
-    from matplotlib.animation import PillowWriter
+    from matplotlib.animation import PillowWriter  # optional: imported only to draw
 
     pos = _check_positions(positions, skeleton)
     if start >= pos.shape[0]:
@@ -664,79 +665,3 @@ def _check_series(x, name):
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} contains NaN or infinite values")
     return arr
-
-
-@validate_params(
-    {
-        "walking": [str, os.PathLike, dict],
-        "out_dir": [str, os.PathLike],
-        "sequence": [Interval(Integral, 0, None, closed="left")],
-        "start": [Interval(Integral, 0, None, closed="left")],
-        "n_filmstrip": [Interval(Integral, 1, None, closed="left")],
-        "filmstrip_step": [Interval(Integral, 1, None, closed="left")],
-        "gif_frames": [Interval(Integral, 1, None, closed="left")],
-        "view": [_VIEWS],
-    },
-    prefer_skip_nested_validation=True,
-)
-def render_mit_examples(
-    walking, out_dir, *, sequence=2, start=60, n_filmstrip=8, filmstrip_step=4, gif_frames=90,
-    view="side",
-):
-    """Draw the MIT walking data: a filmstrip PNG and a short GIF.
-
-    Parameters
-    ----------
-    walking : Bunch, str or os.PathLike
-        The data as :func:`skgru.datasets.load_mit_walking` returns them
-        (drawn without reading the file again), or the path of Taylor's
-        ``motion.mat`` (read with ``check_sha256=False``).
-    out_dir : str or os.PathLike
-        Folder for ``mit_filmstrip.png`` and ``mit_walk.gif`` (created if
-        needed).
-    sequence : int, default=2
-        Which of the three sequences to draw (0-based).
-    start : int, default=60
-        First frame drawn.
-    n_filmstrip : int, default=8
-        Number of figures on the filmstrip.
-    filmstrip_step : int, default=4
-        Frames between filmstrip figures (8 x 4 frames is about one stride).
-    gif_frames : int, default=90
-        Length of the GIF in frames (3 s at 30 fps).
-    view : {"side", "front", "3d"}, default="side"
-        The view of both drawings (see :func:`plot_filmstrip`).
-
-    Returns
-    -------
-    paths : dict
-        ``{"filmstrip": ..., "gif": ...}``.
-    """
-    from .kinematics import forward_kinematics
-
-    _require_matplotlib()
-    if not isinstance(walking, dict):
-        from ..datasets import load_mit_walking
-
-        walking = load_mit_walking(walking, check_sha256=False)
-    missing = [key for key in ("data", "skeleton", "frame_rate") if key not in walking]
-    if missing:
-        raise ValueError(
-            f"walking must be what load_mit_walking returns; it lacks {missing}"
-        )
-    motions = walking["data"]
-    if sequence >= len(motions):
-        raise ValueError(f"sequence must be in [0, {len(motions)}), got {sequence}")
-    channels = np.asarray(motions[sequence], dtype=np.float64)
-    skeleton, frame_rate = walking["skeleton"], float(walking["frame_rate"])
-    positions = forward_kinematics(skeleton, channels)
-
-    os.makedirs(os.fspath(out_dir), exist_ok=True)
-    strip = os.path.join(os.fspath(out_dir), "mit_filmstrip.png")
-    gif = os.path.join(os.fspath(out_dir), "mit_walk.gif")
-    frames = start + filmstrip_step * np.arange(n_filmstrip)
-    plot_filmstrip(positions, skeleton, frames, strip, frame_rate=frame_rate, view=view,
-                   title=f"MIT walking data, sequence {sequence + 1}")
-    save_gif(positions, skeleton, gif, frame_rate=frame_rate, start=start, max_frames=gif_frames,
-             view=view)
-    return {"filmstrip": strip, "gif": gif}

@@ -8,6 +8,7 @@ import math
 from dataclasses import dataclass
 
 from .fitting import MODELS
+from .memory import SOLVERS
 
 #: Mean held-out R^2 at or above which a model solves the adding problem.
 SOLVED_R2 = 0.9
@@ -20,8 +21,6 @@ _GRUS = ("gru_reset_before", "gru_reset_after")
 
 
 def _solver_label(solver):
-    from .memory import SOLVERS
-
     return SOLVERS[solver][0]
 
 

@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..ensemble import mixture_log_density, mixture_std
-from . import metrics
-from .baselines import RidgeAR
+from ..forecasting import metrics
+from ..forecasting import RidgeAR
 from .fitting import networks_of
 from .results import NOT_IN_REPORT
 

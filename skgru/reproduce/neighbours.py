@@ -1,7 +1,7 @@
 """A nearest-neighbour continuation and its blend with the ridge AR: lookup baselines.
 
-Both expose the interface of :mod:`skgru.reproduce.metrics` (``next_step`` and
-``rollout``), like :mod:`skgru.reproduce.baselines`, and ``next_frames``,
+Both expose the interface of :mod:`skgru.forecasting.metrics` (``next_step`` and
+``rollout``), like :mod:`skgru.forecasting.baselines`, and ``next_frames``,
 which predicts one frame after each window of a batch: the blend is built on
 it.
 """
@@ -11,7 +11,7 @@ import itertools
 import numpy as np
 from sklearn.neighbors import NearestNeighbors
 
-from .metrics import teacher_forced_mse
+from ..forecasting.metrics import teacher_forced_mse
 
 
 def _windows(frames, length):
@@ -98,7 +98,7 @@ class NearestNeighbourContinuation(_NextFrameModel):
 
 
 class RidgeARFrames(_NextFrameModel):
-    """A fitted :class:`~skgru.reproduce.baselines.RidgeAR` seen through ``next_frames``."""
+    """A fitted :class:`~skgru.forecasting.RidgeAR` seen through ``next_frames``."""
 
     def __init__(self, ridge):
         self.ridge = ridge

@@ -15,7 +15,7 @@ import json
 import os
 from dataclasses import dataclass
 
-from . import sections
+from . import motion_sections, sections
 from .results import to_json
 from .targets import TARGETS, evaluate_targets
 
@@ -68,7 +68,7 @@ def markdown(report):
         sections.memory_task(report),
         sections.lag_sweep(report),
         sections.adding_problem(report),
-        sections.motion(report),
+        motion_sections.motion(report),
         sections.files(report),
     ]
     return "\n".join(line for part in parts for line in part)

@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import sklearn
 import torch
 from tqdm.auto import tqdm
 
@@ -73,8 +74,6 @@ class Progress:
 
 
 def machine_info(n_jobs):
-    import sklearn
-
     return {
         "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(),
@@ -141,6 +140,9 @@ def _motion_figures(arrays, settings, out_dir, progress):
     paths["gif"] = figures.walking_gif(positions, arrays.skeleton,
                                        out_dir / "generated_walk.gif", frame_rate=rate,
                                        step=settings.gif_step)
+    # Beside the GIF, not among the figures (it is no image): a page to play both in 3-D.
+    figures.walking_page(arrays.test_real[seed:seed + n], positions, arrays.protocol,
+                         arrays.skeleton, out_dir / "generated_walk.html", frame_rate=rate)
     return paths
 
 

@@ -61,8 +61,17 @@ def teacher_forced_feature_mse(next_step, frames, *, context=CONTEXT):
 def teacher_forced_mse(next_step, frames, *, context=CONTEXT):
     """Mean squared error of next-frame predictions that see the real past.
 
-    The mean over features of :func:`teacher_forced_feature_mse`, whose
-    parameters it takes.
+    The mean over features of :func:`teacher_forced_feature_mse`.
+
+    Parameters
+    ----------
+    next_step : callable
+        ``next_step(frames)`` -> predictions of shape ``frames.shape``, row
+        ``t`` predicting frame ``t + 1``.
+    frames : array-like of shape (n_frames, n_features)
+        One real sequence.
+    context : int, default=50
+        Real frames seen before the first scored target.
 
     Returns
     -------
@@ -73,6 +82,15 @@ def teacher_forced_mse(next_step, frames, *, context=CONTEXT):
 
 def rollout_windows(frames, *, context=CONTEXT, horizon=25):
     """Seeds and real continuations for every seed point (stride 1).
+
+    Parameters
+    ----------
+    frames : array-like of shape (n_frames, n_features)
+        One real sequence.
+    context : int, default=50
+        Frames of each seed.
+    horizon : int, default=25
+        Frames of each continuation.
 
     Returns
     -------
@@ -98,6 +116,18 @@ def rollout_mse(rollout, frames, *, context=CONTEXT, horizon=25):
     For every seed point ``s`` of ``frames`` (stride 1), the model sees the
     ``context`` real frames before ``s`` and generates ``horizon`` frames from
     its own outputs.
+
+    Parameters
+    ----------
+    rollout : callable
+        ``rollout(seeds, n_steps)`` maps seeds ``(n, context, n_features)``
+        to generated frames ``(n, n_steps, n_features)``.
+    frames : array-like of shape (n_frames, n_features)
+        One real sequence.
+    context : int, default=50
+        Real frames of each seed.
+    horizon : int, default=25
+        Frames generated from each seed.
 
     Returns
     -------

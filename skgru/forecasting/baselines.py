@@ -1,7 +1,7 @@
 """Baselines for next-frame prediction: zero velocity and ridge AR(k).
 
-Both expose the interface of :mod:`skgru.reproduce.metrics`: ``next_step``
-for one sequence and ``rollout`` for a batch of seeds.
+Both expose the forecaster interface of :mod:`skgru.forecasting.metrics`:
+``next_step`` for one sequence and ``rollout`` for a batch of seeds.
 """
 
 import itertools
@@ -18,12 +18,46 @@ class ZeroVelocity:
     name = "zero velocity"
 
     def fit(self, sequences):
+        """Nothing to learn; returns self.
+
+        Parameters
+        ----------
+        sequences : list of ndarray of shape (n_frames_i, n_features)
+            Ignored.
+
+        Returns
+        -------
+        self : ZeroVelocity
+        """
         return self
 
     def next_step(self, frames):
+        """Each frame as the prediction of the next.
+
+        Parameters
+        ----------
+        frames : array-like of shape (n_frames, n_features)
+
+        Returns
+        -------
+        predictions : ndarray of shape (n_frames, n_features)
+            Row ``t`` predicts frame ``t + 1``.
+        """
         return np.asarray(frames, dtype=np.float64).copy()
 
     def rollout(self, seeds, n_steps):
+        """The last frame of each seed, repeated.
+
+        Parameters
+        ----------
+        seeds : array-like of shape (n_seeds, n_frames, n_features)
+        n_steps : int
+            Frames to generate.
+
+        Returns
+        -------
+        frames : ndarray of shape (n_seeds, n_steps, n_features)
+        """
         seeds = np.asarray(seeds, dtype=np.float64)
         return np.repeat(seeds[:, -1:], n_steps, axis=1)
 
@@ -45,6 +79,7 @@ class RidgeAR:
 
     @property
     def name(self):
+        """A label for reports, with the order and the penalty."""
         return f"ridge AR({self.order}), lambda={self.alpha:g}"
 
     def _lagged(self, frames):
@@ -54,6 +89,17 @@ class RidgeAR:
         return np.concatenate([frames[i : n - k + i + 1] for i in range(k)], axis=1)
 
     def fit(self, sequences):
+        """Fit the regression of each frame on the ``order`` frames before it.
+
+        Parameters
+        ----------
+        sequences : list of array-like of shape (n_frames_i, n_features)
+            Sequences no longer than ``order`` are skipped.
+
+        Returns
+        -------
+        self : RidgeAR
+        """
         inputs, targets = [], []
         for frames in sequences:
             frames = np.asarray(frames, dtype=np.float64)
@@ -67,6 +113,17 @@ class RidgeAR:
         return self
 
     def next_step(self, frames):
+        """Predict each next frame from the real frames before it.
+
+        Parameters
+        ----------
+        frames : array-like of shape (n_frames, n_features)
+
+        Returns
+        -------
+        predictions : ndarray of shape (n_frames, n_features)
+            Row ``t`` predicts frame ``t + 1``.
+        """
         frames = np.asarray(frames, dtype=np.float64)
         # Steps with fewer than ``order`` frames behind them see the first
         # frame repeated; the protocol never scores them (50 frames of context).
@@ -74,6 +131,19 @@ class RidgeAR:
         return self.model_.predict(self._lagged(padded))
 
     def rollout(self, seeds, n_steps):
+        """Generate from each seed, feeding back the predictions.
+
+        Parameters
+        ----------
+        seeds : array-like of shape (n_seeds, n_frames, n_features)
+            At least ``order`` frames each.
+        n_steps : int
+            Frames to generate.
+
+        Returns
+        -------
+        frames : ndarray of shape (n_seeds, n_steps, n_features)
+        """
         seeds = np.asarray(seeds, dtype=np.float64)
         n, _, d = seeds.shape
         history = seeds[:, -self.order :].reshape(n, -1)
@@ -95,6 +165,10 @@ def select_ridge_ar(train, validation, *, orders=(1, 2, 3, 5, 10), alphas=(0.01,
         The sequences the candidates are fitted on.
     validation : ndarray of shape (n_frames, n_features)
         The held-out tail the candidates are scored on.
+    orders : sequence of int, default=(1, 2, 3, 5, 10)
+        The orders tried.
+    alphas : sequence of float, default=(0.01, 0.1, 1.0, 10.0)
+        The penalties tried, with every order.
     criterion : {"rollout", "next_step"}, default="rollout"
         Score by the mean rollout error over horizons 1..25, or by the
         teacher-forced next-step error.

@@ -1,0 +1,81 @@
+"""What the commands share: argument types, the motion-reading options, errors."""
+
+import argparse
+import ast
+import json
+import re
+import sys
+from pathlib import Path
+
+
+class CommandError(Exception):
+    """A problem with what the command was given, reported in one line."""
+
+
+def positive_float(text):
+    value = float(text)
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
+def non_negative_float(text):
+    value = float(text)
+    if not 0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text}")
+    return value
+
+
+def positive_int(text):
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
+    return value
+
+
+def existing_file(text):
+    path = Path(text)
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"{text}: no such file")
+    return path
+
+
+def parse_param(text):
+    """``NAME=VALUE`` -> (name, value): JSON, else a Python literal, else a string."""
+    name, sep, raw = text.partition("=")
+    name = name.strip()
+    if not sep or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise CommandError(f"--param {text!r}: expected NAME=VALUE, such as max_iter=3")
+    raw = raw.strip()
+    for parse in (json.loads, ast.literal_eval):
+        try:
+            return name, parse(raw)
+        except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
+            continue
+    return name, raw
+
+
+def add_reading_options(command):
+    """The options that say how motion files are read (``read_motion_file``'s)."""
+    command.add_argument("--asf", metavar="PATH", type=Path, default=None,
+                         help="the skeleton of .amc files (default: the .asf beside them)")
+    command.add_argument("--up-axis", choices=("y", "z"), default="y",
+                         help="the vertical axis of BVH and ASF files (default: y)")
+    command.add_argument("--amc-frame-rate", metavar="F", type=positive_float, default=120.0,
+                         help="frames per second of .amc files, which do not say "
+                              "(default: 120, the CMU database's)")
+
+
+def reading_options(args):
+    """The parsed reading options, as keyword arguments of ``read_motions``."""
+    return {"asf": args.asf, "up_axis": args.up_axis, "amc_frame_rate": args.amc_frame_rate}
+
+
+def report_errors(command, function, args):
+    """Run ``function(args)``; a problem with the input is one line on stderr and status 1."""
+    try:
+        function(args)
+    except (CommandError, ImportError, OSError, ValueError, TypeError) as exc:
+        print(f"skgru {command}: {exc}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,143 @@
+"""``skgru generate``: a model file of ``skgru train`` and a seed file in, new motion out.
+
+The new frames are written as BVH, a GIF, a PNG filmstrip, ``.npy`` or a 3-D
+viewer page (``.html``), by the output's extension.
+"""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from .. import persistence
+from ..mocap import generate_motion, plot_filmstrip, read_motions, save_gif, save_html
+from ._model_file import training_motion
+from ._options import (CommandError, add_reading_options, non_negative_float, positive_int,
+                       reading_options, report_errors)
+
+OUTPUT_SUFFIXES = (".bvh", ".gif", ".png", ".npy", ".html")
+
+
+def _same_tree(a, b):
+    return a.names == b.names and np.array_equal(a.parents, b.parents)
+
+
+def write_output(motion, path, *, view="side", step=1, compare=None):
+    """Write ``motion`` as BVH, GIF, PNG filmstrip, .npy or a viewer page, by the extension.
+
+    ``compare``, a Motion of the same skeleton, is shown beside it in a page.
+    """
+    suffix = Path(path).suffix.lower()
+    if suffix == ".html":
+        shown = [motion] if compare is None else [compare, motion]
+        labels = ["generated"] if compare is None else ["real continuation (seed file)",
+                                                         "generated"]
+        save_html(path, shown, labels=labels, title=f"skgru generate: {Path(path).name}")
+    elif suffix == ".bvh":
+        motion.write(path)
+    elif suffix == ".npy":
+        np.save(path, motion.channels)
+    elif suffix == ".gif":
+        save_gif(motion.positions(), motion.skeleton, path, motion.frame_rate, step=step, view=view)
+    else:
+        frames = np.unique(np.linspace(0, motion.n_frames - 1, min(8, motion.n_frames)).astype(int))
+        plot_filmstrip(motion.positions(), motion.skeleton, frames, path,
+                       frame_rate=motion.frame_rate, view=view)
+
+
+def _check_output(args):
+    suffix = Path(args.out).suffix.lower()
+    if suffix not in OUTPUT_SUFFIXES:
+        raise CommandError(
+            f"--out {args.out}: the extension must be one of {', '.join(OUTPUT_SUFFIXES)}"
+        )
+    if args.compare and suffix != ".html":
+        raise CommandError(
+            f"--compare shows the seed file's continuation beside the generated motion in a "
+            f"viewer page; --out {args.out} is not one (use an .html output)"
+        )
+
+
+def _seed_motion(args, trained):
+    """The seed file's first motion, in the layout the model was trained on."""
+    seed = read_motions([args.seed], trained.frame_rate, **reading_options(args))[0]
+    if not _same_tree(seed.skeleton, trained.skeleton):
+        raise CommandError(
+            f"--seed {args.seed}: its skeleton ({seed.skeleton.n_joints} joints) is not the one "
+            f"the model was trained on ({trained.skeleton.n_joints} joints)"
+        )
+    seed = dataclasses.replace(trained, channels=seed.channels)
+    if seed.n_frames < args.seed_frames:
+        raise CommandError(
+            f"--seed {args.seed}: it has {seed.n_frames} frames at {trained.frame_rate:g} fps, "
+            f"fewer than --seed-frames {args.seed_frames}"
+        )
+    return seed
+
+
+def _real_continuation(seed, args, out):
+    """The seed file's own frames after the seed frames, as many as generated, or None."""
+    real = seed.channels[args.seed_frames:args.seed_frames + args.frames]
+    if real.shape[0] == 0:
+        out(f"--compare: {args.seed} has no frames after the first {args.seed_frames}; the "
+            "page shows the generated motion alone")
+        return None
+    if real.shape[0] < args.frames:
+        out(f"--compare: {args.seed} has {real.shape[0]} frames after the seed, fewer than the "
+            f"{args.frames} generated; its panel stops there")
+    return dataclasses.replace(seed, channels=real)
+
+
+def generate(args, out=print):
+    """Run ``skgru generate`` on parsed arguments; returns the generated Motion."""
+    _check_output(args)
+    trained = training_motion(persistence.read_metadata(args.model))
+    model = persistence.load(args.model)
+    seed = _seed_motion(args, trained)
+    motion = generate_motion(model, seed, args.frames, seed_frames=args.seed_frames,
+                             noise_scale=args.noise_scale, random_state=args.random_state)
+    compare = _real_continuation(seed, args, out) if args.compare else None
+    write_output(motion, args.out, view=args.view, step=args.step, compare=compare)
+    out(f"{motion.n_frames} frames at {trained.frame_rate:g} fps: {args.out}")
+    return motion
+
+
+def add_parser(commands):
+    """Add ``generate`` to an argparse subparsers object."""
+    parser = commands.add_parser(
+        "generate", help="generate new motion with a model from skgru train",
+        description="Continue the first frames of a seed file with the model and write the "
+                    "new frames as BVH, a GIF, a PNG filmstrip, .npy or a 3-D viewer page "
+                    "(.html) (by OUT's extension).",
+    )
+    parser.add_argument("model", metavar="MODEL", type=Path, help="a model file of skgru train")
+    parser.add_argument("--seed", metavar="FILE", type=Path, required=True,
+                        help="motion of the training skeleton to start from (.bvh, .amc or, "
+                             "its first sequence, the MIT .mat)")
+    parser.add_argument("--frames", metavar="N", type=positive_int, required=True,
+                        help="number of frames to generate")
+    parser.add_argument("--out", metavar="OUT", type=Path, required=True,
+                        help="output .bvh, .gif, .png, .npy (channels, absolute root) or .html "
+                             "(a page that plays it in 3-D in a browser)")
+    parser.add_argument("--seed-frames", metavar="K", type=positive_int, default=50,
+                        help="seed frames the model sees (default: 50)")
+    parser.add_argument("--noise-scale", metavar="S", type=non_negative_float, default=0.0,
+                        help="noise of each generated frame: the predicted standard deviation "
+                             "(Gaussian models) or the residual one, times S (default: 0, "
+                             "deterministic)")
+    parser.add_argument("--random-state", metavar="R", type=int, default=None,
+                        help="seed of the noise")
+    parser.add_argument("--view", choices=("side", "front", "3d"), default="side",
+                        help="view of a GIF or PNG (default: side)")
+    parser.add_argument("--step", metavar="K", type=positive_int, default=1,
+                        help="draw every K-th frame in a GIF (default: 1)")
+    parser.add_argument("--compare", action="store_true",
+                        help="in an .html page, show the seed file's own frames after the seed "
+                             "beside the generated ones (as many as it has)")
+    add_reading_options(parser)
+    return parser
+
+
+def run(args):
+    """Run ``skgru generate``; returns the exit status."""
+    return report_errors("generate", generate, args)

@@ -1,0 +1,71 @@
+"""A fitted motion pipeline seen through the forecaster interface."""
+
+import numpy as np
+
+
+class PipelineForecaster:
+    """A fitted ``Pipeline([MocapNormalizer(), regressor])`` seen in protocol units.
+
+    Frames in protocol units go back to raw channels, through the pipeline's
+    own normaliser into the regressor, and its outputs come back the same
+    way, so that a pipeline is scored by :mod:`skgru.forecasting.metrics` like
+    the baselines.
+
+    Parameters
+    ----------
+    pipeline : Pipeline
+        Fitted; its first step is a :class:`~skgru.MocapNormalizer` and its
+        last a regressor with ``predict`` and ``sample``.
+    protocol : MocapNormalizer
+        Fitted; the transform that defines the units being scored.
+    """
+
+    def __init__(self, pipeline, protocol):
+        self.pipeline = pipeline
+        self.protocol = protocol
+
+    def _to_model(self, z):
+        return self.pipeline[0].transform(self.protocol.inverse_transform(z))
+
+    def _from_model(self, z):
+        return self.protocol.transform(self.pipeline[0].inverse_transform(z))
+
+    def next_step(self, frames):
+        """Predict each next frame from the real frames before it.
+
+        Parameters
+        ----------
+        frames : array-like of shape (n_frames, n_features)
+            In protocol units.
+
+        Returns
+        -------
+        predictions : ndarray of shape (n_frames, n_features)
+            Row ``t`` predicts frame ``t + 1``, in protocol units.
+        """
+        raw = self.protocol.inverse_transform(np.asarray(frames)[None])
+        return self._from_model(self.pipeline.predict(raw))[0]
+
+    def rollout(self, seeds, n_steps, noise_scale=0.0, random_state=None):
+        """Generate frames after each seed with the regressor's ``sample``.
+
+        Parameters
+        ----------
+        seeds : array-like of shape (n_seeds, n_frames, n_features)
+            In protocol units.
+        n_steps : int
+            Frames to generate.
+        noise_scale : float, default=0.0
+            0 feeds back the predicted means; above 0 draws each frame from
+            the predicted Gaussian with its spread scaled by this.
+        random_state : int, RandomState instance or None, default=None
+            The draws' seed.
+
+        Returns
+        -------
+        frames : ndarray of shape (n_seeds, n_steps, n_features)
+            In protocol units.
+        """
+        frames = self.pipeline[-1].sample(self._to_model(seeds), n_steps,
+                                          noise_scale=noise_scale, random_state=random_state)
+        return self._from_model(frames)

@@ -1,0 +1,152 @@
+"""Recipes: tuned, complete model configurations for a task.
+
+A recipe sets every parameter, so that it does not move when an estimator's
+defaults change. The motion recipe is what ``skgru train`` fits on motion
+files and what ``skgru reproduce`` reports on the MIT walking data; how it
+was chosen, with the numbers, is in the user guide (*Choosing parameters*).
+"""
+
+from numbers import Integral
+
+from sklearn.pipeline import Pipeline
+from sklearn.utils._param_validation import Interval, validate_params
+
+from .ensemble import SeedEnsembleRegressor
+from .preprocessing import MocapNormalizer
+from .regressors import GRUSequenceRegressor
+
+# Chosen on the validation tail of the MIT walking data (frames [2002, 2502)
+# of sequence 3) by the next-step error and the mean rollout error over 1 to
+# 25 frames, never on the test part.
+_MOTION_PARAMS = {
+    "hidden_size": 120,
+    "num_layers": 1,
+    "residual": True,
+    "input_noise": 0.1,
+    "rollout_steps": 25,
+    "alpha": 1e-3,
+    "solver": "adam",
+    "learning_rate_init": 0.002,
+    "learning_rate": "cosine",
+    "batch_size": 8,
+    "window_length": 100,
+    "window_stride": "auto",
+    "max_iter": 200,
+    "tol": 1e-4,
+    "n_iter_no_change": 20,
+    "early_stopping": True,
+    "validation_fraction": 0.1,
+    "max_grad_norm": 1.0,
+    "loss": "gaussian",
+    "input_differences": True,
+    "rollout_weight": 1.0,
+    # An ensemble's mean already averages out its networks' noise.
+    "ema_momentum": 0.0,
+}
+
+# Teacher-forced networks are the sharpest one step ahead, rollout-trained
+# ones the steadiest when they generate; the mean of both kinds is both.
+_MOTION_MEMBER_PARAMS = ({"rollout_steps": 0, "input_noise": 0.05}, {})
+
+#: The number of networks that the motion recipe averages.
+MOTION_ENSEMBLE_SIZE = 6
+
+
+def motion_params():
+    """The parameters of one network of the motion recipe.
+
+    Returns
+    -------
+    params : dict
+        Keyword arguments for :class:`~skgru.GRUSequenceRegressor` (a new
+        dict on every call; changing it changes nothing here).
+
+    Examples
+    --------
+    >>> from skgru.recipes import motion_params
+    >>> params = motion_params()
+    >>> params["hidden_size"], params["loss"]
+    (120, 'gaussian')
+    """
+    return dict(_MOTION_PARAMS)
+
+
+def motion_member_params():
+    """What the recipe's networks change from :func:`motion_params`, in turn.
+
+    The ``member_params`` of the recipe's
+    :class:`~skgru.SeedEnsembleRegressor`: with 6 networks, 3 are trained
+    with teacher forcing alone (and less input noise) and 3 with rollouts.
+
+    Returns
+    -------
+    member_params : list of dict
+
+    Examples
+    --------
+    >>> from skgru.recipes import motion_member_params
+    >>> motion_member_params()
+    [{'rollout_steps': 0, 'input_noise': 0.05}, {}]
+    """
+    return [dict(changes) for changes in _MOTION_MEMBER_PARAMS]
+
+
+@validate_params(
+    {
+        "n_estimators": [Interval(Integral, 1, None, closed="left")],
+        "root_transform": ["boolean"],
+        "random_state": ["random_state"],
+    },
+    prefer_skip_nested_validation=True,
+)
+def make_motion_pipeline(*, n_estimators=1, root_transform=False, random_state=None,
+                         **params):
+    """An unfitted motion model: ``Pipeline([MocapNormalizer(), regressor])``.
+
+    Parameters
+    ----------
+    n_estimators : int, default=1
+        1 gives one :class:`~skgru.GRUSequenceRegressor` with
+        :func:`motion_params`; more give the mean of that many networks
+        fitted with different seeds (a :class:`~skgru.SeedEnsembleRegressor`
+        whose members alternate as :func:`motion_member_params` says).
+        :data:`MOTION_ENSEMBLE_SIZE` is the recipe's.
+    root_transform : bool, default=False
+        The normaliser's ``root_transform``: True for motion whose root
+        holds an absolute position and heading (BVH, ASF/AMC files), False
+        for data already in the ground-invariant form (the MIT loader's).
+    random_state : int, RandomState instance or None, default=None
+        The network's seed, or the ensemble's, which draws its members'.
+    **params
+        Parameters of the network that replace the recipe's (for an
+        ensemble, of its template ``estimator``).
+
+    Returns
+    -------
+    pipeline : Pipeline
+        Steps ``"normalizer"`` and ``"regressor"``.
+
+    Examples
+    --------
+    >>> from skgru.recipes import make_motion_pipeline
+    >>> model = make_motion_pipeline(hidden_size=8, max_iter=2, random_state=0)
+    >>> model.named_steps["regressor"].hidden_size
+    8
+    >>> ensemble = make_motion_pipeline(n_estimators=6)
+    >>> ensemble.named_steps["regressor"].n_estimators
+    6
+    """
+    network_params = {**_MOTION_PARAMS, **params}
+    if n_estimators == 1:
+        regressor = GRUSequenceRegressor(random_state=random_state, **network_params)
+    else:
+        regressor = SeedEnsembleRegressor(
+            GRUSequenceRegressor(**network_params), n_estimators=n_estimators,
+            member_params=motion_member_params(), random_state=random_state,
+        )
+    normalizer = MocapNormalizer(root_transform=root_transform)
+    return Pipeline([("normalizer", normalizer), ("regressor", regressor)])
+
+
+__all__ = ["MOTION_ENSEMBLE_SIZE", "make_motion_pipeline", "motion_member_params",
+           "motion_params"]
