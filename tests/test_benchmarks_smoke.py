@@ -1,7 +1,7 @@
 """The benchmark command at tiny sizes, and how its results are keyed.
 
 The benchmark itself asserts nothing about speed (speed is measured by
-``python -m benchmarks.run``, as ratios within one run); here it only has to
+``python -m benchmarks.speed.run``, as ratios within one run); here it only has to
 run and write complete results, every row built from the cases it names.
 """
 
@@ -18,9 +18,9 @@ if str(PROJECT_ROOT) not in sys.path:
     # The benchmarks live beside the package, not inside it.
     sys.path.insert(0, str(PROJECT_ROOT))
 
-from benchmarks import _bench_fit, _bench_memory, _bench_threads  # noqa: E402
-from benchmarks._results import Case, Measured, Summary  # noqa: E402
-from benchmarks._timing import interleaved  # noqa: E402
+from benchmarks.speed import _bench_fit, _bench_memory, _bench_threads  # noqa: E402
+from benchmarks.speed._results import Case, Measured, Summary  # noqa: E402
+from benchmarks.speed._timing import interleaved  # noqa: E402
 
 # ------------------------------------------------------------ the benchmark
 
@@ -28,7 +28,7 @@ from benchmarks._timing import interleaved  # noqa: E402
 @pytest.fixture(scope="module")
 def quick_results(tmp_path_factory):
     pytest.importorskip("skorch", reason="the benchmarks compare with skorch")
-    from benchmarks import run
+    from benchmarks.speed import run
 
     out = tmp_path_factory.mktemp("benchmarks")
     assert run.main(["--quick", "--out", str(out)]) == 0
@@ -43,6 +43,7 @@ def _by_case(records):
     return {Case(r["workload"], r["tool"], r["cell"], r["setting"]): r for r in records}
 
 
+@pytest.mark.slow
 def test_quick_run_records_every_timing(quick_results):
     result, _ = quick_results
     assert result["mode"] == "quick"
@@ -71,6 +72,7 @@ def test_quick_run_records_every_timing(quick_results):
     assert all(_finite_positive(v) for v in result["gemm_peak_flops"].values())
 
 
+@pytest.mark.slow
 def test_quick_run_derives_ratios_targets_and_memory(quick_results):
     result, table = quick_results
     assert len(result["rows"]) >= 20
@@ -103,6 +105,7 @@ def test_quick_run_derives_ratios_targets_and_memory(quick_results):
     assert table.count("\n| W1 fit |") == sum(r["section"] == "W1 fit" for r in result["rows"])
 
 
+@pytest.mark.slow
 def test_quick_rows_show_the_recorded_cases(quick_results):
     result, _ = quick_results
     rows = {(r["section"], r["measurement"]): r for r in result["rows"]}
@@ -221,8 +224,9 @@ def test_memory_target_compares_the_longest_run_with_a_shorter_one():
 # ---------------------------------------------------------------- defaults table
 
 
+@pytest.mark.slow
 def test_the_defaults_table_without_the_mit_file_has_the_memory_rows():
-    from benchmarks import defaults
+    from benchmarks.studies import defaults
 
     results = defaults.run(None, seeds=range(1), quick=True)
     rows = {(row["task"], row["measure"]): row for row in results["rows"]}
@@ -240,15 +244,17 @@ def test_the_defaults_table_without_the_mit_file_has_the_memory_rows():
     assert "memory task, hidden_size=7" in text and text.count("\n|") == 6  # header, rule, 4 rows
 
 
+@pytest.mark.slow
 def test_a_memory_draw_is_the_memory_row_of_the_same_seed():
     # The table reuses the seeds' memory fits as the uniform draws of the same k.
-    from benchmarks import defaults
+    from benchmarks.studies import defaults
 
     assert defaults.memory_draw(1) == defaults.memory(1)["r2"]
 
 
+@pytest.mark.slow
 def test_the_defaults_table_has_the_cmu_rows(cmu_path):
-    from benchmarks import defaults
+    from benchmarks.studies import defaults
 
     rows, ratios = defaults.cmu_rows(cmu_path, seeds=range(1), quick=True)
     assert set(ratios) == {"walking", "running", "soccer", "basketball", "jumping"}
@@ -264,7 +270,7 @@ def test_the_defaults_table_has_the_cmu_rows(cmu_path):
 
 
 def test_the_defaults_table_judges_the_few_frames_rows_against_both_baselines():
-    from benchmarks import defaults
+    from benchmarks.studies import defaults
 
     few = {15: {"gru": [0.17, 0.18], "zero_velocity": 0.27, "ridge_ar": 0.16,
                 "ridge_ar_name": "ridge AR(1)"},
@@ -279,7 +285,7 @@ def test_the_defaults_table_judges_the_few_frames_rows_against_both_baselines():
 
 
 def test_resampling_interpolates_each_channel_at_the_new_rate():
-    from benchmarks.defaults import resample
+    from benchmarks.studies.defaults import resample
 
     frames = np.stack([np.arange(7.0), 2 * np.arange(7.0)], axis=1)  # 7 frames at 30 fps
     up = resample(frames, 60)
@@ -291,12 +297,13 @@ def test_resampling_interpolates_each_channel_at_the_new_rate():
 # ------------------------------------------------------- recipe on the validation tail
 
 
+@pytest.mark.slow
 def test_the_recipe_validation_never_reads_the_test_part(mit_path, tmp_path):
-    from benchmarks import recipe_validation
+    from benchmarks.studies import recipe_validation
     from skgru.datasets import load_mit_walking
-    from skgru.reproduce import motion
+    from skgru.forecasting import protocol_data
 
-    data = motion.protocol_data(load_mit_walking(mit_path))
+    data = protocol_data(load_mit_walking(mit_path))
     split = data.validation_split()
     np.testing.assert_array_equal(split.test, data.validation())
     assert sum(len(s) for s in split.raw_train) == sum(len(s) for s in data.raw_train) - 500
@@ -322,11 +329,11 @@ def test_the_recipe_validation_never_reads_the_test_part(mit_path, tmp_path):
 
 
 def test_the_defaults_validation_folds_hold_out_blocks_of_the_training_part(mit_path):
-    from benchmarks import defaults_validation
+    from benchmarks.studies import defaults_validation
     from skgru.datasets import load_mit_walking
-    from skgru.reproduce import motion
+    from skgru.forecasting import protocol_data
 
-    data = motion.protocol_data(load_mit_walking(mit_path))
+    data = protocol_data(load_mit_walking(mit_path))
     n_train = sum(len(s) for s in data.raw_train)
     folds = list(defaults_validation.folds(data))
     assert len(folds) == len(defaults_validation.BLOCKS)
@@ -340,8 +347,9 @@ def test_the_defaults_validation_folds_hold_out_blocks_of_the_training_part(mit_
             assert any(np.array_equal(piece, part) for part in (long[:start], long[stop:]))
 
 
+@pytest.mark.slow
 def test_the_defaults_validation_command_writes_its_table(mit_path, tmp_path):
-    from benchmarks import defaults_validation
+    from benchmarks.studies import defaults_validation
 
     status = defaults_validation.main([
         "--mocap", str(mit_path), "--quick", "--seeds", "1", "--jobs", "1",
@@ -362,8 +370,9 @@ def test_the_defaults_validation_command_writes_its_table(mit_path, tmp_path):
 # ------------------------------------------------------------ CMU benchmark
 
 
+@pytest.mark.slow
 def test_the_cmu_benchmark_command_writes_every_setting_and_target(cmu_path, tmp_path):
-    from benchmarks import cmu
+    from benchmarks.studies import cmu
 
     assert cmu.main(["--quick", "--data", str(cmu_path), "--jobs", "1",
                      "--out", str(tmp_path)]) == 0
@@ -394,8 +403,9 @@ def test_the_cmu_benchmark_command_writes_every_setting_and_target(cmu_path, tmp
     assert "## per action" in text and "## all actions" in text and "## Targets" in text
 
 
+@pytest.mark.slow
 def test_the_cmu_ridge_ar_is_chosen_without_the_test_windows(cmu_path, monkeypatch):
-    from benchmarks import cmu
+    from benchmarks.studies import cmu
     from skgru.datasets import load_cmu_motion_prediction
 
     data = load_cmu_motion_prediction(cmu_path)

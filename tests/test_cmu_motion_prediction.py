@@ -91,6 +91,7 @@ def cmu(cmu_path):
     return load_cmu_motion_prediction(cmu_path)
 
 
+@pytest.mark.slow
 def test_shapes_and_constants(cmu, cmu_path):
     assert cmu.actions == ACTIONS
     assert set(cmu.train) == set(ACTIONS + STATISTICS_ONLY)
@@ -120,6 +121,7 @@ def test_shapes_and_constants(cmu, cmu_path):
     assert "1234567890" in cmu.DESCR
 
 
+@pytest.mark.slow
 def test_downsampling_keeps_every_second_frame(cmu, cmu_path):
     for action, takes in cmu.train.items():
         raw = _raw_takes(cmu_path / "train" / action)
@@ -132,6 +134,7 @@ def test_downsampling_keeps_every_second_frame(cmu, cmu_path):
         np.testing.assert_array_equal(x, full[0::2])
 
 
+@pytest.mark.slow
 def test_training_frame_counts(cmu):
     counts = {a: [x.shape[0] for x in takes] for a, takes in cmu.train.items()}
     assert counts == {
@@ -149,6 +152,7 @@ def test_training_frame_counts(cmu):
     }
 
 
+@pytest.mark.slow
 def test_statistics_over_all_training_files_at_full_rate(cmu, cmu_path):
     folders = sorted(p for p in (cmu_path / "train").iterdir() if p.is_dir())
     assert {p.name for p in folders} == set(cmu.train)
@@ -163,6 +167,7 @@ def test_statistics_over_all_training_files_at_full_rate(cmu, cmu_path):
     assert not np.allclose(cmu.mean, five.mean(axis=0), rtol=1e-6, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_exactly_70_modelled_columns(cmu):
     cols = cmu.modelled_columns
     assert cols.dtype == np.int64
@@ -174,6 +179,7 @@ def test_exactly_70_modelled_columns(cmu):
     assert set(range(6)) <= set(cols.tolist())  # the root moves
 
 
+@pytest.mark.slow
 def test_windows_are_the_protocol_s(cmu, cmu_path):
     for action, x in cmu.test.items():
         starts = _starts(x.shape[0])
@@ -190,6 +196,7 @@ def test_windows_are_the_protocol_s(cmu, cmu_path):
         np.testing.assert_array_equal(again.test_windows[action], cmu.test_windows[action])
 
 
+@pytest.mark.slow
 def test_embedded_manifest_matches_the_files(cmu_path):
     files = sorted(
         p.relative_to(cmu_path).as_posix() for p in cmu_path.rglob("*.txt")
@@ -199,6 +206,7 @@ def test_embedded_manifest_matches_the_files(cmu_path):
         assert hashlib.sha256((cmu_path / relative).read_bytes()).hexdigest() == sha256
 
 
+@pytest.mark.slow
 def test_zero_velocity_baseline(cmu):
     """The baseline every paper quotes: the last seed frame, repeated."""
     expected = {
@@ -230,6 +238,7 @@ def test_zero_velocity_baseline(cmu):
 # -------------------------------------------------------------- z-scoring
 
 
+@pytest.mark.slow
 def test_zscore_round_trip(cmu):
     windows = cmu.test_windows["walking"]
     values = cmu_to_model(cmu, windows)
@@ -246,6 +255,7 @@ def test_zscore_round_trip(cmu):
     np.testing.assert_allclose(cmu_to_model(cmu, windows[0, 0].tolist()), values[0, 0])
 
 
+@pytest.mark.slow
 def test_zscore_is_standard_on_the_training_frames(cmu_path, cmu):
     folders = sorted(p for p in (cmu_path / "train").iterdir() if p.is_dir())
     full = np.concatenate([x for p in folders for _, x in _raw_takes(p)])
@@ -633,6 +643,7 @@ def test_euler_of_a_rotation_about_two_axes():
     )
 
 
+@pytest.mark.slow
 def test_euler_copies_the_root_position_and_matches_the_field_formula(cmu):
     frames = np.concatenate([cmu.test[a] for a in cmu.test])
     euler = expmap_frames_to_euler(frames)
@@ -729,6 +740,7 @@ def test_observed_frames_choose_the_columns():
     )
 
 
+@pytest.mark.slow
 def test_identical_inputs_give_zero(cmu):
     windows = cmu.test_windows["soccer"][:, 50:]
     np.testing.assert_array_equal(euler_angle_error(windows, windows), np.zeros((8, 25)))

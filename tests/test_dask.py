@@ -24,12 +24,12 @@ from skgru.preprocessing import MocapNormalizer
 
 distributed = pytest.importorskip("dask.distributed")
 
-pytestmark = pytest.mark.filterwarnings(
+pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings(
     "ignore::sklearn.exceptions.ConvergenceWarning",
     # Dask warns when a task graph is large; a search sends its data with every task.
     "ignore:Sending large graph:UserWarning",
     "ignore:Large object:UserWarning",
-)
+)]
 
 N_WORKERS = 2
 

@@ -42,6 +42,7 @@ def walks():
     return np.cumsum(np.random.RandomState(1).normal(size=(6, 30, 3)), axis=1) * 0.3
 
 
+@pytest.mark.slow
 def test_the_learned_std_recovers_the_true_one(heteroscedastic_model):
     X, _, true_std = _heteroscedastic(200, random_state=1)
     _, std = heteroscedastic_model.predict(X, return_std=True)
@@ -51,6 +52,7 @@ def test_the_learned_std_recovers_the_true_one(heteroscedastic_model):
         assert abs(learned - level) <= 0.15 * level, (level, learned)
 
 
+@pytest.mark.slow
 def test_the_95_percent_intervals_cover_95_percent_of_held_out_steps(heteroscedastic_model):
     X, y, _ = _heteroscedastic(200, random_state=2)
     mean, std = heteroscedastic_model.predict(X, return_std=True)

@@ -40,6 +40,8 @@ from sklearn.exceptions import NotFittedError
 from conftest import MODEL_FACTORIES
 from skgru.preprocessing import MocapNormalizer
 
+pytestmark = pytest.mark.slow
+
 SETTINGS = dict(
     deadline=None,
     derandomize=True,

@@ -36,6 +36,7 @@ def test_pipeline_next_step_on_3d_and_ragged_mocap(walk_windows):
             windows[0, 0, 9:12], (len(X), 5, 3)))  # L hip offset stays constant
 
 
+@pytest.mark.slow
 def test_grid_search_with_y_none_uses_next_step_r2(walk_windows):
     windows, _ = walk_windows
     search = GridSearchCV(
@@ -49,6 +50,7 @@ def test_grid_search_with_y_none_uses_next_step_r2(walk_windows):
     assert search.best_estimator_.predict(windows[:2]).shape == (2, 40, 49)
 
 
+@pytest.mark.slow
 def test_grid_search_with_3d_y():
     X, y = make_memory_task(n_sequences=30, n_timesteps=12, random_state=0)
     search = GridSearchCV(
@@ -65,6 +67,7 @@ def test_grid_search_with_3d_y():
     )
 
 
+@pytest.mark.slow
 def test_cross_val_score_on_sequences():
     X, y = make_memory_task(n_sequences=24, n_timesteps=10, random_state=0)
     for y_arg in (y, None):

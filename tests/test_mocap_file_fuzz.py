@@ -13,10 +13,13 @@ import re
 import tempfile
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from skgru.mocap import read_amc, read_asf, read_bvh
+
+pytestmark = pytest.mark.slow
 
 BVH = """\
 HIERARCHY

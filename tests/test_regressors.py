@@ -133,6 +133,7 @@ def test_score_with_targets(seqs, ragged):
     assert model.score(seqs, y1) == pytest.approx(r2_score(y1, model.predict(seqs)))
 
 
+@pytest.mark.slow
 def test_a_gru_learns_a_lagged_memory_task():
     rng = np.random.RandomState(0)
     X = rng.uniform(-1, 1, size=(100, 20, 2))
@@ -296,6 +297,7 @@ def test_convergence_stops_on_tol(seqs):
     assert model.n_iter_ == 4
 
 
+@pytest.mark.slow
 def test_early_stopping_restores_the_best_weights():
     X = np.random.RandomState(0).normal(size=(20, 12, 2))
     model = GRUSequenceRegressor(
@@ -455,6 +457,7 @@ def test_kept_starting_weights_warn_and_show_in_best_epoch():
     assert model.best_epoch_ == 0 and model.n_iter_ == 3
 
 
+@pytest.mark.slow
 def test_best_epoch_is_the_epoch_of_the_kept_weights():
     X = np.random.RandomState(0).normal(size=(20, 12, 2))
     params = dict(hidden_size=6, early_stopping=True, validation_fraction=0.25,

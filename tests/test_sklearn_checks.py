@@ -5,6 +5,8 @@ from sklearn.utils.estimator_checks import check_param_validation, parametrize_w
 
 from skgru import GRUSequenceRegressor, SeedEnsembleRegressor, TanhSequenceRegressor
 
+pytestmark = pytest.mark.slow
+
 ESTIMATORS = [
     GRUSequenceRegressor(),
     GRUSequenceRegressor(reset_after=False),

@@ -89,6 +89,7 @@ def test_zero_momentum_keeps_the_raw_weights():
     assert trainer._average is None and trainer._raw is None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("Estimator", [GRUSequenceRegressor, TanhSequenceRegressor])
 def test_the_fitted_model_differs_with_and_without_an_average_and_is_reproducible(Estimator):
     X = _walks(length=40)

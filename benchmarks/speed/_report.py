@@ -1,8 +1,6 @@
 """The written results: ``benchmarks.md`` (the tables) and ``benchmarks.json`` (everything)."""
 
-import json
-
-import numpy as np
+from .._output import write_results
 
 MIB = 2**20
 
@@ -80,31 +78,6 @@ def markdown(result):
     blocks = [_header(result), _rows(result["rows"]), _targets(result["targets"]),
               _memory(result["memory"], result["sizes"]["memory_in_process"]), footer]
     return "\n\n".join("\n".join(block) for block in blocks) + "\n"
-
-
-def jsonable(value):
-    """``value`` with numpy scalars made Python numbers and every key a string."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    return value
-
-
-def write_results(out, name, results, text):
-    """Write ``name.json`` (``results``) and ``name.md`` (``text``) into the folder ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    (out / f"{name}.json").write_text(json.dumps(results, indent=2, default=float))
-    (out / f"{name}.md").write_text(text)
-
-
-def publish(out, name, results, text):
-    """The end of a benchmark command: :func:`write_results`, the table printed; exit status 0."""
-    write_results(out, name, results, text)
-    print(text)
-    return 0
 
 
 def write(result, out):

@@ -44,7 +44,7 @@ class Measured:
     Attributes
     ----------
     times : dict of Case to dict
-        The timings of :func:`benchmarks._timing.interleaved`, by case.
+        The timings of :func:`benchmarks.speed._timing.interleaved`, by case.
     info : dict
         Everything else its summary needs (step counts, peak rates, sizes),
         ready for JSON.

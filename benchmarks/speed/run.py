@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m benchmarks.run [--quick] [--out DIR] [--repeats N]
+    python -m benchmarks.speed.run [--quick] [--out DIR] [--repeats N]
 
 Writes ``DIR/benchmarks.json`` (every timing, the machine, the versions and
 thread settings) and ``DIR/benchmarks.md`` (the table), and prints the table.
@@ -22,14 +22,15 @@ from pathlib import Path
 
 import torch
 
+from .._output import jsonable
 from . import _bench_fit, _bench_grid_search, _bench_memory, _bench_sample
 from . import _bench_threads, _bench_windows
 from . import _workloads as work
 from ._machine import environment, load_average
-from ._report import jsonable, write
+from ._report import write
 from ._results import Summary, records
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "results"
+DEFAULT_OUT = Path(__file__).resolve().parents[1] / "results"
 # Each benchmark is a module with NAME, measure(sizes) -> Measured and
 # summarise(measured, summary); they run, and fill the table, in this order.
 BENCHMARKS = (_bench_fit, _bench_sample, _bench_windows, _bench_threads,
@@ -37,7 +38,7 @@ BENCHMARKS = (_bench_fit, _bench_sample, _bench_windows, _bench_threads,
 
 
 def _measure_all(sizes):
-    """Every benchmark's :class:`~benchmarks._results.Measured` and its seconds, by name."""
+    """Every benchmark's :class:`~benchmarks.speed._results.Measured` and its seconds, by name."""
     measured, seconds = {}, {}
     previous_threads = torch.get_num_threads()
     # One thread, as skgru's default: for these model sizes more threads only
@@ -94,7 +95,7 @@ def run(quick=False, out=DEFAULT_OUT, repeats=None):
 def main(argv=None):
     """The command line: run, write, print the table; returns the exit status."""
     parser = argparse.ArgumentParser(
-        prog="python -m benchmarks.run", description=__doc__.splitlines()[0])
+        prog="python -m benchmarks.speed.run", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true",
                         help="tiny sizes: checks that everything runs, measures nothing")
     parser.add_argument("--out", default=str(DEFAULT_OUT),

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m benchmarks.recipe_validation [--mocap PATH] [--random-state N ...]
+    python -m benchmarks.studies.recipe_validation [--mocap PATH] [--random-state N ...]
         [--member-params JSON] [--noise-scales S ...] [--draws N] [--quick] [--out DIR]
 
 Fits the recipe (``MotionSettings()``: its ``recurrent_params``, the
@@ -34,10 +34,13 @@ from pathlib import Path
 import numpy as np
 
 from skgru.datasets import load_mit_walking
-from skgru.reproduce import likelihood, metrics, motion
-from skgru.reproduce.baselines import select_ridge_ar
+from skgru.forecasting import PipelineForecaster, metrics, protocol_data, select_ridge_ar
+from skgru.forecasting.mit_protocol import VALIDATION_FRAMES
+from skgru.reproduce import likelihood
+from skgru.reproduce.motion_models import fit_recipe
+from skgru.reproduce.motion_settings import MotionSettings
 
-from ._report import publish
+from .._output import publish
 from .defaults import DEFAULT_MOCAP, DEFAULT_OUT
 
 
@@ -50,7 +53,7 @@ def _scores(result):
 
 
 def _generation_draws(pipeline, data, settings, noise_scales, draws):
-    forecaster = motion.PipelineForecaster(pipeline, data.protocol)
+    forecaster = PipelineForecaster(pipeline, data.protocol)
     seed = data.test[None, : settings.seed_length]
     out = []
     for noise in noise_scales:
@@ -69,7 +72,7 @@ def _generation_draws(pipeline, data, settings, noise_scales, draws):
 def run_one(split, settings, noise_scales, draws, n_jobs=2):
     """The recipe of ``settings`` fitted on ``split.train``, scored on ``split.test``."""
     start = time.perf_counter()
-    result, _, _, pipeline, networks = motion.fit_recipe(split, settings, n_jobs=n_jobs)
+    result, _, _, pipeline, networks = fit_recipe(split, settings, n_jobs=n_jobs)
     fit_seconds = time.perf_counter() - start
     # The ridge AR of the likelihood's comparison, chosen one level down again.
     (order, alpha), _ = select_ridge_ar(split.fit_part(), split.validation(),
@@ -95,7 +98,7 @@ def _number(value, digits=3):
 
 def markdown(results):
     lines = ["# The GRU recipe on the validation tail", "",
-             f"Fitted on the training part without its last {motion.VALIDATION_FRAMES} frames, "
+             f"Fitted on the training part without its last {VALIDATION_FRAMES} frames, "
              f"scored on those (real gait period {_number(results['real_gait_period'], 1)} "
              f"frames). Member params: {results['member_params']}.", ""]
     header = ("| model | next-step | h=1 | h=25 | mean h=1..25 | std ratio | gait | blow-up |\n"
@@ -123,8 +126,8 @@ def markdown(results):
 
 def run(mocap, random_states, *, member_params=None, noise_scales=(0.25, 0.5), draws=2,
         quick=False, n_jobs=2):
-    split = motion.protocol_data(load_mit_walking(mocap)).validation_split()
-    base = motion.MotionSettings.quick() if quick else motion.MotionSettings()
+    split = protocol_data(load_mit_walking(mocap)).validation_split()
+    base = MotionSettings.quick() if quick else MotionSettings()
     if member_params is not None:
         base = replace(base, member_params=tuple(member_params))
     runs = [run_one(split, replace(base, random_state=rs), noise_scales, draws, n_jobs)
@@ -135,7 +138,7 @@ def run(mocap, random_states, *, member_params=None, noise_scales=(0.25, 0.5), d
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.recipe_validation",
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.recipe_validation",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--mocap", type=Path, default=DEFAULT_MOCAP)
     parser.add_argument("--random-state", type=int, nargs="+", default=[0])

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m benchmarks.defaults [--mocap PATH] [--seeds N] [--quick] [--out DIR]
+    python -m benchmarks.studies.defaults [--mocap PATH] [--seeds N] [--quick] [--out DIR]
 
 Fits ``GRUSequenceRegressor()`` with every parameter at its default (only
 ``random_state`` set, once per seed) and writes ``DIR/defaults.md`` and
@@ -24,7 +24,7 @@ Fits ``GRUSequenceRegressor()`` with every parameter at its default (only
   and on the same task with standard normal inputs instead of uniform ones;
 * the CMU motion-prediction benchmark (``--cmu PATH``, by default the shared
   copy when it is there), one default model per action as in
-  ``python -m benchmarks.cmu``: the mean over the actions of the error
+  ``python -m benchmarks.studies.cmu``: the mean over the actions of the error
   relative to zero velocity at 80-400 ms and at 1000 ms, the worst action
   and frame, and the networks that kept their starting weights.
 
@@ -44,15 +44,14 @@ from sklearn.pipeline import Pipeline
 from skgru import GRUSequenceRegressor
 from skgru.datasets import load_cmu_motion_prediction, load_mit_walking, make_memory_task
 from skgru.preprocessing import MocapNormalizer
-from skgru.reproduce import metrics
-from skgru.reproduce.baselines import RidgeAR, ZeroVelocity, select_ridge_ar
-from skgru.reproduce.motion import PipelineForecaster, protocol_data
+from skgru.forecasting import (PipelineForecaster, RidgeAR, ZeroVelocity, metrics,
+                               protocol_data, select_ridge_ar)
 
+from .._output import publish
 from . import cmu
-from ._report import publish
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "results"
-DEFAULT_MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "motion.mat"
+DEFAULT_OUT = Path(__file__).resolve().parents[1] / "results"
+DEFAULT_MOCAP = Path(__file__).resolve().parents[3] / "shared" / "data" / "motion.mat"
 FRAME_RATES = (15, 60, 120)
 FIRST_FRAMES = 300
 TARGETS = {
@@ -319,7 +318,7 @@ def run(mocap, seeds, quick=False, cmu_path=None):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.defaults",
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.defaults",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--mocap", type=Path, default=DEFAULT_MOCAP)
     parser.add_argument("--seeds", type=int, default=3)

@@ -1,7 +1,7 @@
 """Peak memory of ``predict`` and ``sample`` on long sequences, one fresh process per run.
 
 Each run is keyed by a :class:`Run`; the measurement itself is
-:mod:`benchmarks._memory`, started as its own process so that the peaks of
+:mod:`benchmarks.speed._memory`, started as its own process so that the peaks of
 earlier calls stay out.
 """
 
@@ -18,7 +18,8 @@ from . import _memory
 from ._results import Measured
 
 NAME = "memory"
-ROOT = Path(__file__).resolve().parent
+# The project root, from which ``python -m benchmarks.speed._memory`` imports.
+ROOT = Path(__file__).resolve().parents[2]
 METHODS = ("predict", "sample")
 
 
@@ -39,8 +40,8 @@ def _measure_one(path, run, in_process):
             _memory.main(args)
         text = printed.getvalue()
     else:
-        command = [sys.executable, "-m", "benchmarks._memory", *args]
-        done = subprocess.run(command, cwd=ROOT.parent, capture_output=True, text=True,
+        command = [sys.executable, "-m", "benchmarks.speed._memory", *args]
+        done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True,
                               check=False)
         if done.returncode != 0:
             raise RuntimeError(f"memory measurement {command} failed:\n{done.stderr}")

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m benchmarks.cmu [--data PATH] [--seeds N] [--jobs N] [--quick] [--out DIR]
+    python -m benchmarks.studies.cmu [--data PATH] [--seeds N] [--jobs N] [--quick] [--out DIR]
 
 The data and the protocol are those of
 :func:`skgru.datasets.load_cmu_motion_prediction`: every second frame, the 70
@@ -42,13 +42,13 @@ from sklearn.exceptions import ConvergenceWarning
 from skgru import GRUSequenceRegressor, SeedEnsembleRegressor
 from skgru.datasets import cmu_from_model, cmu_to_model, load_cmu_motion_prediction
 from skgru.mocap import euler_angle_error
-from skgru.reproduce.baselines import RidgeAR
-from skgru.reproduce.motion import MotionSettings
+from skgru.forecasting import RidgeAR
+from skgru.reproduce.motion_settings import MotionSettings
 
-from ._report import publish
+from .._output import publish
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "results"
-DEFAULT_DATA = (Path(__file__).resolve().parents[2] / "shared" / "data"
+DEFAULT_OUT = Path(__file__).resolve().parents[1] / "results"
+DEFAULT_DATA = (Path(__file__).resolve().parents[3] / "shared" / "data"
                 / "cmu-motion-prediction")
 SETTINGS = ("per action", "all actions")
 RIDGE_ORDERS = (1, 2, 3, 5, 10)
@@ -187,7 +187,7 @@ def zero_velocity_errors(data):
 def defaults_per_action(data, seeds, jobs=1, quick=False):
     """The defaults, one model per action: each action's ratio to zero velocity (mean over seeds).
 
-    For the defaults table (:mod:`benchmarks.defaults`): returns the ratios
+    For the defaults table (:mod:`benchmarks.studies.defaults`): returns the ratios
     by action (25 frames each), and the fits' facts.
     """
     fits = Parallel(n_jobs=jobs)(
@@ -365,7 +365,8 @@ def run(data_path, *, seeds=3, jobs=2, quick=False, models=("defaults", "recipe"
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.cmu", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.cmu",
+                                     description=__doc__.split("\n")[0])
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA,
                         help="the folder with the benchmark's train/ and test/")
     parser.add_argument("--seeds", type=int, default=3)

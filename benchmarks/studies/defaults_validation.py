@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m benchmarks.defaults_validation [--mocap PATH] [--params JSON ...]
+    python -m benchmarks.studies.defaults_validation [--mocap PATH] [--params JSON ...]
         [--seeds N] [--jobs N] [--quick] [--out DIR]
 
 For each parameter set of ``--params`` (a JSON dict of what changes from the
@@ -34,10 +34,9 @@ from sklearn.pipeline import Pipeline
 from skgru import GRUSequenceRegressor
 from skgru.datasets import load_mit_walking
 from skgru.preprocessing import MocapNormalizer
-from skgru.reproduce import metrics
-from skgru.reproduce.motion import PipelineForecaster, protocol_data
+from skgru.forecasting import PipelineForecaster, metrics, protocol_data
 
-from ._report import publish
+from .._output import publish
 from .defaults import DEFAULT_MOCAP, DEFAULT_OUT
 
 #: The held-out blocks: frames of sequence 3's training part.
@@ -115,7 +114,7 @@ def markdown(results):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.defaults_validation",
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.defaults_validation",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--mocap", type=Path, default=DEFAULT_MOCAP)
     parser.add_argument("--params", type=json.loads, nargs="+", default=[{}],

@@ -1,6 +1,6 @@
 """Peak memory of predict() and sample() on long sequences, one fresh process each.
 
-Run as ``python -m benchmarks._memory MODEL.pkl --method predict --n 10 --length
+Run as ``python -m benchmarks.speed._memory MODEL.pkl --method predict --n 10 --length
 10000``, where MODEL.pkl is a fitted GRUSequenceRegressor (see
 :func:`save_model`); prints one JSON object. A fresh process per measurement
 keeps the peaks of earlier calls out, and loading a pickled model keeps

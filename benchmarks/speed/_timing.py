@@ -19,7 +19,7 @@ def interleaved(cases, repeats, warmup=True):
     Parameters
     ----------
     cases : dict of hashable to callable
-        Each callable, keyed by its :class:`benchmarks._results.Case`, is
+        Each callable, keyed by its :class:`benchmarks.speed._results.Case`, is
         called with no argument; what it returns is ignored.
     repeats : int
         Rounds; every round calls every case once, round r starting with the
