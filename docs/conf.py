@@ -94,6 +94,7 @@ def _unlink_sklearn_references(app, what, name, obj, options, lines):
         line = re.sub(r":ref:`[^`]+`", "scikit-learn's documentation", line)
         lines[i] = re.sub(r":term:`([^`]+)`", r"\1", line)
 
+
 # -- sphinx-gallery ----------------------------------------------------------
 
 
@@ -151,4 +152,3 @@ def _drop_missing_pages(app, docname, source):
 def setup(app):
     app.connect("source-read", _drop_missing_pages)
     app.connect("autodoc-process-docstring", _unlink_sklearn_references)
-

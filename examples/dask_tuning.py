@@ -73,11 +73,15 @@ def run_on_dask(client, X, quick=False):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scheduler", help="address of a running Dask scheduler")
-    parser.add_argument("--workers", type=int, default=2,
-                        help="worker processes of the local cluster (default 2)")
+    parser.add_argument(
+        "--workers", type=int, default=2, help="worker processes of the local cluster (default 2)"
+    )
     parser.add_argument("--quick", action="store_true", help="a small grid, few epochs")
-    parser.add_argument("--check-local", action="store_true",
-                        help="also run the search here and compare the results")
+    parser.add_argument(
+        "--check-local",
+        action="store_true",
+        help="also run the search here and compare the results",
+    )
     args = parser.parse_args(argv)
 
     from dask.distributed import Client, LocalCluster
@@ -112,9 +116,12 @@ def main(argv=None):
             local = make_search(args.quick).fit(X)
             print(f"same search here: {time.perf_counter() - start:.1f} s")
             same_params = local.best_params_ == search.best_params_
-            same_scores = np.allclose(local.cv_results_["mean_test_score"],
-                                      search.cv_results_["mean_test_score"],
-                                      rtol=0, atol=1e-12)
+            same_scores = np.allclose(
+                local.cv_results_["mean_test_score"],
+                search.cv_results_["mean_test_score"],
+                rtol=0,
+                atol=1e-12,
+            )
             print(f"same best parameters: {same_params}; same scores: {same_scores}")
             if not (same_params and same_scores):
                 raise SystemExit("the Dask and local searches differ")

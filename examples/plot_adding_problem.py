@@ -51,8 +51,10 @@ marked = np.flatnonzero(X[0, :, 1])
 ax.plot(marked, X[0, marked, 0], "o", color="tab:red", ms=9, label="marked")
 ax.axvline(X.shape[1] // 2 - 0.5, color="0.8", ls="--")
 ax.set_xlabel("step")
-ax.set_title(f"One sequence of 50 steps: the target is {X[0, marked, 0].round(3)} "
-             f"summed, {y[0]:.3f}", fontsize="medium")
+ax.set_title(
+    f"One sequence of 50 steps: the target is {X[0, marked, 0].round(3)} summed, {y[0]:.3f}",
+    fontsize="medium",
+)
 ax.legend(loc="upper right", fontsize="small")
 fig.tight_layout()
 
@@ -71,8 +73,15 @@ from sklearn.exceptions import ConvergenceWarning
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
 
-shared = dict(hidden_size=8, learning_rate_init=0.01, batch_size=32, max_iter=MAX_ITER,
-              n_iter_no_change=MAX_ITER, window_length=None, random_state=0)
+shared = dict(
+    hidden_size=8,
+    learning_rate_init=0.01,
+    batch_size=32,
+    max_iter=MAX_ITER,
+    n_iter_no_change=MAX_ITER,
+    window_length=None,
+    random_state=0,
+)
 cells = {"GRU": GRUSequenceRegressor, "tanh RNN": TanhSequenceRegressor}
 scores = {name: [] for name in cells}
 for length in LENGTHS:

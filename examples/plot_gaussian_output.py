@@ -47,10 +47,9 @@ X_test, true_std = draw(4)
 # --------------------------
 from skgru import GRUSequenceRegressor
 
-model = GRUSequenceRegressor(hidden_size=16, loss="gaussian", max_iter=MAX_ITER,
-                             random_state=0)
+model = GRUSequenceRegressor(hidden_size=16, loss="gaussian", max_iter=MAX_ITER, random_state=0)
 model.fit(X_train)
-mean, std = model.predict(X_test, return_std=True)   # step t predicts step t + 1
+mean, std = model.predict(X_test, return_std=True)  # step t predicts step t + 1
 inside = np.abs(X_test[:, 1:] - mean[:, :-1]) <= 1.96 * std[:, :-1]
 print(f"95% band covers {inside.mean():.1%} of the held-out steps")
 
@@ -73,11 +72,15 @@ fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
 steps = t[1:]
 top.plot(steps, X_test[0, 1:, 0], "k.", markersize=3, label="next value")
 top.plot(steps, mean[0, :-1, 0], color="C0", label="predicted mean")
-top.fill_between(steps, mean[0, :-1, 0] - 1.96 * std[0, :-1, 0],
-                 mean[0, :-1, 0] + 1.96 * std[0, :-1, 0], color="C0", alpha=0.25,
-                 label="95% band")
-top.plot(steps, 1.96 * true_std[0, 1:] - 1.6, color="C3", lw=0.8,
-         label="true 1.96 std (offset)")
+top.fill_between(
+    steps,
+    mean[0, :-1, 0] - 1.96 * std[0, :-1, 0],
+    mean[0, :-1, 0] + 1.96 * std[0, :-1, 0],
+    color="C0",
+    alpha=0.25,
+    label="95% band",
+)
+top.plot(steps, 1.96 * true_std[0, 1:] - 1.6, color="C3", lw=0.8, label="true 1.96 std (offset)")
 top.set_ylabel("signal")
 top.legend(loc="upper right", fontsize=7, ncol=2)
 bottom.plot(steps, per_step, color="C2")
@@ -93,5 +96,7 @@ plt.show()
 # predicted Gaussian before feeding it back; 0 gives the mean rollout.
 draws = model.sample(X_test[:, :60], n_steps=60, noise_scale=1.0, random_state=0)
 deterministic = model.sample(X_test[:, :60], n_steps=60)
-print("spread of sampled continuations around the mean rollout:",
-      round(float(np.std(draws - deterministic)), 3))
+print(
+    "spread of sampled continuations around the mean rollout:",
+    round(float(np.std(draws - deterministic)), 3),
+)

@@ -86,7 +86,9 @@ ax.set_xlabel("learning_rate_init")
 ax.set_ylabel("hidden_size")
 for i in range(len(HIDDEN_SIZES)):
     for j in range(len(LEARNING_RATES)):
-        ax.text(j, i, f"{scores[i, j]:.3f}", ha="center", va="center", color="white", fontsize="small")
+        ax.text(
+            j, i, f"{scores[i, j]:.3f}", ha="center", va="center", color="white", fontsize="small"
+        )
 fig.colorbar(image, ax=ax, label="mean next-step R^2")
 ax.set_title("GridSearchCV, 3 folds of sequences")
 fig.tight_layout()

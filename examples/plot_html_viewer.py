@@ -41,12 +41,37 @@ QUICK = os.environ.get("SKGRU_DOCS_QUICK") == "1"
 MAX_ITER = 3 if QUICK else 8
 SEED_FRAMES, N_NEW = 50, 100
 
-names = ["hips", "lhip", "lknee", "lankle", "rhip", "rknee", "rankle",
-         "spine", "neck", "lshoulder", "lelbow", "rshoulder", "relbow"]
+names = [
+    "hips",
+    "lhip",
+    "lknee",
+    "lankle",
+    "rhip",
+    "rknee",
+    "rankle",
+    "spine",
+    "neck",
+    "lshoulder",
+    "lelbow",
+    "rshoulder",
+    "relbow",
+]
 parents = [-1, 0, 1, 2, 0, 4, 5, 0, 7, 8, 9, 8, 11]
-offsets = [[0, 0, 0], [0, 9, 0], [0, 0, -42], [0, 0, -40], [0, -9, 0], [0, 0, -42],
-           [0, 0, -40], [0, 0, 25], [0, 0, 30], [0, 18, -3], [0, 0, -28], [0, -18, -3],
-           [0, 0, -28]]
+offsets = [
+    [0, 0, 0],
+    [0, 9, 0],
+    [0, 0, -42],
+    [0, 0, -40],
+    [0, -9, 0],
+    [0, 0, -42],
+    [0, 0, -40],
+    [0, 0, 25],
+    [0, 0, 30],
+    [0, 18, -3],
+    [0, 0, -28],
+    [0, -18, -3],
+    [0, 0, -28],
+]
 skeleton = Skeleton(names, parents, offsets, units="cm")
 
 frame_rate = 30.0
@@ -54,7 +79,7 @@ t = np.arange(450) / frame_rate
 cycle = 2 * np.pi * t / 1.1
 channels = skeleton.rest_channels(len(t))
 heading = 0.15 * t
-channels[:, 2] = heading                                     # turning slowly left
+channels[:, 2] = heading  # turning slowly left
 channels[:, 3] = 120.0 * np.cumsum(np.cos(heading)) / frame_rate
 channels[:, 4] = 120.0 * np.cumsum(np.sin(heading)) / frame_rate
 channels[:, 5] = 88.0 + 1.5 * np.cos(2 * cycle)
@@ -65,18 +90,28 @@ for hip, knee, shoulder, shift in ((1, 2, 9, 0.0), (4, 5, 11, np.pi)):
 channels[:, [7, 13, 31, 37]] += 0.01 * np.random.default_rng(0).normal(size=(len(t), 4))
 walk = Motion(skeleton, channels, 1 / frame_rate, ((),) * len(names))
 
-gru = GRUSequenceRegressor(hidden_size=32, max_iter=MAX_ITER, residual=True, input_noise=0.1,
-                           window_length=60, batch_size=4, random_state=0)
+gru = GRUSequenceRegressor(
+    hidden_size=32,
+    max_iter=MAX_ITER,
+    residual=True,
+    input_noise=0.1,
+    window_length=60,
+    batch_size=4,
+    random_state=0,
+)
 with warnings.catch_warnings():
     warnings.simplefilter("ignore", ConvergenceWarning)  # a fixed number of epochs
     model = make_pipeline(MocapNormalizer(root_transform=True), gru).fit([walk.channels[:300]])
 
 # The seed: the first 50 frames of the part the model did not see.
 seed = Motion(skeleton, channels[300:], 1 / frame_rate, walk.channel_specs)
-real = Motion(skeleton, seed.channels[SEED_FRAMES:SEED_FRAMES + N_NEW], seed.frame_time,
-              seed.channel_specs)
-samples = [generate_motion(model, seed, N_NEW, seed_frames=SEED_FRAMES, noise_scale=0.5,
-                           random_state=k) for k in range(3)]
+real = Motion(
+    skeleton, seed.channels[SEED_FRAMES : SEED_FRAMES + N_NEW], seed.frame_time, seed.channel_specs
+)
+samples = [
+    generate_motion(model, seed, N_NEW, seed_frames=SEED_FRAMES, noise_scale=0.5, random_state=k)
+    for k in range(3)
+]
 print(f"real continuation: {real.n_frames} frames; {len(samples)} samples of {N_NEW} frames")
 
 # %%
@@ -88,11 +123,18 @@ print(f"real continuation: {real.n_frames} frames; {len(samples)} samples of {N_
 from skgru.mocap import save_html
 
 folder = Path(tempfile.mkdtemp(prefix="skgru-viewer-"))
-page = Path(save_html(folder / "walk_samples.html", [real, *samples],
-                      labels=["real continuation", "sample 1", "sample 2", "sample 3"],
-                      title="A small GRU: 3 samples after a 50-frame seed"))
-print(f"{page.name}: {page.stat().st_size / 1024:.0f} KiB for 4 x {N_NEW} frames of "
-      f"{skeleton.n_joints} joints")
+page = Path(
+    save_html(
+        folder / "walk_samples.html",
+        [real, *samples],
+        labels=["real continuation", "sample 1", "sample 2", "sample 3"],
+        title="A small GRU: 3 samples after a 50-frame seed",
+    )
+)
+print(
+    f"{page.name}: {page.stat().st_size / 1024:.0f} KiB for 4 x {N_NEW} frames of "
+    f"{skeleton.n_joints} joints"
+)
 
 # %%
 # Open it with any browser (``python -m webbrowser walk_samples.html``, or a
@@ -133,10 +175,15 @@ fig.tight_layout()
 from skgru.mocap import plot_filmstrip
 
 fig, axes = plt.subplots(2, 1, figsize=(9, 4.6))
-for ax, motion, label in ((axes[0], real, "real continuation"),
-                          (axes[1], samples[0], "sample 1")):
-    plot_filmstrip(motion.positions(), skeleton, np.arange(0, N_NEW, 20), ax=ax,
-                   frame_rate=frame_rate, title=label)
+for ax, motion, label in ((axes[0], real, "real continuation"), (axes[1], samples[0], "sample 1")):
+    plot_filmstrip(
+        motion.positions(),
+        skeleton,
+        np.arange(0, N_NEW, 20),
+        ax=ax,
+        frame_rate=frame_rate,
+        title=label,
+    )
 fig.tight_layout()
 
 # %%
@@ -156,8 +203,10 @@ class InlinePage:
         self.height = height
 
     def _repr_html_(self):
-        return (f'<iframe srcdoc="{html.escape(self.text)}" sandbox="allow-scripts" '
-                f'style="width: 100%; height: {self.height}px; border: 0"></iframe>')
+        return (
+            f'<iframe srcdoc="{html.escape(self.text)}" sandbox="allow-scripts" '
+            f'style="width: 100%; height: {self.height}px; border: 0"></iframe>'
+        )
 
 
 InlinePage(page)

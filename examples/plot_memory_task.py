@@ -59,7 +59,7 @@ models = {
     "GRU (paper)": GRUSequenceRegressor(reset_after=False, **shared),
     "GRU (fused)": GRUSequenceRegressor(reset_after=True, **shared),
 }
-for name, model in models.items():
+for model in models.values():
     with warnings.catch_warnings():
         # The quick build stops after a few epochs, on purpose.
         if QUICK:

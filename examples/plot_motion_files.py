@@ -35,12 +35,37 @@ QUICK = os.environ.get("SKGRU_DOCS_QUICK") == "1"
 MAX_ITER = 3 if QUICK else 40
 N_GENERATED = 60 if QUICK else 240
 
-names = ["hips", "lhip", "lknee", "lankle", "rhip", "rknee", "rankle",
-         "spine", "neck", "lshoulder", "lelbow", "rshoulder", "relbow"]
+names = [
+    "hips",
+    "lhip",
+    "lknee",
+    "lankle",
+    "rhip",
+    "rknee",
+    "rankle",
+    "spine",
+    "neck",
+    "lshoulder",
+    "lelbow",
+    "rshoulder",
+    "relbow",
+]
 parents = [-1, 0, 1, 2, 0, 4, 5, 0, 7, 8, 9, 8, 11]
-offsets = [[0, 0, 0], [0, 9, 0], [0, 0, -42], [0, 0, -40], [0, -9, 0], [0, 0, -42],
-           [0, 0, -40], [0, 0, 25], [0, 0, 30], [0, 18, -3], [0, 0, -28], [0, -18, -3],
-           [0, 0, -28]]
+offsets = [
+    [0, 0, 0],
+    [0, 9, 0],
+    [0, 0, -42],
+    [0, 0, -40],
+    [0, -9, 0],
+    [0, 0, -42],
+    [0, 0, -40],
+    [0, 0, 25],
+    [0, 0, 30],
+    [0, 18, -3],
+    [0, 0, -28],
+    [0, -18, -3],
+    [0, 0, -28],
+]
 skeleton = Skeleton(names, parents, offsets)
 
 frame_rate = 120.0
@@ -48,10 +73,10 @@ t = np.arange(int(6 * frame_rate)) / frame_rate
 cycle = 2 * np.pi * t / 1.1
 channels = skeleton.rest_channels(len(t))
 heading = 0.15 * t
-channels[:, 2] = heading                                 # turning left, about the vertical
+channels[:, 2] = heading  # turning left, about the vertical
 channels[:, 3] = 120.0 * np.cumsum(np.cos(heading)) / frame_rate  # 1.2 m/s = 120 cm/s
 channels[:, 4] = 120.0 * np.cumsum(np.sin(heading)) / frame_rate
-channels[:, 5] = 88.0 + 1.5 * np.cos(2 * cycle)          # the pelvis bobs twice a stride
+channels[:, 5] = 88.0 + 1.5 * np.cos(2 * cycle)  # the pelvis bobs twice a stride
 for hip, knee, shoulder, shift in ((1, 2, 9, 0.0), (4, 5, 11, np.pi)):
     channels[:, 6 * hip + 1] = -0.45 * np.sin(cycle + shift)
     channels[:, 6 * knee + 1] = 0.75 * np.maximum(0.0, np.sin(cycle + shift + 1.2))
@@ -76,8 +101,10 @@ from skgru.mocap import read_bvh, resample
 
 motion = read_bvh(source, units="cm")
 walk = resample(motion, 30.0)
-print(f"read {motion.n_frames} frames at {motion.frame_rate:g} fps, "
-      f"{motion.skeleton.n_joints} joints, in {motion.units}")
+print(
+    f"read {motion.n_frames} frames at {motion.frame_rate:g} fps, "
+    f"{motion.skeleton.n_joints} joints, in {motion.units}"
+)
 print(f"resampled: {walk.n_frames} frames at {walk.frame_rate:g} fps")
 
 # %%
@@ -92,8 +119,9 @@ from skgru.mocap import plot_filmstrip
 frames = np.arange(5) * 8 + 30  # every 8 frames: about one stride in all
 fig = plt.figure(figsize=(11, 3.4))
 axes = [fig.add_subplot(1, len(frames), k + 1, projection="3d") for k in range(len(frames))]
-plot_filmstrip(walk.positions(), walk.skeleton, frames, view="3d", ax=axes,
-               frame_rate=walk.frame_rate)
+plot_filmstrip(
+    walk.positions(), walk.skeleton, frames, view="3d", ax=axes, frame_rate=walk.frame_rate
+)
 fig.suptitle("the BVH walk, resampled to 30 fps")
 
 # %%
@@ -114,23 +142,38 @@ from skgru import GRUSequenceRegressor, MocapNormalizer
 from skgru.mocap import generate_motion
 
 warnings.simplefilter("ignore", ConvergenceWarning)  # a fixed number of epochs
-gru = GRUSequenceRegressor(hidden_size=32, max_iter=MAX_ITER, residual=True, input_noise=0.1,
-                           window_length=60, batch_size=4, random_state=0)
+gru = GRUSequenceRegressor(
+    hidden_size=32,
+    max_iter=MAX_ITER,
+    residual=True,
+    input_noise=0.1,
+    window_length=60,
+    batch_size=4,
+    random_state=0,
+)
 
 model = make_pipeline(MocapNormalizer(root_transform=True), gru).fit([walk.channels])
 new = generate_motion(model, walk, N_GENERATED, seed_frames=50)
 new.write(folder / "new_walk.bvh")
 
 back = read_bvh(folder / "new_walk.bvh", units="cm")
-print(f"new_walk.bvh: {back.n_frames} frames at {back.frame_rate:g} fps, "
-      f"same joints as the input: {back.skeleton.names == walk.skeleton.names}")
+print(
+    f"new_walk.bvh: {back.n_frames} frames at {back.frame_rate:g} fps, "
+    f"same joints as the input: {back.skeleton.names == walk.skeleton.names}"
+)
 
 # %%
 # The new motion, seen from the side: a 2-D filmstrip, labelled in the file's
 # units.
 fig, ax = plt.subplots(figsize=(11, 3.0))
-plot_filmstrip(back.positions(), back.skeleton, np.arange(8) * 6, ax=ax,
-               frame_rate=back.frame_rate, title="generated (side view)")
+plot_filmstrip(
+    back.positions(),
+    back.skeleton,
+    np.arange(8) * 6,
+    ax=ax,
+    frame_rate=back.frame_rate,
+    title="generated (side view)",
+)
 fig.tight_layout()
 
 # %%
@@ -150,10 +193,38 @@ fig.tight_layout()
 from skgru.cli import main
 
 model_file = folder / "walk.skgru"
-main(["train", str(source), "--out", str(model_file), "--units", "cm", "--quiet",
-      "--param", f"max_iter={MAX_ITER}", "--param", "hidden_size=32",
-      "--param", "window_length=60"])
+main(
+    [
+        "train",
+        str(source),
+        "--out",
+        str(model_file),
+        "--units",
+        "cm",
+        "--quiet",
+        "--param",
+        f"max_iter={MAX_ITER}",
+        "--param",
+        "hidden_size=32",
+        "--param",
+        "window_length=60",
+    ]
+)
 gif = folder / "new_walk_3d.gif"
-main(["generate", str(model_file), "--seed", str(source), "--frames", str(N_GENERATED // 2),
-      "--out", str(gif), "--view", "3d", "--step", "2"])
+main(
+    [
+        "generate",
+        str(model_file),
+        "--seed",
+        str(source),
+        "--frames",
+        str(N_GENERATED // 2),
+        "--out",
+        str(gif),
+        "--view",
+        "3d",
+        "--step",
+        "2",
+    ]
+)
 print(f"{gif.name}: {gif.stat().st_size / 1024:.0f} KiB")

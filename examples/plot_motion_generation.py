@@ -44,7 +44,9 @@ try:
     HERE = Path(__file__).resolve().parent
 except NameError:  # sphinx-gallery runs the examples from their folder
     HERE = Path.cwd()
-mit_path = Path(os.environ.get("SKGRU_MIT_WALKING", HERE.parent.parent / "shared" / "data" / "motion.mat"))
+mit_path = Path(
+    os.environ.get("SKGRU_MIT_WALKING", HERE.parent.parent / "shared" / "data" / "motion.mat")
+)
 print(f"MIT walking file: {mit_path} ({'found' if mit_path.is_file() else 'not found'})")
 
 # %%
@@ -66,12 +68,28 @@ def synthetic_walk(n_frames, random_state=0):
     """Channels of a simple periodic walk in the layout of the MIT file."""
     rng = np.random.RandomState(random_state)
     parents = [-1, 0, 1, 2, 3, 0, 5, 6, 7, 0, 9, 10, 11, 12, 9, 14, 15, 16]
-    offsets = np.array([
-        [0, 0, 0], [0, 92.18, 0], [0, 0, -399.43], [0, 0, -383.50], [178.20, 0, 0],
-        [0, -92.18, 0], [0, 0, -399.43], [0, 0, -383.50], [178.20, 0, 0],
-        [-50, 0, 200], [0, 0, 305.37], [0, 171.96, 31.92], [0, 0, -273.79], [0, 0, -238.04],
-        [0, 0, 305.37], [0, -171.96, 31.92], [0, 0, -273.79], [0, 0, -238.04],
-    ])
+    offsets = np.array(
+        [
+            [0, 0, 0],
+            [0, 92.18, 0],
+            [0, 0, -399.43],
+            [0, 0, -383.50],
+            [178.20, 0, 0],
+            [0, -92.18, 0],
+            [0, 0, -399.43],
+            [0, 0, -383.50],
+            [178.20, 0, 0],
+            [-50, 0, 200],
+            [0, 0, 305.37],
+            [0, 171.96, 31.92],
+            [0, 0, -273.79],
+            [0, 0, -238.04],
+            [0, 0, 305.37],
+            [0, -171.96, 31.92],
+            [0, 0, -273.79],
+            [0, 0, -238.04],
+        ]
+    )
     skeleton = Skeleton(MIT_JOINT_NAMES, parents, offsets)
     channels = skeleton.rest_channels(n_frames)
     cycle = 2 * np.pi * np.arange(n_frames) / 33.5 + rng.uniform(0, 2 * np.pi)
@@ -195,7 +213,10 @@ print(f"generated {generated.shape[0]} frames of {generated.shape[1]} features")
 late = generated[len(generated) * 3 // 10 :]
 ratio = np.median(late.std(axis=0) / np.concatenate(train_features).std(axis=0))
 print(f"median std ratio, generated / real, over the last 70%: {ratio:.2f}")
-print(f"largest |feature| generated: {np.abs(generated).max():.1f} (real: {np.abs(test_features).max():.1f})")
+print(
+    f"largest |feature| generated: {np.abs(generated).max():.1f} "
+    f"(real: {np.abs(test_features).max():.1f})"
+)
 
 # %%
 # The mean of the features over time
@@ -210,11 +231,19 @@ from skgru.mocap import plot_feature_means
 fig, (near, far) = plt.subplots(2, 1, figsize=(8, 5.5))
 shown = min(300, len(walk))
 plot_feature_means(
-    test_features[:shown], walk[:shown], SEED_LENGTH, frame_rate=frame_rate, ax=near,
+    test_features[:shown],
+    walk[:shown],
+    SEED_LENGTH,
+    frame_rate=frame_rate,
+    ax=near,
     title=f"{source}: seed and the first {shown - SEED_LENGTH} generated frames",
 )
 plot_feature_means(
-    test_features, walk, SEED_LENGTH, frame_rate=frame_rate, ax=far,
+    test_features,
+    walk,
+    SEED_LENGTH,
+    frame_rate=frame_rate,
+    ax=far,
     title=f"the whole generation, {N_GENERATED} frames",
 )
 fig.tight_layout()
@@ -236,7 +265,11 @@ print(f"joint positions: {positions.shape}")
 first = SEED_LENGTH + min(300, N_GENERATED - 32)
 fig, ax = plt.subplots(figsize=(12, 3.4))
 plot_filmstrip(
-    positions, skeleton, frames=first + 4 * np.arange(8), frame_rate=frame_rate, ax=ax,
+    positions,
+    skeleton,
+    frames=first + 4 * np.arange(8),
+    frame_rate=frame_rate,
+    ax=ax,
     title=f"generated walking ({source})",
 )
 fig.tight_layout()
@@ -253,6 +286,13 @@ import tempfile
 from skgru.mocap import save_gif
 
 gif = Path(tempfile.mkdtemp(prefix="skgru-walk-")) / "generated_walk.gif"
-save_gif(positions, skeleton, gif, frame_rate=frame_rate, start=SEED_LENGTH, step=2,
-         max_frames=GIF_FRAMES // 2)
+save_gif(
+    positions,
+    skeleton,
+    gif,
+    frame_rate=frame_rate,
+    start=SEED_LENGTH,
+    step=2,
+    max_frames=GIF_FRAMES // 2,
+)
 print(f"wrote {gif.name}, {gif.stat().st_size / 1024:.0f} KiB, {GIF_FRAMES // 2} frames")

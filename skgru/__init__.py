@@ -18,7 +18,15 @@ _PUBLIC = {
     "save": "persistence",
 }
 
-__all__ = sorted([*_PUBLIC, "__version__"])
+__all__ = [
+    "GRUSequenceRegressor",
+    "MocapNormalizer",
+    "SeedEnsembleRegressor",
+    "TanhSequenceRegressor",
+    "__version__",
+    "load",
+    "save",
+]
 
 
 def __getattr__(name):

@@ -69,8 +69,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     _parameter_constraints = {
         "hidden_size": [Interval(Integral, 1, None, closed="left")],
         "num_layers": [Interval(Integral, 1, None, closed="left")],
-        "learning_rate_init": [Interval(Real, 0, None, closed="neither"),
-                               StrOptions({"auto"})],
+        "learning_rate_init": [Interval(Real, 0, None, closed="neither"), StrOptions({"auto"})],
         "learning_rate": [StrOptions({"constant", "cosine", "adaptive"})],
         "solver": [StrOptions({"adam", "sgd"})],
         "momentum": [Interval(Real, 0, 1, closed="both")],
@@ -201,9 +200,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self : object
             The fitted estimator.
         """
-        (seqs, target_type, y_values), recorder = validate_on_copy(
-            self, validate_fit_input, X, y
-        )
+        (seqs, target_type, y_values), recorder = validate_on_copy(self, validate_fit_input, X, y)
         with devices.torch_threads(self.n_threads):
             self._fit(seqs, target_type, y_values)
         adopt_input_attributes(self, recorder)
@@ -300,7 +297,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         the methods that ensembles call (:class:`~skgru._sequence_member.SequenceMember`).
         """
         true, target_type, counts = targets.scored_targets(
-            y, seqs, name=type(self).__name__, method=method,
+            y,
+            seqs,
+            name=type(self).__name__,
+            method=method,
             outputs_match_inputs=self.n_outputs_ == self.n_features_in_,
         )
         outputs = self._forward(seqs, with_std)
@@ -413,14 +413,24 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         with devices.torch_threads(generation.n_threads):
             if noise_scale and generation.fixed_std is None:
                 frames = inference.generate_sampled(
-                    generation.network, seqs.padded, seqs.lengths, int(n_steps),
-                    noise_scale=float(noise_scale), generator=generator, **shape,
+                    generation.network,
+                    seqs.padded,
+                    seqs.lengths,
+                    int(n_steps),
+                    noise_scale=float(noise_scale),
+                    generator=generator,
+                    **shape,
                 )
             else:
                 noise_std = noise_scale * generation.fixed_std if noise_scale else None
                 frames = inference.generate(
-                    generation.network, seqs.padded, seqs.lengths, int(n_steps),
-                    noise_std=noise_std, generator=generator, **shape,
+                    generation.network,
+                    seqs.padded,
+                    seqs.lengths,
+                    int(n_steps),
+                    noise_std=noise_std,
+                    generator=generator,
+                    **shape,
                 )
         return check_finite_outputs(frames, "generated frames")
 

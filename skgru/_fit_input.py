@@ -40,15 +40,12 @@ def validate_fit_input(estimator, X, y):
         return seqs, targets.PER_STEP, targets.check_step_targets(y, seqs, name)
     if is_sequence_input(X):
         seqs = check_sequences(estimator, X)
-        y = check_array(
-            y, ensure_2d=False, dtype=np.float64, input_name="y", ensure_min_samples=1
-        )
+        y = check_array(y, ensure_2d=False, dtype=np.float64, input_name="y", ensure_min_samples=1)
         if y.ndim > 2:
             raise ValueError(f"y must be 1D, 2D or 3D; got shape {y.shape}.")
         if y.shape[0] != seqs.n_sequences:
             raise ValueError(
-                f"X has {seqs.n_sequences} sequences but y has {y.shape[0]} "
-                "rows; they must match."
+                f"X has {seqs.n_sequences} sequences but y has {y.shape[0]} rows; they must match."
             )
     else:
         X, y = validate_data(
@@ -61,15 +58,17 @@ def validate_fit_input(estimator, X, y):
 
 def check_training_options(estimator, seqs, target_type, n_outputs):
     """Refuse options that cannot apply to these targets."""
-    if (estimator.residual != "auto" and estimator.residual
-            and n_outputs != seqs.n_features):
+    if estimator.residual != "auto" and estimator.residual and n_outputs != seqs.n_features:
         raise ValueError(
             "residual=True predicts the change from the current input, so the "
             f"targets must have as many outputs as X has features ({seqs.n_features}); "
             f"y has {n_outputs}."
         )
-    if (isinstance(estimator.window_stride, Integral) and estimator.window_length is not None
-            and estimator.window_stride > estimator.window_length):
+    if (
+        isinstance(estimator.window_stride, Integral)
+        and estimator.window_length is not None
+        and estimator.window_stride > estimator.window_length
+    ):
         raise ValueError(
             f"window_stride={estimator.window_stride} is longer than window_length="
             f"{estimator.window_length}: the steps between two windows would never be "

@@ -52,41 +52,76 @@ def train(estimator, seqs, target_type, y_values):
     rng, generator = np.random.default_rng(seed), devices.make_generator(seed)
     resolved = auto_parameters.resolve(estimator, target_type)
     samples, held_out = training_and_held_out(
-        targets.build_samples(target_type, seqs, y_values), target_type, rng,
+        targets.build_samples(target_type, seqs, y_values),
+        target_type,
+        rng,
         early_stopping=estimator.early_stopping,
         validation_fraction=estimator.validation_fraction,
-        window_length=estimator.window_length, window_stride=resolved.window_stride,
+        window_length=estimator.window_length,
+        window_stride=resolved.window_stride,
     )
     resolved = resolved.with_samples(
         early_stopping=held_out is not None,
         batch_size=auto_parameters.training_batch_size(estimator.batch_size, len(samples)),
     )
-    start = _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
-                            resolved)
+    start = _start_training(estimator, seqs, samples, target_type, n_outputs, generator, resolved)
     trainer = _make_trainer(estimator, start, samples, generator, resolved)
-    validation = (None if held_out is None else training.RealSteps(
-        start.module, held_out.inputs, held_out.targets, held_out.mask))
-    monitor = StoppingMonitor(tol=estimator.tol, n_iter_no_change=estimator.n_iter_no_change,
-                              early_stopping=validation is not None)
+    validation = (
+        None
+        if held_out is None
+        else training.RealSteps(start.module, held_out.inputs, held_out.targets, held_out.mask)
+    )
+    monitor = StoppingMonitor(
+        tol=estimator.tol,
+        n_iter_no_change=estimator.n_iter_no_change,
+        early_stopping=validation is not None,
+    )
     first_epoch = start.history.n_iter
     _run_epochs(estimator, trainer, start, monitor, rng, validation, resolved)
     if monitor.best_weights is not None:
         start.module.load_state_dict(monitor.best_weights)
-    best_epoch = (first_epoch + monitor.best_epoch if validation is not None
-                  else start.history.n_iter)
+    best_epoch = (
+        first_epoch + monitor.best_epoch if validation is not None else start.history.n_iter
+    )
     if validation is not None and monitor.best_epoch == 0:
-        _warn_kept_start(estimator, first_epoch > 0, start.history.n_iter - first_epoch,
-                         target_type, resolved.residual)
+        _warn_kept_start(
+            estimator,
+            first_epoch > 0,
+            start.history.n_iter - first_epoch,
+            target_type,
+            resolved.residual,
+        )
     start.module.eval()
     # A forward pass only: the inference batch, larger, is faster.
-    residuals = _residual_std(trainer, np.arange(len(samples)),
-                              auto_parameters.inference_batch_size(estimator.batch_size))
-    return _fitted_attributes(estimator, start, trainer, monitor, validation is not None,
-                              target_type, n_outputs, residuals, best_epoch, resolved)
+    residuals = _residual_std(
+        trainer, np.arange(len(samples)), auto_parameters.inference_batch_size(estimator.batch_size)
+    )
+    return _fitted_attributes(
+        estimator,
+        start,
+        trainer,
+        monitor,
+        validation is not None,
+        target_type,
+        n_outputs,
+        residuals,
+        best_epoch,
+        resolved,
+    )
 
 
-def _fitted_attributes(estimator, start, trainer, monitor, validating, target_type,
-                       n_outputs, residual_std, best_epoch, resolved):
+def _fitted_attributes(
+    estimator,
+    start,
+    trainer,
+    monitor,
+    validating,
+    target_type,
+    n_outputs,
+    residual_std,
+    best_epoch,
+    resolved,
+):
     """Every attribute a fit sets, by name, in the order they are set."""
     history = start.history
     fitted = {
@@ -99,8 +134,9 @@ def _fitted_attributes(estimator, start, trainer, monitor, validating, target_ty
         "loss_curve_": history.loss_curve,
         "validation_scores_": history.validation_scores if validating else None,
         "best_validation_score_": monitor.best_score if validating else None,
-        "best_loss_": (float(np.min(history.loss_curve))
-                       if not validating and history.loss_curve else None),
+        "best_loss_": (
+            float(np.min(history.loss_curve)) if not validating and history.loss_curve else None
+        ),
         "residual_std_": residual_std,
         "best_epoch_": best_epoch,
     }
@@ -121,15 +157,18 @@ def _residual_std(trainer, train_idx, batch_size):
 def _warn_kept_start(estimator, continued, n_epochs, target_type, residual):
     whole = target_type in targets.ONE_PER_SEQUENCE
     fraction = estimator.validation_fraction
-    held_out = (f"sequences (validation_fraction={fraction} of them)"
-                if whole else f"steps (the last validation_fraction="
-                f"{fraction} of each sequence)")
+    held_out = (
+        f"sequences (validation_fraction={fraction} of them)"
+        if whole
+        else f"steps (the last validation_fraction={fraction} of each sequence)"
+    )
     if continued:
         start, consequence = "the fitted weights it continued from", ""
     else:
         start = "its starting weights"
         consequence = ", so the model predicts as if untrained" + (
-            " (no change from the current input)" if residual else "")
+            " (no change from the current input)" if residual else ""
+        )
     warnings.warn(
         f"{type(estimator).__name__} kept {start}: in {n_epochs} epoch(s) of training, "
         f"no epoch scored better on the held-out {held_out} than they "
@@ -143,10 +182,11 @@ def _warn_kept_start(estimator, continued, n_epochs, target_type, residual):
 def _start_training(estimator, seqs, samples, target_type, n_outputs, generator, resolved):
     """The network, optimiser state and history a fit starts from: new or continued."""
     if not (estimator.warm_start and hasattr(estimator, "module_")):
-        module = _build_module(estimator, seqs.n_features, n_outputs, samples, generator,
-                               resolved)
-        module = module.to(device=devices.resolve_device(estimator.device),
-                           dtype=devices.TORCH_DTYPES[estimator.dtype])
+        module = _build_module(estimator, seqs.n_features, n_outputs, samples, generator, resolved)
+        module = module.to(
+            device=devices.resolve_device(estimator.device),
+            dtype=devices.TORCH_DTYPES[estimator.dtype],
+        )
         return TrainingStart(module, None, None, TrainingHistory())
     fitted_gaussian = estimator.module_.gaussian
     if fitted_gaussian != (estimator.loss == "gaussian"):
@@ -168,11 +208,14 @@ def _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
     # must leave the fitted model's state as it was.
     same_solver = getattr(estimator, "_optimizer_solver", "adam") == estimator.solver
     optimizer_state = copy.deepcopy(estimator._optimizer_state) if same_solver else None
-    history = TrainingHistory(list(estimator.loss_curve_),
-                              list(getattr(estimator, "validation_scores_", None) or []),
-                              estimator.n_iter_)
-    return TrainingStart(estimator.module_, optimizer_state,
-                         devices.snapshot(estimator.module_), history)
+    history = TrainingHistory(
+        list(estimator.loss_curve_),
+        list(getattr(estimator, "validation_scores_", None) or []),
+        estimator.n_iter_,
+    )
+    return TrainingStart(
+        estimator.module_, optimizer_state, devices.snapshot(estimator.module_), history
+    )
 
 
 def _build_module(estimator, n_features, n_outputs, samples, generator, resolved):
@@ -197,14 +240,25 @@ def _build_module(estimator, n_features, n_outputs, samples, generator, resolved
 
 def _make_trainer(estimator, start, samples, generator, resolved):
     optimizer = training.make_optimizer(
-        start.module, solver=estimator.solver, learning_rate=resolved.learning_rate_init,
-        momentum=estimator.momentum, alpha=estimator.alpha, state=start.optimizer_state,
+        start.module,
+        solver=estimator.solver,
+        learning_rate=resolved.learning_rate_init,
+        momentum=estimator.momentum,
+        alpha=estimator.alpha,
+        state=start.optimizer_state,
     )
     return training.Trainer(
-        start.module, samples.inputs, samples.targets, samples.mask,
-        optimizer=optimizer, generator=generator, max_grad_norm=estimator.max_grad_norm,
-        input_noise=estimator.input_noise, rollout_steps=resolved.rollout_steps,
-        rollout_weight=estimator.rollout_weight, ema_momentum=estimator.ema_momentum,
+        start.module,
+        samples.inputs,
+        samples.targets,
+        samples.mask,
+        optimizer=optimizer,
+        generator=generator,
+        max_grad_norm=estimator.max_grad_norm,
+        input_noise=estimator.input_noise,
+        rollout_steps=resolved.rollout_steps,
+        rollout_weight=estimator.rollout_weight,
+        ema_momentum=estimator.ema_momentum,
     )
 
 
@@ -219,15 +273,13 @@ def _run_epochs(estimator, trainer, start, monitor, rng, validation, resolved):
     if validation is not None:
         # The starting weights are the first candidate: a fit that never
         # improves on them on held-out steps keeps them.
-        monitor.start(_validation_score(validation, batch_size),
-                      devices.snapshot(trainer.module))
+        monitor.start(_validation_score(validation, batch_size), devices.snapshot(trainer.module))
     try:
         progress = EpochProgress(estimator.max_iter, estimator.verbose, name)
         for epoch in progress:
             trainer.set_learning_rate(schedule.rate(epoch))
             loss = trainer.train_epoch(rng.permutation(n_train), batch_size)
-            score = (_validation_score(validation, batch_size)
-                     if validation is not None else None)
+            score = _validation_score(validation, batch_size) if validation is not None else None
             history.record(loss, score)
             progress.report(loss, score)
             stalled = monitor.update(loss, score, lambda: devices.snapshot(trainer.module))
@@ -238,9 +290,11 @@ def _run_epochs(estimator, trainer, start, monitor, rng, validation, resolved):
     except training.DivergenceError:
         if start.previous_weights is not None:
             start.module.load_state_dict(start.previous_weights)
-        raise ValueError(_divergence_message(
-            estimator, history.n_iter, learning_rate,
-            kept=start.previous_weights is not None)) from None
+        raise ValueError(
+            _divergence_message(
+                estimator, history.n_iter, learning_rate, kept=start.previous_weights is not None
+            )
+        ) from None
     except KeyboardInterrupt:
         warnings.warn(
             f"Training interrupted after {history.n_iter} complete epoch(s); the "

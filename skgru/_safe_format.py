@@ -38,8 +38,8 @@ import torch
 from sklearn.pipeline import Pipeline
 
 from ._nn.network import SequenceNetwork
-from .preprocessing import MocapNormalizer
 from .ensemble import SeedEnsembleRegressor
+from .preprocessing import MocapNormalizer
 from .regressors import GRUSequenceRegressor, TanhSequenceRegressor
 
 __all__ = ["ESTIMATORS", "InvalidModelData", "dump", "load"]
@@ -63,8 +63,20 @@ _ZIP_MAGIC = b"PK\x03\x04"
 _NETWORK_DTYPES = {"float32": torch.float32, "float64": torch.float64}
 _SCALAR_DTYPES = {
     np.dtype(name).str: np.dtype(name)
-    for name in ("bool", "int8", "int16", "int32", "int64", "uint8", "uint16",
-                 "uint32", "uint64", "float16", "float32", "float64")
+    for name in (
+        "bool",
+        "int8",
+        "int16",
+        "int32",
+        "int64",
+        "uint8",
+        "uint16",
+        "uint32",
+        "uint64",
+        "float16",
+        "float32",
+        "float64",
+    )
 }
 _ARRAY_KINDS = "biufcU"
 _TENSOR_KINDS = "biufc"
@@ -84,8 +96,10 @@ class InvalidModelData(ValueError):
 
 def _type_name(value):
     kind = type(value)
-    return kind.__qualname__ if kind.__module__ == "builtins" else (
-        f"{kind.__module__}.{kind.__qualname__}"
+    return (
+        kind.__qualname__
+        if kind.__module__ == "builtins"
+        else (f"{kind.__module__}.{kind.__qualname__}")
     )
 
 
@@ -118,21 +132,28 @@ class _Encoder:
                 return {"type": "float", "value": repr(value)}
             return value
         if kind is list or kind is tuple:
-            items = [self.encode(item, _item_where(where, i, item), parameter)
-                     for i, item in enumerate(value)]
+            items = [
+                self.encode(item, _item_where(where, i, item), parameter)
+                for i, item in enumerate(value)
+            ]
             return items if kind is list else {"type": "tuple", "items": items}
         if kind is dict:
-            return {"type": "dict", "items": [
-                [self.encode(k, f"{where} (a key)", parameter),
-                 self.encode(v, f"{where}[{k!r}]", parameter)] for k, v in value.items()
-            ]}
+            return {
+                "type": "dict",
+                "items": [
+                    [
+                        self.encode(k, f"{where} (a key)", parameter),
+                        self.encode(v, f"{where}[{k!r}]", parameter),
+                    ]
+                    for k, v in value.items()
+                ],
+            }
         if isinstance(value, np.generic):
             return self._scalar(value, where)
         if kind in _NAMES:
             return self._estimator(value, where)
         if parameter:
-            _refuse(where, f"it is a parameter of type {_type_name(value)}, which JSON "
-                           "cannot hold")
+            _refuse(where, f"it is a parameter of type {_type_name(value)}, which JSON cannot hold")
         if kind is np.ndarray:
             return self._array(value, where)
         if isinstance(value, torch.Tensor):
@@ -140,15 +161,21 @@ class _Encoder:
         if kind is SequenceNetwork:
             return self._network(value, where)
         if hasattr(value, "get_params"):
-            _refuse(where, f"{_type_name(value)} is not one of the estimators it "
-                           f"stores ({', '.join(ESTIMATORS)})")
+            _refuse(
+                where,
+                f"{_type_name(value)} is not one of the estimators it "
+                f"stores ({', '.join(ESTIMATORS)})",
+            )
         _refuse(where, f"it is a {_type_name(value)}, a type the format does not hold")
 
     def _scalar(self, value, where):
         if value.dtype.str not in _SCALAR_DTYPES:
             _refuse(where, f"it is a numpy scalar of dtype {value.dtype}")
-        return {"type": "numpy_scalar", "dtype": value.dtype.str,
-                "value": self.encode(value.item(), where)}
+        return {
+            "type": "numpy_scalar",
+            "dtype": value.dtype.str,
+            "value": self.encode(value.item(), where),
+        }
 
     def _array(self, value, where):
         if value.dtype.kind == "O":
@@ -168,20 +195,29 @@ class _Encoder:
             array = tensor.numpy()
         except (TypeError, RuntimeError):
             _refuse(where, f"it is a tensor of dtype {tensor.dtype}, which numpy lacks")
-        return {"type": "tensor", "key": self._store(array),
-                "requires_grad": bool(value.requires_grad)}
+        return {
+            "type": "tensor",
+            "key": self._store(array),
+            "requires_grad": bool(value.requires_grad),
+        }
 
     def _network(self, value, where):
         state = value.state_dict()
-        dtypes = {str(t.dtype).removeprefix("torch.") for t in state.values()
-                  if t.is_floating_point()}
+        dtypes = {
+            str(t.dtype).removeprefix("torch.") for t in state.values() if t.is_floating_point()
+        }
         if len(dtypes) != 1 or not dtypes <= set(_NETWORK_DTYPES):
-            _refuse(where, f"its weights are of dtypes {sorted(dtypes)}, not all "
-                           f"of one of {sorted(_NETWORK_DTYPES)}")
+            _refuse(
+                where,
+                f"its weights are of dtypes {sorted(dtypes)}, not all "
+                f"of one of {sorted(_NETWORK_DTYPES)}",
+            )
         return {
             "type": "network",
-            "config": {key: self.encode(item, f"{where}.config[{key!r}]", parameter=True)
-                       for key, item in value.config.items()},
+            "config": {
+                key: self.encode(item, f"{where}.config[{key!r}]", parameter=True)
+                for key, item in value.config.items()
+            },
             "dtype": dtypes.pop(),
             "training": bool(value.training),
             "state": {name: self._tensor(t, f"{where}.{name}") for name, t in state.items()},
@@ -200,8 +236,12 @@ class _Encoder:
                 params[key] = self.encode(item, f"{where}.{key}", parameter=True)
             else:
                 attributes[key] = self.encode(item, f"{where}.{key}")
-        return {"type": "estimator", "class": _NAMES[type(value)], "params": params,
-                "attributes": attributes}
+        return {
+            "type": "estimator",
+            "class": _NAMES[type(value)],
+            "params": params,
+            "attributes": attributes,
+        }
 
 
 def dump(model):
@@ -210,8 +250,10 @@ def dump(model):
     Raises TypeError, naming the attribute, for anything the format cannot hold.
     """
     if type(model) not in _NAMES:
-        _refuse(f"a {_type_name(model)}", "the format stores only "
-                f"{', '.join(ESTIMATORS)} (Pipelines of the others)")
+        _refuse(
+            f"a {_type_name(model)}",
+            f"the format stores only {', '.join(ESTIMATORS)} (Pipelines of the others)",
+        )
     encoder = _Encoder()
     document = {"root": encoder.encode(model, type(model).__name__)}
     text = json.dumps(document, allow_nan=False, separators=(",", ":"))
@@ -230,8 +272,11 @@ def _expect(condition, where, problem):
 
 
 def _str_keys(mapping, where):
-    _expect(type(mapping) is dict and all(type(k) is str for k in mapping),
-            where, "is not a JSON object")
+    _expect(
+        type(mapping) is dict and all(type(k) is str for k in mapping),
+        where,
+        "is not a JSON object",
+    )
 
 
 _FIELDS = {
@@ -261,21 +306,32 @@ class _Decoder:
             return [self.decode(item, f"{where}[{i}]") for i, item in enumerate(node)]
         kind = node.get("type") if type(node) is dict else None
         _expect(kind in _FIELDS, where, f"is of an unknown kind ({kind!r})")
-        _expect(set(node) == _FIELDS[kind] | {"type"}, where,
-                f"has the fields {sorted(node)}, not those of a {kind}")
+        _expect(
+            set(node) == _FIELDS[kind] | {"type"},
+            where,
+            f"has the fields {sorted(node)}, not those of a {kind}",
+        )
         return getattr(self, f"_read_{kind}")(node, where)
 
     def array(self, key, where, kinds):
-        _expect(type(key) is str and f"{key}.npy" in self.archive.names
-                and key != _DOCUMENT and key not in self.used,
-                where, f"refers to an array {key!r} that the archive does not hold")
+        _expect(
+            type(key) is str
+            and f"{key}.npy" in self.archive.names
+            and key != _DOCUMENT
+            and key not in self.used,
+            where,
+            f"refers to an array {key!r} that the archive does not hold",
+        )
         self.used.add(key)
         try:
             array = self.archive.npz[key]
         except Exception as exc:
             raise InvalidModelData(f"the array of {where} cannot be read: {exc}") from None
-        _expect(array.dtype.kind in kinds and array.dtype.fields is None, where,
-                f"has an array of dtype {array.dtype}")
+        _expect(
+            array.dtype.kind in kinds and array.dtype.fields is None,
+            where,
+            f"has an array of dtype {array.dtype}",
+        )
         return array
 
     def _read_float(self, node, where):
@@ -288,8 +344,11 @@ class _Decoder:
 
     def _read_dict(self, node, where):
         items = node["items"]
-        _expect(type(items) is list and all(type(p) is list and len(p) == 2 for p in items),
-                where, "does not hold key-value pairs")
+        _expect(
+            type(items) is list and all(type(p) is list and len(p) == 2 for p in items),
+            where,
+            "does not hold key-value pairs",
+        )
         result = {}
         for key, value in items:
             key = self.decode(key, f"{where} (a key)")
@@ -313,9 +372,15 @@ class _Decoder:
 
     def _read_str_array(self, node, where):
         shape, items = node["shape"], node["items"]
-        _expect(type(shape) is list and all(type(n) is int and n >= 0 for n in shape)
-                and type(items) is list and all(type(s) is str for s in items)
-                and math.prod(shape) == len(items), where, "is not an array of str")
+        _expect(
+            type(shape) is list
+            and all(type(n) is int and n >= 0 for n in shape)
+            and type(items) is list
+            and all(type(s) is str for s in items)
+            and math.prod(shape) == len(items),
+            where,
+            "is not an array of str",
+        )
         array = np.empty(len(items), dtype=object)
         array[:] = items
         return array.reshape(shape)
@@ -329,29 +394,42 @@ class _Decoder:
     def _read_network(self, node, where):
         config, state = node["config"], node["state"]
         _str_keys(config, f"{where}.config")
-        _expect(all(type(v) in _PRIMITIVES for v in config.values()), f"{where}.config",
-                "holds values other than numbers, str, bool and None")
+        _expect(
+            all(type(v) in _PRIMITIVES for v in config.values()),
+            f"{where}.config",
+            "holds values other than numbers, str, bool and None",
+        )
         accepted = set(inspect.signature(SequenceNetwork).parameters)
-        _expect(set(config) <= accepted, f"{where}.config",
-                f"has arguments {sorted(set(config) - accepted)} the network lacks")
+        _expect(
+            set(config) <= accepted,
+            f"{where}.config",
+            f"has arguments {sorted(set(config) - accepted)} the network lacks",
+        )
         dtype = _NETWORK_DTYPES.get(node["dtype"]) if type(node["dtype"]) is str else None
         _expect(dtype is not None, where, f"has an unknown dtype {node['dtype']!r}")
         _expect(type(node["training"]) is bool, where, "has no training flag")
         _str_keys(state, f"{where}.state")
         tensors = {}
         for name, sub in state.items():
-            _expect(type(sub) is dict and sub.get("type") == "tensor", f"{where}.{name}",
-                    "is not a tensor")
+            _expect(
+                type(sub) is dict and sub.get("type") == "tensor",
+                f"{where}.{name}",
+                "is not a tensor",
+            )
             tensors[name] = self.decode(sub, f"{where}.{name}")
-            _expect(not tensors[name].is_floating_point() or tensors[name].dtype == dtype,
-                    f"{where}.{name}", f"is {tensors[name].dtype}, not {dtype}")
+            _expect(
+                not tensors[name].is_floating_point() or tensors[name].dtype == dtype,
+                f"{where}.{name}",
+                f"is {tensors[name].dtype}, not {dtype}",
+            )
         # Built first with no storage: sizes a damaged file claims cannot
         # claim memory, and every weight is checked against them.
         with torch.random.fork_rng(devices=[]), torch.device("meta"):
             shapes = {k: tuple(v.shape) for k, v in SequenceNetwork(**config).state_dict().items()}
         found = {k: tuple(v.shape) for k, v in tensors.items()}
-        _expect(found == shapes, where, f"has weights {found} where its configuration "
-                                        f"needs {shapes}")
+        _expect(
+            found == shapes, where, f"has weights {found} where its configuration needs {shapes}"
+        )
         # Layers draw initial weights from the global generator, which a load
         # must leave as it was; the weights are replaced at once anyway.
         with torch.random.fork_rng(devices=[]):
@@ -362,15 +440,22 @@ class _Decoder:
     def _read_estimator(self, node, where):
         name = node["class"]
         cls = ESTIMATORS.get(name) if type(name) is str else None
-        _expect(cls is not None, where, f"names the class {name!r}, which is not one "
-                                        f"of those skgru loads ({', '.join(ESTIMATORS)})")
+        _expect(
+            cls is not None,
+            where,
+            f"names the class {name!r}, which is not one "
+            f"of those skgru loads ({', '.join(ESTIMATORS)})",
+        )
         params, attributes = node["params"], node["attributes"]
         _str_keys(params, f"{where}'s parameters")
         _str_keys(attributes, f"{where}'s attributes")
         signature = inspect.signature(cls.__init__).parameters
         names = set(cls._get_param_names())
-        _expect(set(params) <= names, where,
-                f"has parameters {sorted(set(params) - names)} that {name} lacks")
+        _expect(
+            set(params) <= names,
+            where,
+            f"has parameters {sorted(set(params) - names)} that {name} lacks",
+        )
         state = {}
         added = getattr(cls, "_parameters_added", {})
         for key in sorted(names - set(params)):
@@ -400,9 +485,14 @@ def _hashable(key):
 def _check_attribute(cls, key, where):
     """Refuse names that would hide the class's methods or properties."""
     static = inspect.getattr_static(cls, key, None)
-    _expect(key.isidentifier() and not key.startswith("__") and not callable(static)
-            and not hasattr(type(static), "__get__"), where,
-            f"has an attribute {key!r} that would replace a part of {cls.__name__}")
+    _expect(
+        key.isidentifier()
+        and not key.startswith("__")
+        and not callable(static)
+        and not hasattr(type(static), "__get__"),
+        where,
+        f"has an attribute {key!r} that would replace a part of {cls.__name__}",
+    )
 
 
 class _Archive:
@@ -418,10 +508,16 @@ class _Archive:
         self.names = {m.filename for m in members}
         _expect(len(self.names) == len(members), "its .npz archive", "repeats a member")
         for member in members:
-            _expect(_MEMBER.fullmatch(member.filename) is not None, "its .npz archive",
-                    f"holds an unexpected member {member.filename!r}")
-            _expect(member.compress_type == zipfile.ZIP_STORED, "its .npz archive",
-                    f"holds a compressed member {member.filename!r}")
+            _expect(
+                _MEMBER.fullmatch(member.filename) is not None,
+                "its .npz archive",
+                f"holds an unexpected member {member.filename!r}",
+            )
+            _expect(
+                member.compress_type == zipfile.ZIP_STORED,
+                "its .npz archive",
+                f"holds a compressed member {member.filename!r}",
+            )
         _expect(f"{_DOCUMENT}.npy" in self.names, "its .npz archive", "has no model document")
         try:
             self.npz = np.load(io.BytesIO(payload), allow_pickle=False)
@@ -431,11 +527,12 @@ class _Archive:
     def document(self):
         try:
             raw = self.npz[_DOCUMENT]
-            _expect(raw.dtype == np.uint8 and raw.ndim == 1, "its model document",
-                    "is not text")
-            return json.loads(raw.tobytes().decode("utf-8"),
-                              parse_constant=_refuse_constant,
-                              object_pairs_hook=_unique_keys)
+            _expect(raw.dtype == np.uint8 and raw.ndim == 1, "its model document", "is not text")
+            return json.loads(
+                raw.tobytes().decode("utf-8"),
+                parse_constant=_refuse_constant,
+                object_pairs_hook=_unique_keys,
+            )
         except InvalidModelData:
             raise
         except Exception as exc:
@@ -463,12 +560,18 @@ def load(payload, expected_class):
     archive = _Archive(payload)
     with archive.npz:
         document = archive.document()
-        _expect(type(document) is dict and set(document) == {"root"}, "its model document",
-                "does not describe one model")
+        _expect(
+            type(document) is dict and set(document) == {"root"},
+            "its model document",
+            "does not describe one model",
+        )
         root = document["root"]
         found = root.get("class") if type(root) is dict else None
-        _expect(found == expected_class, "its model data",
-                f"holds a {found!r} where its header announces a {expected_class!r}")
+        _expect(
+            found == expected_class,
+            "its model data",
+            f"holds a {found!r} where its header announces a {expected_class!r}",
+        )
         decoder = _Decoder(archive)
         model = decoder.decode(root, "the model")
         unused = sorted(archive.names - {f"{k}.npy" for k in decoder.used | {_DOCUMENT}})

@@ -29,8 +29,9 @@ def score_r2(y_true, y_pred):
         # scaling each output by its largest magnitude keeps the sums of
         # squares from overflowing for huge values (or vanishing for tiny ones).
         # A power of two scales exactly, so ordinary scores stay bit for bit.
-        largest = np.atleast_1d(np.maximum(np.max(np.abs(y_true), axis=0),
-                                           np.max(np.abs(y_pred), axis=0)))
+        largest = np.atleast_1d(
+            np.maximum(np.max(np.abs(y_true), axis=0), np.max(np.abs(y_pred), axis=0))
+        )
         scale = np.ldexp(1.0, np.frexp(largest)[1])
         scale[~(np.isfinite(largest) & (largest > 0))] = 1.0
         y_true, y_pred = y_true / scale, y_pred / scale

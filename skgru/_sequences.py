@@ -121,7 +121,7 @@ def ndim(X):
     Objects that are neither arrays nor lists count as 0, which sends them down
     scikit-learn's own validation.
     """
-    if hasattr(X, "ndim") and isinstance(getattr(X, "ndim"), int):
+    if hasattr(X, "ndim") and isinstance(X.ndim, int):
         return X.ndim
     if hasattr(X, "shape"):
         return len(X.shape)
@@ -166,14 +166,22 @@ def check_sequence_list(arrays, *, name, what="X", dtype=FLOAT_DTYPES, ensure_al
     the checked arrays.
     """
     arrays = [
-        check_array(a, dtype=dtype, ensure_all_finite=ensure_all_finite,
-                    ensure_min_samples=0, input_name=f"{what}[{i}]")
+        check_array(
+            a,
+            dtype=dtype,
+            ensure_all_finite=ensure_all_finite,
+            ensure_min_samples=0,
+            input_name=f"{what}[{i}]",
+        )
         for i, a in enumerate(arrays)
     ]
     widths = {a.shape[1] for a in arrays}
     if len(widths) > 1:
-        noun, width = (("sequences in a list", "features") if what == "X"
-                       else (f"target sequences in {what}", "outputs"))
+        noun, width = (
+            ("sequences in a list", "features")
+            if what == "X"
+            else (f"target sequences in {what}", "outputs")
+        )
         raise ValueError(
             f"All {noun} must have the same number of {width} "
             f"(the size of their last axis); got {sorted(widths)} in {name}."
@@ -242,9 +250,7 @@ def check_sequences(
     """
     name = type(estimator).__name__
     if is_sequence_list(X):
-        arrays = check_sequence_list(
-            X, name=name, dtype=dtype, ensure_all_finite=ensure_all_finite
-        )
+        arrays = check_sequence_list(X, name=name, dtype=dtype, ensure_all_finite=ensure_all_finite)
         # Mixed float32/float64 sequences: keep the widest.
         data = Sequences(*pad(arrays), structure="list")
         _check_width(estimator, data.n_features, reset)
@@ -275,9 +281,7 @@ def check_sequences(
             ensure_all_finite=ensure_all_finite,
             copy=copy,
         )
-        data = Sequences(
-            X[:, None, :], np.ones(X.shape[0], dtype=np.int64), structure="2d"
-        )
+        data = Sequences(X[:, None, :], np.ones(X.shape[0], dtype=np.int64), structure="2d")
     too_short = np.flatnonzero(data.lengths < min_length)
     if too_short.size:
         raise ValueError(

@@ -62,8 +62,7 @@ def check_step_targets(y, X_seqs, name):
         arrays = list(check_array(y, dtype=np.float64, allow_nd=True, input_name="y"))
     if len(arrays) != X_seqs.n_sequences:
         raise ValueError(
-            f"X has {X_seqs.n_sequences} sequences but y has {len(arrays)}; "
-            "they must match."
+            f"X has {X_seqs.n_sequences} sequences but y has {len(arrays)}; they must match."
         )
     lengths = np.array([a.shape[0] for a in arrays])
     if not np.array_equal(lengths, X_seqs.lengths):
@@ -148,9 +147,7 @@ def cut_windows(samples, window_length, stride=None):
         a = np.pad(a, widths)
         return a.reshape((a.shape[0] * n_windows, window_length) + a.shape[2:])
 
-    windows = TrainingSamples(
-        split(samples.inputs), split(samples.targets), split(samples.mask)
-    )
+    windows = TrainingSamples(split(samples.inputs), split(samples.targets), split(samples.mask))
     return windows.take(np.flatnonzero(windows.mask.any(axis=1)))
 
 
@@ -165,9 +162,7 @@ def _overlapping_windows(samples, window_length, stride):
         a = a[:, steps]  # (n, n_windows, window_length, ...)
         return a.reshape((a.shape[0] * n_windows, window_length) + a.shape[3:])
 
-    windows = TrainingSamples(
-        split(samples.inputs), split(samples.targets), split(samples.mask)
-    )
+    windows = TrainingSamples(split(samples.inputs), split(samples.targets), split(samples.mask))
     return windows.take(np.flatnonzero(windows.mask.any(axis=1)))
 
 
@@ -203,9 +198,7 @@ def scored_targets(y, X_seqs, *, name, method, outputs_match_inputs):
 def flatten_real_steps(values, X_seqs, target_type):
     """Rows of real targets from per-step ``values`` (n, length, k) -> (m, k)."""
     if target_type == NEXT_STEP:
-        return np.concatenate(
-            [values[i, : n - 1] for i, n in enumerate(X_seqs.lengths)], axis=0
-        )
+        return np.concatenate([values[i, : n - 1] for i, n in enumerate(X_seqs.lengths)], axis=0)
     return np.concatenate([values[i, :n] for i, n in enumerate(X_seqs.lengths)], axis=0)
 
 

@@ -12,8 +12,9 @@ from . import _auto_parameters as auto_parameters
 from . import _targets as targets
 
 
-def training_and_held_out(samples, target_type, rng, *, early_stopping,
-                          validation_fraction, window_length, window_stride):
+def training_and_held_out(
+    samples, target_type, rng, *, early_stopping, validation_fraction, window_length, window_stride
+):
     """The training samples, and the held-out ones (None without early stopping).
 
     Sequence targets hold out the end of every sequence; one target per
@@ -28,7 +29,8 @@ def training_and_held_out(samples, target_type, rng, *, early_stopping,
         train, held_out = _hold_out(samples, per_sequence, validation_fraction, rng)
         n_held, n_train = int(held_out.mask.sum()), int(train.mask.sum())
         if early_stopping == "auto" and not auto_parameters.validates(
-                early_stopping, n_held, n_train):
+            early_stopping, n_held, n_train
+        ):
             train, held_out = samples, None
         elif n_held < 1 or n_train < 1:
             raise ValueError(

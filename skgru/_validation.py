@@ -21,8 +21,7 @@ class FiniteInterval(StrictInterval):
     """A ``StrictInterval`` that also refuses infinite values and NaN."""
 
     def is_satisfied_by(self, val):
-        return (super().is_satisfied_by(val) and isinstance(val, Real)
-                and bool(np.isfinite(val)))
+        return super().is_satisfied_by(val) and isinstance(val, Real) and bool(np.isfinite(val))
 
     def __str__(self):
         return "a finite " + super().__str__().split(" ", 1)[1]

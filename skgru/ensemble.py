@@ -148,8 +148,9 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         "n_jobs": [Integral, None],
     }
 
-    def __init__(self, estimator=None, *, n_estimators=5, member_params=None,
-                 random_state=None, n_jobs=None):
+    def __init__(
+        self, estimator=None, *, n_estimators=5, member_params=None, random_state=None, n_jobs=None
+    ):
         self.estimator = estimator
         self.n_estimators = n_estimators
         self.member_params = member_params
@@ -174,19 +175,27 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         member = self.estimator if self.estimator is not None else GRUSequenceRegressor()
         variants = self.member_params if self.member_params is not None else [{}]
         if not variants or not all(isinstance(v, dict) for v in variants):
-            raise ValueError("member_params must be a non-empty list of dicts of the "
-                             f"estimator's parameters, got {self.member_params!r}.")
+            raise ValueError(
+                "member_params must be a non-empty list of dicts of the "
+                f"estimator's parameters, got {self.member_params!r}."
+            )
         if any("random_state" in v for v in variants):
-            raise ValueError("member_params cannot set random_state: each member's seed "
-                             "is drawn from the ensemble's random_state.")
+            raise ValueError(
+                "member_params cannot set random_state: each member's seed "
+                "is drawn from the ensemble's random_state."
+            )
         valid = member.get_params()
         for v in variants:
             unknown = sorted(set(v) - set(valid))
             if unknown:
-                raise ValueError(f"member_params names parameters that "
-                                 f"{type(member).__name__} does not have: {unknown}.")
-        return [clone(member).set_params(**params, random_state=int(seed))
-                for params, seed in zip(member_variants(variants, len(seeds)), seeds)]
+                raise ValueError(
+                    f"member_params names parameters that "
+                    f"{type(member).__name__} does not have: {unknown}."
+                )
+        return [
+            clone(member).set_params(**params, random_state=int(seed))
+            for params, seed in zip(member_variants(variants, len(seeds)), seeds)
+        ]
 
     @_fit_context(prefer_skip_nested_validation=False)
     def fit(self, X, y=None):
@@ -349,10 +358,15 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
         with devices.torch_threads(first.n_threads):
             frames = inference.generate_stepwise(
-                [g.network for g in generations], [g.fixed_std for g in generations],
-                seqs.padded, seqs.lengths, int(n_steps),
-                noise_scale=float(noise_scale), generator=generator,
-                batch_size=first.batch_size, chunk_length=first.chunk_length,
+                [g.network for g in generations],
+                [g.fixed_std for g in generations],
+                seqs.padded,
+                seqs.lengths,
+                int(n_steps),
+                noise_scale=float(noise_scale),
+                generator=generator,
+                batch_size=first.batch_size,
+                chunk_length=first.chunk_length,
             )
         return check_finite_outputs(frames, "generated frames")
 

@@ -52,8 +52,15 @@ _MAX_HEADER_BYTES = 512 * 1024
 _LENGTH_BYTES = 4
 _DIGEST_BYTES = hashlib.sha256().digest_size
 _ENCODINGS = {"safe": "npz", "pickle": "pickle"}
-_HEADER_FIELDS = {"format", "skgru_version", "encoding", "payload_bytes", "sha256",
-                  "type", "metadata"}
+_HEADER_FIELDS = {
+    "format",
+    "skgru_version",
+    "encoding",
+    "payload_bytes",
+    "sha256",
+    "type",
+    "metadata",
+}
 
 
 def _folder_of(path):
@@ -189,19 +196,24 @@ def save(model, path, *, format="safe", metadata=None):
     metadata = {} if metadata is None else metadata
     _check_metadata(metadata)
     header, payload = _encode_header(model, metadata, _ENCODINGS[format], path)
-    _write_atomically(path, folder, [
-        MAGIC, len(header).to_bytes(_LENGTH_BYTES, "big"), header,
-        hashlib.sha256(header).digest(), payload,
-    ])
+    _write_atomically(
+        path,
+        folder,
+        [
+            MAGIC,
+            len(header).to_bytes(_LENGTH_BYTES, "big"),
+            header,
+            hashlib.sha256(header).digest(),
+            payload,
+        ],
+    )
     return path
 
 
 def _write_atomically(path, folder, chunks):
     # A unique name beside the destination: os.replace is atomic only within
     # one file system, and a name of our own never clobbers another writer.
-    temporary = os.path.join(
-        folder, f".{os.path.basename(path)}.{secrets.token_hex(8)}.tmp"
-    )
+    temporary = os.path.join(folder, f".{os.path.basename(path)}.{secrets.token_hex(8)}.tmp")
     # os.open with 0o666 lets the umask set the permissions, as open() would.
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
     descriptor = os.open(temporary, flags, 0o666)
@@ -249,9 +261,7 @@ def _read_header(stream, path):
     magic = stream.read(len(MAGIC))
     if magic != MAGIC:
         if MAGIC.startswith(magic):
-            raise ValueError(
-                f"{path!r} is truncated: it ends inside the skgru file header."
-            )
+            raise ValueError(f"{path!r} is truncated: it ends inside the skgru file header.")
         raise ValueError(
             f"{path!r} is not a model file written by skgru.save (it does not "
             "start with the skgru header). A file written by pickle or "
@@ -273,9 +283,7 @@ def _read_header(stream, path):
         # Every format from 2 on follows its header with the header's SHA-256.
         digest = _read_exactly(stream, _DIGEST_BYTES, path, "header")
         if hashlib.sha256(raw).digest() != digest:
-            raise ValueError(
-                f"{path!r} is corrupt: its header does not match the header checksum."
-            )
+            raise ValueError(f"{path!r} is corrupt: its header does not match the header checksum.")
     _check_header(header, path)
     return header
 
@@ -322,9 +330,7 @@ def _read_verified(path):
             f"data but only {len(payload)} are there. Save the model again."
         )
     if len(payload) > expected:
-        raise ValueError(
-            f"{path!r} is corrupt: it holds more data than its header announces."
-        )
+        raise ValueError(f"{path!r} is corrupt: it holds more data than its header announces.")
     if hashlib.sha256(payload).hexdigest() != header["sha256"]:
         raise ValueError(
             f"{path!r} is corrupt: its model data does not match the checksum in "
@@ -430,9 +436,7 @@ def load(path, *, allow_pickle=False):
     try:
         return _safe_format.load(payload, header["type"])
     except _safe_format.InvalidModelData as exc:
-        raise ValueError(
-            f"{path!r} is intact but is not a model skgru can read: {exc}."
-        ) from None
+        raise ValueError(f"{path!r} is intact but is not a model skgru can read: {exc}.") from None
     except Exception as exc:
         raise _cannot_rebuild(path, header, exc) from exc
 

@@ -18,8 +18,7 @@ from sklearn.utils.validation import (
     check_is_fitted,
 )
 
-from ._sequences import (adopt_input_attributes, check_sequences, real_steps_finite,
-                         validate_on_copy)
+from ._sequences import adopt_input_attributes, check_sequences, real_steps_finite, validate_on_copy
 from .mocap._root import absolute_to_ground_invariant, ground_invariant_to_absolute
 
 __all__ = ["MocapNormalizer"]

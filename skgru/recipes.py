@@ -99,8 +99,7 @@ def motion_member_params():
     },
     prefer_skip_nested_validation=True,
 )
-def make_motion_pipeline(*, n_estimators=1, root_transform=False, random_state=None,
-                         **params):
+def make_motion_pipeline(*, n_estimators=1, root_transform=False, random_state=None, **params):
     """An unfitted motion model: ``Pipeline([MocapNormalizer(), regressor])``.
 
     Parameters
@@ -141,12 +140,13 @@ def make_motion_pipeline(*, n_estimators=1, root_transform=False, random_state=N
         regressor = GRUSequenceRegressor(random_state=random_state, **network_params)
     else:
         regressor = SeedEnsembleRegressor(
-            GRUSequenceRegressor(**network_params), n_estimators=n_estimators,
-            member_params=motion_member_params(), random_state=random_state,
+            GRUSequenceRegressor(**network_params),
+            n_estimators=n_estimators,
+            member_params=motion_member_params(),
+            random_state=random_state,
         )
     normalizer = MocapNormalizer(root_transform=root_transform)
     return Pipeline([("normalizer", normalizer), ("regressor", regressor)])
 
 
-__all__ = ["MOTION_ENSEMBLE_SIZE", "make_motion_pipeline", "motion_member_params",
-           "motion_params"]
+__all__ = ["MOTION_ENSEMBLE_SIZE", "make_motion_pipeline", "motion_member_params", "motion_params"]

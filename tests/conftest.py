@@ -63,8 +63,7 @@ def mit_path():
     path = _mit_path()
     if not path.is_file():
         reason = (
-            f"MIT walking data not found at {path}; set SKGRU_MIT_WALKING to the "
-            "path of motion.mat"
+            f"MIT walking data not found at {path}; set SKGRU_MIT_WALKING to the path of motion.mat"
         )
         _missing(reason)
     return path
@@ -97,8 +96,24 @@ def mit_raw(mit_path):
 def readme_columns():
     """The 49 varying columns, as the data README lists them (0-based)."""
     return np.r_[
-        0:6, 6:9, 13, 18:21, 25, 30:33, 37, 42:45, 49, 54:57, 60:63, 66:69,
-        72:75, 78:81, 84:87, 90:93, 96:99, 102:105,
+        0:6,
+        6:9,
+        13,
+        18:21,
+        25,
+        30:33,
+        37,
+        42:45,
+        49,
+        54:57,
+        60:63,
+        66:69,
+        72:75,
+        78:81,
+        84:87,
+        90:93,
+        96:99,
+        102:105,
     ]
 
 

@@ -4,13 +4,12 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import MODELS
 from sklearn.exceptions import NotFittedError
 
-from conftest import MODELS
 from skgru import GRUSequenceRegressor
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
-
 
 
 def _model(cls, extra):
@@ -118,7 +117,9 @@ def test_predict_score_or_sample_before_fit(X):
 
 
 def test_a_seed_with_the_wrong_feature_count(fitted, X):
-    with pytest.raises(ValueError, match="X has 3 features, but GRUSequenceRegressor is expecting 2"):
+    with pytest.raises(
+        ValueError, match="X has 3 features, but GRUSequenceRegressor is expecting 2"
+    ):
         fitted.sample(np.ones((1, 5, 3)), 4)
     with pytest.raises(ValueError, match="expecting 2 features"):
         fitted.predict([np.ones((5, 3))])

@@ -54,10 +54,15 @@ def test_quick_run_records_every_timing(quick_results):
     assert set(timings) == {"fit", "sample", "long_sequence", "threads_and_dtype", "grid_search"}
     fit = _by_case(timings["fit"])
     for workload in ("W1", "W2"):
-        expected = {Case(workload, tool, cell) for tool in ("skgru", "torch loop", "skorch")
-                    for cell in ("gru", "tanh")}
-        expected |= {Case(workload, "skgru", "gru", "reset_after=False"),
-                     Case(workload, "torch loop", "gru", "reset-before, autograd per step")}
+        expected = {
+            Case(workload, tool, cell)
+            for tool in ("skgru", "torch loop", "skorch")
+            for cell in ("gru", "tanh")
+        }
+        expected |= {
+            Case(workload, "skgru", "gru", "reset_after=False"),
+            Case(workload, "torch loop", "gru", "reset-before, autograd per step"),
+        }
         assert expected <= set(fit)
     assert {Case("W2", tool, "gru", "1 epoch") for tool in ("skgru", "torch loop")} <= set(fit)
     assert {c.workload for c in _by_case(timings["sample"])} == {"W3 batch 1", "W3 batch 4"}
@@ -81,25 +86,32 @@ def test_quick_run_derives_ratios_targets_and_memory(quick_results):
         assert _finite_positive(row["value"]) and _finite_positive(row["baseline_value"])
         assert row["ratio"] == pytest.approx(row["value"] / row["baseline_value"], rel=1e-9)
     names = [t["target"] for t in result["targets"]]
-    for expected in ("W1 gru: skgru fit / torch loop", "W2 tanh: skgru fit / torch loop",
-                     "W1 gru: skgru fit / skorch fit", "W1: reset_after=False / reset_after=True",
-                     "W2: reset_after=False / reset_after=True",
-                     "W3 batch 1: skgru sample, us per step",
-                     "W3 batch 1: stepping nn.GRU / skgru sample",
-                     "GridSearchCV W1: n_jobs=2 / n_jobs=1"):
+    for expected in (
+        "W1 gru: skgru fit / torch loop",
+        "W2 tanh: skgru fit / torch loop",
+        "W1 gru: skgru fit / skorch fit",
+        "W1: reset_after=False / reset_after=True",
+        "W2: reset_after=False / reset_after=True",
+        "W3 batch 1: skgru sample, us per step",
+        "W3 batch 1: stepping nn.GRU / skgru sample",
+        "GridSearchCV W1: n_jobs=2 / n_jobs=1",
+    ):
         assert expected in names
     for t in result["targets"]:
         assert isinstance(t["met"], bool) and math.isfinite(t["value"])
-        assert t["met"] == (t["value"] <= t["limit"] if t["better"] == "lower"
-                            else t["value"] >= t["limit"])
+        assert t["met"] == (
+            t["value"] <= t["limit"] if t["better"] == "lower" else t["value"] >= t["limit"]
+        )
     assert {m["method"] for m in result["memory"]} == {"predict", "sample"}
     for m in result["memory"]:
         assert m["output_bytes"] == m["n_sequences"] * m["length"] * 49 * 8
         assert m["peak_above_start_bytes"] >= 0 and m["working_bytes"] >= 0
     # The table shows every row and every target, with the machine above it.
     assert "| section | measurement |" in table and "## Targets" in table
-    assert any(line.startswith("- machine:") and result["environment"]["cpu"] in line
-               for line in table.splitlines())
+    assert any(
+        line.startswith("- machine:") and result["environment"]["cpu"] in line
+        for line in table.splitlines()
+    )
     for name in names:
         assert name in table
     assert table.count("\n| W1 fit |") == sum(r["section"] == "W1 fit" for r in result["rows"])
@@ -138,14 +150,19 @@ def test_interleaved_rotates_the_order_of_keyed_cases():
 
 def _fake_times(cases):
     """Distinct medians per case: wall 1, 2, 3, ... seconds and CPU half of it."""
-    return {case: {"wall_median": float(i), "cpu_median": i / 2.0, "first_wall": 2.0 * i}
-            for i, case in enumerate(cases, start=1)}
+    return {
+        case: {"wall_median": float(i), "cpu_median": i / 2.0, "first_wall": 2.0 * i}
+        for i, case in enumerate(cases, start=1)
+    }
 
 
 def test_threads_summary_reads_the_cases_it_names():
     predict = _bench_threads.predict_workload(3, 40)
-    cases = [Case(w, "skgru", "gru", s) for w in ("W1 fit", "W2 fit", predict)
-             for s in ("n_threads=1", "n_threads=2")]
+    cases = [
+        Case(w, "skgru", "gru", s)
+        for w in ("W1 fit", "W2 fit", predict)
+        for s in ("n_threads=1", "n_threads=2")
+    ]
     cases += [Case("W2 fit", "skgru", "gru", s) for s in ("dtype=float64", "dtype=float32")]
     times = _fake_times(cases)
     summary = Summary()
@@ -154,19 +171,27 @@ def test_threads_summary_reads_the_cases_it_names():
     assert got == {
         "W1 fit, n_threads=2 / n_threads=1": (2.0 / 1.0, "W1 fit, n_threads=1"),
         "W2 fit, n_threads=2 / n_threads=1": (4.0 / 3.0, "W2 fit, n_threads=1"),
-        "predict 3 x 40 frames, n_threads=2 / n_threads=1":
-            (6.0 / 5.0, "predict 3 x 40 frames, n_threads=1"),
+        "predict 3 x 40 frames, n_threads=2 / n_threads=1": (
+            6.0 / 5.0,
+            "predict 3 x 40 frames, n_threads=1",
+        ),
         "W2 fit, dtype=float64 / dtype=float32": (7.0 / 8.0, "W2 fit, dtype=float32"),
     }
     assert summary.targets == []
 
 
 def test_fit_summary_pairs_cases_and_sets_targets():
-    cases = [Case(w, tool, cell) for w in ("W1", "W2") for tool in ("skgru", "torch loop", "skorch")
-             for cell in ("gru", "tanh")]
+    cases = [
+        Case(w, tool, cell)
+        for w in ("W1", "W2")
+        for tool in ("skgru", "torch loop", "skorch")
+        for cell in ("gru", "tanh")
+    ]
     for w in ("W1", "W2"):
-        cases += [Case(w, "skgru", "gru", "reset_after=False"),
-                  Case(w, "torch loop", "gru", "reset-before, autograd per step")]
+        cases += [
+            Case(w, "skgru", "gru", "reset_after=False"),
+            Case(w, "torch loop", "gru", "reset-before, autograd per step"),
+        ]
     cases += [Case("W2", "skgru", "gru", "1 epoch"), Case("W2", "torch loop", "gru", "1 epoch")]
     times = _fake_times(cases)
     summary = Summary()
@@ -177,37 +202,60 @@ def test_fit_summary_pairs_cases_and_sets_targets():
     row = rows["W2 fit", "skgru tanh / torch loop tanh"]
     assert row["ratio"] == ours["wall_median"] / loop["wall_median"]
     assert row["cpu_ratio"] == ours["cpu_median"] / loop["cpu_median"]
-    assert row["note"] == f"{3000 / ours['wall_median'] / 1e3:.1f}k vs " \
-                          f"{3000 / loop['wall_median'] / 1e3:.1f}k steps/s"
+    assert (
+        row["note"] == f"{3000 / ours['wall_median'] / 1e3:.1f}k vs "
+        f"{3000 / loop['wall_median'] / 1e3:.1f}k steps/s"
+    )
     one = rows["W2 fit", "1 epoch: skgru gru / torch loop gru"]
-    assert one["ratio"] == times[Case("W2", "skgru", "gru", "1 epoch")]["wall_median"] / \
-        times[Case("W2", "torch loop", "gru", "1 epoch")]["wall_median"]
+    assert (
+        one["ratio"]
+        == times[Case("W2", "skgru", "gru", "1 epoch")]["wall_median"]
+        / times[Case("W2", "torch loop", "gru", "1 epoch")]["wall_median"]
+    )
     targets = {t["target"]: t for t in summary.targets}
     assert len(targets) == 10 and "W2 gru: skgru fit / skorch fit" not in targets
     # The first fit took twice its median: within the limit of 3.
     first = targets["W1: reset_after=False first fit / its median fit (no compile)"]
     assert first["value"] == 2.0 and first["met"]
     paper = targets["W1: reset_after=False / reset_after=True"]
-    assert paper["value"] == times[Case("W1", "skgru", "gru", "reset_after=False")][
-        "wall_median"] / times[Case("W1", "skgru", "gru")]["wall_median"]
+    assert (
+        paper["value"]
+        == times[Case("W1", "skgru", "gru", "reset_after=False")]["wall_median"]
+        / times[Case("W1", "skgru", "gru")]["wall_median"]
+    )
 
 
 def test_a_missing_case_names_itself():
     summary = Summary()
     times = _fake_times([Case("W1", "skgru", "gru")])
     with pytest.raises(KeyError, match="torch loop"):
-        summary.compare("W1 fit", "skgru gru / torch loop gru", times,
-                        Case("W1", "skgru", "gru"), Case("W1", "torch loop", "gru"))
+        summary.compare(
+            "W1 fit",
+            "skgru gru / torch loop gru",
+            times,
+            Case("W1", "skgru", "gru"),
+            Case("W1", "torch loop", "gru"),
+        )
 
 
 def test_memory_target_compares_the_longest_run_with_a_shorter_one():
     mib = 2**20
 
     def run(method, n, length, working):
-        return {"method": method, "n_sequences": n, "length": length, "working_bytes": working * mib}
+        return {
+            "method": method,
+            "n_sequences": n,
+            "length": length,
+            "working_bytes": working * mib,
+        }
 
-    runs = [run("predict", 10, 10000, 21), run("predict", 10, 1000, 8), run("predict", 1, 10000, 1),
-            run("predict", 100, 1000, 50), run("sample", 2, 300, 1)]
+    runs = [
+        run("predict", 10, 10000, 21),
+        run("predict", 10, 1000, 8),
+        run("predict", 1, 10000, 1),
+        run("predict", 100, 1000, 50),
+        run("sample", 2, 300, 1),
+    ]
     summary = Summary()
     _bench_memory.summarise(Measured(info={"runs": runs}), summary)
     # predict: the longest run (100 x 1000) has no shorter run on 100 sequences;
@@ -216,8 +264,9 @@ def test_memory_target_compares_the_longest_run_with_a_shorter_one():
     runs[3] = run("predict", 10, 300, 2)
     _bench_memory.summarise(Measured(info={"runs": runs}), summary)
     [target] = summary.targets
-    assert target["target"] == ("predict: working memory at 10000 frames, "
-                                "MiB (limit 1.5 x 1000 frames + 8 MiB)")
+    assert target["target"] == (
+        "predict: working memory at 10000 frames, MiB (limit 1.5 x 1000 frames + 8 MiB)"
+    )
     assert target["value"] == 21.0 and target["limit"] == 1.5 * 8 + 8 and not target["met"]
 
 
@@ -230,16 +279,20 @@ def test_the_defaults_table_without_the_mit_file_has_the_memory_rows():
 
     results = defaults.run(None, seeds=range(1), quick=True)
     rows = {(row["task"], row["measure"]): row for row in results["rows"]}
-    assert set(rows) == {("memory task, hidden_size=7", "held-out R^2"),
-                         ("memory task, hidden_size=7", "fit seconds, one thread"),
-                         ("memory task, uniform inputs, draws k=0..0", "held-out R^2"),
-                         ("memory task, normal inputs, draws k=0..0", "held-out R^2")}
+    assert set(rows) == {
+        ("memory task, hidden_size=7", "held-out R^2"),
+        ("memory task, hidden_size=7", "fit seconds, one thread"),
+        ("memory task, uniform inputs, draws k=0..0", "held-out R^2"),
+        ("memory task, normal inputs, draws k=0..0", "held-out R^2"),
+    }
     assert results["memory"][0]["r2"] > 0.9
     assert rows["memory task, hidden_size=7", "held-out R^2"]["met"] == (
-        results["memory"][0]["r2"] >= 0.99)
+        results["memory"][0]["r2"] >= 0.99
+    )
     normal = results["memory_draws"]["normal"][0]
     assert rows["memory task, normal inputs, draws k=0..0", "held-out R^2"]["met"] == (
-        normal >= 0.99)
+        normal >= 0.99
+    )
     text = defaults.markdown(results)
     assert "memory task, hidden_size=7" in text and text.count("\n|") == 6  # header, rule, 4 rows
 
@@ -260,10 +313,12 @@ def test_the_defaults_table_has_the_cmu_rows(cmu_path):
     assert set(ratios) == {"walking", "running", "soccer", "basketball", "jumping"}
     assert all(len(r) == 25 and all(v > 0 for v in r) for r in ratios.values())
     measures = [row["measure"] for row in rows]
-    assert measures == ["mean ratio to zero velocity, 80-400 ms",
-                        "mean ratio to zero velocity, 1000 ms",
-                        "worst ratio, any action and frame (mean over seeds)",
-                        "networks that kept their starting weights"]
+    assert measures == [
+        "mean ratio to zero velocity, 80-400 ms",
+        "mean ratio to zero velocity, 1000 ms",
+        "worst ratio, any action and frame (mean over seeds)",
+        "networks that kept their starting weights",
+    ]
     short = np.mean([np.asarray(r)[[1, 3, 7, 9]] for r in ratios.values()])
     assert float(rows[0]["gru"]) == pytest.approx(short, abs=5e-4)
     assert rows[0]["met"] == (short <= 0.85)
@@ -272,10 +327,20 @@ def test_the_defaults_table_has_the_cmu_rows(cmu_path):
 def test_the_defaults_table_judges_the_few_frames_rows_against_both_baselines():
     from benchmarks.studies import defaults
 
-    few = {15: {"gru": [0.17, 0.18], "zero_velocity": 0.27, "ridge_ar": 0.16,
-                "ridge_ar_name": "ridge AR(1)"},
-           60: {"gru": [0.02, 0.0225], "zero_velocity": 0.022, "ridge_ar": 0.2,
-                "ridge_ar_name": "ridge AR(1)"}}
+    few = {
+        15: {
+            "gru": [0.17, 0.18],
+            "zero_velocity": 0.27,
+            "ridge_ar": 0.16,
+            "ridge_ar_name": "ridge AR(1)",
+        },
+        60: {
+            "gru": [0.02, 0.0225],
+            "zero_velocity": 0.022,
+            "ridge_ar": 0.2,
+            "ridge_ar_name": "ridge AR(1)",
+        },
+    }
     rows = defaults._few_frames_rows(few)
     # 0.18 > 1.1 x 0.16: behind the ridge AR; 0.0225 >= 0.022: behind zero velocity.
     assert [row["met"] for row in rows] == [False, False]
@@ -310,9 +375,21 @@ def test_the_recipe_validation_never_reads_the_test_part(mit_path, tmp_path):
     # The validation tail is the last 500 raw training frames, in the protocol's units.
     np.testing.assert_allclose(split.protocol.transform(split.raw_test), split.test, atol=1e-9)
 
-    status = recipe_validation.main([
-        "--mocap", str(mit_path), "--quick", "--jobs", "1", "--noise-scales", "0.5",
-        "--draws", "1", "--out", str(tmp_path)])
+    status = recipe_validation.main(
+        [
+            "--mocap",
+            str(mit_path),
+            "--quick",
+            "--jobs",
+            "1",
+            "--noise-scales",
+            "0.5",
+            "--draws",
+            "1",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert status == 0
     results = json.loads((tmp_path / "recipe_validation.json").read_text())
     run = results["runs"][0]
@@ -351,9 +428,22 @@ def test_the_defaults_validation_folds_hold_out_blocks_of_the_training_part(mit_
 def test_the_defaults_validation_command_writes_its_table(mit_path, tmp_path):
     from benchmarks.studies import defaults_validation
 
-    status = defaults_validation.main([
-        "--mocap", str(mit_path), "--quick", "--seeds", "1", "--jobs", "1",
-        "--params", "{}", '{"ema_momentum": 0}', "--out", str(tmp_path)])
+    status = defaults_validation.main(
+        [
+            "--mocap",
+            str(mit_path),
+            "--quick",
+            "--seeds",
+            "1",
+            "--jobs",
+            "1",
+            "--params",
+            "{}",
+            '{"ema_momentum": 0}',
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert status == 0
     results = json.loads((tmp_path / "defaults_validation.json").read_text())
     assert [c["params"] for c in results["candidates"]] == [{}, {"ema_momentum": 0}]
@@ -374,16 +464,26 @@ def test_the_defaults_validation_command_writes_its_table(mit_path, tmp_path):
 def test_the_cmu_benchmark_command_writes_every_setting_and_target(cmu_path, tmp_path):
     from benchmarks.studies import cmu
 
-    assert cmu.main(["--quick", "--data", str(cmu_path), "--jobs", "1",
-                     "--out", str(tmp_path)]) == 0
+    assert (
+        cmu.main(["--quick", "--data", str(cmu_path), "--jobs", "1", "--out", str(tmp_path)]) == 0
+    )
     result = json.loads((tmp_path / "cmu.json").read_text())
     actions = ["walking", "running", "soccer", "basketball", "jumping"]
     assert set(result["summary"]) == {"per action", "all actions"}
     per_action = result["summary"]["per action"]
-    assert set(per_action) == {"zero velocity", "constant velocity", "ridge AR", "defaults",
-                               "recipe"}
-    assert set(result["summary"]["all actions"]) == {"zero velocity", "constant velocity",
-                                                     "ridge AR", "defaults"}
+    assert set(per_action) == {
+        "zero velocity",
+        "constant velocity",
+        "ridge AR",
+        "defaults",
+        "recipe",
+    }
+    assert set(result["summary"]["all actions"]) == {
+        "zero velocity",
+        "constant velocity",
+        "ridge AR",
+        "defaults",
+    }
     for entry in per_action.values():
         assert list(entry["actions"]) == actions
         for row in entry["actions"].values():
@@ -398,7 +498,8 @@ def test_the_cmu_benchmark_command_writes_every_setting_and_target(cmu_path, tmp
     assert facts["per action / defaults"]["networks"] == 5
     assert facts["all actions / defaults"]["networks"] == 1
     assert [t["met"] for t in result["targets"]] == [
-        t["value"] <= t["limit"] for t in result["targets"]]
+        t["value"] <= t["limit"] for t in result["targets"]
+    ]
     text = (tmp_path / "cmu.md").read_text()
     assert "## per action" in text and "## all actions" in text and "## Targets" in text
 
@@ -424,5 +525,6 @@ def test_the_cmu_ridge_ar_is_chosen_without_the_test_windows(cmu_path, monkeypat
         assert not any(np.array_equal(w, t) for w in windows for t in test)
         # Every window is a stretch of the held-out last training take.
         for w in windows:
-            assert any(np.array_equal(w, held[s : s + len(w)])
-                       for s in range(len(held) - len(w) + 1))
+            assert any(
+                np.array_equal(w, held[s : s + len(w)]) for s in range(len(held) - len(w) + 1)
+            )

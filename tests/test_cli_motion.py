@@ -9,16 +9,34 @@ from skgru.cli import main
 from skgru.mocap import Skeleton, read_bvh, write_bvh
 from skgru.persistence import read_metadata
 
-TINY = ["--param", "max_iter=3", "--param", "hidden_size=4", "--param", "window_length=20",
-        "--param", "rollout_steps=2", "--quiet"]
+TINY = [
+    "--param",
+    "max_iter=3",
+    "--param",
+    "hidden_size=4",
+    "--param",
+    "window_length=20",
+    "--param",
+    "rollout_steps=2",
+    "--quiet",
+]
 
 
 def _walk(n_frames, frame_rate, seed=0):
     """A small walking figure: 9 joints, legs swinging, moving forward while turning."""
     names = ["hips", "lhip", "lknee", "lankle", "rhip", "rknee", "rankle", "spine", "head"]
     parents = [-1, 0, 1, 2, 0, 4, 5, 0, 7]
-    offsets = [[0, 0, 0], [0, 9, 0], [0, 0, -40], [0, 0, -38], [0, -9, 0], [0, 0, -40],
-               [0, 0, -38], [0, 0, 20], [0, 0, 30]]
+    offsets = [
+        [0, 0, 0],
+        [0, 9, 0],
+        [0, 0, -40],
+        [0, 0, -38],
+        [0, -9, 0],
+        [0, 0, -40],
+        [0, 0, -38],
+        [0, 0, 20],
+        [0, 0, 30],
+    ]
     skeleton = Skeleton(names, parents, offsets)
     rng = np.random.default_rng(seed)
     t = np.arange(n_frames) / frame_rate
@@ -65,8 +83,23 @@ def test_train_saves_the_model_and_what_generate_needs(trained):
 def test_generate_bvh_reads_back_with_the_training_skeleton(trained):
     folder, walk, model = trained
     out = folder / "new.bvh"
-    assert main(["generate", str(model), "--seed", str(walk), "--frames", "17", "--out", str(out),
-                 "--seed-frames", "20"]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                str(model),
+                "--seed",
+                str(walk),
+                "--frames",
+                "17",
+                "--out",
+                str(out),
+                "--seed-frames",
+                "20",
+            ]
+        )
+        == 0
+    )
     back = read_bvh(out)
     training = Skeleton.from_dict(read_metadata(model)["skeleton"])
     assert back.skeleton.names == training.names
@@ -85,14 +118,45 @@ def test_generate_is_reproducible_with_noise(trained):
     runs = []
     for k in range(2):
         out = folder / f"noisy{k}.npy"
-        assert main(["generate", str(model), "--seed", str(walk), "--frames", "9", "--out", str(out),
-                     "--seed-frames", "20", "--noise-scale", "1.0", "--random-state", "3"]) == 0
+        assert (
+            main(
+                [
+                    "generate",
+                    str(model),
+                    "--seed",
+                    str(walk),
+                    "--frames",
+                    "9",
+                    "--out",
+                    str(out),
+                    "--seed-frames",
+                    "20",
+                    "--noise-scale",
+                    "1.0",
+                    "--random-state",
+                    "3",
+                ]
+            )
+            == 0
+        )
         runs.append(np.load(out))
     assert runs[0].shape == (9, 54)
     np.testing.assert_array_equal(runs[0], runs[1])
     quiet = folder / "quiet.npy"
-    main(["generate", str(model), "--seed", str(walk), "--frames", "9", "--out", str(quiet),
-          "--seed-frames", "20"])
+    main(
+        [
+            "generate",
+            str(model),
+            "--seed",
+            str(walk),
+            "--frames",
+            "9",
+            "--out",
+            str(quiet),
+            "--seed-frames",
+            "20",
+        ]
+    )
     assert np.abs(np.load(quiet) - runs[0]).max() > 0
 
 
@@ -101,8 +165,25 @@ def test_generate_drawings(trained, suffix, view):
     Image = pytest.importorskip("PIL.Image")
     folder, walk, model = trained
     out = folder / f"new_{view}{suffix}"
-    assert main(["generate", str(model), "--seed", str(walk), "--frames", "6", "--out", str(out),
-                 "--seed-frames", "20", "--view", view]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                str(model),
+                "--seed",
+                str(walk),
+                "--frames",
+                "6",
+                "--out",
+                str(out),
+                "--seed-frames",
+                "20",
+                "--view",
+                view,
+            ]
+        )
+        == 0
+    )
     with Image.open(out) as image:
         assert min(image.size) > 50
         assert getattr(image, "n_frames", 1) == (6 if suffix == ".gif" else 1)
@@ -121,7 +202,12 @@ def test_train_on_asf_amc_beside_each_other(tmp_path):
     lines = [":FULLY-SPECIFIED", ":DEGREES"]
     for frame in range(1, 121):
         swing = 30 * np.sin(frame / 10)
-        lines += [str(frame), f"root 0 90 {frame * 0.5} 0 0 0", f"lfemur {swing}", f"rfemur {-swing}"]
+        lines += [
+            str(frame),
+            f"root 0 90 {frame * 0.5} 0 0 0",
+            f"lfemur {swing}",
+            f"rfemur {-swing}",
+        ]
     (tmp_path / "07_01.amc").write_text("\n".join(lines) + "\n")
     model = tmp_path / "amc.skgru"
     assert main(["train", str(tmp_path / "07_01.amc"), "--out", str(model), *TINY]) == 0
@@ -129,8 +215,23 @@ def test_train_on_asf_amc_beside_each_other(tmp_path):
     assert metadata["skeleton"]["names"] == ["root", "lfemur", "lfemur_end", "rfemur", "rfemur_end"]
     assert metadata["n_frames"] == 30  # 120 frames at 120 fps, 30 at 30 fps
     out = tmp_path / "new.bvh"
-    assert main(["generate", str(model), "--seed", str(tmp_path / "07_01.amc"), "--frames", "5",
-                 "--out", str(out), "--seed-frames", "10"]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                str(model),
+                "--seed",
+                str(tmp_path / "07_01.amc"),
+                "--frames",
+                "5",
+                "--out",
+                str(out),
+                "--seed-frames",
+                "10",
+            ]
+        )
+        == 0
+    )
     assert read_bvh(out).n_frames == 5
 
 
@@ -159,10 +260,34 @@ def test_errors_are_one_line_messages(trained, tmp_path, capsys):
         (["train", str(walk), "--out", str(tmp_path / "m"), "--param", "wings=2"], "wings"),
         (["train", str(tmp_path / "walk.txt"), "--out", str(tmp_path / "m")], "extension"),
         (["train", str(tmp_path / "none.bvh"), "--out", str(tmp_path / "m")], "no such file"),
-        (["generate", str(model), "--seed", str(walk), "--frames", "3", "--out",
-          str(tmp_path / "x.mp4")], "extension"),
-        (["generate", str(model), "--seed", str(walk), "--frames", "3", "--out",
-          str(tmp_path / "x.bvh"), "--seed-frames", "500"], "fewer than --seed-frames"),
+        (
+            [
+                "generate",
+                str(model),
+                "--seed",
+                str(walk),
+                "--frames",
+                "3",
+                "--out",
+                str(tmp_path / "x.mp4"),
+            ],
+            "extension",
+        ),
+        (
+            [
+                "generate",
+                str(model),
+                "--seed",
+                str(walk),
+                "--frames",
+                "3",
+                "--out",
+                str(tmp_path / "x.bvh"),
+                "--seed-frames",
+                "500",
+            ],
+            "fewer than --seed-frames",
+        ),
     ]
     (tmp_path / "walk.txt").write_text("")
     for argv, what in cases:
@@ -175,14 +300,40 @@ def test_errors_are_one_line_messages(trained, tmp_path, capsys):
     other_skeleton = Skeleton(["a", "b"], [-1, 0], [[0, 0, 0], [0, 0, -1]])
     other = tmp_path / "other.bvh"
     write_bvh(other, other_skeleton, other_skeleton.rest_channels(80), 30.0, ground_invariant=False)
-    assert main(["generate", str(model), "--seed", str(other), "--frames", "3", "--out",
-                 str(tmp_path / "x.bvh")]) == 1
+    assert (
+        main(
+            [
+                "generate",
+                str(model),
+                "--seed",
+                str(other),
+                "--frames",
+                "3",
+                "--out",
+                str(tmp_path / "x.bvh"),
+            ]
+        )
+        == 1
+    )
     assert "not the one the model was trained on" in capsys.readouterr().err
     # a malformed seed names its file and line
     bad = tmp_path / "bad.bvh"
     bad.write_text(walk.read_text().replace("Frames: 241", "Frames: 240"))
-    assert main(["generate", str(model), "--seed", str(bad), "--frames", "3", "--out",
-                 str(tmp_path / "x.bvh")]) == 1
+    assert (
+        main(
+            [
+                "generate",
+                str(model),
+                "--seed",
+                str(bad),
+                "--frames",
+                "3",
+                "--out",
+                str(tmp_path / "x.bvh"),
+            ]
+        )
+        == 1
+    )
     assert "bad.bvh, line" in capsys.readouterr().err
 
 
@@ -201,8 +352,9 @@ def test_generate_motion_in_python(trained):
     alone = generate_motion(model, seed, 7, seed_frames=20)
     np.testing.assert_allclose(alone.channels, new.channels[20:], atol=1e-9)
     with pytest.raises(ValueError, match="fewer than seed_frames=99"):
-        generate_motion(model, dataclasses.replace(seed, channels=seed.channels[:30]), 3,
-                        seed_frames=99)
+        generate_motion(
+            model, dataclasses.replace(seed, channels=seed.channels[:30]), 3, seed_frames=99
+        )
     narrow = dataclasses.replace(seed, channels=seed.channels[:, :48])
     with pytest.raises(ValueError, match="48 channels but the model was trained on 54"):
         generate_motion(model, narrow, 3, seed_frames=20)
@@ -223,12 +375,17 @@ def _html_motions(path):
     import re
 
     text = path.read_text(encoding="utf-8")
-    found = re.search(r'<script type="application/json" id="skgru-motion-data">(.*?)</script>',
-                      text, re.S)
+    found = re.search(
+        r'<script type="application/json" id="skgru-motion-data">(.*?)</script>', text, re.S
+    )
     data = json.loads(found.group(1))
     return data, [
-        (m["label"], np.frombuffer(base64.b64decode(m["positions"]), dtype="<f4")
-         .reshape(m["nFrames"], -1, 3))
+        (
+            m["label"],
+            np.frombuffer(base64.b64decode(m["positions"]), dtype="<f4").reshape(
+                m["nFrames"], -1, 3
+            ),
+        )
         for m in data["motions"]
     ]
 
@@ -237,8 +394,23 @@ def test_generate_html_page(trained):
     folder, walk, model = trained
     out, npy = folder / "new.html", folder / "same.npy"
     for target in (out, npy):
-        assert main(["generate", str(model), "--seed", str(walk), "--frames", "6", "--out",
-                     str(target), "--seed-frames", "20"]) == 0
+        assert (
+            main(
+                [
+                    "generate",
+                    str(model),
+                    "--seed",
+                    str(walk),
+                    "--frames",
+                    "6",
+                    "--out",
+                    str(target),
+                    "--seed-frames",
+                    "20",
+                ]
+            )
+            == 0
+        )
     data, motions = _html_motions(out)
     assert [label for label, _ in motions] == ["generated"]
     assert data["frameRate"] == pytest.approx(30.0) and data["units"] == "cm"
@@ -255,8 +427,24 @@ def test_generate_compare_shows_the_seed_files_continuation(trained, capsys):
 
     folder, walk, model = trained
     out = folder / "compare.html"
-    assert main(["generate", str(model), "--seed", str(walk), "--frames", "17", "--out", str(out),
-                 "--seed-frames", "20", "--compare"]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                str(model),
+                "--seed",
+                str(walk),
+                "--frames",
+                "17",
+                "--out",
+                str(out),
+                "--seed-frames",
+                "20",
+                "--compare",
+            ]
+        )
+        == 0
+    )
     assert "--compare" not in capsys.readouterr().out  # the file has all 17 frames
     _, motions = _html_motions(out)
     assert [label for label, _ in motions] == ["real continuation (seed file)", "generated"]
@@ -271,14 +459,46 @@ def test_generate_compare_with_a_short_or_used_up_seed_file(trained, capsys):
     folder, walk, model = trained
     out = folder / "short.html"
     # 61 frames at 30 fps: 41 after a 20-frame seed
-    assert main(["generate", str(model), "--seed", str(walk), "--frames", "50", "--out", str(out),
-                 "--seed-frames", "20", "--compare"]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                str(model),
+                "--seed",
+                str(walk),
+                "--frames",
+                "50",
+                "--out",
+                str(out),
+                "--seed-frames",
+                "20",
+                "--compare",
+            ]
+        )
+        == 0
+    )
     assert "has 41 frames after the seed, fewer than the 50 generated" in capsys.readouterr().out
     _, motions = _html_motions(out)
     assert [m.shape[0] for _, m in motions] == [41, 50]
     # a seed that uses every frame of the file leaves nothing to compare with
-    assert main(["generate", str(model), "--seed", str(walk), "--frames", "5", "--out", str(out),
-                 "--seed-frames", "61", "--compare"]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                str(model),
+                "--seed",
+                str(walk),
+                "--frames",
+                "5",
+                "--out",
+                str(out),
+                "--seed-frames",
+                "61",
+                "--compare",
+            ]
+        )
+        == 0
+    )
     assert "has no frames after the first 61" in capsys.readouterr().out
     _, motions = _html_motions(out)
     assert [label for label, _ in motions] == ["generated"]
@@ -287,8 +507,22 @@ def test_generate_compare_with_a_short_or_used_up_seed_file(trained, capsys):
 def test_generate_compare_needs_a_page(trained, tmp_path, capsys):
     _, walk, model = trained
     out = tmp_path / "new.gif"
-    assert main(["generate", str(model), "--seed", str(walk), "--frames", "5", "--out", str(out),
-                 "--compare"]) == 1
+    assert (
+        main(
+            [
+                "generate",
+                str(model),
+                "--seed",
+                str(walk),
+                "--frames",
+                "5",
+                "--out",
+                str(out),
+                "--compare",
+            ]
+        )
+        == 1
+    )
     err = capsys.readouterr().err
     assert err.startswith("skgru generate: --compare") and ".html" in err
     assert not out.exists()

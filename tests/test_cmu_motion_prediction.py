@@ -147,8 +147,12 @@ def test_training_frame_counts(cmu):
         "directing_traffic": [1515, 1852],
     }
     assert {a: x.shape[0] for a, x in cmu.test.items()} == {
-        "walking": 180, "running": 82, "soccer": 299, "basketball": 289,
-        "jumping": 1043, "washwindow": 1377,
+        "walking": 180,
+        "running": 82,
+        "soccer": 299,
+        "basketball": 289,
+        "jumping": 1043,
+        "washwindow": 1377,
     }
 
 
@@ -198,9 +202,7 @@ def test_windows_are_the_protocol_s(cmu, cmu_path):
 
 @pytest.mark.slow
 def test_embedded_manifest_matches_the_files(cmu_path):
-    files = sorted(
-        p.relative_to(cmu_path).as_posix() for p in cmu_path.rglob("*.txt")
-    )
+    files = sorted(p.relative_to(cmu_path).as_posix() for p in cmu_path.rglob("*.txt"))
     assert sorted(cmu_module._MANIFEST) == files
     for relative, sha256 in cmu_module._MANIFEST.items():
         assert hashlib.sha256((cmu_path / relative).read_bytes()).hexdigest() == sha256
@@ -337,9 +339,7 @@ def test_missing_folders(tmp_path):
         load_cmu_motion_prediction(root)
 
 
-@pytest.mark.parametrize(
-    "folder", ["train/directing_traffic", "train/jumping", "test/soccer"]
-)
+@pytest.mark.parametrize("folder", ["train/directing_traffic", "train/jumping", "test/soccer"])
 def test_missing_action_folder(tmp_path, folder):
     _synthetic_dataset(tmp_path)
     for f in (tmp_path / folder).iterdir():
@@ -392,7 +392,13 @@ NAN_AT_1 = ",".join(["nan"] + ["0.5"] * 116)
         ("\x00\x01", "NUL"),
     ],
     ids=[
-        "short-row", "all-short", "not-a-number", "trailing-comma", "nan", "empty", "blank",
+        "short-row",
+        "all-short",
+        "not-a-number",
+        "trailing-comma",
+        "nan",
+        "empty",
+        "blank",
         "binary",
     ],
 )
@@ -536,7 +542,7 @@ def test_fetch_downloads_then_uses_the_cache(tmp_path, served):
     # Only what is missing is downloaded.
     (folder / "test/running/running_1.txt").unlink()
     fetch_cmu_motion_prediction(tmp_path, base_url=served.url, timeout=10)
-    assert served.requests[len(served.files):] == ["test/running/running_1.txt"]
+    assert served.requests[len(served.files) :] == ["test/running/running_1.txt"]
 
 
 def test_fetch_refuses_a_bad_checksum_and_leaves_no_partial_file(tmp_path, served):

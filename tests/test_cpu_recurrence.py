@@ -4,9 +4,8 @@ import pytest
 import torch
 from torch import nn
 
-from skgru._nn.network import SequenceNetwork
 from skgru._nn.cpu_recurrence import run_recurrent, uses_hand_written_backward
-
+from skgru._nn.network import SequenceNetwork
 
 LAYERS = {"gru": nn.GRU, "tanh": nn.RNN}
 
@@ -29,7 +28,7 @@ def _gradients(gru, x, h0, outputs):
     # Weights on every output, so that each step's and the last state's
     # gradients matter, and no two steps get the same one.
     steps = torch.arange(1, states.shape[1] + 1, dtype=states.dtype)[None, :, None]
-    loss = (states * steps).sum() + (h_n ** 2).sum()
+    loss = (states * steps).sum() + (h_n**2).sum()
     tensors = [x, h0, *gru.parameters()]
     return torch.autograd.grad(loss, tensors)
 

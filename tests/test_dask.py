@@ -24,12 +24,15 @@ from skgru.preprocessing import MocapNormalizer
 
 distributed = pytest.importorskip("dask.distributed")
 
-pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings(
-    "ignore::sklearn.exceptions.ConvergenceWarning",
-    # Dask warns when a task graph is large; a search sends its data with every task.
-    "ignore:Sending large graph:UserWarning",
-    "ignore:Large object:UserWarning",
-)]
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.filterwarnings(
+        "ignore::sklearn.exceptions.ConvergenceWarning",
+        # Dask warns when a task graph is large; a search sends its data with every task.
+        "ignore:Sending large graph:UserWarning",
+        "ignore:Large object:UserWarning",
+    ),
+]
 
 N_WORKERS = 2
 
@@ -131,16 +134,15 @@ def test_a_pipeline_fitted_on_a_worker_pickles_back_and_predicts_identically(cli
     assert remote.named_steps["gru"].fit_pid_ in worker_pids
     assert remote.named_steps["gru"].fit_pid_ != os.getpid()
     np.testing.assert_array_equal(remote.predict(walks), local.predict(walks))
-    np.testing.assert_array_equal(remote.named_steps["gru"].sample(walks, 5),
-                                  local.named_steps["gru"].sample(walks, 5))
+    np.testing.assert_array_equal(
+        remote.named_steps["gru"].sample(walks, 5), local.named_steps["gru"].sample(walks, 5)
+    )
     again = pickle.loads(pickle.dumps(remote))
     np.testing.assert_array_equal(again.predict(walks), local.predict(walks))
 
 
 @pytest.mark.parametrize("n_threads, expected", [(1, 1), (2, 2), (None, 1)])
-def test_each_worker_trains_with_the_torch_threads_it_is_given(
-    client, walks, n_threads, expected
-):
+def test_each_worker_trains_with_the_torch_threads_it_is_given(client, walks, n_threads, expected):
     # n_threads=None leaves torch alone: a worker then has the one thread that
     # Dask gives each worker process through OMP_NUM_THREADS.
     model = _pipeline(hidden_size=3, n_threads=n_threads)
@@ -167,5 +169,9 @@ def test_the_documented_recipe_runs_and_matches_the_local_search(client):
     remote = example.run_on_dask(client, X, quick=True)
     local = example.make_search(quick=True).fit(X)
     assert remote.best_params_ == local.best_params_
-    np.testing.assert_allclose(remote.cv_results_["mean_test_score"],
-                               local.cv_results_["mean_test_score"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        remote.cv_results_["mean_test_score"],
+        local.cv_results_["mean_test_score"],
+        rtol=0,
+        atol=1e-12,
+    )

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy.io import loadmat, savemat
 
-from skgru.datasets import load_mit_walking
-from skgru.datasets import MIT_WALKING_SHA256, MIT_WALKING_URL
+from skgru.datasets import MIT_WALKING_SHA256, MIT_WALKING_URL, load_mit_walking
 from skgru.mocap.skeleton import Skeleton
+
 
 @pytest.fixture(scope="module")
 def mit_contents(mit_path):

@@ -62,8 +62,15 @@ def docs_build(tmp_path_factory):
     shutil.copytree(EXAMPLES, work / "examples", ignore=_GENERATED)
     html = work / "html"
     command = [
-        sys.executable, "-m", "sphinx", "-W", "--keep-going", "-b", "html",
-        str(work / "docs"), str(html),
+        sys.executable,
+        "-m",
+        "sphinx",
+        "-W",
+        "--keep-going",
+        "-b",
+        "html",
+        str(work / "docs"),
+        str(html),
     ]
     result = subprocess.run(
         command, cwd=work, env=_quick_env(), capture_output=True, text=True, timeout=900
@@ -81,8 +88,15 @@ def test_docs_build_with_warnings_as_errors(docs_build):
 
 def test_user_guide_pages_are_built(docs_build):
     pages = sorted(p.stem for p in USER_GUIDE.glob("*.rst"))
-    assert {"index", "data_convention", "gru_formulations", "next_step", "motion_capture",
-            "persistence", "grid_search"} <= set(pages)
+    assert {
+        "index",
+        "data_convention",
+        "gru_formulations",
+        "next_step",
+        "motion_capture",
+        "persistence",
+        "grid_search",
+    } <= set(pages)
     for page in pages:
         assert (docs_build["html"] / "user_guide" / f"{page}.html").is_file(), page
     assert (docs_build["html"] / "index.html").is_file()
@@ -100,13 +114,24 @@ def test_distributed_page_is_built_when_present(docs_build):
 def _public_names():
     """Every name the public modules export, by module."""
     names = {}
-    modules = ("skgru", "skgru.preprocessing", "skgru.datasets", "skgru.mocap", "skgru.persistence",
-               "skgru.recipes", "skgru.forecasting", "skgru.exceptions")
+    modules = (
+        "skgru",
+        "skgru.preprocessing",
+        "skgru.datasets",
+        "skgru.mocap",
+        "skgru.persistence",
+        "skgru.recipes",
+        "skgru.forecasting",
+        "skgru.exceptions",
+    )
     for module_name in modules:
         module = importlib.import_module(module_name)
         # A submodule exported by name is documented through its members.
-        names[module_name] = [n for n in module.__all__ if not n.startswith("__")
-                              and not inspect.ismodule(getattr(module, n))]
+        names[module_name] = [
+            n
+            for n in module.__all__
+            if not n.startswith("__") and not inspect.ismodule(getattr(module, n))
+        ]
     return names
 
 
@@ -123,9 +148,7 @@ def test_api_reference_documents_every_public_name(docs_build):
             pages = list((html / "generated").glob(f"skgru*.{name}.html"))
             assert pages, f"no API page for {module_name}.{name}"
 
-    estimator = (html / "generated" / "skgru.GRUSequenceRegressor.html").read_text(
-        encoding="utf-8"
-    )
+    estimator = (html / "generated" / "skgru.GRUSequenceRegressor.html").read_text(encoding="utf-8")
     for method in ("fit", "predict", "score", "sample", "get_params"):
         assert f'id="skgru.GRUSequenceRegressor.{method}"' in estimator, method
     # numpydoc turned the docstring sections into field lists.
@@ -135,8 +158,12 @@ def test_api_reference_documents_every_public_name(docs_build):
 def test_gallery_examples_ran_and_drew(docs_build):
     html = docs_build["html"]
     scripts = sorted(p.stem for p in EXAMPLES.glob("plot_*.py"))
-    assert {"plot_memory_task", "plot_motion_generation", "plot_grid_search",
-            "plot_persistence"} <= set(scripts)
+    assert {
+        "plot_memory_task",
+        "plot_motion_generation",
+        "plot_grid_search",
+        "plot_persistence",
+    } <= set(scripts)
     index = (html / "auto_examples" / "index.html").read_text(encoding="utf-8")
     for script in scripts:
         page = html / "auto_examples" / f"{script}.html"
@@ -157,9 +184,7 @@ def test_gallery_examples_ran_and_drew(docs_build):
 
 # --------------------------------------------------------------- user guide
 
-_CODE_BLOCK = re.compile(
-    r"^\.\. code-block:: python\n((?:[ \t]*\n|(?:   |\t).*\n)+)", re.MULTILINE
-)
+_CODE_BLOCK = re.compile(r"^\.\. code-block:: python\n((?:[ \t]*\n|(?:   |\t).*\n)+)", re.MULTILINE)
 
 # Pages whose code needs files a user brings (motion.mat, a BVH file) and
 # minutes of training; their runnable form is the motion gallery example,
@@ -221,8 +246,12 @@ def user_guide_runs(tmp_path_factory):
             blocks = [_imports_of(block) for block in blocks]
         pages[page] = "\n".join(blocks)
     result = subprocess.run(
-        [sys.executable, "-c", _RUNNER, json.dumps(pages)], cwd=work, env=_quick_env(),
-        capture_output=True, text=True, timeout=600,
+        [sys.executable, "-c", _RUNNER, json.dumps(pages)],
+        cwd=work,
+        env=_quick_env(),
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert result.returncode == 0, result.stderr[-4000:]
     return pages, json.loads((work / "results.json").read_text(encoding="utf-8"))

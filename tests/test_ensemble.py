@@ -36,8 +36,9 @@ def _member(**params):
 
 
 def _ensemble(n_estimators=3, random_state=0, **member_params):
-    return SeedEnsembleRegressor(_member(**member_params), n_estimators=n_estimators,
-                                 random_state=random_state)
+    return SeedEnsembleRegressor(
+        _member(**member_params), n_estimators=n_estimators, random_state=random_state
+    )
 
 
 @pytest.fixture(scope="module")
@@ -182,8 +183,9 @@ def test_predict_std_is_the_std_of_the_members_mixture(X, ragged, model, request
         means_i = [p[0][i] for p in pairs]
         stds_i = [p[1][i] for p in pairs]
         np.testing.assert_allclose(mean_list[i], np.mean(means_i, axis=0), rtol=1e-12)
-        np.testing.assert_allclose(std_list[i], _mixture_std_by_hand(means_i, stds_i),
-                                   rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(
+            std_list[i], _mixture_std_by_hand(means_i, stds_i), rtol=1e-9, atol=1e-12
+        )
 
 
 # ------------------------------------------------------------------ scoring
@@ -209,10 +211,10 @@ def test_score_samples_is_the_mixture_log_density(X, ragged, model, request):
     ensemble = request.getfixturevalue(model)
     scores = ensemble.score_samples(X)
     assert scores.shape == (N_SEQ,)
-    np.testing.assert_allclose(scores, _mixture_log_likelihood_by_hand(ensemble, X),
-                               rtol=1e-9)
-    np.testing.assert_allclose(ensemble.score_samples(ragged),
-                               _mixture_log_likelihood_by_hand(ensemble, ragged), rtol=1e-9)
+    np.testing.assert_allclose(scores, _mixture_log_likelihood_by_hand(ensemble, X), rtol=1e-9)
+    np.testing.assert_allclose(
+        ensemble.score_samples(ragged), _mixture_log_likelihood_by_hand(ensemble, ragged), rtol=1e-9
+    )
     # A mixture is not the average of its members' log-likelihoods (Jensen).
     members = np.mean([m.score_samples(X) for m in ensemble.estimators_], axis=0)
     assert (scores >= members - 1e-9).all() and (scores > members + 1e-6).any()
@@ -220,8 +222,9 @@ def test_score_samples_is_the_mixture_log_density(X, ragged, model, request):
 
 def test_score_samples_of_one_member_is_the_members_own(X):
     ensemble = _ensemble(n_estimators=1, loss="gaussian").fit(X)
-    np.testing.assert_allclose(ensemble.score_samples(X),
-                               ensemble.estimators_[0].score_samples(X), rtol=1e-10)
+    np.testing.assert_allclose(
+        ensemble.score_samples(X), ensemble.estimators_[0].score_samples(X), rtol=1e-10
+    )
 
 
 def test_score_samples_is_not_offered_for_one_target_per_sequence(X, last_target):
@@ -236,8 +239,7 @@ def test_score_samples_is_not_offered_for_one_target_per_sequence(X, last_target
 
 def test_score_is_r2_of_the_mean_next_step_prediction(X, ragged, fitted):
     pred = fitted.predict(X)
-    expected = r2_score(X[:, 1:].reshape(-1, N_FEATURES),
-                        pred[:, :-1].reshape(-1, N_FEATURES))
+    expected = r2_score(X[:, 1:].reshape(-1, N_FEATURES), pred[:, :-1].reshape(-1, N_FEATURES))
     assert fitted.score(X) == pytest.approx(expected, rel=1e-12)
     # Over real steps only, for sequences of different lengths.
     preds = fitted.predict(ragged)
@@ -259,9 +261,12 @@ def test_score_with_one_target_per_sequence(X, last_target):
 def test_sample_of_one_member_without_noise_is_the_members_own(X):
     ensemble = _ensemble(n_estimators=1).fit(X)
     seed = X[:, :12]
-    np.testing.assert_allclose(ensemble.sample(seed, n_steps=8),
-                               ensemble.estimators_[0].sample(seed, n_steps=8),
-                               rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(
+        ensemble.sample(seed, n_steps=8),
+        ensemble.estimators_[0].sample(seed, n_steps=8),
+        rtol=1e-10,
+        atol=1e-12,
+    )
 
 
 def test_sample_feeds_the_members_mean_back_to_every_member(X):
@@ -276,7 +281,7 @@ def test_sample_feeds_the_members_mean_back_to_every_member(X):
     for step in range(3):
         expected = np.mean([m.predict(history)[:, -1] for m in ensemble.estimators_], axis=0)
         np.testing.assert_allclose(frames[:, step], expected, rtol=1e-9, atol=1e-12)
-        history = np.concatenate([history, frames[:, step:step + 1]], axis=1)
+        history = np.concatenate([history, frames[:, step : step + 1]], axis=1)
     # Not what a member generates from its own outputs.
     own = ensemble.estimators_[0].sample(seed, n_steps=3)
     assert not np.allclose(frames, own)
@@ -318,18 +323,25 @@ def test_the_ensemble_calls_only_the_members_documented_private_methods():
     import skgru.ensemble
     from skgru._sequence_member import SequenceMember
 
-    interface = {name for name, value in vars(SequenceMember).items()
-                 if inspect.isfunction(value) and not name.startswith("__")}
+    interface = {
+        name
+        for name, value in vars(SequenceMember).items()
+        if inspect.isfunction(value) and not name.startswith("__")
+    }
     assert interface == {"_scored_rows", "_generation", "_check_score_samples"}
     for name in interface:
         expected = inspect.signature(getattr(SequenceMember, name))
         for cls in (GRUSequenceRegressor, skgru.TanhSequenceRegressor):
             assert inspect.signature(getattr(cls, name)) == expected, (cls, name)
     tree = ast.parse(inspect.getsource(skgru.ensemble))
-    called = {node.attr for node in ast.walk(tree)
-              if isinstance(node, ast.Attribute) and node.attr.startswith("_")
-              and not node.attr.startswith("__")
-              and not (isinstance(node.value, ast.Name) and node.value.id == "self")}
+    called = {
+        node.attr
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Attribute)
+        and node.attr.startswith("_")
+        and not node.attr.startswith("__")
+        and not (isinstance(node.value, ast.Name) and node.value.id == "self")
+    }
     assert called <= interface, called - interface
 
 
@@ -357,8 +369,9 @@ def test_n_estimators_must_be_positive(X):
 
 def test_member_params_cycle_over_the_members(X):
     variants = [{"rollout_steps": 0, "input_noise": 0.05}, {"rollout_steps": 3}]
-    ensemble = SeedEnsembleRegressor(_member(), n_estimators=3, member_params=variants,
-                                     random_state=0).fit(X)
+    ensemble = SeedEnsembleRegressor(
+        _member(), n_estimators=3, member_params=variants, random_state=0
+    ).fit(X)
     assert [m.rollout_steps for m in ensemble.estimators_] == [0, 3, 0]
     assert [m.input_noise for m in ensemble.estimators_] == [0.05, 0.0, 0.05]
     # The template is left as it was.
@@ -375,9 +388,12 @@ def test_member_params_cycle_over_the_members(X):
 
 @pytest.mark.parametrize(
     "member_params, message",
-    [([], "non-empty list of dicts"), (["rollout_steps"], "non-empty list of dicts"),
-     ([{"random_state": 3}], "cannot set random_state"),
-     ([{}, {"hiden_size": 3}], r"does not have: \['hiden_size'\]")],
+    [
+        ([], "non-empty list of dicts"),
+        (["rollout_steps"], "non-empty list of dicts"),
+        ([{"random_state": 3}], "cannot set random_state"),
+        ([{}, {"hiden_size": 3}], r"does not have: \['hiden_size'\]"),
+    ],
 )
 def test_bad_member_params_are_refused_before_any_fit(X, member_params, message):
     ensemble = SeedEnsembleRegressor(_member(), n_estimators=2, member_params=member_params)
@@ -387,8 +403,9 @@ def test_bad_member_params_are_refused_before_any_fit(X, member_params, message)
 
 
 def test_member_params_survive_safe_save_and_load(X, tmp_path):
-    ensemble = SeedEnsembleRegressor(_member(), n_estimators=2, random_state=0,
-                                     member_params=[{"rollout_steps": 0}, {}]).fit(X)
+    ensemble = SeedEnsembleRegressor(
+        _member(), n_estimators=2, random_state=0, member_params=[{"rollout_steps": 0}, {}]
+    ).fit(X)
     path = tmp_path / "mixed.skgru"
     skgru.save(ensemble, path)
     loaded = skgru.load(path)
@@ -396,8 +413,11 @@ def test_member_params_survive_safe_save_and_load(X, tmp_path):
     np.testing.assert_array_equal(loaded.predict(X), ensemble.predict(X))
 
 
-@pytest.mark.parametrize("estimator", [LinearRegression(), MLPRegressor(max_iter=5)],
-                         ids=["LinearRegression", "MLPRegressor"])
+@pytest.mark.parametrize(
+    "estimator",
+    [LinearRegression(), MLPRegressor(max_iter=5)],
+    ids=["LinearRegression", "MLPRegressor"],
+)
 def test_an_estimator_that_cannot_sample_is_refused(X, estimator):
     # MLPRegressor takes a random_state, so only the missing sample() stops it.
     ensemble = SeedEnsembleRegressor(estimator, n_estimators=2, random_state=0)
@@ -416,25 +436,28 @@ def test_safe_save_and_load_give_the_same_predictions_and_samples(X, gaussian, t
     assert type(loaded) is SeedEnsembleRegressor
     np.testing.assert_array_equal(loaded.seeds_, gaussian.seeds_)
     np.testing.assert_array_equal(loaded.predict(X), gaussian.predict(X))
-    np.testing.assert_array_equal(loaded.predict(X, return_std=True)[1],
-                                  gaussian.predict(X, return_std=True)[1])
+    np.testing.assert_array_equal(
+        loaded.predict(X, return_std=True)[1], gaussian.predict(X, return_std=True)[1]
+    )
     np.testing.assert_array_equal(loaded.score_samples(X), gaussian.score_samples(X))
     seed = X[:, :10]
-    np.testing.assert_array_equal(loaded.sample(seed, n_steps=5),
-                                  gaussian.sample(seed, n_steps=5))
+    np.testing.assert_array_equal(loaded.sample(seed, n_steps=5), gaussian.sample(seed, n_steps=5))
     np.testing.assert_array_equal(
         loaded.sample(seed, n_steps=5, noise_scale=1.0, random_state=0),
-        gaussian.sample(seed, n_steps=5, noise_scale=1.0, random_state=0))
+        gaussian.sample(seed, n_steps=5, noise_scale=1.0, random_state=0),
+    )
     assert loaded.get_params()["n_estimators"] == 3
     assert loaded.estimator.get_params() == gaussian.estimator.get_params()
 
 
 def test_safe_save_of_a_pipeline_with_a_normalizer(tmp_path):
     data = 3.0 * _sines(n_features=3, random_state=1) + np.array([1.0, -2.0, 5.0])
-    pipeline = Pipeline([
-        ("normalizer", MocapNormalizer()),
-        ("regressor", _ensemble(n_estimators=2)),
-    ]).fit(data)
+    pipeline = Pipeline(
+        [
+            ("normalizer", MocapNormalizer()),
+            ("regressor", _ensemble(n_estimators=2)),
+        ]
+    ).fit(data)
     path = tmp_path / "pipeline.skgru"
     skgru.save(pipeline, path)  # the safe format is the default
     loaded = skgru.load(path)
@@ -444,7 +467,8 @@ def test_safe_save_of_a_pipeline_with_a_normalizer(tmp_path):
     normalised = pipeline.named_steps["normalizer"].transform(data)
     np.testing.assert_array_equal(
         loaded.named_steps["regressor"].sample(normalised[:, :10], n_steps=4),
-        pipeline.named_steps["regressor"].sample(normalised[:, :10], n_steps=4))
+        pipeline.named_steps["regressor"].sample(normalised[:, :10], n_steps=4),
+    )
 
 
 def test_joblib_round_trip(X, fitted, tmp_path):
@@ -452,8 +476,9 @@ def test_joblib_round_trip(X, fitted, tmp_path):
     joblib.dump(fitted, path)
     loaded = joblib.load(path)
     np.testing.assert_array_equal(loaded.predict(X), fitted.predict(X))
-    np.testing.assert_array_equal(loaded.sample(X[:, :10], n_steps=4),
-                                  fitted.sample(X[:, :10], n_steps=4))
+    np.testing.assert_array_equal(
+        loaded.sample(X[:, :10], n_steps=4), fitted.sample(X[:, :10], n_steps=4)
+    )
 
 
 # ------------------------------------------------------------ model selection
@@ -472,6 +497,5 @@ def test_cross_val_score_with_next_step_scoring(X):
     ensemble = _ensemble(n_estimators=2)
     scores = cross_val_score(ensemble, X, cv=2)
     assert scores.shape == (2,) and np.isfinite(scores).all()
-    by_hand = [clone(ensemble).fit(X[train]).score(X[test])
-               for train, test in KFold(2).split(X)]
+    by_hand = [clone(ensemble).fit(X[train]).score(X[test]) for train, test in KFold(2).split(X)]
     np.testing.assert_allclose(scores, by_hand, rtol=1e-12)

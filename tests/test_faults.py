@@ -10,18 +10,15 @@ import pickle
 
 import numpy as np
 import pytest
+from conftest import MODELS
 from sklearn.exceptions import NotFittedError
 
-from conftest import MODELS
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
 from skgru import _fitting as fitting
 from skgru._nn import training
 from skgru.persistence import load, save
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
-
-
-
 
 
 def _small(cls, extra, **params):
@@ -38,9 +35,7 @@ def _blow_up(model):
 
 
 @pytest.mark.parametrize("cls, extra", MODELS)
-def test_a_diverging_first_fit_raises_the_divergence_error_and_fits_nothing(
-    cls, extra, seqs
-):
+def test_a_diverging_first_fit_raises_the_divergence_error_and_fits_nothing(cls, extra, seqs):
     model = _blow_up(_small(cls, extra))
     with pytest.raises(ValueError, match=r"Training diverged.*max_grad_norm=None"):
         model.fit(seqs * 1e3)
@@ -65,9 +60,7 @@ def test_a_diverging_refit_without_warm_start_keeps_the_fitted_model(cls, extra,
 
 
 @pytest.mark.parametrize("cls, extra", MODELS)
-def test_a_diverging_warm_start_keeps_the_previous_state_and_can_continue(
-    cls, extra, seqs
-):
+def test_a_diverging_warm_start_keeps_the_previous_state_and_can_continue(cls, extra, seqs):
     reference = _small(cls, extra, warm_start=True).fit(seqs)
     state = (reference.predict(seqs), reference.n_iter_, list(reference.loss_curve_))
     reference.fit(seqs)  # a second, normal warm fit
@@ -80,8 +73,9 @@ def test_a_diverging_warm_start_keeps_the_previous_state_and_can_continue(
 
     # Kept means all of it, the optimiser's moments included: continuing now
     # gives exactly what continuing without the failed fit gave.
-    model.set_params(learning_rate_init=reference.learning_rate_init,
-                     max_grad_norm=reference.max_grad_norm).fit(seqs)
+    model.set_params(
+        learning_rate_init=reference.learning_rate_init, max_grad_norm=reference.max_grad_norm
+    ).fit(seqs)
     np.testing.assert_array_equal(model.predict(seqs), reference.predict(seqs))
     assert model.loss_curve_ == reference.loss_curve_
 
@@ -143,9 +137,7 @@ def test_an_interrupted_warm_start_continues_from_where_it_stopped(seqs, monkeyp
 
 
 @pytest.mark.parametrize("where", ["Trainer.__init__", "_residual_std"])
-def test_an_interrupt_outside_the_epochs_leaves_the_previous_model_whole(
-    where, seqs, monkeypatch
-):
+def test_an_interrupt_outside_the_epochs_leaves_the_previous_model_whole(where, seqs, monkeypatch):
     model = _small(GRUSequenceRegressor, {}).fit(seqs)
     before = model.predict(seqs)
     fitted = {k: v for k, v in vars(model).items() if k.endswith("_")}
@@ -195,8 +187,12 @@ def test_keyboard_interrupt_keeps_the_model_trained_so_far(seqs, monkeypatch):
 
 def _diverging(**kw):
     return TanhSequenceRegressor(
-        hidden_size=8, learning_rate_init=1e30, max_grad_norm=None, max_iter=20,
-        random_state=0, **kw,
+        hidden_size=8,
+        learning_rate_init=1e30,
+        max_grad_norm=None,
+        max_iter=20,
+        random_state=0,
+        **kw,
     )
 
 

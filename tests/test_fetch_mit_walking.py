@@ -8,8 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
-from skgru.datasets import fetch_mit_walking
-from skgru.datasets import MIT_WALKING_SHA256, MIT_WALKING_URL
+from skgru.datasets import MIT_WALKING_SHA256, MIT_WALKING_URL, fetch_mit_walking
 
 
 class _Server:

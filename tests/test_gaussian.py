@@ -32,8 +32,15 @@ def _quiet_fit(model, X, y=None):
 def heteroscedastic_model():
     X, y, _ = _heteroscedastic(300, random_state=0)
     # 360 updates: a moving average of the weights would lag behind them.
-    model = GRUSequenceRegressor(hidden_size=8, loss="gaussian", batch_size=30, max_iter=40,
-                                 learning_rate_init=0.01, random_state=0, ema_momentum=0.0)
+    model = GRUSequenceRegressor(
+        hidden_size=8,
+        loss="gaussian",
+        batch_size=30,
+        max_iter=40,
+        learning_rate_init=0.01,
+        random_state=0,
+        ema_momentum=0.0,
+    )
     return _quiet_fit(model, X, y)
 
 
@@ -67,8 +74,9 @@ def _log_density(y, mean, std):
 @pytest.mark.parametrize("loss", ["gaussian", "squared_error"])
 def test_score_samples_equals_the_log_density_by_hand_for_per_step_targets(loss):
     X, y, _ = _heteroscedastic(12, random_state=3)
-    model = _quiet_fit(GRUSequenceRegressor(hidden_size=4, loss=loss, max_iter=3,
-                                            random_state=0), X, y)
+    model = _quiet_fit(
+        GRUSequenceRegressor(hidden_size=4, loss=loss, max_iter=3, random_state=0), X, y
+    )
     mean, std = model.predict(X, return_std=True)
     expected = _log_density(y, mean, std).sum(axis=(1, 2))
     np.testing.assert_allclose(model.score_samples(X, y), expected, rtol=1e-12)
@@ -77,11 +85,11 @@ def test_score_samples_equals_the_log_density_by_hand_for_per_step_targets(loss)
 @pytest.mark.parametrize("loss", ["gaussian", "squared_error"])
 def test_score_samples_scores_the_next_steps_when_y_is_none(loss, walks):
     ragged = [walks[0], walks[1, :17], walks[2, :9]]
-    model = _quiet_fit(TanhSequenceRegressor(hidden_size=4, loss=loss, max_iter=3,
-                                             random_state=0), ragged)
+    model = _quiet_fit(
+        TanhSequenceRegressor(hidden_size=4, loss=loss, max_iter=3, random_state=0), ragged
+    )
     means, stds = model.predict(ragged, return_std=True)
-    expected = [_log_density(s[1:], m[:-1], d[:-1]).sum()
-                for s, m, d in zip(ragged, means, stds)]
+    expected = [_log_density(s[1:], m[:-1], d[:-1]).sum() for s, m, d in zip(ragged, means, stds)]
     np.testing.assert_allclose(model.score_samples(ragged), expected, rtol=1e-12)
 
 
@@ -101,8 +109,11 @@ def test_a_perfect_fit_has_no_log_likelihood_under_squared_error(walks):
 
 def test_score_samples_is_for_models_of_sequences():
     X = np.random.RandomState(0).normal(size=(10, 5, 2))
-    model = _quiet_fit(GRUSequenceRegressor(hidden_size=3, loss="gaussian", max_iter=2,
-                                            random_state=0), X, X[:, -1, 0])
+    model = _quiet_fit(
+        GRUSequenceRegressor(hidden_size=3, loss="gaussian", max_iter=2, random_state=0),
+        X,
+        X[:, -1, 0],
+    )
     assert not hasattr(model, "score_samples")
     with pytest.raises(AttributeError, match="score_samples") as error:
         model.score_samples(X)
@@ -114,16 +125,21 @@ def test_score_samples_is_for_models_of_sequences():
 
 
 def test_sampling_from_the_gaussian_is_reproducible_and_zero_noise_is_the_mean(walks):
-    model = _quiet_fit(GRUSequenceRegressor(hidden_size=5, loss="gaussian", max_iter=5,
-                                            residual=True, random_state=0), walks)
+    model = _quiet_fit(
+        GRUSequenceRegressor(
+            hidden_size=5, loss="gaussian", max_iter=5, residual=True, random_state=0
+        ),
+        walks,
+    )
     seeds = walks[:, :20]
     first = model.sample(seeds, 15, noise_scale=1.0, random_state=7)
     np.testing.assert_array_equal(first, model.sample(seeds, 15, noise_scale=1.0, random_state=7))
     assert not np.allclose(first, model.sample(seeds, 15, noise_scale=1.0, random_state=8))
     # noise_scale=0: the deterministic rollout of the means, step by step.
     mean_rollout = model.sample(seeds, 15)
-    np.testing.assert_array_equal(mean_rollout, model.sample(seeds, 15, noise_scale=0.0,
-                                                             random_state=7))
+    np.testing.assert_array_equal(
+        mean_rollout, model.sample(seeds, 15, noise_scale=0.0, random_state=7)
+    )
     frames, x = [], seeds
     for _ in range(15):
         nxt = model.predict(x)[:, -1:]
@@ -134,8 +150,9 @@ def test_sampling_from_the_gaussian_is_reproducible_and_zero_noise_is_the_mean(w
 
 def test_sampled_frames_spread_as_the_predicted_std(walks):
     """One step drawn many times: its spread is the predicted std times noise_scale."""
-    model = _quiet_fit(GRUSequenceRegressor(hidden_size=5, loss="gaussian", max_iter=5,
-                                            random_state=0), walks)
+    model = _quiet_fit(
+        GRUSequenceRegressor(hidden_size=5, loss="gaussian", max_iter=5, random_state=0), walks
+    )
     seed = np.repeat(walks[:1, :20], 4000, axis=0)
     draws = model.sample(seed, 1, noise_scale=0.5, random_state=0)[:, 0]
     mean, std = model.predict(walks[:1, :20], return_std=True)
@@ -143,15 +160,20 @@ def test_sampled_frames_spread_as_the_predicted_std(walks):
     np.testing.assert_allclose(draws.std(axis=0), 0.5 * std[0, -1], rtol=0.05)
 
 
-@pytest.mark.parametrize("params", [
-    dict(reset_after=False),
-    dict(residual=True, rollout_steps=4, input_noise=0.05, window_length=10),
-    dict(window_length=8, window_stride=4, dtype="float64"),
-    dict(num_layers=2, early_stopping=True, validation_fraction=0.3),
-])
+@pytest.mark.parametrize(
+    "params",
+    [
+        dict(reset_after=False),
+        dict(residual=True, rollout_steps=4, input_noise=0.05, window_length=10),
+        dict(window_length=8, window_stride=4, dtype="float64"),
+        dict(num_layers=2, early_stopping=True, validation_fraction=0.3),
+    ],
+)
 def test_every_training_option_trains_a_gaussian_next_step_model(params, walks):
-    model = _quiet_fit(GRUSequenceRegressor(hidden_size=4, loss="gaussian", max_iter=3,
-                                            random_state=0, **params), walks)
+    model = _quiet_fit(
+        GRUSequenceRegressor(hidden_size=4, loss="gaussian", max_iter=3, random_state=0, **params),
+        walks,
+    )
     mean, std = model.predict(walks, return_std=True)
     assert np.isfinite(mean).all() and (std > 0).all() and np.isfinite(std).all()
     assert np.isfinite(model.score_samples(walks)).all()
@@ -160,10 +182,12 @@ def test_every_training_option_trains_a_gaussian_next_step_model(params, walks):
 
 @pytest.mark.parametrize("target", ["last_1d", "last_2d", "per_step"])
 def test_every_target_type_trains_with_the_gaussian_loss(target, walks):
-    y = {"last_1d": walks[:, -1, 0], "last_2d": walks[:, -1, :2],
-         "per_step": walks[..., :1] * 2}[target]
-    model = _quiet_fit(TanhSequenceRegressor(hidden_size=4, loss="gaussian", max_iter=3,
-                                             random_state=0), walks, y)
+    y = {"last_1d": walks[:, -1, 0], "last_2d": walks[:, -1, :2], "per_step": walks[..., :1] * 2}[
+        target
+    ]
+    model = _quiet_fit(
+        TanhSequenceRegressor(hidden_size=4, loss="gaussian", max_iter=3, random_state=0), walks, y
+    )
     mean, std = model.predict(walks, return_std=True)
     assert mean.shape == std.shape == np.shape(y)
     assert (std > 0).all()
@@ -172,16 +196,21 @@ def test_every_target_type_trains_with_the_gaussian_loss(target, walks):
 def test_the_std_stays_above_its_floor_for_noiseless_targets(walks):
     # A target the network can fit exactly: the std shrinks, but not to zero.
     X = walks
-    model = _quiet_fit(GRUSequenceRegressor(hidden_size=6, loss="gaussian", max_iter=60,
-                                            learning_rate_init=0.03, random_state=0),
-                       X, np.zeros(X.shape[:2] + (1,)) + 0.5)
+    model = _quiet_fit(
+        GRUSequenceRegressor(
+            hidden_size=6, loss="gaussian", max_iter=60, learning_rate_init=0.03, random_state=0
+        ),
+        X,
+        np.zeros(X.shape[:2] + (1,)) + 0.5,
+    )
     _, std = model.predict(X, return_std=True)
     assert (std > 0).all() and np.isfinite(model.loss_curve_).all()
 
 
 def test_a_non_finite_std_is_a_clear_error(walks):
-    model = _quiet_fit(GRUSequenceRegressor(hidden_size=4, loss="gaussian", max_iter=2,
-                                            random_state=0), walks)
+    model = _quiet_fit(
+        GRUSequenceRegressor(hidden_size=4, loss="gaussian", max_iter=2, random_state=0), walks
+    )
     with torch.no_grad():
         model.module_.readout.bias[3:] = float("inf")
     with pytest.raises(ValueError, match="standard deviations are not finite"):
@@ -189,8 +218,9 @@ def test_a_non_finite_std_is_a_clear_error(walks):
 
 
 def test_warm_start_continues_a_gaussian_fit_and_refuses_a_change_of_loss(walks):
-    model = GRUSequenceRegressor(hidden_size=4, loss="gaussian", max_iter=2, warm_start=True,
-                                 random_state=0)
+    model = GRUSequenceRegressor(
+        hidden_size=4, loss="gaussian", max_iter=2, warm_start=True, random_state=0
+    )
     _quiet_fit(model, walks)
     _quiet_fit(model, walks)
     assert model.n_iter_ == 4 and model.module_.gaussian
@@ -200,19 +230,25 @@ def test_warm_start_continues_a_gaussian_fit_and_refuses_a_change_of_loss(walks)
 
 
 def test_gaussian_models_pickle_and_save_with_identical_outputs(walks, tmp_path):
-    model = _quiet_fit(GRUSequenceRegressor(hidden_size=4, loss="gaussian", max_iter=3,
-                                            random_state=0), walks)
+    model = _quiet_fit(
+        GRUSequenceRegressor(hidden_size=4, loss="gaussian", max_iter=3, random_state=0), walks
+    )
     expected = model.predict(walks, return_std=True)
-    for copy in (pickle.loads(pickle.dumps(model)), load(save(model, tmp_path / "m.skgru")),
-                 clone(model).set_params(**model.get_params())):
+    for copy in (
+        pickle.loads(pickle.dumps(model)),
+        load(save(model, tmp_path / "m.skgru")),
+        clone(model).set_params(**model.get_params()),
+    ):
         if not hasattr(copy, "module_"):
             assert copy.loss == "gaussian"
             continue
         for a, b in zip(copy.predict(walks, return_std=True), expected):
             np.testing.assert_array_equal(a, b)
         np.testing.assert_array_equal(copy.score_samples(walks), model.score_samples(walks))
-        np.testing.assert_array_equal(copy.sample(walks, 4, noise_scale=1.0, random_state=0),
-                                      model.sample(walks, 4, noise_scale=1.0, random_state=0))
+        np.testing.assert_array_equal(
+            copy.sample(walks, 4, noise_scale=1.0, random_state=0),
+            model.sample(walks, 4, noise_scale=1.0, random_state=0),
+        )
 
 
 def test_the_loss_is_validated():
@@ -222,8 +258,9 @@ def test_the_loss_is_validated():
 
 @pytest.mark.parametrize("fmt", ["safe", "pickle"])
 def test_a_gaussian_model_saved_for_cuda_loads_on_the_cpu(walks, fmt, tmp_path, monkeypatch):
-    model = _quiet_fit(GRUSequenceRegressor(hidden_size=4, loss="gaussian", max_iter=3,
-                                            random_state=0), walks)
+    model = _quiet_fit(
+        GRUSequenceRegressor(hidden_size=4, loss="gaussian", max_iter=3, random_state=0), walks
+    )
     expected = model.predict(walks, return_std=True)
     model.set_params(device="cuda")
     path = save(model, tmp_path / "cuda.skgru", format=fmt)

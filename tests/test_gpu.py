@@ -16,15 +16,14 @@ import joblib
 import numpy as np
 import pytest
 import torch
+from conftest import MODELS
 from sklearn.model_selection import GridSearchCV
 
-from conftest import MODELS
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
 from skgru._nn import devices
 from skgru.persistence import load, save
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
-
 
 
 @pytest.fixture
@@ -67,13 +66,13 @@ def test_fit_predict_sample_on_cuda_match_the_cpu(cls, extra, seqs, cuda):
     pred = gpu.predict(seqs)
     assert isinstance(pred, np.ndarray) and pred.dtype == np.float64
     np.testing.assert_allclose(pred, cpu.predict(seqs), rtol=1e-6, atol=1e-8)
-    np.testing.assert_allclose(gpu.sample(seqs, 20), cpu.sample(seqs, 20), rtol=1e-6,
-                               atol=1e-8)
+    np.testing.assert_allclose(gpu.sample(seqs, 20), cpu.sample(seqs, 20), rtol=1e-6, atol=1e-8)
     # The noise comes from a CPU generator, so it is the same on both devices.
     np.testing.assert_allclose(
         gpu.sample(seqs, 20, noise_scale=0.5, random_state=1),
         cpu.sample(seqs, 20, noise_scale=0.5, random_state=1),
-        rtol=1e-6, atol=1e-8,
+        rtol=1e-6,
+        atol=1e-8,
     )
     assert gpu.score(seqs) == pytest.approx(cpu.score(seqs), rel=1e-6)
 
@@ -118,8 +117,7 @@ def test_every_target_kind_and_option_runs_on_cuda(cls, extra, seqs, cuda):
 
 
 @pytest.mark.parametrize("cls, extra", MODELS)
-def test_a_cuda_model_pickles_to_a_cpu_only_machine(cls, extra, seqs, cuda, monkeypatch,
-                                                    tmp_path):
+def test_a_cuda_model_pickles_to_a_cpu_only_machine(cls, extra, seqs, cuda, monkeypatch, tmp_path):
     model = _make(cls, extra, dtype="float64", device="cuda").fit(seqs)
     pred = model.predict(seqs)
     blobs = {
@@ -157,11 +155,11 @@ def test_a_cuda_model_pickles_to_a_cpu_only_machine(cls, extra, seqs, cuda, monk
 
 
 def test_device_auto_and_explicit_indices(seqs, cuda):
-    auto = GRUSequenceRegressor(hidden_size=4, max_iter=2, device="auto",
-                                random_state=0).fit(seqs)
+    auto = GRUSequenceRegressor(hidden_size=4, max_iter=2, device="auto", random_state=0).fit(seqs)
     assert _on(auto, "cuda")
-    indexed = GRUSequenceRegressor(hidden_size=4, max_iter=2, device=f"cuda:{cuda.index}",
-                                   random_state=0).fit(seqs)
+    indexed = GRUSequenceRegressor(
+        hidden_size=4, max_iter=2, device=f"cuda:{cuda.index}", random_state=0
+    ).fit(seqs)
     assert devices.module_device(indexed.module_) == cuda
     with pytest.raises(ValueError, match="CUDA device"):
         GRUSequenceRegressor(device=f"cuda:{torch.cuda.device_count()}").fit(seqs)
@@ -233,8 +231,7 @@ def test_where_a_loaded_model_goes(device, available, count, expected, monkeypat
     assert devices.device_after_load(device) == torch.device(expected)
 
 
-def test_a_model_saved_for_cuda_loads_on_the_cpu_without_warnings(seqs, monkeypatch,
-                                                                  tmp_path):
+def test_a_model_saved_for_cuda_loads_on_the_cpu_without_warnings(seqs, monkeypatch, tmp_path):
     model = TanhSequenceRegressor(hidden_size=4, max_iter=2, random_state=0).fit(seqs)
     path = save(model.set_params(device="cuda"), tmp_path / "m.skgru")
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)

@@ -32,12 +32,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import MODEL_FACTORIES
 from hypothesis import HealthCheck, given, note, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from sklearn.exceptions import NotFittedError
 
-from conftest import MODEL_FACTORIES
 from skgru.preprocessing import MocapNormalizer
 
 pytestmark = pytest.mark.slow
@@ -57,16 +57,31 @@ N_FEATURES = 3
 # limit). Values of ordinary or tiny magnitude must always work.
 MODERATE = (1.0, 1e-3, 1e-30, 1e-300, 1e-310)
 HUGE = (1e30, 1e150, 1e300, 1.7e308)
-DTYPES = ("float64", "float32", "float16", "int64", "int32", "uint8", "bool",
-          "object", "complex128")
+DTYPES = (
+    "float64",
+    "float32",
+    "float16",
+    "int64",
+    "int32",
+    "uint8",
+    "bool",
+    "object",
+    "complex128",
+)
 FAMILIES = {
     "3d": ("3d", "3d-fortran", "3d-readonly", "3d-memmap", "3d-strided", "3d-nested"),
-    "list": ("list", "tuple", "list-fortran", "list-readonly", "list-frames",
-             "list-nested", "list-memmap"),
+    "list": (
+        "list",
+        "tuple",
+        "list-fortran",
+        "list-readonly",
+        "list-frames",
+        "list-nested",
+        "list-memmap",
+    ),
     "2d": ("2d", "2d-fortran", "2d-readonly", "2d-memmap", "2d-frame", "2d-nested"),
 }
-NOT_ARRAYS = ("1d", "4d", "scalar", "none", "string", "dict", "empty-list",
-              "list-of-1d-and-2d")
+NOT_ARRAYS = ("1d", "4d", "scalar", "none", "string", "dict", "empty-list", "list-of-1d-and-2d")
 
 
 # ------------------------------------------------------------------ recipes
@@ -121,8 +136,11 @@ def recipes(draw, n_features=None, families=("3d", "list", "2d", "bad"), clean=F
     if clean:
         width = st.just(n_features) if n_features is not None else st.integers(1, 4)
     d = draw(width)
-    n = draw(st.one_of(st.integers(1, 4), st.integers(1, 4), st.integers(0, 4))
-             if not clean else st.integers(1, 4))
+    n = draw(
+        st.one_of(st.integers(1, 4), st.integers(1, 4), st.integers(0, 4))
+        if not clean
+        else st.integers(1, 4)
+    )
     length = st.one_of(st.integers(2, 6), st.integers(2, 6), st.integers(0, 6))
     if clean:
         length = st.integers(1, 6)
@@ -135,18 +153,23 @@ def recipes(draw, n_features=None, families=("3d", "list", "2d", "bad"), clean=F
     values = [
         # fill=nothing() draws every element: the default fill would make most
         # channels constant, which hides what the spread of values exercises.
-        draw(hnp.arrays(np.float64, (length, d), elements=st.floats(-1, 1, width=64),
-                        fill=st.nothing()))
+        draw(
+            hnp.arrays(
+                np.float64, (length, d), elements=st.floats(-1, 1, width=64), fill=st.nothing()
+            )
+        )
         for length in lengths
     ]
-    cells = [(i, t, f) for i, length in enumerate(lengths)
-             for t in range(length) for f in range(d)]
+    cells = [(i, t, f) for i, length in enumerate(lengths) for t in range(length) for f in range(d)]
     poison = []
     if cells and pick.random() < 0.2 and not clean:
-        poison = [(pick.choice(cells), pick.choice([np.nan, np.inf, -np.inf]))
-                  for _ in range(pick.randint(1, 3))]
-    dtype = pick.choice(("float64",) * 4 + ("float32",) * 2 + DTYPES
-                        if not clean else ("float64", "float32"))
+        poison = [
+            (pick.choice(cells), pick.choice([np.nan, np.inf, -np.inf]))
+            for _ in range(pick.randint(1, 3))
+        ]
+    dtype = pick.choice(
+        ("float64",) * 4 + ("float32",) * 2 + DTYPES if not clean else ("float64", "float32")
+    )
     scale = pick.choice(MODERATE + (1.0,) * 3 + HUGE if not clean else MODERATE + (1.0,) * 3)
     junk = pick.choice(["none", "None", "string"]) if dtype == "object" else "none"
     return Recipe(family, container, values, d, dtype, scale, junk, poison)
@@ -179,8 +202,11 @@ def build(recipe, folder):
                 v[t, f] = bad
         arrays.append(_typed(v, recipe))
     # Ints and bools cannot hold NaN or inf: their poison never lands.
-    real = None if recipe.dtype == "complex128" else [
-        a.astype(np.float64) for a in arrays if a.dtype != object]
+    real = (
+        None
+        if recipe.dtype == "complex128"
+        else [a.astype(np.float64) for a in arrays if a.dtype != object]
+    )
     if recipe.dtype == "object" and recipe.junk != "none" and any(a.size for a in arrays):
         first = next(a for a in arrays if a.size)
         first.flat[0] = None if recipe.junk == "None" else "a string"
@@ -281,8 +307,12 @@ class Facts:
     family: str
 
     def clean(self, min_length=1):
-        return (self.structure_ok and self.convertible and self.finite
-                and int(self.lengths.min()) >= min_length)
+        return (
+            self.structure_ok
+            and self.convertible
+            and self.finite
+            and int(self.lengths.min()) >= min_length
+        )
 
 
 def facts(recipe, real):
@@ -371,8 +401,10 @@ class Tally:
 
     def report(self, min_each):
         total = sum(self.counts.values())
-        print(f"\n[hypothesis] {self.name}: {total} examples "
-              f"({self.counts['ok']} returned, {self.counts['raised']} raised)")
+        print(
+            f"\n[hypothesis] {self.name}: {total} examples "
+            f"({self.counts['ok']} returned, {self.counts['raised']} raised)"
+        )
         assert self.counts["ok"] >= min_each, self.counts
         assert self.counts["raised"] >= min_each, self.counts
 
@@ -417,9 +449,22 @@ def targets_for(draw, recipe, prefer=()):
     ``prefer`` lists kinds drawn more often (those a fitted model can score).
     Returns the kind, y, and whether y's magnitude is moderate.
     """
-    kind = draw(st.sampled_from(list(prefer) * 4 + [
-        "none", "none", "last-1d", "last-2d", "step-3d", "step-list", "wrong-length",
-        "nan", "strings"]))
+    kind = draw(
+        st.sampled_from(
+            list(prefer) * 4
+            + [
+                "none",
+                "none",
+                "last-1d",
+                "last-2d",
+                "step-3d",
+                "step-list",
+                "wrong-length",
+                "nan",
+                "strings",
+            ]
+        )
+    )
     n = recipe.n_sequences
     rng = np.random.RandomState(draw(st.integers(0, 2**16)))
     # Huge targets overflow to inf here on purpose: y then holds inf.
@@ -476,8 +521,12 @@ def test_fit_returns_a_usable_model_or_a_clear_error(fitted, folder, max_example
     clean = np.random.RandomState(1).normal(size=(2, 5, N_FEATURES))
 
     @settings(max_examples=max_examples, **SETTINGS)
-    @given(data=st.data(), cell=st.sampled_from(sorted(CELLS)),
-           dtype=st.sampled_from(["float32", "float64"]), refit=st.booleans())
+    @given(
+        data=st.data(),
+        cell=st.sampled_from(sorted(CELLS)),
+        dtype=st.sampled_from(["float32", "float64"]),
+        refit=st.booleans(),
+    )
     def prop(data, cell, dtype, refit):
         recipe = data.draw(recipes())
         y_kind, y, y_moderate = data.draw(targets_for(recipe))
@@ -505,15 +554,21 @@ def test_fit_returns_a_usable_model_or_a_clear_error(fitted, folder, max_example
             return
         assert result is model
         assert f.finite and f.structure_ok, "non-finite or malformed X was accepted"
-        assert _finite_numbers(y) and y_kind not in ("wrong-length", "strings"), \
+        assert _finite_numbers(y) and y_kind not in ("wrong-length", "strings"), (
             "a bad y was accepted"
+        )
         assert model.n_features_in_ == f.n_features
         if before is not None:
             np.testing.assert_array_equal(np.asarray(X), before)  # X is not changed
         # What fit accepted, predict must handle.
         per_step = y_kind in ("none", "step-3d", "step-list")
-        n_out = {"none": f.n_features, "last-1d": None, "step-3d": 1, "step-list": 1,
-                 "last-2d": y.shape[1] if y_kind == "last-2d" else None}[y_kind]
+        n_out = {
+            "none": f.n_features,
+            "last-1d": None,
+            "step-3d": 1,
+            "step-list": 1,
+            "last-2d": y.shape[1] if y_kind == "last-2d" else None,
+        }[y_kind]
         pred = _call(model.predict, X)
         assert pred[0] == "ok", pred[1]
         assert_finite_shaped(pred[1], _expected_shapes(f, n_out, per_step))
@@ -571,24 +626,26 @@ def test_score_returns_a_finite_float_or_a_clear_error(fitted, folder, max_examp
         outcome, result = _call(model.score, X, y)
         tally.add(outcome)
         if outcome == "raised":
-            if (f.moderate and y_moderate and f.clean(min_length=2)
-                    and f.n_features == N_FEATURES):
+            if f.moderate and y_moderate and f.clean(min_length=2) and f.n_features == N_FEATURES:
                 # Clean X and a y that fits the model must be scored.
                 rows = int(f.lengths.sum())
                 fits = {
-                    "next": y_kind == "none" and f.family != "2d"
-                    and rows - f.n_sequences >= 2,
+                    "next": y_kind == "none" and f.family != "2d" and rows - f.n_sequences >= 2,
                     "last": y_kind == "last-1d" and f.n_sequences >= 2,
                     # A 3D y fits X whose sequences all have one length.
-                    "step": rows >= 2 and (y_kind == "step-list" or (
-                        y_kind == "step-3d" and len(set(f.lengths.tolist())) == 1)),
+                    "step": rows >= 2
+                    and (
+                        y_kind == "step-list"
+                        or (y_kind == "step-3d" and len(set(f.lengths.tolist())) == 1)
+                    ),
                 }[key[1]]
                 assert not fits, f"clean input refused: {result!r}"
             assert_named(result, f, N_FEATURES)
             return
         assert f.clean() and f.n_features == N_FEATURES, "bad X was accepted"
-        assert _finite_numbers(y) and y_kind not in ("wrong-length", "strings"), \
+        assert _finite_numbers(y) and y_kind not in ("wrong-length", "strings"), (
             "a bad y was accepted"
+        )
         assert type(result) is float and np.isfinite(result), result
 
     prop()
@@ -601,8 +658,11 @@ def test_score_returns_a_finite_float_or_a_clear_error(fitted, folder, max_examp
 @pytest.mark.parametrize("max_examples", [300])
 def test_sample_returns_finite_frames_or_a_clear_error(fitted, folder, max_examples):
     tally = Tally("sample")
-    steps = st.one_of(st.integers(1, 4), st.integers(1, 4),
-                      st.sampled_from([0, -1, 2.0, True, "3", None, np.int64(2)]))
+    steps = st.one_of(
+        st.integers(1, 4),
+        st.integers(1, 4),
+        st.sampled_from([0, -1, 2.0, True, "3", None, np.int64(2)]),
+    )
     noise = st.sampled_from([0.0, 0.5, 1, 0.0, 0.5, -1.0, np.nan, np.inf, "a", None])
     # Only next-step models can sample; the others must refuse.
     keys = st.sampled_from([k for k in MODEL_KEYS if k[1] == "next"] * 3 + MODEL_KEYS)
@@ -626,16 +686,25 @@ def test_sample_returns_finite_frames_or_a_clear_error(fitted, folder, max_examp
         X, real = build(recipe, folder)
         f = facts(recipe, real)
         note(f"{recipe}\n{f}")
-        outcome, result = _call(model.sample, X, n_steps, noise_scale=noise_scale,
-                                random_state=0)
+        outcome, result = _call(model.sample, X, n_steps, noise_scale=noise_scale, random_state=0)
         tally.add(outcome)
-        good_steps = isinstance(n_steps, (int, np.integer)) and not isinstance(n_steps, bool) \
+        good_steps = (
+            isinstance(n_steps, (int, np.integer))
+            and not isinstance(n_steps, bool)
             and n_steps >= 1
-        good_noise = isinstance(noise_scale, (int, float)) and np.isfinite(noise_scale) \
-            and noise_scale >= 0
+        )
+        good_noise = (
+            isinstance(noise_scale, (int, float)) and np.isfinite(noise_scale) and noise_scale >= 0
+        )
         if outcome == "raised":
-            assert not (f.moderate and f.clean() and f.n_features == N_FEATURES
-                        and key[1] == "next" and good_steps and good_noise), result
+            assert not (
+                f.moderate
+                and f.clean()
+                and f.n_features == N_FEATURES
+                and key[1] == "next"
+                and good_steps
+                and good_noise
+            ), result
             return
         assert good_steps and good_noise and key[1] == "next"
         assert f.clean() and f.n_features == N_FEATURES, "bad X was accepted"
@@ -673,8 +742,7 @@ def _stacked(result):
 def _float_out_dtype(recipe, X):
     """float32 in, float32 out; everything else comes out float64."""
     kinds = {"float32"}
-    if recipe.dtype in kinds and recipe.container not in ("3d-nested", "2d-nested",
-                                                          "list-nested"):
+    if recipe.dtype in kinds and recipe.container not in ("3d-nested", "2d-nested", "list-nested"):
         return np.float32
     return np.float64
 
@@ -702,16 +770,21 @@ def test_normalizer_maps_sequences_back_and_forth_or_raises_clearly(
         root = norm.root_transform
         needs = 2 if root and method == "transform" else 1
         if outcome == "raised":
-            must = (f.moderate and f.clean(min_length=needs) and f.n_features == width_in
-                    and not (root and f.family == "2d"))
+            must = (
+                f.moderate
+                and f.clean(min_length=needs)
+                and f.n_features == width_in
+                and not (root and f.family == "2d")
+            )
             assert not must, f"clean input refused: {result!r}"
             assert_named(result, f, width_in)
             return
         assert f.clean() and f.n_features == width_in, "bad X was accepted"
         if before is not None:
             np.testing.assert_array_equal(np.asarray(X), before)
-        assert_finite_shaped(result, _expected_shapes(f, width_out, per_step=True),
-                             dtype=_float_out_dtype(recipe, X))
+        assert_finite_shaped(
+            result, _expected_shapes(f, width_out, per_step=True), dtype=_float_out_dtype(recipe, X)
+        )
 
     prop()
     tally.report(min_each=max_examples // 20)

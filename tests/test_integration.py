@@ -3,16 +3,14 @@ and clone, with 3D and ragged sequences and y=None (persistence: test_persistenc
 
 import numpy as np
 import pytest
+from conftest import small_mocap_pipeline
 from sklearn.base import clone
 from sklearn.model_selection import GridSearchCV, KFold, cross_val_score
 
-from conftest import small_mocap_pipeline
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
 from skgru.datasets import make_memory_task
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
-
-
 
 
 def test_pipeline_next_step_on_3d_and_ragged_mocap(walk_windows):
@@ -32,8 +30,9 @@ def test_pipeline_next_step_on_3d_and_ragged_mocap(walk_windows):
         frames = pipe["gru"].sample(pipe["norm"].transform(X), n_steps=5)
         channels = pipe["norm"].inverse_transform(frames)
         assert channels.shape == (len(X), 5, 108)
-        np.testing.assert_allclose(channels[..., 9:12], np.broadcast_to(
-            windows[0, 0, 9:12], (len(X), 5, 3)))  # L hip offset stays constant
+        np.testing.assert_allclose(
+            channels[..., 9:12], np.broadcast_to(windows[0, 0, 9:12], (len(X), 5, 3))
+        )  # L hip offset stays constant
 
 
 @pytest.mark.slow

@@ -137,7 +137,9 @@ def _import_graph(root=ROOT):
                     base = ".".join(base_parts + ([node.module] if node.module else []))
                 else:
                     base = node.module
-                submodules = [f"{base}.{a.name}" for a in node.names if f"{base}.{a.name}" in modules]
+                submodules = [
+                    f"{base}.{a.name}" for a in node.names if f"{base}.{a.name}" in modules
+                ]
                 targets = [base, *submodules]
                 # names that are not submodules are read from ``base`` itself
                 named = [base] if len(submodules) < len(node.names) else []
@@ -297,9 +299,11 @@ def test_imports_inside_functions_are_only_of_optional_dependencies():
     # An import of the package's own modules inside a function would hide a
     # cycle from the import order; at the top, test_no_import_cycles sees it.
     late = []
-    for name, path in _module_files().items():
+    for path in _module_files().values():
         tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-        functions = [n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))]
+        functions = [
+            n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))
+        ]
         for function in functions:
             for node in ast.walk(function):
                 if isinstance(node, ast.Import):
@@ -316,7 +320,11 @@ def test_imports_inside_functions_are_only_of_optional_dependencies():
 def _imported_by(statement):
     code = f"import sys; {statement}; print(sorted(m for m in sys.modules))"
     result = subprocess.run(
-        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300,
+        [sys.executable, "-c", code],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
         check=False,
     )
     assert result.returncode == 0, result.stderr
@@ -327,7 +335,10 @@ def _imported_by(statement):
 def test_importing_mocap_does_not_import_torch():
     result = subprocess.run(
         [sys.executable, "-c", "import skgru.mocap, sys; print('torch' in sys.modules)"],
-        cwd=ROOT, capture_output=True, text=True, timeout=300,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
         check=False,
     )
     assert result.returncode == 0, result.stderr
@@ -339,7 +350,9 @@ def test_importing_mocap_imports_only_mocap():
     loaded = {m for m in _imported_by("import skgru.mocap") if m.split(".")[0] == "skgru"}
     package_itself = {m for m in _imported_by("import skgru") if m.split(".")[0] == "skgru"}
     others = sorted(
-        m for m in loaded - package_itself if m != "skgru.mocap" and not m.startswith("skgru.mocap.")
+        m
+        for m in loaded - package_itself
+        if m != "skgru.mocap" and not m.startswith("skgru.mocap.")
     )
     assert not others, f"import skgru.mocap also imports {others}"
 

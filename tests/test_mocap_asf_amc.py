@@ -127,7 +127,9 @@ def _to_package(file_xyz):
 def _bone_end_positions_by_hand():
     """Per frame, the file-axes positions of: root, back end, knee, ankle, toe."""
     root = np.array([2.0, 4.0, 6.0])  # file (1, 2, 3) / 0.5
-    back, thigh, shin, foot = (np.array(v) for v in ([0, 20, 0], [0, -40, 0], [0, -36, 0], [0, 0, 10]))
+    back, thigh, shin, foot = (
+        np.array(v) for v in ([0, 20, 0], [0, -40, 0], [0, -36, 0], [0, 0, 10])
+    )
     c, s = np.cos(np.radians(20)), np.sin(np.radians(20))
     frames = [
         [root, root + back, root + thigh, root + thigh + shin, root + thigh + shin + foot],
@@ -136,15 +138,30 @@ def _bone_end_positions_by_hand():
     turned_thigh = np.array([-40 * s * c, -40 * s * s, -40 * c])
     turned_shin = 36 / 40 * turned_thigh
     turned_foot = np.array([10 * s, -10 * c, 0.0])
-    frames.append([root, root + back, root + turned_thigh, root + turned_thigh + turned_shin,
-                   root + turned_thigh + turned_shin + turned_foot])
+    frames.append(
+        [
+            root,
+            root + back,
+            root + turned_thigh,
+            root + turned_thigh + turned_shin,
+            root + turned_thigh + turned_shin + turned_foot,
+        ]
+    )
     # the knee bend sends the shin forward (+z) and the foot up (+y); then the
     # 90-degree turn about y sends +z to +x and leaves y alone
-    frames.append([root, root + back, root + thigh, root + thigh + [36, 0, 0],
-                   root + thigh + [36, 0, 0] + [0, 10, 0]])
+    frames.append(
+        [
+            root,
+            root + back,
+            root + thigh,
+            root + thigh + [36, 0, 0],
+            root + thigh + [36, 0, 0] + [0, 10, 0],
+        ]
+    )
     # rx = 90 sends the back (+y) to +z, then ry = 90 sends +z to +x
-    frames.append([root, root + [20, 0, 0], root + thigh, root + thigh + shin,
-                   root + thigh + shin + foot])
+    frames.append(
+        [root, root + [20, 0, 0], root + thigh, root + thigh + shin, root + thigh + shin + foot]
+    )
     return np.array(frames)
 
 
@@ -159,8 +176,9 @@ def test_asf_joints_offsets_and_units(files):
     assert skeleton.names == NAMES
     np.testing.assert_array_equal(skeleton.parents, [-1, 0, 1, 0, 3, 4, 5])
     # each joint sits at the end of its parent joint's bone (lengths doubled, z up)
-    expected = _to_package([[0, 0, 0], [0, 0, 0], [0, 20, 0], [0, 0, 0], [0, -40, 0],
-                            [0, -36, 0], [0, 0, 10]])
+    expected = _to_package(
+        [[0, 0, 0], [0, 0, 0], [0, 20, 0], [0, 0, 0], [0, -40, 0], [0, -36, 0], [0, 0, 10]]
+    )
     np.testing.assert_allclose(skeleton.offsets, expected, atol=1e-12)
     assert skeleton.units == "in"
     assert skeleton.side == ("center", "center", "center", "left", "left", "left", "left")
@@ -168,8 +186,9 @@ def test_asf_joints_offsets_and_units(files):
     assert skeleton.bone_ends == {"lowerback": 2, "lfemur": 4, "ltibia": 5, "lfoot": 6}
     assert skeleton.acclaim_bones["lfemur"].limits == ((-160, 20), (-70, 70), (-60, 70))
     assert skeleton.acclaim_bones["lfoot"].dofs == ()
-    np.testing.assert_allclose(skeleton.axis_matrix("lfemur")[:2, 0],
-                               [np.cos(np.radians(20)), np.sin(np.radians(20))])
+    np.testing.assert_allclose(
+        skeleton.axis_matrix("lfemur")[:2, 0], [np.cos(np.radians(20)), np.sin(np.radians(20))]
+    )
     # with no unit given, a file that names none has none
     assert read_asf(files[0]).units is None
 
@@ -182,8 +201,9 @@ def test_amc_positions_worked_out_by_hand(files):
     positions = motion.positions()
     assert positions.shape == (4, 7, 3)
     ends = [0] + [skeleton.bone_ends[b] for b in ("lowerback", "lfemur", "ltibia", "lfoot")]
-    np.testing.assert_allclose(positions[:, ends], _to_package(_bone_end_positions_by_hand()),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        positions[:, ends], _to_package(_bone_end_positions_by_hand()), atol=1e-9
+    )
     # bones start where their parent bone ends: the thigh and the back at the root
     np.testing.assert_allclose(positions[:, skeleton.index("lfemur")], positions[:, 0], atol=1e-12)
     np.testing.assert_allclose(positions[:, skeleton.index("ltibia")], positions[:, 4], atol=1e-12)
@@ -201,8 +221,9 @@ def test_amc_in_radians_and_a_frame_rate(files, tmp_path):
     radians = _write(tmp_path, "rad.amc", "\n".join(lines) + "\n")
     motion = read_amc(radians, skeleton, frame_rate=30.0)
     assert motion.frame_rate == pytest.approx(30.0)
-    np.testing.assert_allclose(motion.positions(), read_amc(files[1], skeleton).positions(),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        motion.positions(), read_amc(files[1], skeleton).positions(), atol=1e-9
+    )
 
 
 def test_amc_to_bvh_and_back_keeps_every_joint(files, tmp_path):
@@ -243,7 +264,9 @@ def test_amc_works_with_the_normalizer(files):
 
 def test_frames_that_leave_bones_out_keep_their_last_values(files, tmp_path):
     skeleton = read_asf(files[0])
-    text = AMC.replace(":FULLY-SPECIFIED\n", "").replace("2\nroot 1 2 3 0 0 0\nlowerback 0 0 0\n", "2\n")
+    text = AMC.replace(":FULLY-SPECIFIED\n", "").replace(
+        "2\nroot 1 2 3 0 0 0\nlowerback 0 0 0\n", "2\n"
+    )
     motion = read_amc(_write(tmp_path, "partial.amc", text), skeleton)
     np.testing.assert_allclose(motion.channels[1, :12], motion.channels[0, :12])
     full = read_amc(files[1], skeleton)
@@ -347,7 +370,9 @@ def test_truncated_amc(skeleton, tmp_path):
 
 
 def _changed_line(before, after):
-    return next(k for k, (a, b) in enumerate(zip(before.splitlines(), after.splitlines()), 1) if a != b)
+    return next(
+        k for k, (a, b) in enumerate(zip(before.splitlines(), after.splitlines()), 1) if a != b
+    )
 
 
 def test_other_amc_errors(skeleton, tmp_path):
@@ -377,8 +402,11 @@ def test_translation_and_length_dofs(tmp_path):
     positions = read_amc(_write(tmp_path, "stretch.amc", amc), skeleton).positions()
     ankle = skeleton.bone_ends["ltibia"]
     # tx moves the shin's end 1.5 / 0.5 along x, l lengthens it by 2 / 0.5 (down)
-    np.testing.assert_allclose(positions[1, ankle] - positions[0, ankle], _to_package([3, -4, 0]),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        positions[1, ankle] - positions[0, ankle], _to_package([3, -4, 0]), atol=1e-12
+    )
     # the foot moves with it; the knee does not
-    np.testing.assert_allclose(positions[1, -1] - positions[0, -1], _to_package([3, -4, 0]), atol=1e-12)
+    np.testing.assert_allclose(
+        positions[1, -1] - positions[0, -1], _to_package([3, -4, 0]), atol=1e-12
+    )
     np.testing.assert_allclose(positions[1, 4], positions[0, 4], atol=1e-12)

@@ -124,11 +124,22 @@ def test_write_read_orders_and_axes(mit, tmp_path, order, up_axis):
     skeleton, motions = mit
     seq = motions[1][:40]
     path = tmp_path / f"walk_{order}_{up_axis}.bvh"
-    write_bvh(path, skeleton, seq, 30.0, ground_invariant=True, order=order, up_axis=up_axis,
-              initial_heading=0.5, initial_position=(100.0, -50.0))
+    write_bvh(
+        path,
+        skeleton,
+        seq,
+        30.0,
+        ground_invariant=True,
+        order=order,
+        up_axis=up_axis,
+        initial_heading=0.5,
+        initial_position=(100.0, -50.0),
+    )
     back = read_bvh(path, up_axis=up_axis)
     assert back.rotation_orders == (order,) * 18
-    expected = forward_kinematics(skeleton, seq, initial_heading=0.5, initial_position=(100.0, -50.0))
+    expected = forward_kinematics(
+        skeleton, seq, initial_heading=0.5, initial_position=(100.0, -50.0)
+    )
     assert np.abs(back.positions() - expected).max() <= 1e-6
     # writing the read motion again changes nothing
     again = tmp_path / "again.bvh"
@@ -254,7 +265,9 @@ def test_bad_hierarchy(tmp_path):
     with pytest.raises(ValueError, match="line 1: a BVH file starts with HIERARCHY"):
         read_bvh(_write(tmp_path, "HIERARCY\n" + HAND_MADE.split("\n", 1)[1]))
     text = HAND_MADE.replace("Frame Time: 0.04", "Frame Time: soon")
-    with pytest.raises(ValueError, match=rf"line {_line_of(text, 'Frame Time: soon')}: expected 'Frame Time"):
+    with pytest.raises(
+        ValueError, match=rf"line {_line_of(text, 'Frame Time: soon')}: expected 'Frame Time"
+    ):
         read_bvh(_write(tmp_path, text))
 
 
@@ -263,23 +276,32 @@ def test_write_bad_input(mit, tmp_path):
     with pytest.raises(TypeError, match="ground_invariant"):
         write_bvh(tmp_path / "x.bvh", skeleton, motions[0], 30.0)
     with pytest.raises(ValueError, match="Tait-Bryan|one of"):
-        write_bvh(tmp_path / "x.bvh", skeleton, motions[0], 30.0, ground_invariant=True, order="XYX")
+        write_bvh(
+            tmp_path / "x.bvh", skeleton, motions[0], 30.0, ground_invariant=True, order="XYX"
+        )
     with pytest.raises(ValueError, match="frame_rate"):
         write_bvh(tmp_path / "x.bvh", skeleton, motions[0], 0.0, ground_invariant=True)
     with pytest.raises(ValueError, match="up_axis"):
-        write_bvh(tmp_path / "x.bvh", skeleton, motions[0], 30.0, ground_invariant=True, up_axis="x")
+        write_bvh(
+            tmp_path / "x.bvh", skeleton, motions[0], 30.0, ground_invariant=True, up_axis="x"
+        )
     with pytest.raises(ValueError, match=r"shape \(n_frames, 108\)"):
         write_bvh(tmp_path / "x.bvh", skeleton, motions[0][:, :49], 30.0, ground_invariant=True)
 
 
 def test_errors_name_the_file(tmp_path):
     path = _write(tmp_path, HAND_MADE.replace("Frames: 3", "Frames: 0"), "empty.bvh")
-    with pytest.raises(ValueError, match=rf"^{path}, line {_line_of(HAND_MADE, 'Frames: 3')}: .*no frames"):
+    with pytest.raises(
+        ValueError, match=rf"^{path}, line {_line_of(HAND_MADE, 'Frames: 3')}: .*no frames"
+    ):
         read_bvh(path)
     text = HAND_MADE.replace("JOINT LeftHand", "JOINT LeftShoulder")
     path = _write(tmp_path, text, "twice.bvh")
-    with pytest.raises(ValueError, match=rf"twice.bvh, line {_line_of(text, '      JOINT LeftShoulder')}: "
-                                         "a second joint named 'LeftShoulder'"):
+    with pytest.raises(
+        ValueError,
+        match=rf"twice.bvh, line {_line_of(text, '      JOINT LeftShoulder')}: "
+        "a second joint named 'LeftShoulder'",
+    ):
         read_bvh(path)
     path = tmp_path / "binary.bvh"
     path.write_bytes(b"HIERARCHY\nROOT \xff\xfe\n")

@@ -129,24 +129,82 @@ ltibia 30
 
 # Replacement tokens: numbers of every kind, words the formats use, and junk.
 POOL = [
-    "0", "-1", "2.5", "1e3", "-0.0", "nan", "inf", "-inf", "1e400", "7", "12", "x", "",
-    "{", "}", "(", ")", "(0", "1)", ":", "#", "begin", "end", "root", "name", "dof", "rx", "tz",
-    "l", "axis", "XYZ", "ZXY", "JOINT", "ROOT", "End", "Site", "OFFSET", "CHANNELS", "MOTION",
-    "Frames:", "Frame", "Time:", "Xrotation", "Zposition", ":FULLY-SPECIFIED", ":DEGREES",
-    ":RADIANS", ":hierarchy", ":bonedata", ":root", ":units", "length", "angle", "rad", "mm",
-    "lfemur", "ltibia", "lowerback", "Hips", "LeftLeg",
+    "0",
+    "-1",
+    "2.5",
+    "1e3",
+    "-0.0",
+    "nan",
+    "inf",
+    "-inf",
+    "1e400",
+    "7",
+    "12",
+    "x",
+    "",
+    "{",
+    "}",
+    "(",
+    ")",
+    "(0",
+    "1)",
+    ":",
+    "#",
+    "begin",
+    "end",
+    "root",
+    "name",
+    "dof",
+    "rx",
+    "tz",
+    "l",
+    "axis",
+    "XYZ",
+    "ZXY",
+    "JOINT",
+    "ROOT",
+    "End",
+    "Site",
+    "OFFSET",
+    "CHANNELS",
+    "MOTION",
+    "Frames:",
+    "Frame",
+    "Time:",
+    "Xrotation",
+    "Zposition",
+    ":FULLY-SPECIFIED",
+    ":DEGREES",
+    ":RADIANS",
+    ":hierarchy",
+    ":bonedata",
+    ":root",
+    ":units",
+    "length",
+    "angle",
+    "rad",
+    "mm",
+    "lfemur",
+    "ltibia",
+    "lowerback",
+    "Hips",
+    "LeftLeg",
 ]
 
-_token = st.one_of(st.sampled_from(POOL), st.text(alphabet="0123456789.-+eE:#(){}abxyzXYZ", max_size=5))
+_token = st.one_of(
+    st.sampled_from(POOL), st.text(alphabet="0123456789.-+eE:#(){}abxyzXYZ", max_size=5)
+)
 _edit = st.tuples(
-    st.sampled_from(["del_token", "dup_token", "alter_token", "del_line", "dup_line", "truncate",
-                     "swap_lines"]),
+    st.sampled_from(
+        ["del_token", "dup_token", "alter_token", "del_line", "dup_line", "truncate", "swap_lines"]
+    ),
     st.integers(0, 10**6),
     st.integers(0, 10**6),
     _token,
 )
-_SETTINGS = settings(max_examples=250, deadline=None, derandomize=True,
-                     suppress_health_check=[HealthCheck.too_slow])
+_SETTINGS = settings(
+    max_examples=250, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 
 
 def mutate(text, edits):

@@ -25,8 +25,12 @@ from skgru.mocap import (
 
 def _walk(n_frames, frame_rate, names=("hips", "knee", "foot")):
     """A chain that walks forward and bends its knee, absolute root."""
-    skeleton = Skeleton(list(names), [-1, *range(len(names) - 1)],
-                        [[0, 0, 0]] + [[0, 0, -40]] * (len(names) - 1), units="cm")
+    skeleton = Skeleton(
+        list(names),
+        [-1, *range(len(names) - 1)],
+        [[0, 0, 0]] + [[0, 0, -40]] * (len(names) - 1),
+        units="cm",
+    )
     t = np.arange(n_frames) / frame_rate
     channels = skeleton.rest_channels(n_frames)
     channels[:, 3] = 100.0 * t
@@ -51,8 +55,12 @@ def _amc(n_frames):
     lines = [":FULLY-SPECIFIED", ":DEGREES"]
     for frame in range(1, n_frames + 1):
         swing = 30 * np.sin(frame / 10)
-        lines += [str(frame), f"root 0 90 {frame * 0.5} 0 0 0", f"lfemur {swing}",
-                  f"rfemur {-swing}"]
+        lines += [
+            str(frame),
+            f"root 0 90 {frame * 0.5} 0 0 0",
+            f"lfemur {swing}",
+            f"rfemur {-swing}",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -117,8 +125,9 @@ def test_amc_reads_with_the_asf_beside_it(tmp_path, asf_files, expected):
     assert motion.frame_rate == pytest.approx(60.0) and motion.units == "in"
 
 
-@pytest.mark.parametrize(("asf_files", "what"), [((), "no .asf file"),
-                                                 (("a.asf", "b.asf"), "2 .asf files")])
+@pytest.mark.parametrize(
+    ("asf_files", "what"), [((), "no .asf file"), (("a.asf", "b.asf"), "2 .asf files")]
+)
 def test_amc_without_one_asf_beside_it(tmp_path, asf_files, what):
     for name in asf_files:
         (tmp_path / name).write_text(_asf(40))

@@ -35,18 +35,31 @@ _DATA = re.compile(r'<script type="application/json" id="skgru-motion-data">(.*?
 def _figure(n_frames=40):
     """A 7-joint figure whose limbs move a lot from frame to frame (cm, z up)."""
     names = ["root", "lhip", "lknee", "rhip", "rknee", "spine", "head"]
-    skeleton = Skeleton(names, [-1, 0, 1, 0, 3, 0, 5],
-                        [[0, 0, 0], [0, 15, 0], [0, 0, -45], [0, -15, 0], [0, 0, -45],
-                         [0, 0, 40], [0, 0, 30]], units="cm")
+    skeleton = Skeleton(
+        names,
+        [-1, 0, 1, 0, 3, 0, 5],
+        [[0, 0, 0], [0, 15, 0], [0, 0, -45], [0, -15, 0], [0, 0, -45], [0, 0, 40], [0, 0, 30]],
+        units="cm",
+    )
     t = np.arange(n_frames)[:, None]
-    rest = np.array([[0, 0, 95], [0, 15, 95], [0, 15, 50], [0, -15, 95], [0, -15, 50],
-                     [0, 0, 135], [0, 0, 165]], dtype=float)
+    rest = np.array(
+        [
+            [0, 0, 95],
+            [0, 15, 95],
+            [0, 15, 50],
+            [0, -15, 95],
+            [0, -15, 50],
+            [0, 0, 135],
+            [0, 0, 165],
+        ],
+        dtype=float,
+    )
     positions = np.repeat(rest[None], n_frames, axis=0)
-    positions[:, :, 0] += 2.0 * t                         # walking forward along x
+    positions[:, :, 0] += 2.0 * t  # walking forward along x
     swing = 35.0 * np.sin(t / 4.0)
-    positions[:, 2, 0] += swing[:, 0]                     # left knee forward and back
+    positions[:, 2, 0] += swing[:, 0]  # left knee forward and back
     positions[:, 4, 0] -= swing[:, 0]
-    positions[:, 6, 1] += 20.0 * np.cos(t[:, 0] / 3.0)    # the head sways sideways
+    positions[:, 6, 1] += 20.0 * np.cos(t[:, 0] / 3.0)  # the head sways sideways
     return positions, skeleton
 
 
@@ -91,13 +104,29 @@ _CMU_BONES = [
 
 def cmu_layout_asf():
     """ASF text of the CMU database's bone layout (30 bones, 38 joints once read)."""
-    lines = [":version 1.10", ":name VICON", ":units", "  mass 1.0", "  length 0.45",
-             "  angle deg", ":root", "  order TX TY TZ RX RY RZ", "  axis XYZ",
-             "  position 0 0 0", "  orientation 0 0 0", ":bonedata"]
+    lines = [
+        ":version 1.10",
+        ":name VICON",
+        ":units",
+        "  mass 1.0",
+        "  length 0.45",
+        "  angle deg",
+        ":root",
+        "  order TX TY TZ RX RY RZ",
+        "  axis XYZ",
+        "  position 0 0 0",
+        "  orientation 0 0 0",
+        ":bonedata",
+    ]
     for k, (name, _, direction, length, dof) in enumerate(_CMU_BONES, start=1):
-        lines += ["  begin", f"    id {k}", f"    name {name}",
-                  "    direction {:g} {:g} {:g}".format(*direction), f"    length {length:g}",
-                  "    axis 0 0 0 XYZ"]
+        lines += [
+            "  begin",
+            f"    id {k}",
+            f"    name {name}",
+            "    direction {:g} {:g} {:g}".format(*direction),
+            f"    length {length:g}",
+            "    axis 0 0 0 XYZ",
+        ]
         if dof:
             lines.append(f"    dof {dof}")
         lines.append("  end")
@@ -119,11 +148,14 @@ def cmu_layout_walk_amc(n_frames=120, frame_rate=120.0):
         swing = np.sin(phase)
         values = {
             "root": [0.0, 15.6 + 0.3 * np.cos(2 * phase), 22.0 * t, 0.0, 0.0, 0.0],
-            "lfemur": [-25 * swing, 0, 0], "rfemur": [25 * swing, 0, 0],
+            "lfemur": [-25 * swing, 0, 0],
+            "rfemur": [25 * swing, 0, 0],
             "ltibia": [40 * max(0.0, np.sin(phase + 1.2))],
             "rtibia": [40 * max(0.0, np.sin(phase + 1.2 + np.pi))],
-            "lhumerus": [20 * swing, 0, -72], "rhumerus": [-20 * swing, 0, 72],
-            "lradius": [-25], "rradius": [-25],
+            "lhumerus": [20 * swing, 0, -72],
+            "rhumerus": [-20 * swing, 0, 72],
+            "lradius": [-25],
+            "rradius": [-25],
         }
         lines.append(str(k + 1))
         for name, _, _, _, dof in [("root", None, None, None, "x x x x x x"), *_CMU_BONES]:
@@ -181,8 +213,9 @@ def test_page_is_self_contained_and_carries_the_frames(tmp_path):
 
 def test_motion_objects_give_their_frame_rate_units_and_labels(cmu_walk, tmp_path):
     path = tmp_path / "cmu.html"
-    later = Motion(cmu_walk.skeleton, cmu_walk.channels[60:], cmu_walk.frame_time,
-                   cmu_walk.channel_specs)
+    later = Motion(
+        cmu_walk.skeleton, cmu_walk.channels[60:], cmu_walk.frame_time, cmu_walk.channel_specs
+    )
     save_html(path, [cmu_walk, later])
     data = _page_data(path)
     assert data["frameRate"] == pytest.approx(120.0) and data["units"] == "in"
@@ -190,8 +223,9 @@ def test_motion_objects_give_their_frame_rate_units_and_labels(cmu_walk, tmp_pat
     assert [m["nFrames"] for m in data["motions"]] == [120, 60]
     assert data["nFrames"] == 120
     assert len(data["skeleton"]["names"]) == 38
-    np.testing.assert_allclose(data["motions"][1]["positions"], later.positions(), rtol=1e-6,
-                               atol=1e-4)
+    np.testing.assert_allclose(
+        data["motions"][1]["positions"], later.positions(), rtol=1e-6, atol=1e-4
+    )
     # units= overrides the skeleton's; pairs have no frame rate of their own
     save_html(path, (cmu_walk.positions(), cmu_walk.skeleton), units="inch")
     data = _page_data(path)
@@ -234,8 +268,11 @@ def test_size_grows_linearly_and_stays_under_5_mb(cmu_walk, tmp_path):
 def _bad_inputs():
     positions, skeleton = _figure(6)
     other = Skeleton(["root", "knee"], [-1, 0], [[0, 0, 0], [0, 0, -40]])
-    renamed = Skeleton(["root", "lhip", "lknee", "rhip", "rknee", "spine", "neck"],
-                       skeleton.parents, skeleton.offsets)
+    renamed = Skeleton(
+        ["root", "lhip", "lknee", "rhip", "rknee", "spine", "neck"],
+        skeleton.parents,
+        skeleton.offsets,
+    )
     nan = positions.copy()
     nan[3, 2, 1] = np.nan
     inf = positions.copy()
@@ -246,21 +283,38 @@ def _bad_inputs():
         pytest.param((nan, skeleton), {}, "NaN or infinite", id="nan-frame"),
         pytest.param((inf, skeleton), {}, "NaN or infinite", id="inf-frame"),
         pytest.param((positions[:0], skeleton), {}, "no frames", id="zero-frames"),
-        pytest.param([(positions, skeleton), (positions[:0], skeleton)], {}, r"motions\[1\]",
-                     id="second-has-zero-frames"),
-        pytest.param(Motion(skeleton, skeleton.rest_channels(0), 1 / 30, ((),) * 7), {},
-                     "no frames", id="empty-motion"),
-        pytest.param([(positions, skeleton), (positions[:, :2], other)], {}, "another skeleton",
-                     id="mismatched-skeletons"),
-        pytest.param([(positions, skeleton), (positions, renamed)], {}, "another skeleton",
-                     id="renamed-joints"),
+        pytest.param(
+            [(positions, skeleton), (positions[:0], skeleton)],
+            {},
+            r"motions\[1\]",
+            id="second-has-zero-frames",
+        ),
+        pytest.param(
+            Motion(skeleton, skeleton.rest_channels(0), 1 / 30, ((),) * 7),
+            {},
+            "no frames",
+            id="empty-motion",
+        ),
+        pytest.param(
+            [(positions, skeleton), (positions[:, :2], other)],
+            {},
+            "another skeleton",
+            id="mismatched-skeletons",
+        ),
+        pytest.param(
+            [(positions, skeleton), (positions, renamed)],
+            {},
+            "another skeleton",
+            id="renamed-joints",
+        ),
         pytest.param((positions[:, :5], skeleton), {}, "shape", id="wrong-joint-count"),
         pytest.param((positions * 1e300, skeleton), {}, "float32", id="beyond-float32"),
         pytest.param([(positions, skeleton)] * 2, {"labels": ["one"]}, "labels", id="labels"),
         pytest.param((positions, skeleton), {"labels": [3]}, "labels", id="label-not-str"),
         pytest.param((positions, skeleton), {"frame_rate": 0.0}, "frame_rate", id="rate-zero"),
-        pytest.param((positions, skeleton), {"frame_rate": -30.0}, "frame_rate",
-                     id="rate-negative"),
+        pytest.param(
+            (positions, skeleton), {"frame_rate": -30.0}, "frame_rate", id="rate-negative"
+        ),
         pytest.param([slow, fast], {}, "different frame rates", id="rates-differ"),
         pytest.param([], {}, "empty", id="no-motions"),
     ]
@@ -324,8 +378,9 @@ def test_the_viewer_code_is_package_data():
 
     # A non-editable install gets them only where pyproject.toml names them.
     project = (Path(__file__).parents[1] / "pyproject.toml").read_text()
-    listed = re.search(r'^\[tool\.setuptools\.package-data\]\n"skgru\.mocap" = \[(.*?)\]', project,
-                       re.M)
+    listed = re.search(
+        r'^\[tool\.setuptools\.package-data\]\n"skgru\.mocap" = \[(.*?)\]', project, re.M
+    )
     assert listed and '"_viewer.js"' in listed.group(1) and '"_viewer.css"' in listed.group(1)
 
 
@@ -339,9 +394,17 @@ def _unavailable(reason):
 
 
 _CHROMIUM_FLAGS = (
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--hide-scrollbars", "--force-device-scale-factor=1", "--window-size=1200,800",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--hide-scrollbars",
+    "--force-device-scale-factor=1",
+    "--window-size=1200,800",
 )
 
 
@@ -357,8 +420,10 @@ def browser(tmp_path_factory):
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     driver_path = shutil.which("chromedriver")
     if chromium is None or driver_path is None:
-        _unavailable("the browser tests need Chromium and its driver: apt-get install chromium "
-                     "chromium-driver (bash .ci/install-browser does it)")
+        _unavailable(
+            "the browser tests need Chromium and its driver: apt-get install chromium "
+            "chromium-driver (bash .ci/install-browser does it)"
+        )
     options = webdriver.ChromeOptions()
     options.binary_location = chromium
     for flag in _CHROMIUM_FLAGS:
@@ -378,6 +443,7 @@ def browser(tmp_path_factory):
 @pytest.fixture
 def page(browser):
     """Open a page written by save_html; check afterwards that it logged no error."""
+
     def open_page(path):
         browser.get(path.resolve().as_uri())
         ready = browser.execute_script("return document.body.dataset.ready")
@@ -402,15 +468,18 @@ def _canvas_origin(driver, m):
     """Top left of the drawing area of motion m's canvas, in viewport pixels."""
     return driver.execute_script(
         "var c = skgruViewer.canvas(arguments[0]), r = c.getBoundingClientRect();"
-        "return [r.left + c.clientLeft, r.top + c.clientTop, c.clientWidth, c.clientHeight];", m)
+        "return [r.left + c.clientLeft, r.top + c.clientTop, c.clientWidth, c.clientHeight];",
+        m,
+    )
 
 
 def _project(points, azimuth, elevation, distance, target, fov, width, height):
     """Perspective projection of an orbiting camera, worked out here independently."""
     az, el = np.radians(azimuth), np.radians(elevation)
     target = np.asarray(target, dtype=float)
-    eye = target + distance * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az),
-                                        np.sin(el)])
+    eye = target + distance * np.array(
+        [np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)]
+    )
     forward = (target - eye) / np.linalg.norm(target - eye)
     right = np.cross(forward, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
@@ -418,8 +487,9 @@ def _project(points, azimuth, elevation, distance, target, fov, width, height):
     v = np.asarray(points, dtype=float) - eye
     depth = v @ forward
     focal = 0.5 * height / np.tan(np.radians(fov) / 2)
-    return np.stack([0.5 * width + focal * (v @ right) / depth,
-                     0.5 * height - focal * (v @ up) / depth], axis=1)
+    return np.stack(
+        [0.5 * width + focal * (v @ right) / depth, 0.5 * height - focal * (v @ up) / depth], axis=1
+    )
 
 
 @pytest.mark.slow
@@ -448,7 +518,12 @@ def test_frame_k_shows_the_joints_of_frame_k(page, tmp_path, k):
     driver.execute_script(
         "skgruViewer.setView({azimuth: arguments[0], elevation: arguments[1], "
         "distance: arguments[2], target: arguments[3]}); skgruViewer.setFrame(arguments[4]);",
-        view["azimuth"], view["elevation"], view["distance"], view["target"], k)
+        view["azimuth"],
+        view["elevation"],
+        view["distance"],
+        view["target"],
+        k,
+    )
     assert driver.execute_script("return document.body.dataset.frame") == str(k)
     assert driver.execute_script("return skgruViewer.drawnFrame(0)") == k
     left, top, width, height = _canvas_origin(driver, 0)
@@ -463,8 +538,10 @@ def test_frame_k_shows_the_joints_of_frame_k(page, tmp_path, k):
     pixels = _screenshot(driver)
     hits = 0
     for (x, y), side in zip(expected, skeleton.side):
-        patch = pixels[int(round(top + y)) - 1:int(round(top + y)) + 2,
-                       int(round(left + x)) - 1:int(round(left + x)) + 2]
+        patch = pixels[
+            int(round(top + y)) - 1 : int(round(top + y)) + 2,
+            int(round(left + x)) - 1 : int(round(left + x)) + 2,
+        ]
         hits += bool(np.any(np.abs(patch - _SIDE_RGB[side]).max(axis=-1) <= 40))
     assert hits >= skeleton.n_joints - 1, hits
 
@@ -523,21 +600,26 @@ def test_play_advances_frames_and_pause_stops_them(page, tmp_path):
 def test_two_motions_play_side_by_side_on_one_time_line(page, tmp_path):
     positions, skeleton = _figure()
     path = tmp_path / "two.html"
-    save_html(path, [(positions, skeleton), (positions[:25] + [0, 0, 5], skeleton)],
-              labels=["real continuation", "generated"], frame_rate=30.0)
+    save_html(
+        path,
+        [(positions, skeleton), (positions[:25] + [0, 0, 5], skeleton)],
+        labels=["real continuation", "generated"],
+        frame_rate=30.0,
+    )
     driver = page(path)
     captions = [e.text for e in driver.find_elements("css selector", "figcaption")]
     assert captions == ["real continuation", "generated"]
     boxes = [_canvas_origin(driver, m) for m in (0, 1)]
-    assert boxes[0][1] == boxes[1][1]                       # one row
-    assert boxes[1][0] >= boxes[0][0] + boxes[0][2]          # the second to the right
+    assert boxes[0][1] == boxes[1][1]  # one row
+    assert boxes[1][0] >= boxes[0][0] + boxes[0][2]  # the second to the right
     for m in (0, 1):
         joints = np.array(driver.execute_script("return skgruViewer.joints(arguments[0])", m))
         assert np.all((joints > 0) & (joints < [boxes[m][2], boxes[m][3]]))
     # One slider for both; the shorter motion holds its last frame.
     driver.execute_script("skgruViewer.setFrame(30)")
-    assert driver.execute_script("return [skgruViewer.drawnFrame(0), skgruViewer.drawnFrame(1)]"
-                                 ) == [30, 24]
+    assert driver.execute_script(
+        "return [skgruViewer.drawnFrame(0), skgruViewer.drawnFrame(1)]"
+    ) == [30, 24]
     assert driver.execute_script("return skgruViewer.canvas(1).dataset.frame") == "24"
 
 
@@ -548,7 +630,7 @@ def test_a_screenshot_of_frame_0_is_not_blank(page, tmp_path):
     save_html(path, (positions, skeleton))
     driver = page(path)
     left, top, width, height = (int(round(v)) for v in _canvas_origin(driver, 0))
-    pixels = _screenshot(driver)[top:top + height, left:left + width]
+    pixels = _screenshot(driver)[top : top + height, left : left + width]
     assert pixels.shape[:2] == (height, width) and pixels.std() > 5
     assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 20
     for colour in (LEFT_BLUE, RIGHT_RED, CENTRE_GREY):
@@ -598,8 +680,12 @@ def test_the_mit_walk_is_drawn_whole(page, walking, tmp_path):
 
     positions = forward_kinematics(walking.skeleton, walking.data[2][:300])
     path = tmp_path / "mit.html"
-    save_html(path, [(positions[:150], walking.skeleton), (positions[150:], walking.skeleton)],
-              labels=["frames 0-149", "frames 150-299"], frame_rate=walking.frame_rate)
+    save_html(
+        path,
+        [(positions[:150], walking.skeleton), (positions[150:], walking.skeleton)],
+        labels=["frames 0-149", "frames 150-299"],
+        frame_rate=walking.frame_rate,
+    )
     driver = page(path)
     assert driver.find_element("id", "skgru-readout").text == "frame 0 / 149 \u00b7 0.00 s"
     for m in (0, 1):

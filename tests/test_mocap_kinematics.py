@@ -46,13 +46,17 @@ def test_skeleton_from_mit_tree(mit):
         skeleton.parents, [-1, 0, 1, 2, 3, 0, 5, 6, 7, 0, 9, 10, 11, 12, 9, 14, 15, 16]
     )
     np.testing.assert_allclose(skeleton.offsets[skeleton.index("lhip")], [0, 92.18, 0], atol=0.01)
-    np.testing.assert_allclose(skeleton.offsets[skeleton.index("rshoulder")], [0, -171.96, 31.92], atol=0.01)
+    np.testing.assert_allclose(
+        skeleton.offsets[skeleton.index("rshoulder")], [0, -171.96, 31.92], atol=0.01
+    )
     np.testing.assert_allclose(skeleton.offsets[skeleton.index("spine")], [-50, 0, 200], atol=1e-9)
     np.testing.assert_array_equal(skeleton.offsets[0], 0.0)
     # the offsets are the same in every frame of every sequence
     for m in motions:
         per_joint = m.reshape(len(m), 18, 6)[:, 1:, 3:]
-        np.testing.assert_array_equal(per_joint, np.broadcast_to(skeleton.offsets[1:], per_joint.shape))
+        np.testing.assert_array_equal(
+            per_joint, np.broadcast_to(skeleton.offsets[1:], per_joint.shape)
+        )
     assert skeleton.side == (
         ("center",) + ("left",) * 4 + ("right",) * 4 + ("center",) + ("left",) * 4 + ("right",) * 4
     )
@@ -101,11 +105,32 @@ def test_skeleton_validation():
 
 
 def test_side_inference_from_common_names():
-    names = ["Hips", "LeftUpLeg", "LeftFoot", "RHipJoint", "RightFoot", "LowerBack", "Spine",
-             "lclavicle", "hand_r", "Thumb"]
+    names = [
+        "Hips",
+        "LeftUpLeg",
+        "LeftFoot",
+        "RHipJoint",
+        "RightFoot",
+        "LowerBack",
+        "Spine",
+        "lclavicle",
+        "hand_r",
+        "Thumb",
+    ]
     parents = [-1, 0, 1, 0, 3, 0, 5, 6, 6, 8]
     skel = Skeleton(names, parents, np.zeros((10, 3)))
-    assert skel.side == ("center", "left", "left", "right", "right", "center", "center", "left", "right", "right")
+    assert skel.side == (
+        "center",
+        "left",
+        "left",
+        "right",
+        "right",
+        "center",
+        "center",
+        "left",
+        "right",
+        "right",
+    )
 
 
 # --------------------------------------------------------------------------
@@ -121,7 +146,9 @@ def test_bone_lengths_constant_and_as_documented(mit):
     for pos in positions:
         for bone, pairs in BONES.items():
             for a, b in pairs:
-                length = np.linalg.norm(pos[:, _joint(skeleton, a)] - pos[:, _joint(skeleton, b)], axis=1)
+                length = np.linalg.norm(
+                    pos[:, _joint(skeleton, a)] - pos[:, _joint(skeleton, b)], axis=1
+                )
                 assert np.ptp(length) < 1e-9, bone
                 assert abs(length.mean() - LENGTHS[bone]) < 0.1, (bone, length.mean())
 

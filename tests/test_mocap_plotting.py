@@ -68,7 +68,9 @@ def test_filmstrip_front_view_into_given_axes(walk):
 def test_gif(walk, tmp_path):
     skeleton, positions = walk
     path = tmp_path / "walk.gif"
-    out = save_gif(positions, skeleton, path, frame_rate=30.0, step=3, max_frames=8, figsize=(2, 2), dpi=40)
+    out = save_gif(
+        positions, skeleton, path, frame_rate=30.0, step=3, max_frames=8, figsize=(2, 2), dpi=40
+    )
     assert out == str(path)
     with Image.open(path) as im:
         assert im.size == (80, 80)
@@ -132,8 +134,9 @@ def test_render_mit_examples(mit_path, tmp_path):
         assert min(size) > 50 and pixels.std() > 0
 
 
-def test_render_mit_examples_draws_a_loaded_dataset_without_reading_again(walking, tmp_path,
-                                                                         monkeypatch):
+def test_render_mit_examples_draws_a_loaded_dataset_without_reading_again(
+    walking, tmp_path, monkeypatch
+):
     import skgru.datasets
 
     def no_reading(*args, **kwargs):
@@ -152,9 +155,12 @@ def test_render_mit_examples_draws_a_loaded_dataset_without_reading_again(walkin
 
 
 def _two_legs(units=None, scale=1.0):
-    skel = Skeleton(["root", "lhip", "lknee", "rhip", "rknee"], [-1, 0, 1, 0, 3],
-                    scale * np.array([[0, 0, 0], [0, 10, 0], [0, 0, -45], [0, -10, 0], [0, 0, -45]]),
-                    units=units)
+    skel = Skeleton(
+        ["root", "lhip", "lknee", "rhip", "rknee"],
+        [-1, 0, 1, 0, 3],
+        scale * np.array([[0, 0, 0], [0, 10, 0], [0, 0, -45], [0, -10, 0], [0, 0, -45]]),
+        units=units,
+    )
     channels = skel.rest_channels(12)
     channels[:, 3] = scale * 3.0 * np.arange(12)
     channels[:, 5] = scale * 90.0
@@ -214,7 +220,9 @@ def test_gif_3d(walk, tmp_path):
         for k in range(im.n_frames):
             im.seek(k)
             frames.append(np.asarray(im.convert("RGB"), dtype=np.int64))
-    assert all(_has_colour(f, LEFT_BLUE, tol=60) and _has_colour(f, RIGHT_RED, tol=60) for f in frames)
+    assert all(
+        _has_colour(f, LEFT_BLUE, tol=60) and _has_colour(f, RIGHT_RED, tol=60) for f in frames
+    )
     assert np.abs(frames[0] - frames[3]).max() > 0
 
 
@@ -237,8 +245,12 @@ def test_floor_mark_distances():
 
 def test_parameter_checks_name_the_parameter(walk):
     skeleton, positions = walk
-    for kwargs, name in [({"heading_window": 0}, "heading_window"), ({"dpi": -1}, "dpi"),
-                         ({"spacing": 0}, "spacing"), ({"units": 3}, "units")]:
+    for kwargs, name in [
+        ({"heading_window": 0}, "heading_window"),
+        ({"dpi": -1}, "dpi"),
+        ({"spacing": 0}, "spacing"),
+        ({"units": 3}, "units"),
+    ]:
         with pytest.raises(ValueError, match=f"'{name}' parameter of plot_filmstrip"):
             plot_filmstrip(positions, skeleton, [0], **kwargs)
     with pytest.raises(ValueError, match="'start' parameter of save_gif"):

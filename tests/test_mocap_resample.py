@@ -34,10 +34,12 @@ def _assert_same_motion(got, expected):
     assert got.shape == expected.shape
     for j in range(got.shape[1] // 6):
         rot = slice(6 * j, 6 * j + 3)
-        np.testing.assert_allclose(expmap_to_matrix(got[:, rot]), expmap_to_matrix(expected[:, rot]),
-                                   atol=1e-12)
-        np.testing.assert_allclose(got[:, 6 * j + 3:6 * j + 6], expected[:, 6 * j + 3:6 * j + 6],
-                                   rtol=0, atol=1e-9)
+        np.testing.assert_allclose(
+            expmap_to_matrix(got[:, rot]), expmap_to_matrix(expected[:, rot]), atol=1e-12
+        )
+        np.testing.assert_allclose(
+            got[:, 6 * j + 3 : 6 * j + 6], expected[:, 6 * j + 3 : 6 * j + 6], rtol=0, atol=1e-9
+        )
 
 
 @pytest.mark.parametrize("rate, n_out", [(30.0, 31), (50.0, 51), (200.0, 201), (120.0, 121)])
@@ -68,8 +70,10 @@ def test_short_way_round():
 
 def test_motion_keeps_its_skeleton_and_gets_the_new_frame_time():
     skeleton = Skeleton(["root", "knee"], [-1, 0], [[0, 0, 0], [0, 0, -400]], units="mm")
-    specs = (("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation"),
-             ("Zrotation", "Xrotation", "Yrotation"))
+    specs = (
+        ("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation"),
+        ("Zrotation", "Xrotation", "Yrotation"),
+    )
     motion = Motion(skeleton, _spinning(np.arange(121)), 1 / 120, specs, {1: np.ones(3)}, "y")
     out = resample(motion, 50.0)
     assert isinstance(out, Motion)

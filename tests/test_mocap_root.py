@@ -55,7 +55,9 @@ def test_mit_root_is_upright_and_at_walking_height(mit_raw):
 
 def test_ground_invariance_under_floor_rotation_and_shift(mit_raw):
     rng = np.random.default_rng(0)
-    absolute = ground_invariant_to_absolute(mit_raw[0], initial_heading=0.3, initial_position=(10.0, -20.0))
+    absolute = ground_invariant_to_absolute(
+        mit_raw[0], initial_heading=0.3, initial_position=(10.0, -20.0)
+    )
     reference = absolute_to_ground_invariant(absolute)
     for angle in rng.uniform(-np.pi, np.pi, size=3):
         turn = _turn_about_z(angle)
@@ -71,7 +73,9 @@ def test_ground_invariance_under_floor_rotation_and_shift(mit_raw):
 def test_initial_conditions_place_the_walk(mit_raw):
     seq = mit_raw[1]
     base = ground_invariant_to_absolute(seq)
-    moved = ground_invariant_to_absolute(seq, initial_heading=np.pi / 2, initial_position=(100.0, 200.0))
+    moved = ground_invariant_to_absolute(
+        seq, initial_heading=np.pi / 2, initial_position=(100.0, 200.0)
+    )
     np.testing.assert_allclose(moved[0, 3:5], [100.0, 200.0])
     # a quarter turn to the left maps (x, y) to (-y, x)
     expected = base[:, 3:5] @ _turn_about_z(np.pi / 2)[:2, :2].T + [100.0, 200.0]
@@ -136,7 +140,9 @@ def test_expmap_round_trip(angle):
     rng = np.random.default_rng(1)
     r = _random_axes(rng, 200) * angle
     R = expmap_to_matrix(r)
-    np.testing.assert_allclose(R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape), atol=1e-14)
+    np.testing.assert_allclose(
+        R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape), atol=1e-14
+    )
     np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-14)
     back = matrix_to_expmap(R)
     assert np.abs(back - r).max() <= 1e-12

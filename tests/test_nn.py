@@ -17,7 +17,6 @@ from skgru._nn.network import SequenceNetwork
 from skgru._nn.paper_gru import PaperGRU, _ResetBeforeRecurrence
 from skgru._nn.stepper import Stepper
 
-
 # ---------------------------------------- the reset-before GRU's backward
 
 
@@ -111,21 +110,39 @@ def _replay(noise):
 
 
 CONFIGS = [
-    pytest.param(cell, reset_after, residual, layers, differences,
-                 id=f"{name}-res{residual}-L{layers}" + ("-diff" if differences else ""))
+    pytest.param(
+        cell,
+        reset_after,
+        residual,
+        layers,
+        differences,
+        id=f"{name}-res{residual}-L{layers}" + ("-diff" if differences else ""),
+    )
     for (name, cell, reset_after), residual, layers, differences in itertools.product(
         [("gru", "gru", True), ("paper", "gru", False), ("tanh", "tanh", True)],
-        [False, True], [1, 2], [False, True])
+        [False, True],
+        [1, 2],
+        [False, True],
+    )
 ]
 
 
 @pytest.mark.parametrize("cell, reset_after, residual, layers, differences", CONFIGS)
 @pytest.mark.parametrize("noisy", [False, True], ids=["quiet", "noisy"])
 @pytest.mark.parametrize("batch", [4, 1])
-def test_stepper_equals_stepping_the_network(cell, reset_after, residual, layers, differences,
-                                             noisy, batch):
-    net = SequenceNetwork(cell, 3, 5, 3, num_layers=layers, reset_after=reset_after,
-                          residual=residual, input_differences=differences).double()
+def test_stepper_equals_stepping_the_network(
+    cell, reset_after, residual, layers, differences, noisy, batch
+):
+    net = SequenceNetwork(
+        cell,
+        3,
+        5,
+        3,
+        num_layers=layers,
+        reset_after=reset_after,
+        residual=residual,
+        input_differences=differences,
+    ).double()
     net.reset_parameters(devices.make_generator(0))
     net.output_offset.copy_(torch.tensor([0.1, -0.2, 0.3]))
     net.output_scale.copy_(torch.tensor([0.5, 2.0, 1.5]))
@@ -142,8 +159,14 @@ def test_stepper_equals_stepping_the_network(cell, reset_after, residual, layers
         np.testing.assert_array_equal(last_input[:, 0].numpy(), seeds[:, -1].numpy())
     stepper = Stepper(net)
     for chunk_length in (1000, 3, 1):
-        got = stepper.run(h, y[:, -1], n_steps, previous_frame=seeds[:, -1],
-                          chunk_length=chunk_length, noise=_replay(noise) if noisy else None)
+        got = stepper.run(
+            h,
+            y[:, -1],
+            n_steps,
+            previous_frame=seeds[:, -1],
+            chunk_length=chunk_length,
+            noise=_replay(noise) if noisy else None,
+        )
         np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
     # The state handed in is left as it was.
     with torch.no_grad():
@@ -175,15 +198,17 @@ def test_sample_in_several_batches_equals_one_seed_at_a_time():
         np.testing.assert_allclose(model.sample(X[i : i + 1], 6)[0], together[i], rtol=1e-10)
     for i in (0, 1, 68, 69):
         np.testing.assert_allclose(
-            model.sample(ragged[i][None], 6)[0], ragged_together[i], rtol=1e-10)
+            model.sample(ragged[i][None], 6)[0], ragged_together[i], rtol=1e-10
+        )
 
 
 # ------------------------------------------------- the trainer's unmasked loss
 
 
 @pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
-@pytest.mark.parametrize("cell, residual, noise", [("gru", False, 0.0), ("tanh", False, 0.3),
-                                                   ("gru", True, 0.3)])
+@pytest.mark.parametrize(
+    "cell, residual, noise", [("gru", False, 0.0), ("tanh", False, 0.3), ("gru", True, 0.3)]
+)
 @pytest.mark.parametrize("padded", [False, True], ids=["complete", "padded"])
 def test_fast_batch_loss_equals_the_masked_formula(dtype, cell, residual, noise, padded):
     rng = np.random.RandomState(0)
@@ -199,10 +224,16 @@ def test_fast_batch_loss_equals_the_masked_formula(dtype, cell, residual, noise,
     net.output_scale.copy_(torch.linspace(0.5, 3.0, width))
 
     def trainer():
-        return training.Trainer(net, inputs, targets, mask,
-                                optimizer=training.make_optimizer(net, learning_rate=0.1),
-                                max_grad_norm=None, input_noise=noise,
-                                generator=devices.make_generator(0))
+        return training.Trainer(
+            net,
+            inputs,
+            targets,
+            mask,
+            optimizer=training.make_optimizer(net, learning_rate=0.1),
+            max_grad_norm=None,
+            input_noise=noise,
+            generator=devices.make_generator(0),
+        )
 
     index = np.array([3, 0, 4]) if padded else np.array([4, 1, 2])
     loss, weight = trainer().batch_loss(index, noise=True)
@@ -233,10 +264,16 @@ def test_standardised_targets_follow_the_output_buffers():
     net.reset_parameters(devices.make_generator(0))
 
     def trainer():
-        return training.Trainer(net, inputs, targets, np.ones((4, 5)),
-                                optimizer=training.make_optimizer(net, learning_rate=0.1),
-                                max_grad_norm=None, input_noise=0.0,
-                                generator=devices.make_generator(0))
+        return training.Trainer(
+            net,
+            inputs,
+            targets,
+            np.ones((4, 5)),
+            optimizer=training.make_optimizer(net, learning_rate=0.1),
+            max_grad_norm=None,
+            input_noise=0.0,
+            generator=devices.make_generator(0),
+        )
 
     index = np.arange(4)
     before = trainer().batch_loss(index)[0].item()

@@ -12,6 +12,7 @@ import skgru.preprocessing
 from skgru.mocap import expmap_to_matrix, ground_invariant_to_absolute, matrix_to_expmap
 from skgru.preprocessing import MocapNormalizer
 
+
 @pytest.fixture(scope="module")
 def fitted(walking):
     return MocapNormalizer().fit(walking.data)

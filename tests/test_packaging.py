@@ -76,10 +76,16 @@ def _run_on_stubs(tmp_path, argv, cwd):
     handler = tmp_path / "not_found.sh"
     handler.write_text(_NOT_FOUND.format(python=sys.executable))
     log = tmp_path / "calls.jsonl"
-    env = {"PATH": str(stubs), "BASH_ENV": str(handler), "HOME": str(tmp_path),
-           "STUB_LOG": str(log), "STUB_ROOT": str(cwd)}
-    result = subprocess.run(["/bin/bash", *argv], cwd=cwd, env=env, capture_output=True,
-                            text=True, timeout=120)
+    env = {
+        "PATH": str(stubs),
+        "BASH_ENV": str(handler),
+        "HOME": str(tmp_path),
+        "STUB_LOG": str(log),
+        "STUB_ROOT": str(cwd),
+    }
+    result = subprocess.run(
+        ["/bin/bash", *argv], cwd=cwd, env=env, capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     return [json.loads(line) for line in log.read_text().splitlines()]
 
@@ -140,8 +146,9 @@ def test_readme_has_one_test_command_and_one_main_job():
 def _makes(ci_call, readme_call):
     """The same program, environment, arguments and folder; CI may set more variables."""
     keys = ("program", "where", "args", "cwd")
-    return ({k: ci_call[k] for k in keys} == {k: readme_call[k] for k in keys}
-            and readme_call["env"].items() <= ci_call["env"].items())
+    return {k: ci_call[k] for k in keys} == {k: readme_call[k] for k in keys} and readme_call[
+        "env"
+    ].items() <= ci_call["env"].items()
 
 
 def test_ci_makes_every_call_of_the_readme_test_command_in_order(ci_calls, readme_test_calls):
@@ -150,13 +157,14 @@ def test_ci_makes_every_call_of_the_readme_test_command_in_order(ci_calls, readm
     for call in readme_test_calls:
         assert any(_makes(c, call) for c in remaining), (
             f"CI does not make the README's call {call}, in the README's order; CI's calls: "
-            f"{ci_calls}")
+            f"{ci_calls}"
+        )
 
 
 def test_ci_creates_one_virtual_environment_and_works_in_it(ci_calls):
     venvs = [i for i, c in enumerate(ci_calls) if _is_venv(c)]
     assert len(venvs) == 1, ci_calls
-    later = [c for c in ci_calls[venvs[0] + 1:] if c["where"] != "other"]
+    later = [c for c in ci_calls[venvs[0] + 1 :] if c["where"] != "other"]
     assert later and all(c["where"] == ".venv" for c in later), later
 
 
@@ -188,7 +196,8 @@ def test_readme_main_job_installs_skgru_then_runs_skgru_reproduce(tmp_path):
 def test_readme_installs_extras_that_exist():
     tomllib = pytest.importorskip("tomllib")
     extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][
-        "optional-dependencies"]
+        "optional-dependencies"
+    ]
     named = re.findall(r'"\.\[([\w,-]+)\]"', (ROOT / "README.md").read_text())
     assert named
     for group in named:

@@ -24,6 +24,7 @@ import joblib
 import numpy as np
 import pytest
 import torch
+from conftest import small_mocap_pipeline
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from sklearn.model_selection import GridSearchCV
@@ -31,11 +32,10 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils._param_validation import InvalidParameterError
 
-from conftest import small_mocap_pipeline
 from skgru import GRUSequenceRegressor, MocapNormalizer, TanhSequenceRegressor
-from skgru.exceptions import VersionMismatchWarning
 from skgru._nn import devices
 from skgru._nn.network import SequenceNetwork
+from skgru.exceptions import VersionMismatchWarning
 from skgru.persistence import FORMAT_VERSION, MAGIC, load, read_metadata, save
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
@@ -68,16 +68,19 @@ def _small(cls, extra, **params):
 def _split(data):
     """The header (a dict) and the payload of a file of format 2."""
     start = len(MAGIC) + 4
-    length = int.from_bytes(data[len(MAGIC):start], "big")
-    header = json.loads(data[start:start + length])
-    return header, data[start + length + 32:]
+    length = int.from_bytes(data[len(MAGIC) : start], "big")
+    header = json.loads(data[start : start + length])
+    return header, data[start + length + 32 :]
 
 
 def _assemble(header, payload, *, resign=True, fix_payload=True):
     """A file of format 2 from its parts, with checksums that match (or not)."""
     if fix_payload:
-        header = {**header, "payload_bytes": len(payload),
-                  "sha256": hashlib.sha256(payload).hexdigest()}
+        header = {
+            **header,
+            "payload_bytes": len(payload),
+            "sha256": hashlib.sha256(payload).hexdigest(),
+        }
     raw = json.dumps(header, sort_keys=True).encode("utf-8")
     digest = hashlib.sha256(raw).digest() if resign else b"\x00" * 32
     return MAGIC + len(raw).to_bytes(4, "big") + raw + digest + payload
@@ -86,10 +89,16 @@ def _assemble(header, payload, *, resign=True, fix_payload=True):
 def _legacy_file(model, path):
     """A file as skgru wrote it before the safe format: format 1, a pickle."""
     payload = pickle.dumps(model, protocol=pickle.HIGHEST_PROTOCOL)
-    header = json.dumps({
-        "format": 1, "skgru_version": "0.1.0", "payload_bytes": len(payload),
-        "sha256": hashlib.sha256(payload).hexdigest(), "type": "x.Model",
-    }, sort_keys=True).encode("utf-8")
+    header = json.dumps(
+        {
+            "format": 1,
+            "skgru_version": "0.1.0",
+            "payload_bytes": len(payload),
+            "sha256": hashlib.sha256(payload).hexdigest(),
+            "type": "x.Model",
+        },
+        sort_keys=True,
+    ).encode("utf-8")
     Path(path).write_bytes(MAGIC + len(header).to_bytes(4, "big") + header + payload)
     return path
 
@@ -159,8 +168,10 @@ def _assert_same_outputs(a, b, X, y=None):
     if y is None:
         seed = X[:2] if isinstance(X, list) else X[:2, :5]
         np.testing.assert_array_equal(a.sample(seed, 6), b.sample(seed, 6))
-        np.testing.assert_array_equal(a.sample(seed, 6, noise_scale=0.7, random_state=2),
-                                      b.sample(seed, 6, noise_scale=0.7, random_state=2))
+        np.testing.assert_array_equal(
+            a.sample(seed, 6, noise_scale=0.7, random_state=2),
+            b.sample(seed, 6, noise_scale=0.7, random_state=2),
+        )
 
 
 def _round_trip(model, path, **kwargs):
@@ -204,13 +215,16 @@ def test_safe_round_trips_are_bit_identical_for_every_target_kind(cls, extra, ca
     _assert_same_outputs(model, loaded, X, y)
 
 
-@pytest.mark.parametrize("params", [
-    {"dtype": "float64"},
-    {"dtype": "float64", "solver": "sgd", "num_layers": 2, "residual": True},
-    {"early_stopping": True, "validation_fraction": 0.5, "window_length": None},
-    {"input_noise": 0.1, "rollout_steps": 2, "window_length": 6, "window_stride": 3},
-    {"loss": "gaussian", "learning_rate": "adaptive"},
-])
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"dtype": "float64"},
+        {"dtype": "float64", "solver": "sgd", "num_layers": 2, "residual": True},
+        {"early_stopping": True, "validation_fraction": 0.5, "window_length": None},
+        {"input_noise": 0.1, "rollout_steps": 2, "window_length": 6, "window_stride": 3},
+        {"loss": "gaussian", "learning_rate": "adaptive"},
+    ],
+)
 def test_safe_round_trips_keep_dtype_and_training_options(params, tmp_path):
     _, X, _ = _data()
     model = _small(GRUSequenceRegressor, {}, max_iter=3, **params).fit(X)
@@ -239,16 +253,21 @@ def _walks():
     return X
 
 
-@pytest.mark.parametrize("normalizer", [
-    {},
-    {"root_transform": True, "initial_heading": 0.5, "initial_position": (1.0, -2.0)},
-])
+@pytest.mark.parametrize(
+    "normalizer",
+    [
+        {},
+        {"root_transform": True, "initial_heading": 0.5, "initial_position": (1.0, -2.0)},
+    ],
+)
 def test_a_pipeline_with_mocap_normalizer_round_trips(normalizer, tmp_path):
     X = _walks()
-    pipe = Pipeline([
-        ("norm", MocapNormalizer(**normalizer)),
-        ("gru", GRUSequenceRegressor(hidden_size=5, max_iter=2, random_state=0)),
-    ]).fit(X)
+    pipe = Pipeline(
+        [
+            ("norm", MocapNormalizer(**normalizer)),
+            ("gru", GRUSequenceRegressor(hidden_size=5, max_iter=2, random_state=0)),
+        ]
+    ).fit(X)
     loaded = _round_trip(pipe, tmp_path / "pipe.skgru")
     assert [name for name, _ in loaded.steps] == ["norm", "gru"]
     assert loaded.get_params(deep=False).keys() == pipe.get_params(deep=False).keys()
@@ -333,9 +352,12 @@ def _refuse(*args, **kwargs):
 
 def test_a_pipeline_loads_with_pickle_and_torch_load_disabled(monkeypatch, tmp_path):
     X = _walks()
-    pipe = Pipeline([("norm", MocapNormalizer()),
-                     ("gru", GRUSequenceRegressor(hidden_size=4, max_iter=2,
-                                                  random_state=0))]).fit(X)
+    pipe = Pipeline(
+        [
+            ("norm", MocapNormalizer()),
+            ("gru", GRUSequenceRegressor(hidden_size=4, max_iter=2, random_state=0)),
+        ]
+    ).fit(X)
     path = save(pipe, tmp_path / "pipe.skgru")
     for name in ("loads", "load", "Unpickler"):
         monkeypatch.setattr(pickle, name, _refuse)
@@ -371,10 +393,10 @@ def _hostile_files(folder, target, good):
     object_array[0] = _WritesAFile(target)
     arrays[document["root"]["attributes"]["residual_std_"]["key"]] = object_array
     buffer = io.BytesIO()
-    np.savez(buffer, model=np.frombuffer(json.dumps(document).encode(), dtype=np.uint8),
-             **arrays)
-    legacy = json.dumps({"format": 1, "payload_bytes": len(evil),
-                         "sha256": hashlib.sha256(evil).hexdigest()}).encode()
+    np.savez(buffer, model=np.frombuffer(json.dumps(document).encode(), dtype=np.uint8), **arrays)
+    legacy = json.dumps(
+        {"format": 1, "payload_bytes": len(evil), "sha256": hashlib.sha256(evil).hexdigest()}
+    ).encode()
     files = {
         "pickle-format": _assemble(pickle_header, evil),
         "npz-announced": _assemble(good_header, evil),
@@ -388,9 +410,7 @@ def _hostile_files(folder, target, good):
     return paths
 
 
-def test_a_file_whose_payload_would_write_a_file_is_refused_and_writes_nothing(
-    seqs, tmp_path
-):
+def test_a_file_whose_payload_would_write_a_file_is_refused_and_writes_nothing(seqs, tmp_path):
     good = save(_small(GRUSequenceRegressor, {}).fit(seqs), tmp_path / "m.skgru")
     header, _ = _split(Path(good).read_bytes())
     target = tmp_path / "written.txt"
@@ -416,8 +436,9 @@ def test_a_class_outside_the_allow_list_is_refused_without_importing_it(
     module = "skgru_test_module_that_must_not_be_imported"
     imported = []
     real_import = importlib.import_module
-    monkeypatch.setattr(importlib, "import_module",
-                        lambda name, *a: imported.append(name) or real_import(name, *a))
+    monkeypatch.setattr(
+        importlib, "import_module", lambda name, *a: imported.append(name) or real_import(name, *a)
+    )
 
     def rename(document, arrays):
         document["root"]["class"] = f"{module}.Model"
@@ -444,23 +465,26 @@ ATTRS = ["root", "attributes"]
 NETWORK = ATTRS + ["module_"]
 
 
-@pytest.mark.parametrize("keys, value, message", [
-    (ATTRS + ["n_iter_"], {"type": "pickle", "data": "gASVAAAA"}, "unknown kind"),
-    (ATTRS + ["n_iter_"], {"type": "float", "value": "1e999"}, "not a number"),
-    (ATTRS + ["n_iter_"], {"type": "tuple", "items": [], "extra": 1}, "fields"),
-    (ATTRS + ["predict"], 1, "would replace"),
-    (ATTRS + ["__class__"], "x", "would replace"),
-    (["root", "params", "no_such_parameter"], 1, "no_such_parameter"),
-    (ATTRS + ["residual_std_"], {"type": "ndarray", "key": "a999"}, "does not hold"),
-    (ATTRS + ["n_iter_"], {"type": "numpy_scalar", "dtype": "|O", "value": 1}, "dtype"),
-    (ATTRS + ["n_iter_"], {"type": "numpy_scalar", "dtype": "<i8", "value": 2.5}, "holds"),
-    (ATTRS + ["n_iter_"], {"type": "str_array", "shape": [3], "items": ["a"]}, "str"),
-    (NETWORK + ["dtype"], "float16", "dtype"),
-    (NETWORK + ["config", "os_system"], 1, "lacks"),
-    (NETWORK + ["config", "hidden_size"], 10**7, "configuration needs"),
-    (NETWORK + ["state", "readout.bias"], 1.0, "not a tensor"),
-    (["root"], [1, 2], "holds a None"),
-])
+@pytest.mark.parametrize(
+    "keys, value, message",
+    [
+        (ATTRS + ["n_iter_"], {"type": "pickle", "data": "gASVAAAA"}, "unknown kind"),
+        (ATTRS + ["n_iter_"], {"type": "float", "value": "1e999"}, "not a number"),
+        (ATTRS + ["n_iter_"], {"type": "tuple", "items": [], "extra": 1}, "fields"),
+        (ATTRS + ["predict"], 1, "would replace"),
+        (ATTRS + ["__class__"], "x", "would replace"),
+        (["root", "params", "no_such_parameter"], 1, "no_such_parameter"),
+        (ATTRS + ["residual_std_"], {"type": "ndarray", "key": "a999"}, "does not hold"),
+        (ATTRS + ["n_iter_"], {"type": "numpy_scalar", "dtype": "|O", "value": 1}, "dtype"),
+        (ATTRS + ["n_iter_"], {"type": "numpy_scalar", "dtype": "<i8", "value": 2.5}, "holds"),
+        (ATTRS + ["n_iter_"], {"type": "str_array", "shape": [3], "items": ["a"]}, "str"),
+        (NETWORK + ["dtype"], "float16", "dtype"),
+        (NETWORK + ["config", "os_system"], 1, "lacks"),
+        (NETWORK + ["config", "hidden_size"], 10**7, "configuration needs"),
+        (NETWORK + ["state", "readout.bias"], 1.0, "not a tensor"),
+        (["root"], [1, 2], "holds a None"),
+    ],
+)
 def test_a_document_outside_the_format_is_a_value_error_naming_the_problem(
     keys, value, message, seqs, tmp_path
 ):
@@ -471,8 +495,10 @@ def test_a_document_outside_the_format_is_a_value_error_naming_the_problem(
     assert str(crafted) in str(info.value) and "intact" in str(info.value)
 
 
-@pytest.mark.parametrize("change", ["extra-array", "object-document", "compressed",
-                                    "foreign-member", "not-a-zip", "nan-constant"])
+@pytest.mark.parametrize(
+    "change",
+    ["extra-array", "object-document", "compressed", "foreign-member", "not-a-zip", "nan-constant"],
+)
 def test_an_archive_outside_the_format_is_a_value_error(change, seqs, tmp_path):
     path = save(_small(GRUSequenceRegressor, {}).fit(seqs), tmp_path / "m.skgru")
     header, payload = _split(Path(path).read_bytes())
@@ -485,8 +511,7 @@ def test_an_archive_outside_the_format_is_a_value_error(change, seqs, tmp_path):
         payload = buffer.getvalue()
     elif change in ("compressed", "foreign-member"):
         buffer = io.BytesIO()
-        with zipfile.ZipFile(io.BytesIO(payload)) as source, \
-                zipfile.ZipFile(buffer, "w") as out:
+        with zipfile.ZipFile(io.BytesIO(payload)) as source, zipfile.ZipFile(buffer, "w") as out:
             for info in source.infolist():
                 kind = zipfile.ZIP_DEFLATED if change == "compressed" else zipfile.ZIP_STORED
                 out.writestr(info.filename, source.read(info), compress_type=kind)
@@ -509,20 +534,45 @@ def test_an_archive_outside_the_format_is_a_value_error(change, seqs, tmp_path):
 # ------------------------------------------------- what the format refuses
 
 
-@pytest.mark.parametrize("make, named", [
-    (lambda: GRUSequenceRegressor(hidden_size=3, max_iter=1,
-                                  random_state=np.random.RandomState(0)), "random_state"),
-    (lambda: Pipeline([("scale", StandardScaler()),
-                       ("gru", GRUSequenceRegressor(hidden_size=3, max_iter=1))]),
-     "'scale'.*StandardScaler"),
-    (lambda: Pipeline([("norm", MocapNormalizer(initial_position=np.zeros(2))),
-                       ("gru", GRUSequenceRegressor(hidden_size=3, max_iter=1))]),
-     "initial_position.*ndarray"),
-    (lambda: GridSearchCV(GRUSequenceRegressor(hidden_size=3, max_iter=1),
-                          {"hidden_size": [2]}, cv=2), "GridSearchCV"),
-    (lambda: type("MyRegressor", (GRUSequenceRegressor,), {})(hidden_size=3, max_iter=1),
-     "MyRegressor"),
-])
+@pytest.mark.parametrize(
+    "make, named",
+    [
+        (
+            lambda: GRUSequenceRegressor(
+                hidden_size=3, max_iter=1, random_state=np.random.RandomState(0)
+            ),
+            "random_state",
+        ),
+        (
+            lambda: Pipeline(
+                [
+                    ("scale", StandardScaler()),
+                    ("gru", GRUSequenceRegressor(hidden_size=3, max_iter=1)),
+                ]
+            ),
+            "'scale'.*StandardScaler",
+        ),
+        (
+            lambda: Pipeline(
+                [
+                    ("norm", MocapNormalizer(initial_position=np.zeros(2))),
+                    ("gru", GRUSequenceRegressor(hidden_size=3, max_iter=1)),
+                ]
+            ),
+            "initial_position.*ndarray",
+        ),
+        (
+            lambda: GridSearchCV(
+                GRUSequenceRegressor(hidden_size=3, max_iter=1), {"hidden_size": [2]}, cv=2
+            ),
+            "GridSearchCV",
+        ),
+        (
+            lambda: type("MyRegressor", (GRUSequenceRegressor,), {})(hidden_size=3, max_iter=1),
+            "MyRegressor",
+        ),
+    ],
+)
 def test_what_the_safe_format_cannot_hold_is_refused_at_save_time(make, named, tmp_path):
     # Refused before anything is fitted or written.
     model = make()
@@ -545,8 +595,9 @@ def test_an_attribute_of_another_type_is_refused_naming_it(seqs, tmp_path):
 
 
 def test_the_pickle_format_holds_what_the_safe_one_cannot(tmp_path):
-    model = GRUSequenceRegressor(hidden_size=3, max_iter=1,
-                                 random_state=np.random.RandomState(0)).fit(_walks())
+    model = GRUSequenceRegressor(
+        hidden_size=3, max_iter=1, random_state=np.random.RandomState(0)
+    ).fit(_walks())
     path = save(model, tmp_path / "m.skgru", format="pickle")
     with pytest.raises(ValueError, match="holds a pickle.*allow_pickle=True") as info:
         load(path)
@@ -563,8 +614,7 @@ def test_old_pickle_files_load_only_when_trusted(seqs, tmp_path):
     with pytest.raises(ValueError, match="holds a pickle.*allow_pickle=True") as info:
         load(path)
     assert str(path) in str(info.value)
-    np.testing.assert_array_equal(load(path, allow_pickle=True).predict(seqs),
-                                  model.predict(seqs))
+    np.testing.assert_array_equal(load(path, allow_pickle=True).predict(seqs), model.predict(seqs))
     assert read_metadata(path) == {}
     with pytest.raises(InvalidParameterError, match="allow_pickle"):
         load(path, allow_pickle="yes")
@@ -573,9 +623,13 @@ def test_old_pickle_files_load_only_when_trusted(seqs, tmp_path):
 # --------------------------------------------------------------- metadata
 
 
-METADATA = {"frame_rate": 120.0, "skeleton": {"joints": ["root", "lhip"],
-                                              "offsets": [[0, 0, 0], [1.5, -2, 0.25]]},
-            "channels": ("rx", "ry"), "units": None, "mirrored": False}
+METADATA = {
+    "frame_rate": 120.0,
+    "skeleton": {"joints": ["root", "lhip"], "offsets": [[0, 0, 0], [1.5, -2, 0.25]]},
+    "channels": ("rx", "ry"),
+    "units": None,
+    "mirrored": False,
+}
 
 
 @pytest.mark.parametrize("format", ["safe", "pickle"])
@@ -588,14 +642,17 @@ def test_metadata_is_kept_in_both_formats(format, seqs, tmp_path):
     np.testing.assert_array_equal(loaded.predict(seqs), model.predict(seqs))
 
 
-@pytest.mark.parametrize("metadata, error, message", [
-    ({"frames": np.int64(3)}, TypeError, r"metadata\['frames'\].*numpy.int64"),
-    ({"offsets": np.zeros(3)}, TypeError, r"metadata\['offsets'\].*tolist"),
-    ({"rate": [1.0, float("nan")]}, ValueError, r"metadata\['rate'\]\[1\] is nan"),
-    ({3: "three"}, TypeError, "key 3"),
-    ({"big": "x" * 600_000}, ValueError, "metadata takes"),
-    (["a"], InvalidParameterError, "metadata"),
-])
+@pytest.mark.parametrize(
+    "metadata, error, message",
+    [
+        ({"frames": np.int64(3)}, TypeError, r"metadata\['frames'\].*numpy.int64"),
+        ({"offsets": np.zeros(3)}, TypeError, r"metadata\['offsets'\].*tolist"),
+        ({"rate": [1.0, float("nan")]}, ValueError, r"metadata\['rate'\]\[1\] is nan"),
+        ({3: "three"}, TypeError, "key 3"),
+        ({"big": "x" * 600_000}, ValueError, "metadata takes"),
+        (["a"], InvalidParameterError, "metadata"),
+    ],
+)
 def test_metadata_that_json_cannot_hold_is_refused(metadata, error, message, seqs, tmp_path):
     model = _small(GRUSequenceRegressor, {}).fit(seqs)
     with pytest.raises(error, match=message):
@@ -604,8 +661,9 @@ def test_metadata_that_json_cannot_hold_is_refused(metadata, error, message, seq
 
 
 def test_read_metadata_verifies_the_file(seqs, tmp_path):
-    path = save(_small(GRUSequenceRegressor, {}).fit(seqs), tmp_path / "m.skgru",
-                metadata={"fps": 30})
+    path = save(
+        _small(GRUSequenceRegressor, {}).fit(seqs), tmp_path / "m.skgru", metadata={"fps": 30}
+    )
     data = bytearray(Path(path).read_bytes())
     data[-5] ^= 1
     damaged = tmp_path / "damaged.skgru"
@@ -622,13 +680,18 @@ def test_read_metadata_verifies_the_file(seqs, tmp_path):
 @pytest.fixture(scope="module")
 def saved_bytes(tmp_path_factory):
     model = _small(GRUSequenceRegressor, {}, max_iter=2).fit(
-        np.random.RandomState(0).normal(size=(6, 9, 3)))
+        np.random.RandomState(0).normal(size=(6, 9, 3))
+    )
     path = tmp_path_factory.mktemp("saved") / "m.skgru"
     return Path(save(model, path, metadata={"fps": 30})).read_bytes()
 
 
-PROPERTY = settings(max_examples=150, deadline=None, derandomize=True,
-                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+PROPERTY = settings(
+    max_examples=150,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
 
 
 def _load_bytes(data, tmp_path):
@@ -654,8 +717,7 @@ def test_every_truncation_is_a_value_error(saved_bytes, tmp_path, data):
 def test_every_flipped_byte_is_a_value_error(saved_bytes, tmp_path, data):
     # Positions in the header are drawn as often as those in the payload.
     header_end = len(MAGIC) + 4 + len(json.dumps(_split(saved_bytes)[0])) + 32
-    where = data.draw(st.one_of(st.integers(0, header_end),
-                                st.integers(0, len(saved_bytes) - 1)))
+    where = data.draw(st.one_of(st.integers(0, header_end), st.integers(0, len(saved_bytes) - 1)))
     where = min(where, len(saved_bytes) - 1)
     mask = data.draw(st.integers(1, 255))
     damaged = bytearray(saved_bytes)
@@ -689,10 +751,8 @@ def test_every_altered_header_is_a_value_error(saved_bytes, tmp_path, data):
     elif action == "remove":
         del altered[field]
     else:
-        altered[data.draw(st.text(min_size=1, max_size=8).filter(
-            lambda k: k not in header))] = 0
-    message = _load_bytes(_assemble(altered, payload, resign=resign, fix_payload=False),
-                          tmp_path)
+        altered[data.draw(st.text(min_size=1, max_size=8).filter(lambda k: k not in header))] = 0
+    message = _load_bytes(_assemble(altered, payload, resign=resign, fix_payload=False), tmp_path)
     if not resign and altered.get("format") == FORMAT_VERSION:
         assert "header does not match the header checksum" in message
 
@@ -739,7 +799,8 @@ def test_a_corrupt_file_raises_instead_of_loading(saved, tmp_path):
     cases = {
         "flipped": bytes(flipped),
         "extra": bytes(data) + b"\x00",
-        "header": bytes(data[: len(MAGIC)]) + (10**6).to_bytes(4, "big")
+        "header": bytes(data[: len(MAGIC)])
+        + (10**6).to_bytes(4, "big")
         + bytes(data[len(MAGIC) + 4 :]),
     }
     for name, blob in cases.items():
@@ -805,6 +866,7 @@ def test_a_failed_save_leaves_the_previous_file_untouched(saved, seqs, monkeypat
 
     # The process dies while the new file is being flushed, or at the rename.
     for name in ("fsync", "replace"):
+
         def crash(*args, **kwargs):
             raise KeyboardInterrupt
 
@@ -866,7 +928,10 @@ def test_a_saved_model_loads_in_a_fresh_process_with_identical_predictions(seqs,
     env = dict(os.environ, PYTHONHASHSEED="0")
     result = subprocess.run(
         [sys.executable, "-c", LOADER, str(tmp_path), *names],
-        capture_output=True, text=True, env=env, timeout=300,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
     )
     assert result.returncode == 0, result.stderr
     got = np.load(tmp_path / "predictions.npz")
@@ -961,8 +1026,6 @@ def test_loading_a_pickle_from_another_version_warns(seqs):
         pickle.loads(pickle.dumps(model))
 
 
-
-
 def test_joblib_round_trip_of_a_fittedsmall_mocap_pipeline(walk_windows, tmp_path):
     windows, ragged = walk_windows
     pipe = small_mocap_pipeline().fit(ragged)
@@ -972,9 +1035,7 @@ def test_joblib_round_trip_of_a_fittedsmall_mocap_pipeline(walk_windows, tmp_pat
     for a, b in zip(loaded.predict(ragged), pipe.predict(ragged)):
         np.testing.assert_array_equal(a, b)
     seed = pipe["norm"].transform(windows[:2])
-    np.testing.assert_array_equal(
-        loaded["gru"].sample(seed, 7), pipe["gru"].sample(seed, 7)
-    )
+    np.testing.assert_array_equal(loaded["gru"].sample(seed, 7), pipe["gru"].sample(seed, 7))
 
 
 def test_safe_round_trip_of_a_pipeline_fitted_on_the_mit_data(walk_windows, tmp_path):

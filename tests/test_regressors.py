@@ -5,10 +5,10 @@ import warnings
 import numpy as np
 import pytest
 import torch
+from conftest import MODEL_FACTORIES
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import r2_score
 
-from conftest import MODEL_FACTORIES
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
 from skgru._nn import devices, training
 from skgru._nn.network import SequenceNetwork
@@ -53,8 +53,10 @@ def test_reset_before_gru_matches_the_papers_equations():
     net = SequenceNetwork("gru", 3, 5, 2, reset_after=False).double()
     net.reset_parameters(devices.make_generator(0))
     layer = net.rnn.layers[0]
-    params = [p.detach().numpy() for p in
-              (layer.weight_ih, layer.bias_ih, layer.weight_hh_zr, layer.weight_hh_h)]
+    params = [
+        p.detach().numpy()
+        for p in (layer.weight_ih, layer.bias_ih, layer.weight_hh_zr, layer.weight_hh_h)
+    ]
     x = np.random.RandomState(0).normal(size=(11, 3))
     expected = _numpy_paper_gru(x, params)
     states, h_n = net.rnn(torch.tensor(x[None]))
@@ -238,9 +240,13 @@ def test_padded_batch_loss_and_gradient_equal_the_sequences_one_by_one(reset_aft
         net = SequenceNetwork("gru", 3, 4, 3, reset_after=reset_after).double()
         net.reset_parameters(devices.make_generator(0))
         trainer = training.Trainer(
-            net, samples.inputs, samples.targets, samples.mask,
+            net,
+            samples.inputs,
+            samples.targets,
+            samples.mask,
             optimizer=training.make_optimizer(net, learning_rate=0.1),
-            max_grad_norm=None, input_noise=0.0,
+            max_grad_norm=None,
+            input_noise=0.0,
             generator=devices.make_generator(0),
         )
         loss, weight = trainer.batch_loss(index)
@@ -301,8 +307,14 @@ def test_convergence_stops_on_tol(seqs):
 def test_early_stopping_restores_the_best_weights():
     X = np.random.RandomState(0).normal(size=(20, 12, 2))
     model = GRUSequenceRegressor(
-        hidden_size=6, max_iter=200, early_stopping=True, validation_fraction=0.25,
-        n_iter_no_change=4, learning_rate_init=0.05, learning_rate="constant", random_state=0,
+        hidden_size=6,
+        max_iter=200,
+        early_stopping=True,
+        validation_fraction=0.25,
+        n_iter_no_change=4,
+        learning_rate_init=0.05,
+        learning_rate="constant",
+        random_state=0,
     ).fit(X)
     scores = model.validation_scores_
     assert len(scores) == model.n_iter_ < 200
@@ -312,8 +324,13 @@ def test_early_stopping_restores_the_best_weights():
     # against a refit stopped at the best epoch with the same seed and split.
     best_epoch = int(np.argmax(scores)) + 1
     again = GRUSequenceRegressor(
-        hidden_size=6, max_iter=best_epoch, early_stopping=True, validation_fraction=0.25,
-        n_iter_no_change=1000, learning_rate_init=0.05, learning_rate="constant",
+        hidden_size=6,
+        max_iter=best_epoch,
+        early_stopping=True,
+        validation_fraction=0.25,
+        n_iter_no_change=1000,
+        learning_rate_init=0.05,
+        learning_rate="constant",
         random_state=0,
     ).fit(X)
     np.testing.assert_allclose(model.predict(X), again.predict(X), rtol=1e-10)
@@ -336,15 +353,15 @@ def test_early_stopping_holds_out_the_end_of_every_sequence():
     # 10 targets: the last 2 held out; 2 targets: the last one.
     np.testing.assert_array_equal(held.mask[0], [0] * 8 + [1, 1])
     np.testing.assert_array_equal(held.mask[1], [0, 1] + [0] * 8)
-    np.testing.assert_array_equal(train.mask + held.mask, build_samples(
-        NEXT_STEP, seqs, None).mask)
+    np.testing.assert_array_equal(train.mask + held.mask, build_samples(NEXT_STEP, seqs, None).mask)
 
 
 def test_auto_early_stopping_validates_only_with_enough_held_out_steps(seqs):
     small = GRUSequenceRegressor(early_stopping="auto", **FAST).fit(np.ones((3, 2, 2)))
     assert small.validation_scores_ is None and small.best_loss_ is not None
     large = GRUSequenceRegressor(early_stopping="auto", **FAST).fit(
-        np.random.RandomState(0).normal(size=(10, 30, 2)))
+        np.random.RandomState(0).normal(size=(10, 30, 2))
+    )
     assert len(large.validation_scores_) == large.n_iter_ and large.best_loss_ is None
 
 
@@ -352,9 +369,16 @@ def test_early_stopping_keeps_the_starting_weights_when_no_epoch_beats_them():
     rng = np.random.RandomState(0)
     X = np.cumsum(rng.normal(size=(4, 40, 2)), axis=1)
     # A learning rate this high makes every epoch worse than repeating the last frame.
-    model = GRUSequenceRegressor(hidden_size=4, max_iter=3, residual=True, early_stopping=True,
-                                 learning_rate_init=5.0, max_grad_norm=None,
-                                 n_iter_no_change=5, random_state=0)
+    model = GRUSequenceRegressor(
+        hidden_size=4,
+        max_iter=3,
+        residual=True,
+        early_stopping=True,
+        learning_rate_init=5.0,
+        max_grad_norm=None,
+        n_iter_no_change=5,
+        random_state=0,
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         model.fit(X)
@@ -384,10 +408,16 @@ def test_gradient_clipping_bounds_each_update(seqs):
     net = SequenceNetwork("tanh", 3, 4, 3).double().reset_parameters(devices.make_generator(0))
     seq = check_sequences(GRUSequenceRegressor(), seqs * 100)
     s = build_samples(NEXT_STEP, seq, None)
-    trainer = training.Trainer(net, s.inputs, s.targets, s.mask,
-                               optimizer=training.make_optimizer(net, learning_rate=0.1),
-                               max_grad_norm=0.5, input_noise=0.0,
-                               generator=devices.make_generator(0))
+    trainer = training.Trainer(
+        net,
+        s.inputs,
+        s.targets,
+        s.mask,
+        optimizer=training.make_optimizer(net, learning_rate=0.1),
+        max_grad_norm=0.5,
+        input_noise=0.0,
+        generator=devices.make_generator(0),
+    )
     loss, _ = trainer.batch_loss(np.arange(6))
     loss.backward()
     norm = torch.nn.utils.clip_grad_norm_(net.parameters(), 0.5)
@@ -447,12 +477,22 @@ def test_convergence_warning_when_max_iter_is_reached(seqs):
 def test_kept_starting_weights_warn_and_show_in_best_epoch():
     rng = np.random.RandomState(0)
     X = np.cumsum(rng.normal(size=(4, 40, 2)), axis=1)
-    model = GRUSequenceRegressor(hidden_size=4, max_iter=3, residual=True, early_stopping=True,
-                                 learning_rate_init=5.0, max_grad_norm=None,
-                                 n_iter_no_change=5, random_state=0)
-    with pytest.warns(ConvergenceWarning, match="kept its starting weights.*no epoch scored "
-                      r"better on the held-out steps \(the last validation_fraction=0.1 of "
-                      r"each sequence\).*no change from the current input"):
+    model = GRUSequenceRegressor(
+        hidden_size=4,
+        max_iter=3,
+        residual=True,
+        early_stopping=True,
+        learning_rate_init=5.0,
+        max_grad_norm=None,
+        n_iter_no_change=5,
+        random_state=0,
+    )
+    with pytest.warns(
+        ConvergenceWarning,
+        match="kept its starting weights.*no epoch scored "
+        r"better on the held-out steps \(the last validation_fraction=0.1 of "
+        r"each sequence\).*no change from the current input",
+    ):
         model.fit(X)
     assert model.best_epoch_ == 0 and model.n_iter_ == 3
 
@@ -460,22 +500,35 @@ def test_kept_starting_weights_warn_and_show_in_best_epoch():
 @pytest.mark.slow
 def test_best_epoch_is_the_epoch_of_the_kept_weights():
     X = np.random.RandomState(0).normal(size=(20, 12, 2))
-    params = dict(hidden_size=6, early_stopping=True, validation_fraction=0.25,
-                  learning_rate_init=0.05, learning_rate="constant", random_state=0)
+    params = dict(
+        hidden_size=6,
+        early_stopping=True,
+        validation_fraction=0.25,
+        learning_rate_init=0.05,
+        learning_rate="constant",
+        random_state=0,
+    )
     model = GRUSequenceRegressor(max_iter=200, n_iter_no_change=4, **params).fit(X)
     scores = model.validation_scores_
     assert model.best_epoch_ == int(np.argmax(scores)) + 1 < model.n_iter_
     assert model.best_validation_score_ == scores[model.best_epoch_ - 1]
     # Without early stopping the model holds the last epoch's weights.
-    last = GRUSequenceRegressor(hidden_size=6, max_iter=5, early_stopping=False,
-                                random_state=0).fit(X)
+    last = GRUSequenceRegressor(
+        hidden_size=6, max_iter=5, early_stopping=False, random_state=0
+    ).fit(X)
     assert last.best_epoch_ == last.n_iter_ == 5
 
 
 def test_best_epoch_counts_on_from_a_warm_start():
     X = np.random.RandomState(0).normal(size=(20, 12, 2))
-    model = GRUSequenceRegressor(hidden_size=6, max_iter=3, early_stopping=True,
-                                 n_iter_no_change=100, warm_start=True, random_state=0)
+    model = GRUSequenceRegressor(
+        hidden_size=6,
+        max_iter=3,
+        early_stopping=True,
+        n_iter_no_change=100,
+        warm_start=True,
+        random_state=0,
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit(X)
@@ -494,8 +547,14 @@ def test_the_validation_score_is_pooled_and_measures_the_change():
     moving = np.cumsum(rng.normal(size=(6, 60, 1)), axis=1)
     still = 1e-9 * rng.normal(size=(6, 60, 1))
     X = np.concatenate([moving, still], axis=-1)
-    model = GRUSequenceRegressor(hidden_size=6, max_iter=4, early_stopping=True,
-                                 n_iter_no_change=100, ema_momentum=0.0, random_state=0)
+    model = GRUSequenceRegressor(
+        hidden_size=6,
+        max_iter=4,
+        early_stopping=True,
+        n_iter_no_change=100,
+        ema_momentum=0.0,
+        random_state=0,
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit(X)
@@ -510,8 +569,7 @@ def test_fitted_attributes_give_what_each_auto_parameter_resolved_to(y_kind):
     rng = np.random.RandomState(0)
     X = rng.normal(size=(30, 12, 2))
     y = None if y_kind == "next_step" else rng.normal(size=(30, 12, 1))
-    model = GRUSequenceRegressor(hidden_size=4, max_iter=2, window_length=8,
-                                 random_state=0)
+    model = GRUSequenceRegressor(hidden_size=4, max_iter=2, window_length=8, random_state=0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit(X, y)
@@ -523,20 +581,42 @@ def test_fitted_attributes_give_what_each_auto_parameter_resolved_to(y_kind):
     assert model.early_stopping_ is True
     # Windows of 8 steps every 4: 2 windows per 11- or 12-step sequence.
     assert model.batch_size_ == round(np.sqrt(60))
-    explicit = GRUSequenceRegressor(hidden_size=4, max_iter=2, learning_rate_init=0.01,
-                                    residual=False, input_differences=False, rollout_steps=0,
-                                    window_length=None, window_stride=None, batch_size=7,
-                                    early_stopping=False, random_state=0).fit(X, y)
-    assert (explicit.learning_rate_init_, explicit.residual_, explicit.input_differences_,
-            explicit.rollout_steps_, explicit.window_stride_, explicit.batch_size_,
-            explicit.early_stopping_) == (0.01, False, False, 0, None, 7, False)
+    explicit = GRUSequenceRegressor(
+        hidden_size=4,
+        max_iter=2,
+        learning_rate_init=0.01,
+        residual=False,
+        input_differences=False,
+        rollout_steps=0,
+        window_length=None,
+        window_stride=None,
+        batch_size=7,
+        early_stopping=False,
+        random_state=0,
+    ).fit(X, y)
+    assert (
+        explicit.learning_rate_init_,
+        explicit.residual_,
+        explicit.input_differences_,
+        explicit.rollout_steps_,
+        explicit.window_stride_,
+        explicit.batch_size_,
+        explicit.early_stopping_,
+    ) == (0.01, False, False, 0, None, 7, False)
 
 
 def test_a_warm_start_that_keeps_the_weights_it_continued_from_says_so():
     rng = np.random.RandomState(0)
     X = np.cumsum(rng.normal(size=(4, 40, 2)), axis=1)
-    model = GRUSequenceRegressor(hidden_size=4, max_iter=2, residual=True, early_stopping=True,
-                                 n_iter_no_change=5, warm_start=True, random_state=0)
+    model = GRUSequenceRegressor(
+        hidden_size=4,
+        max_iter=2,
+        residual=True,
+        early_stopping=True,
+        n_iter_no_change=5,
+        warm_start=True,
+        random_state=0,
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit(X)
@@ -552,9 +632,15 @@ def test_a_warm_start_that_keeps_the_weights_it_continued_from_says_so():
 def test_kept_sequences_are_named_with_one_target_per_sequence():
     rng = np.random.RandomState(0)
     X, y = rng.normal(size=(40, 5, 2)), rng.normal(size=40)
-    model = GRUSequenceRegressor(hidden_size=4, max_iter=2, early_stopping=True,
-                                 learning_rate_init=5.0, max_grad_norm=None,
-                                 n_iter_no_change=5, random_state=0)
+    model = GRUSequenceRegressor(
+        hidden_size=4,
+        max_iter=2,
+        early_stopping=True,
+        learning_rate_init=5.0,
+        max_grad_norm=None,
+        n_iter_no_change=5,
+        random_state=0,
+    )
     with pytest.warns(ConvergenceWarning, match=r"held-out sequences \(validation_fraction="):
         model.fit(X, y)
     assert model.best_epoch_ == 0

@@ -19,8 +19,20 @@ from skgru.reproduce.runner import candidate_paths, find_mit_walking
 PIL = pytest.importorskip("PIL.Image")
 pytest.importorskip("matplotlib")
 
-TOP_KEYS = {"schema_version", "skgru_version", "quick", "wall_time_s", "machine", "settings",
-            "memory", "adding", "motion_data", "motion", "targets", "figures"}
+TOP_KEYS = {
+    "schema_version",
+    "skgru_version",
+    "quick",
+    "wall_time_s",
+    "machine",
+    "settings",
+    "memory",
+    "adding",
+    "motion_data",
+    "motion",
+    "targets",
+    "figures",
+}
 MOTION_MODELS = {"zero_velocity", "ridge_ar", "nearest_neighbours", "blend", "gru", "tanh"}
 MEMORY_MODELS = {"gru_reset_after", "gru_reset_before", "tanh"}
 
@@ -45,8 +57,11 @@ def _check_report(out, with_motion):
         assert math.isfinite(number), where
     assert set(data["targets"]) == set(report.TARGETS)
     for key, target in data["targets"].items():
-        assert target["status"] in {"met", "missed"} if (with_motion or key.startswith("memory"))\
-            else target["status"] == "not run", key
+        assert (
+            target["status"] in {"met", "missed"}
+            if (with_motion or key.startswith("memory"))
+            else target["status"] == "not run"
+        ), key
     memory = data["memory"]
     for solver in ("adam", "sgd"):
         assert set(memory["paper_task"][solver]) == MEMORY_MODELS
@@ -62,7 +77,8 @@ def _check_report(out, with_motion):
     assert sections[:6] == [
         "## The paper's claims and our numbers",
         "## Long-term dependencies: the paper's claim on two tasks",
-        "## Quality targets", "## Memory task",
+        "## Quality targets",
+        "## Memory task",
         "## The adding problem: long-term dependencies",
         "## Motion: MIT walking, next-frame prediction and generation",
     ]
@@ -102,35 +118,56 @@ def _check_adding(data):
 @pytest.mark.slow
 def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     out = tmp_path / "report"
-    status = main(["reproduce", "--quick", "--mocap", str(mit_path), "--out", str(out),
-                   "--jobs", "1"])
+    status = main(
+        ["reproduce", "--quick", "--mocap", str(mit_path), "--out", str(out), "--jobs", "1"]
+    )
     assert status == 0
     captured = capsys.readouterr()
     assert "Report:" in captured.out
     assert "memory task" in captured.err and "motion" in captured.err  # stage lines
     data, text = _check_report(out, with_motion=True)
-    assert set(data["figures"]) == {"figure4", "lag_sweep", "adding", "figure6", "figure7",
-                                    "filmstrip", "gif"}
+    assert set(data["figures"]) == {
+        "figure4",
+        "lag_sweep",
+        "adding",
+        "figure6",
+        "figure7",
+        "filmstrip",
+        "gif",
+    }
     motion = data["motion"]
     assert set(motion["models"]) == MOTION_MODELS
     for key, model in motion["models"].items():
         assert set(model["rollout_mse"]) == {"h1", "h5", "h10", "h25", "mean_1_25"}
         # The keys of schema version 1, with the fit's details for the models that have one.
-        common = {"label", "fit_time_s", "next_step_mse", "rollout_mse", "rollout_curve", "long",
-                  "next_step_by_feature"}
-        extra = {"zero_velocity": set(), "ridge_ar": {"params"}, "blend": set(),
-                 "nearest_neighbours": {"params"}}.get(key, {"params", "n_iter", "final_loss"})
+        common = {
+            "label",
+            "fit_time_s",
+            "next_step_mse",
+            "rollout_mse",
+            "rollout_curve",
+            "long",
+            "next_step_by_feature",
+        }
+        extra = {
+            "zero_velocity": set(),
+            "ridge_ar": {"params"},
+            "blend": set(),
+            "nearest_neighbours": {"params"},
+        }.get(key, {"params", "n_iter", "final_loss"})
         assert set(model) == common | extra, key
         assert len(model["rollout_curve"]) == 25
         # Each feature's next-step error; the next-step error is their mean.
         assert len(model["next_step_by_feature"]) == motion["data"]["n_features"] == 49
-        assert np.mean(model["next_step_by_feature"]) == pytest.approx(model["next_step_mse"],
-                                                                      rel=1e-12)
+        assert np.mean(model["next_step_by_feature"]) == pytest.approx(
+            model["next_step_mse"], rel=1e-12
+        )
         assert {"std_ratio_median", "gait_period", "blow_up", "max_abs"} <= set(model["long"])
     # A repeated frame has no rhythm: its period is undefined, written as null.
     assert motion["models"]["zero_velocity"]["long"]["gait_period"] is None
     assert motion["models"]["zero_velocity"]["long"]["std_ratio_median"] == pytest.approx(
-        0, abs=1e-12)
+        0, abs=1e-12
+    )
     with PIL.open(out / data["figures"]["gif"]) as gif:
         assert gif.n_frames == 15  # 150 generated frames, every 10th
     # Beside the GIF, a 3-D viewer page of the real continuation and the generated walk.
@@ -138,20 +175,26 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert "real continuation (test part)" in page and "generated (GRU)" in page
     assert "(generated_walk.html)" in text
     assert "ridge AR" in text and "figure6_train_seed.png" in text
-    assert len(motion["data"]["feature_names"]) == 49 and "rtoe_ry" in motion["data"]["feature_names"]
+    assert (
+        len(motion["data"]["feature_names"]) == 49 and "rtoe_ry" in motion["data"]["feature_names"]
+    )
     assert "Next-step errors feature by feature" in text
     # The recipe's networks over their seeds, each kind on its own (4 networks,
     # 2 of each), and the Gaussian output against the ridge AR's.
-    assert set(motion["seeds"]) == {"rollout_steps=0, input_noise=0.05",
-                                    "the recipe's parameters"}
+    assert set(motion["seeds"]) == {"rollout_steps=0, input_noise=0.05", "the recipe's parameters"}
     assert all(len(kind["next_step_mse"]["values"]) == 2 for kind in motion["seeds"].values())
     assert "2 with rollout_steps=0, input_noise=0.05" in text
     likelihood = motion["likelihood"]["models"]
     assert set(likelihood) == {"gru_gaussian", "ridge_ar_gaussian"}
-    assert all(np.isfinite(m["log_likelihood_per_frame"]) and 0 <= m["coverage_95"] <= 1
-               for m in likelihood.values())
-    assert set(motion["likelihood"]["long"]) == {"deterministic", "sampled, noise_scale=0.5",
-                                                 "sampled, noise_scale=1"}
+    assert all(
+        np.isfinite(m["log_likelihood_per_frame"]) and 0 <= m["coverage_95"] <= 1
+        for m in likelihood.values()
+    )
+    assert set(motion["likelihood"]["long"]) == {
+        "deterministic",
+        "sampled, noise_scale=0.5",
+        "sampled, noise_scale=1",
+    }
     assert "### The next frame as a distribution" in text
     # Its Gaussian GRU is the recipe itself, its 4 networks, and the report says so.
     assert motion["likelihood"]["recipe_changes"] == {}
@@ -161,7 +204,8 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert "nearest neighbours" in text and "The networks of the GRU recipe" in text
     assert motion["models"]["gru"]["label"] == (
         "GRU, 16 units, mean of 4 networks (2 with rollout_steps=0, input_noise=0.05, "
-        "2 with the recipe's parameters)")
+        "2 with the recipe's parameters)"
+    )
     # The recipe's parameters are the template's, not its first network's.
     assert motion["models"]["gru"]["params"]["rollout_steps"] == 25
 
@@ -174,7 +218,11 @@ def test_quick_run_without_the_file_still_does_the_memory_task(tmp_path):
     work.mkdir()
     proc = subprocess.run(
         [sys.executable, "-m", "skgru", "reproduce", "--quick", "--out", "out", "--jobs", "1"],
-        cwd=work, env=env, capture_output=True, text=True, timeout=300,
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
     assert "motion.mat" in proc.stderr and "--mocap" in proc.stderr
@@ -259,9 +307,10 @@ def test_a_perfect_model_scores_zero_and_a_wrong_one_does_not():
     np.testing.assert_allclose(metrics.rollout_mse(truth.rollout, frames), 0, atol=1e-25)
     # A model one step late (the zero-velocity baseline) is scored as wrong, by
     # exactly the mean squared step from frame t - 1 to t.
-    steps = np.diff(frames, axis=0)[metrics.CONTEXT - 1:]
+    steps = np.diff(frames, axis=0)[metrics.CONTEXT - 1 :]
     assert metrics.teacher_forced_mse(ZeroVelocity().next_step, frames) == pytest.approx(
-        np.mean(steps**2), rel=1e-12)
+        np.mean(steps**2), rel=1e-12
+    )
     assert metrics.rollout_mse(ZeroVelocity().rollout, frames)[-1] > 0.01
     # A ridge AR(1) with a tiny penalty recovers the dynamics.
     ar = RidgeAR(1, 1e-10).fit([frames[:150]])
@@ -283,7 +332,8 @@ def test_feature_errors_are_each_features_own_and_average_to_the_mse():
     np.testing.assert_allclose(np.delete(errors, 1), 0, atol=1e-25)
     assert errors[1] == pytest.approx(0.25, rel=1e-12)
     assert metrics.teacher_forced_mse(wrong_in_feature_1, frames) == pytest.approx(
-        0.25 / frames.shape[1], rel=1e-12)
+        0.25 / frames.shape[1], rel=1e-12
+    )
     with pytest.raises(ValueError, match="shape"):
         metrics.teacher_forced_feature_mse(lambda f: f[:, :1], frames)
 
@@ -295,24 +345,42 @@ def test_the_report_shows_the_features_where_the_gru_errs_most():
     from skgru.reproduce.motion_results import ModelResult
 
     def result(label, by_feature):
-        return ModelResult(label=label, fit_time_s=1.0, next_step_mse=float(np.mean(by_feature)),
-                           rollout_mse={}, rollout_curve=[], long={},
-                           next_step_by_feature=list(by_feature))
+        return ModelResult(
+            label=label,
+            fit_time_s=1.0,
+            next_step_mse=float(np.mean(by_feature)),
+            rollout_mse={},
+            rollout_curve=[],
+            long={},
+            next_step_by_feature=list(by_feature),
+        )
 
     names = [f"f{i}" for i in range(10)]
     gru = [0.1, 0.9, 0.1, 0.1, 0.5, 0.1, 0.8, 0.1, 0.7, 0.6]
     neighbours = [0.2, 0.3, 0.2, 0.2, 0.6, 0.2, 0.2, 0.2, 0.2, 0.2]
     motion = SimpleNamespace(
         data=SimpleNamespace(feature_names=names),
-        models={"gru": result("GRU", gru), "nearest_neighbours": result("NN", neighbours),
-                # A result made without the errors by feature stays out of the table.
-                "old": ModelResult(label="old", fit_time_s=1.0, next_step_mse=0.1,
-                                   rollout_mse={}, rollout_curve=[], long={})})
+        models={
+            "gru": result("GRU", gru),
+            "nearest_neighbours": result("NN", neighbours),
+            # A result made without the errors by feature stays out of the table.
+            "old": ModelResult(
+                label="old",
+                fit_time_s=1.0,
+                next_step_mse=0.1,
+                rollout_mse={},
+                rollout_curve=[],
+                long={},
+            ),
+        },
+    )
     text, blank, header, rule, *rows = motion_sections._motion_features(motion)
     # The six largest, largest first, then the mean of the other four.
     assert header == "| model | f1 | f6 | f8 | f9 | f4 | f0 | other 4 (mean) |"
-    assert rows[:2] == ["| GRU | 0.900 | 0.800 | 0.700 | 0.600 | 0.500 | 0.100 | 0.100 |",
-                        "| NN | 0.300 | 0.200 | 0.200 | 0.200 | 0.600 | 0.200 | 0.200 |"]
+    assert rows[:2] == [
+        "| GRU | 0.900 | 0.800 | 0.700 | 0.600 | 0.500 | 0.100 | 0.100 |",
+        "| NN | 0.300 | 0.200 | 0.200 | 0.200 | 0.600 | 0.200 | 0.200 |",
+    ]
     assert rows[2] == ""
     assert "hold 90% of it" in text  # 3.6 of 4.0
     assert "below the GRU recipe on 4 of the 10 features, 4 of these 6" in text
@@ -336,7 +404,8 @@ def test_gait_period_of_a_sine(period):
     # A harmonic and noise, as a knee angle has: the stride still dominates.
     signal = np.sin(2 * np.pi * t / period) + 0.4 * np.sin(4 * np.pi * t / period + 1.0)
     assert metrics.dominant_period(signal + 0.1 * rng.normal(size=t.size)) == pytest.approx(
-        period, abs=0.25)
+        period, abs=0.25
+    )
 
 
 def test_gait_period_of_a_still_signal_is_undefined():
@@ -369,27 +438,44 @@ def test_baselines_match_the_protocols_anchors(mit_path):
     }
     for model, expected in anchors.items():
         curve = metrics.rollout_mse(model.rollout, data.test)
-        ours = (metrics.teacher_forced_mse(model.next_step, data.test), curve[0], curve[4],
-                curve[9], curve[24], curve.mean())
+        ours = (
+            metrics.teacher_forced_mse(model.next_step, data.test),
+            curve[0],
+            curve[4],
+            curve[9],
+            curve[24],
+            curve.mean(),
+        )
         np.testing.assert_allclose(ours, expected, atol=0.0006, err_msg=model.name)
 
 
 def _model_result(next_step, h25, long):
     from skgru.reproduce.motion_results import ModelResult
 
-    return ModelResult(label="GRU", fit_time_s=1.0, next_step_mse=next_step,
-                       rollout_mse={"h25": h25}, rollout_curve=[], long=long)
+    return ModelResult(
+        label="GRU",
+        fit_time_s=1.0,
+        next_step_mse=next_step,
+        rollout_mse={"h25": h25},
+        rollout_curve=[],
+        long=long,
+    )
 
 
 def test_targets_are_marked_met_or_missed_at_their_thresholds():
     from skgru.reproduce.memory import FitScores
     from skgru.reproduce.motion_results import MotionResult
 
-    paper = {"adam": {"gru_reset_after": FitScores(1.0, 0.99, 5),
-                      "gru_reset_before": FitScores(1.0, 0.9899, 5)}}
+    paper = {
+        "adam": {
+            "gru_reset_after": FitScores(1.0, 0.99, 5),
+            "gru_reset_before": FitScores(1.0, 0.9899, 5),
+        }
+    }
     long = {"std_ratio_median": 1.3, "gait_period": 36.9, "blow_up": False}
-    motion = MotionResult(data=None, validation={}, arrays=None,
-                          models={"gru": _model_result(0.042, 0.5801, long)})
+    motion = MotionResult(
+        data=None, validation={}, arrays=None, models={"gru": _model_result(0.042, 0.5801, long)}
+    )
     status = {k: v.status for k, v in targets.evaluate_targets(paper, motion).items()}
     assert status == {
         "memory_gru_reset_after_heldout_r2": "met",
@@ -403,8 +489,7 @@ def test_targets_are_marked_met_or_missed_at_their_thresholds():
         "motion_gaussian_coverage": "not run",
     }
     long["gait_period"] = float("nan")
-    assert targets.evaluate_targets(paper, motion)[
-        "motion_long_gait_period"].status == "missed"
+    assert targets.evaluate_targets(paper, motion)["motion_long_gait_period"].status == "missed"
     without = targets.evaluate_targets(paper, None)
     assert without["motion_next_step_mse"].status == "not run"
     assert without["motion_next_step_mse"].value is None
@@ -416,8 +501,18 @@ def test_parallel_fits_give_the_same_numbers():
     from skgru.reproduce.fitting import run_tasks
 
     settings = memory.MemorySettings(n_sequences=8, max_iter=2, models=("tanh", "gru_reset_after"))
-    tasks = [dict(model=m, solver="adam", settings=settings, lags=(3, 5), n_timesteps=12,
-                  train_seed=0, heldout_seed=1) for m in settings.models]
+    tasks = [
+        dict(
+            model=m,
+            solver="adam",
+            settings=settings,
+            lags=(3, 5),
+            n_timesteps=12,
+            train_seed=0,
+            heldout_seed=1,
+        )
+        for m in settings.models
+    ]
     parallel = run_tasks(memory.fit_and_score, tasks, 2)
     assert parallel == run_tasks(memory.fit_and_score, tasks, 1)
     assert all(isinstance(scores, memory.FitScores) for scores, _ in parallel)
@@ -448,8 +543,7 @@ def test_adding_fit_scores_against_the_trivial_predictor():
     # the error of always predicting the training mean: 1 - R^2 = MSE / var and
     # nmse = MSE / (var + (held-out mean - training mean)^2).
     _, y = make_adding_problem(settings.n_train, 8, random_state=0)
-    _, y_new = make_adding_problem(settings.n_heldout, 8,
-                                   random_state=settings.heldout_offset)
+    _, y_new = make_adding_problem(settings.n_heldout, 8, random_state=settings.heldout_offset)
     var, shift = y_new.var(), y_new.mean() - y.mean()
     assert fit.heldout_nmse == pytest.approx((1 - fit.heldout_r2) * var / (var + shift**2))
 
@@ -463,18 +557,22 @@ def _summaries(by_model):
 def test_the_adding_finding_reads_the_thresholds():
     from skgru.reproduce.findings import adding_finding
 
-    r2 = _summaries({
-        "gru_reset_after": {25: [1.0], 100: [0.99], 400: [0.95, 0.9, 0.88]},
-        "gru_reset_before": {25: [1.0], 100: [0.99], 400: [0.99, 0.2, 0.99]},
-        # Fails at 100 and 400, not at 25: it fails from T = 100.
-        "tanh": {25: [0.5], 100: [0.05], 400: [-0.01]},
-    })
+    r2 = _summaries(
+        {
+            "gru_reset_after": {25: [1.0], 100: [0.99], 400: [0.95, 0.9, 0.88]},
+            "gru_reset_before": {25: [1.0], 100: [0.99], 400: [0.99, 0.2, 0.99]},
+            # Fails at 100 and 400, not at 25: it fails from T = 100.
+            "tanh": {25: [0.5], 100: [0.05], 400: [-0.01]},
+        }
+    )
     finding = adding_finding(r2)
     assert finding.longest == 400
-    assert finding.fails_from == {"gru_reset_after": None, "gru_reset_before": None,
-                                  "tanh": 100}
-    assert finding.solved_at_longest == {"gru_reset_after": True, "gru_reset_before": False,
-                                         "tanh": False}
+    assert finding.fails_from == {"gru_reset_after": None, "gru_reset_before": None, "tanh": 100}
+    assert finding.solved_at_longest == {
+        "gru_reset_after": True,
+        "gru_reset_before": False,
+        "tanh": False,
+    }
     assert "from T = 100 on" in finding.text and "0.500" in finding.text
     assert finding.solved_lengths["gru_reset_before"] == [25, 100]
     assert "reset before (the paper's) does not solve it (it does at T = 25, 100)" in finding.text
@@ -503,15 +601,27 @@ def test_the_two_tasks_together():
     from skgru.reproduce.findings import adding_finding, long_term_claim
     from skgru.reproduce.memory import FitScores
 
-    paper = {"adam": {"gru_reset_before": FitScores(1.0, 0.995, 9),
-                      "tanh": FitScores(1.0, 0.98, 9)}}
+    paper = {
+        "adam": {"gru_reset_before": FitScores(1.0, 0.995, 9), "tanh": FitScores(1.0, 0.98, 9)}
+    }
 
     def result(tanh_at_400, gru_at_400=0.98):
-        r2 = _summaries({"gru_reset_after": {50: [1.0], 400: [0.99]},
-                         "gru_reset_before": {50: [1.0], 400: [gru_at_400]},
-                         "tanh": {50: [0.0], 400: [tanh_at_400]}})
-        return AddingResult(lengths=(50, 400), heldout_r2=r2, heldout_nmse=r2, train_r2=r2,
-                            fit_time_s=r2, diverged={}, finding=adding_finding(r2))
+        r2 = _summaries(
+            {
+                "gru_reset_after": {50: [1.0], 400: [0.99]},
+                "gru_reset_before": {50: [1.0], 400: [gru_at_400]},
+                "tanh": {50: [0.0], 400: [tanh_at_400]},
+            }
+        )
+        return AddingResult(
+            lengths=(50, 400),
+            heldout_r2=r2,
+            heldout_nmse=r2,
+            train_r2=r2,
+            fit_time_s=r2,
+            diverged={},
+            finding=adding_finding(r2),
+        )
 
     text = long_term_claim(paper, result(0.0))
     assert "does not separate the cells" in text and "bears the claim out" in text
@@ -535,8 +645,9 @@ def test_results_become_json_by_their_fields():
         kept_none: float = None
         arrays: np.ndarray = field(default=None, metadata=NOT_IN_REPORT)
 
-    result = Result(SeedSummary.of([1, 2, 3]), {25: np.float32(0.5), 50: float("nan")},
-                    arrays=np.zeros(3))
+    result = Result(
+        SeedSummary.of([1, 2, 3]), {25: np.float32(0.5), 50: float("nan")}, arrays=np.zeros(3)
+    )
     assert to_json(result) == {
         "summary": {"values": [1.0, 2.0, 3.0], "mean": 2.0, "std": pytest.approx(0.8165, 1e-4)},
         "by_length": {"25": 0.5, "50": None},
@@ -578,22 +689,46 @@ def test_the_recipe_targets_use_the_recipe_and_the_likelihood_gain():
     from skgru.reproduce.memory import FitScores
     from skgru.reproduce.motion_results import MotionResult, seed_summary
 
-    paper = {"adam": {"gru_reset_after": FitScores(1.0, 0.99, 5),
-                      "gru_reset_before": FitScores(1.0, 0.99, 5)}}
+    paper = {
+        "adam": {
+            "gru_reset_after": FitScores(1.0, 0.99, 5),
+            "gru_reset_before": FitScores(1.0, 0.99, 5),
+        }
+    }
     long = {"std_ratio_median": 1.0, "gait_period": 33.0, "blow_up": False}
     from skgru.reproduce.motion_results import ModelResult
 
     rollout = {k: 0.5 for k in ("h1", "h5", "h10", "h25", "mean_1_25")}
     # The recipe (the mean of its networks) and its networks, each on its own.
-    recipe, *networks = [ModelResult(label="GRU", fit_time_s=1.0, next_step_mse=v,
-                                     rollout_mse=rollout, rollout_curve=[], long=long)
-                         for v in (0.043, 0.040, 0.041, 0.039)]
+    recipe, *networks = [
+        ModelResult(
+            label="GRU",
+            fit_time_s=1.0,
+            next_step_mse=v,
+            rollout_mse=rollout,
+            rollout_curve=[],
+            long=long,
+        )
+        for v in (0.043, 0.040, 0.041, 0.039)
+    ]
     likelihood = LikelihoodResult(
-        models={"gru_gaussian": GaussianScore("GRU", 20.0, 0.95, 0.05),
-                "ridge_ar_gaussian": GaussianScore("AR", 15.5, 0.96, 0.05)},
-        long={}, fit_time_s=1.0, params={}, per_frame={})
-    motion = MotionResult(data=None, validation={}, arrays=None, models={"gru": recipe},
-                          seeds=seed_summary(networks), likelihood=likelihood)
+        models={
+            "gru_gaussian": GaussianScore("GRU", 20.0, 0.95, 0.05),
+            "ridge_ar_gaussian": GaussianScore("AR", 15.5, 0.96, 0.05),
+        },
+        long={},
+        fit_time_s=1.0,
+        params={},
+        per_frame={},
+    )
+    motion = MotionResult(
+        data=None,
+        validation={},
+        arrays=None,
+        models={"gru": recipe},
+        seeds=seed_summary(networks),
+        likelihood=likelihood,
+    )
     result = targets.evaluate_targets(paper, motion)
     assert result["motion_next_step_mse"].value == pytest.approx(0.043)
     assert result["motion_next_step_mse"].status == "missed"
@@ -607,12 +742,12 @@ def test_the_likelihood_scores_the_recipe_itself_only_when_it_changes_nothing():
 
     settings = motion.MotionSettings()
     assert motion._reuses_the_recipe(settings)
-    assert likelihood.gaussian_params(settings) == dict(settings.recurrent_params,
-                                                        loss="gaussian")
+    assert likelihood.gaussian_params(settings) == dict(settings.recurrent_params, loss="gaussian")
     changed = dataclasses.replace(settings, likelihood_params={"input_noise": 0.05})
     assert not motion._reuses_the_recipe(changed)
     assert likelihood.gaussian_params(changed) == dict(
-        settings.recurrent_params, input_noise=0.05, loss="gaussian")
+        settings.recurrent_params, input_noise=0.05, loss="gaussian"
+    )
 
 
 def test_the_recipe_alternates_teacher_forced_and_rollout_networks():
@@ -625,10 +760,15 @@ def test_the_recipe_alternates_teacher_forced_and_rollout_networks():
     assert isinstance(regressor, SeedEnsembleRegressor) and regressor.n_estimators == 6
     assert regressor.member_params == [{"rollout_steps": 0, "input_noise": 0.05}, {}]
     # The template is the readable recipe, which the member_params change.
-    assert regressor.estimator.get_params()["rollout_steps"] == \
-        settings.recurrent_params["rollout_steps"] == 25
-    assert motion.network_kinds(settings) == [
-        "rollout_steps=0, input_noise=0.05", "the recipe's parameters"] * 3
+    assert (
+        regressor.estimator.get_params()["rollout_steps"]
+        == settings.recurrent_params["rollout_steps"]
+        == 25
+    )
+    assert (
+        motion.network_kinds(settings)
+        == ["rollout_steps=0, input_noise=0.05", "the recipe's parameters"] * 3
+    )
     # The tanh RNN, the paper's contrast, stays one network of the recipe.
     tanh = motion.make_pipeline("tanh", settings)[-1]
     assert isinstance(tanh, TanhSequenceRegressor) and tanh.rollout_steps == 25

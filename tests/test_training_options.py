@@ -25,8 +25,11 @@ def test_defaults_and_get_params(Estimator):
 
 @pytest.mark.parametrize(
     "params, name",
-    [({"solver": "rmsprop"}, "solver"), ({"solver": "sgd", "momentum": 1.5}, "momentum"),
-     ({"momentum": -0.1}, "momentum")],
+    [
+        ({"solver": "rmsprop"}, "solver"),
+        ({"solver": "sgd", "momentum": 1.5}, "momentum"),
+        ({"momentum": -0.1}, "momentum"),
+    ],
 )
 def test_bad_values_raise_naming_the_parameter(params, name):
     X, y = make_memory_task(n_sequences=4, n_timesteps=8, random_state=0)
@@ -51,9 +54,19 @@ def test_one_plain_sgd_epoch_is_one_gradient_step():
     X, y = make_memory_task(n_sequences=6, n_timesteps=10, random_state=0)
     lr = 0.05
     model = GRUSequenceRegressor(
-        hidden_size=3, max_iter=1, batch_size=6, max_grad_norm=None, dtype="float64",
-        random_state=0, solver="sgd", momentum=0.0, learning_rate_init=lr, warm_start=True,
-        alpha=0.0, learning_rate="constant", early_stopping=False,
+        hidden_size=3,
+        max_iter=1,
+        batch_size=6,
+        max_grad_norm=None,
+        dtype="float64",
+        random_state=0,
+        solver="sgd",
+        momentum=0.0,
+        learning_rate_init=lr,
+        warm_start=True,
+        alpha=0.0,
+        learning_rate="constant",
+        early_stopping=False,
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -62,17 +75,23 @@ def test_one_plain_sgd_epoch_is_one_gradient_step():
         model.fit(X, y)
 
     trainer = training.Trainer(
-        before, X, y, np.ones(X.shape[:2]),
+        before,
+        X,
+        y,
+        np.ones(X.shape[:2]),
         optimizer=training.make_optimizer(before, learning_rate=lr),
-        max_grad_norm=None, input_noise=0.0, generator=devices.make_generator(0),
+        max_grad_norm=None,
+        input_noise=0.0,
+        generator=devices.make_generator(0),
     )
     before.train()
     loss, _ = trainer.batch_loss(np.arange(6))
     loss.backward()
     for (name, old), new in zip(before.named_parameters(), model.module_.parameters()):
         expected = old.detach() - lr * old.grad
-        np.testing.assert_allclose(new.detach().numpy(), expected.numpy(), rtol=1e-9,
-                                   atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(
+            new.detach().numpy(), expected.numpy(), rtol=1e-9, atol=1e-12, err_msg=name
+        )
 
 
 def test_sgd_and_adam_train_differently_and_both_learn():
@@ -80,8 +99,13 @@ def test_sgd_and_adam_train_differently_and_both_learn():
     scores = {}
     for solver, lr in (("adam", 0.02), ("sgd", 0.2)):
         model = GRUSequenceRegressor(
-            hidden_size=6, max_iter=40, batch_size=10, solver=solver, learning_rate_init=lr,
-            random_state=0, ema_momentum=0.0,  # the solvers' own weights, not an average
+            hidden_size=6,
+            max_iter=40,
+            batch_size=10,
+            solver=solver,
+            learning_rate_init=lr,
+            random_state=0,
+            ema_momentum=0.0,  # the solvers' own weights, not an average
         )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
@@ -137,8 +161,15 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_we
     Each fed-back step weighs ``rollout_weight`` in the mean.
     """
     X = _walks()
-    model = GRUSequenceRegressor(hidden_size=4, max_iter=1, dtype="float64", random_state=0,
-                                 reset_after=reset_after, residual=True, window_length=None)
+    model = GRUSequenceRegressor(
+        hidden_size=4,
+        max_iter=1,
+        dtype="float64",
+        random_state=0,
+        reset_after=reset_after,
+        residual=True,
+        window_length=None,
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit(X)
@@ -146,10 +177,16 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_we
     inputs, targets = X[:, :-1], X[:, 1:]
     k, seed = 5, 3
     trainer = training.Trainer(
-        module, inputs, targets, np.ones(inputs.shape[:2]),
+        module,
+        inputs,
+        targets,
+        np.ones(inputs.shape[:2]),
         optimizer=training.make_optimizer(module, learning_rate=0.01),
-        max_grad_norm=None, input_noise=0.0, generator=devices.make_generator(seed),
-        rollout_steps=k, rollout_weight=rollout_weight,
+        max_grad_norm=None,
+        input_noise=0.0,
+        generator=devices.make_generator(seed),
+        rollout_steps=k,
+        rollout_weight=rollout_weight,
     )
     loss, weight = trainer.batch_loss(np.arange(len(X)), noise=True)
 
@@ -177,10 +214,14 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_we
 def test_rollout_weight_zero_trains_as_teacher_forcing_alone():
     X = _walks(length=20)
     fits = []
-    for params in ({"rollout_steps": 5, "rollout_weight": 0.0}, {"rollout_steps": 0},
-                   {"rollout_steps": 5, "rollout_weight": 0.5}):
-        model = GRUSequenceRegressor(hidden_size=5, max_iter=3, window_length=8, input_noise=0.05,
-                                     random_state=1, **params)
+    for params in (
+        {"rollout_steps": 5, "rollout_weight": 0.0},
+        {"rollout_steps": 0},
+        {"rollout_steps": 5, "rollout_weight": 0.5},
+    ):
+        model = GRUSequenceRegressor(
+            hidden_size=5, max_iter=3, window_length=8, input_noise=0.05, random_state=1, **params
+        )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
             fits.append(model.fit(X).predict(X))
@@ -196,8 +237,14 @@ def test_rollout_weight_must_not_be_negative():
 def test_rollout_training_is_deterministic_and_tolerates_long_rollouts():
     X = _walks(length=20)
     models = [
-        TanhSequenceRegressor(hidden_size=5, max_iter=3, window_length=6, rollout_steps=50,
-                              input_noise=0.05, random_state=1)
+        TanhSequenceRegressor(
+            hidden_size=5,
+            max_iter=3,
+            window_length=6,
+            rollout_steps=50,
+            input_noise=0.05,
+            random_state=1,
+        )
         for _ in range(2)
     ]
     with warnings.catch_warnings():
@@ -205,8 +252,14 @@ def test_rollout_training_is_deterministic_and_tolerates_long_rollouts():
         preds = [m.fit(X).predict(X) for m in models]
     np.testing.assert_array_equal(preds[0], preds[1])
     assert np.all(np.isfinite(models[0].loss_curve_))
-    plain = TanhSequenceRegressor(hidden_size=5, max_iter=3, window_length=6, rollout_steps=0,
-                                  input_noise=0.05, random_state=1)
+    plain = TanhSequenceRegressor(
+        hidden_size=5,
+        max_iter=3,
+        window_length=6,
+        rollout_steps=0,
+        input_noise=0.05,
+        random_state=1,
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         plain.fit(X)
@@ -225,8 +278,9 @@ def test_window_stride_cuts_overlapping_windows():
     samples = _targets.build_samples(_targets.NEXT_STEP, seqs, None)  # 22 steps each
     plain = _targets.cut_windows(samples, 10)
     same = _targets.cut_windows(samples, 10, 10)
-    for a, b in zip((plain.inputs, plain.targets, plain.mask), (same.inputs, same.targets,
-                                                                 same.mask)):
+    for a, b in zip(
+        (plain.inputs, plain.targets, plain.mask), (same.inputs, same.targets, same.mask)
+    ):
         np.testing.assert_array_equal(a, b)
     windows = _targets.cut_windows(samples, 10, 4)
     # Starts 0, 4, 8 and 12 (the last padded past step 22) for each sequence.
@@ -244,12 +298,15 @@ def test_window_stride_reaches_the_estimator():
     X = _walks(n=2, length=40)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        plain = GRUSequenceRegressor(hidden_size=3, max_iter=2, window_length=10,
-                                     window_stride=None, random_state=0).fit(X)
-        strided = GRUSequenceRegressor(hidden_size=3, max_iter=2, window_length=10,
-                                       window_stride=5, random_state=0).fit(X)
-        auto = GRUSequenceRegressor(hidden_size=3, max_iter=2, window_length=10,
-                                    random_state=0).fit(X)
+        plain = GRUSequenceRegressor(
+            hidden_size=3, max_iter=2, window_length=10, window_stride=None, random_state=0
+        ).fit(X)
+        strided = GRUSequenceRegressor(
+            hidden_size=3, max_iter=2, window_length=10, window_stride=5, random_state=0
+        ).fit(X)
+        auto = GRUSequenceRegressor(
+            hidden_size=3, max_iter=2, window_length=10, random_state=0
+        ).fit(X)
     # The default, "auto", starts a window every half window.
     assert GRUSequenceRegressor().get_params()["window_stride"] == "auto"
     assert auto.loss_curve_ == strided.loss_curve_
@@ -280,8 +337,9 @@ def _rates(schedule, monkeypatch, **params):
     X = _walks(length=12)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        TanhSequenceRegressor(hidden_size=3, learning_rate=schedule, learning_rate_init=0.01,
-                              random_state=0, **params).fit(X)
+        TanhSequenceRegressor(
+            hidden_size=3, learning_rate=schedule, learning_rate_init=0.01, random_state=0, **params
+        ).fit(X)
     return np.array(seen)
 
 
@@ -321,8 +379,9 @@ def test_auto_batches_grow_as_the_square_root_of_the_samples(monkeypatch):
     monkeypatch.setattr(training.Trainer, "train_epoch", spy)
     for n in (1, 9, 100):
         X = np.random.RandomState(0).normal(size=(n, 5, 2))
-        TanhSequenceRegressor(hidden_size=2, max_iter=1, early_stopping=False,
-                              random_state=0).fit(X)
+        TanhSequenceRegressor(hidden_size=2, max_iter=1, early_stopping=False, random_state=0).fit(
+            X
+        )
     assert sizes == [(1, 1), (9, 3), (100, 10)]
 
 
@@ -338,9 +397,14 @@ def test_auto_residual_applies_to_next_step_training_only():
 def test_residual_next_step_training_starts_at_zero_velocity():
     """Before any step, a residual model repeats the last frame plus the mean change."""
     X = _walks(length=12)
-    model = TanhSequenceRegressor(hidden_size=3, max_iter=1, residual=True,
-                                  learning_rate_init=1e-12, early_stopping=False,
-                                  random_state=0)
+    model = TanhSequenceRegressor(
+        hidden_size=3,
+        max_iter=1,
+        residual=True,
+        learning_rate_init=1e-12,
+        early_stopping=False,
+        random_state=0,
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit(X)
@@ -376,10 +440,16 @@ def test_auto_learning_rate_depends_on_the_type_of_target(monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         for y in (None, X):
-            TanhSequenceRegressor(hidden_size=3, max_iter=1, learning_rate="constant",
-                                  random_state=0).fit(X, y)
-        TanhSequenceRegressor(hidden_size=3, max_iter=1, learning_rate="constant",
-                              learning_rate_init=0.02, random_state=0).fit(X)
+            TanhSequenceRegressor(
+                hidden_size=3, max_iter=1, learning_rate="constant", random_state=0
+            ).fit(X, y)
+        TanhSequenceRegressor(
+            hidden_size=3,
+            max_iter=1,
+            learning_rate="constant",
+            learning_rate_init=0.02,
+            random_state=0,
+        ).fit(X)
     assert seen == [0.003, 0.005, 0.02]
 
 
@@ -389,8 +459,7 @@ def test_auto_input_differences_apply_to_next_step_training_only():
         warnings.simplefilter("ignore", ConvergenceWarning)
         next_step = TanhSequenceRegressor(hidden_size=3, max_iter=1).fit(X)
         targets = TanhSequenceRegressor(hidden_size=3, max_iter=1).fit(X, X)
-        forced = TanhSequenceRegressor(hidden_size=3, max_iter=1,
-                                       input_differences=True).fit(X, X)
+        forced = TanhSequenceRegressor(hidden_size=3, max_iter=1, input_differences=True).fit(X, X)
         off = TanhSequenceRegressor(hidden_size=3, max_iter=1, input_differences=False).fit(X)
     assert next_step.module_.input_differences and next_step.module_.rnn.input_size == 6
     assert not targets.module_.input_differences and targets.module_.rnn.input_size == 3
@@ -403,8 +472,9 @@ def test_input_differences_feed_the_change_from_the_previous_step(Estimator):
     X = _walks(length=12)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        model = Estimator(hidden_size=3, max_iter=2, input_differences=True,
-                          dtype="float64", random_state=0).fit(X)
+        model = Estimator(
+            hidden_size=3, max_iter=2, input_differences=True, dtype="float64", random_state=0
+        ).fit(X)
     network = model.module_
     seen = []
     recur = network._recur
@@ -430,8 +500,9 @@ def test_input_differences_give_the_same_outputs_whole_in_chunks_and_generated()
     X = _walks(length=30)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        whole = GRUSequenceRegressor(hidden_size=4, max_iter=3, input_differences=True,
-                                     window_length=None, random_state=0).fit(X)
+        whole = GRUSequenceRegressor(
+            hidden_size=4, max_iter=3, input_differences=True, window_length=None, random_state=0
+        ).fit(X)
     chunked = copy.deepcopy(whole).set_params(window_length=7)
     np.testing.assert_allclose(chunked.predict(X), whole.predict(X), atol=1e-12)
     seed, frames = X[:, :10], []

@@ -22,8 +22,9 @@ def _walks(n=6, length=30, seed=0):
 def _fitted_module():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        model = GRUSequenceRegressor(hidden_size=4, max_iter=1, dtype="float64",
-                                     window_length=None, random_state=0).fit(_walks())
+        model = GRUSequenceRegressor(
+            hidden_size=4, max_iter=1, dtype="float64", window_length=None, random_state=0
+        ).fit(_walks())
     return model.module_
 
 
@@ -31,9 +32,14 @@ def _trainer(module, ema_momentum):
     X = _walks()
     inputs, targets = X[:, :-1], X[:, 1:]
     return training.Trainer(
-        module, inputs, targets, np.ones(inputs.shape[:2]),
+        module,
+        inputs,
+        targets,
+        np.ones(inputs.shape[:2]),
         optimizer=training.make_optimizer(module, learning_rate=0.05),
-        generator=devices.make_generator(0), input_noise=0.1, rollout_steps=3,
+        generator=devices.make_generator(0),
+        input_noise=0.1,
+        rollout_steps=3,
         ema_momentum=ema_momentum,
     )
 
@@ -64,7 +70,7 @@ def test_the_module_holds_the_average_and_training_goes_on_from_the_raw_weights(
 
     reference.optimizer.step = recording_step
     order = np.arange(6)
-    for epoch in range(n_epochs):
+    for _ in range(n_epochs):
         trainer.train_epoch(order, batch_size)
         reference.train_epoch(order, batch_size)
 
@@ -95,8 +101,9 @@ def test_the_fitted_model_differs_with_and_without_an_average_and_is_reproducibl
     X = _walks(length=40)
     fits = {}
     for momentum in (0.0, 0.995, 0.995):
-        model = Estimator(hidden_size=5, max_iter=6, window_length=10, random_state=3,
-                          ema_momentum=momentum)
+        model = Estimator(
+            hidden_size=5, max_iter=6, window_length=10, random_state=3, ema_momentum=momentum
+        )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
             prediction = model.fit(X).predict(X)

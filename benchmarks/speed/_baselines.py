@@ -42,11 +42,16 @@ class EagerResetBeforeGRU(nn.Module):
         super().__init__()
         self.hidden_size = hidden_size
         bound = 1.0 / np.sqrt(hidden_size)
-        self.weight_ih = nn.Parameter(torch.empty(3 * hidden_size, input_size).uniform_(-bound, bound))
+        self.weight_ih = nn.Parameter(
+            torch.empty(3 * hidden_size, input_size).uniform_(-bound, bound)
+        )
         self.bias_ih = nn.Parameter(torch.empty(3 * hidden_size).uniform_(-bound, bound))
         self.weight_hh_zr = nn.Parameter(
-            torch.empty(2 * hidden_size, hidden_size).uniform_(-bound, bound))
-        self.weight_hh_h = nn.Parameter(torch.empty(hidden_size, hidden_size).uniform_(-bound, bound))
+            torch.empty(2 * hidden_size, hidden_size).uniform_(-bound, bound)
+        )
+        self.weight_hh_h = nn.Parameter(
+            torch.empty(hidden_size, hidden_size).uniform_(-bound, bound)
+        )
 
     def forward(self, x, h=None):
         H = self.hidden_size
@@ -57,7 +62,8 @@ class EagerResetBeforeGRU(nn.Module):
         for t in range(x.shape[1]):
             zr = torch.sigmoid(torch.addmm(projected[:, t, : 2 * H], h, self.weight_hh_zr.t()))
             candidate = torch.tanh(
-                torch.addmm(projected[:, t, 2 * H :], zr[:, H:] * h, self.weight_hh_h.t()))
+                torch.addmm(projected[:, t, 2 * H :], zr[:, H:] * h, self.weight_hh_h.t())
+            )
             h = torch.lerp(h, candidate, zr[:, :H])
             outputs.append(h)
         return torch.stack(outputs, dim=1), h

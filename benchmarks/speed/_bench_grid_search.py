@@ -35,13 +35,19 @@ def measure(sizes):
     # What a worker starts with, before skgru sets its own threads.
     with joblib.parallel_backend(sizes.grid_backend):
         worker_threads = joblib.Parallel(n_jobs=2)(
-            joblib.delayed(torch.get_num_threads)() for _ in range(2))
+            joblib.delayed(torch.get_num_threads)() for _ in range(2)
+        )
     times = interleaved({_jobs(1): search(1), _jobs(2): search(2)}, sizes.repeats)
     n_fits = len(GRID["hidden_size"]) * len(GRID["learning_rate_init"]) * sizes.grid_cv
-    return Measured(times, {"first n_jobs=2 call, wall s": cold_wall,
-                            "backend": sizes.grid_backend,
-                            "torch threads in a fresh joblib worker": worker_threads,
-                            "n_candidates x folds": n_fits})
+    return Measured(
+        times,
+        {
+            "first n_jobs=2 call, wall s": cold_wall,
+            "backend": sizes.grid_backend,
+            "torch threads in a fresh joblib worker": worker_threads,
+            "n_candidates x folds": n_fits,
+        },
+    )
 
 
 def summarise(measured, summary):
@@ -51,9 +57,15 @@ def summarise(measured, summary):
     """
     times, info = measured.times, measured.info
     summary.compare(
-        "GridSearchCV on W1", "n_jobs=2 / n_jobs=1", times, _jobs(2), _jobs(1),
-        baseline_name="n_jobs=1", cpu=False,
+        "GridSearchCV on W1",
+        "n_jobs=2 / n_jobs=1",
+        times,
+        _jobs(2),
+        _jobs(1),
+        baseline_name="n_jobs=1",
+        cpu=False,
         note=f"{info['n_candidates x folds']} fits, {info['backend']} backend; "
-             f"first n_jobs=2 call {info['first n_jobs=2 call, wall s']:.2f} s "
-             "(with worker start-up)")
+        f"first n_jobs=2 call {info['first n_jobs=2 call, wall s']:.2f} s "
+        "(with worker start-up)",
+    )
     summary.target("GridSearchCV W1: n_jobs=2 / n_jobs=1", ratio(times, _jobs(2), _jobs(1)), 1.0)

@@ -32,8 +32,15 @@ class Run(NamedTuple):
 
 
 def _measure_one(path, run, in_process):
-    args = [str(path), "--method", run.method, "--n", str(run.n_sequences),
-            "--length", str(run.length)]
+    args = [
+        str(path),
+        "--method",
+        run.method,
+        "--n",
+        str(run.n_sequences),
+        "--length",
+        str(run.length),
+    ]
     if in_process:
         printed = io.StringIO()
         with contextlib.redirect_stdout(printed):
@@ -41,8 +48,7 @@ def _measure_one(path, run, in_process):
         text = printed.getvalue()
     else:
         command = [sys.executable, "-m", "benchmarks.speed._memory", *args]
-        done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True,
-                              check=False)
+        done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, check=False)
         if done.returncode != 0:
             raise RuntimeError(f"memory measurement {command} failed:\n{done.stderr}")
         text = done.stdout
@@ -58,8 +64,7 @@ def measure(sizes):
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "model.pkl"
         _memory.save_model(path, hidden_size=sizes.hidden_w2)
-        runs = [_measure_one(path, Run(*run), sizes.memory_in_process)
-                for run in sizes.memory_runs]
+        runs = [_measure_one(path, Run(*run), sizes.memory_in_process) for run in sizes.memory_runs]
     return Measured(info={"runs": runs})
 
 
@@ -75,14 +80,20 @@ def summarise(measured, summary):
         if len(runs) < 2:
             continue
         longest = max(runs, key=lambda run: (run.n_sequences, run.length))
-        shorter = [run for run in runs
-                   if run.n_sequences == longest.n_sequences and run.length < longest.length]
+        shorter = [
+            run
+            for run in runs
+            if run.n_sequences == longest.n_sequences and run.length < longest.length
+        ]
         if not shorter:
             continue
         short = max(shorter, key=lambda run: run.length)
         # Bounded: ten times the frames may not need more than 1.5x the
         # working memory, plus 8 MiB of allocator slack.
         limit = 1.5 * by_run[short]["working_bytes"] + 8 * 2**20
-        summary.target(f"{method}: working memory at {longest.length} frames, "
-                       f"MiB (limit 1.5 x {short.length} frames + 8 MiB)",
-                       by_run[longest]["working_bytes"] / 2**20, limit / 2**20)
+        summary.target(
+            f"{method}: working memory at {longest.length} frames, "
+            f"MiB (limit 1.5 x {short.length} frames + 8 MiB)",
+            by_run[longest]["working_bytes"] / 2**20,
+            limit / 2**20,
+        )

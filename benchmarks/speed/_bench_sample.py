@@ -64,8 +64,12 @@ def _fitted_models(hidden_size, recording):
     with warnings.catch_warnings():
         # One epoch: the weights do not change the time of a step.
         warnings.simplefilter("ignore")
-        return {key: cls(hidden_size=hidden_size, max_iter=1, random_state=0, **params)
-                .fit(recording[None]) for key, (cls, params) in MODELS.items()}
+        return {
+            key: cls(hidden_size=hidden_size, max_iter=1, random_state=0, **params).fit(
+                recording[None]
+            )
+            for key, (cls, params) in MODELS.items()
+        }
 
 
 def measure(sizes):
@@ -79,16 +83,27 @@ def measure(sizes):
     for batch in sizes.w3_batches:
         starts = rng.integers(0, len(recording) - SEED_FRAMES, size=batch)
         seeds = np.stack([recording[s : s + SEED_FRAMES] for s in starts])
-        cases = {Case(workload(batch), "skgru", cell, setting): (
-            lambda m=model, s=seeds: m.sample(s, n_steps))
-            for (cell, setting), model in models.items()}
-        cases[loop_case(batch)] = (
-            lambda s=seeds: base.torch_loop_generate(rnn, readout, s, n_steps))
+        cases = {
+            Case(workload(batch), "skgru", cell, setting): (
+                lambda m=model, s=seeds: m.sample(s, n_steps)
+            )
+            for (cell, setting), model in models.items()
+        }
+        cases[loop_case(batch)] = lambda s=seeds: base.torch_loop_generate(rnn, readout, s, n_steps)
         times.update(interleaved(cases, sizes.repeats))
-    peak = {"float64": gemm_peak(torch.float64, sizes.gemm_size),
-            "float32": gemm_peak(torch.float32, sizes.gemm_size)}
-    return Measured(times, {"n_steps": n_steps, "batches": list(sizes.w3_batches),
-                            "hidden_size": sizes.hidden_w2, "gemm_peak_flops": peak})
+    peak = {
+        "float64": gemm_peak(torch.float64, sizes.gemm_size),
+        "float32": gemm_peak(torch.float32, sizes.gemm_size),
+    }
+    return Measured(
+        times,
+        {
+            "n_steps": n_steps,
+            "batches": list(sizes.w3_batches),
+            "hidden_size": sizes.hidden_w2,
+            "gemm_peak_flops": peak,
+        },
+    )
 
 
 def _batch(summary, times, batch, info):
@@ -97,19 +112,37 @@ def _batch(summary, times, batch, info):
     us = 1e6 / info["n_steps"]
     for cell, setting in MODELS:
         case = Case(workload(batch), "skgru", cell, setting)
-        summary.compare(section, f"{case.label}: us per generated step", times, case, loop,
-                        baseline_name=LOOP_NAME, scale=us, unit="us")
+        summary.compare(
+            section,
+            f"{case.label}: us per generated step",
+            times,
+            case,
+            loop,
+            baseline_name=LOOP_NAME,
+            scale=us,
+            unit="us",
+        )
     gru = times[Case(workload(batch), "skgru", "gru")]["wall_median"] * us
     peak = info["gemm_peak_flops"]["float64"]
     floor = step_flops("gru", batch, info["hidden_size"], FEATURES) / peak * 1e6
-    summary.row(section, "skgru gru / arithmetic floor (float64)", gru, "floor", floor,
-                gru / floor, unit="us",
-                note=f"floor = FLOPs per step / {peak / 1e9:.1f} GFLOP/s "
-                     "(one-thread float64 GEMM peak)")
+    summary.row(
+        section,
+        "skgru gru / arithmetic floor (float64)",
+        gru,
+        "floor",
+        floor,
+        gru / floor,
+        unit="us",
+        note=f"floor = FLOPs per step / {peak / 1e9:.1f} GFLOP/s (one-thread float64 GEMM peak)",
+    )
     if batch == 1:
         summary.target("W3 batch 1: skgru sample, us per step", gru, 20.0)
-        summary.target("W3 batch 1: stepping nn.GRU / skgru sample",
-                       times[loop]["wall_median"] * us / gru, 2.0, better="higher")
+        summary.target(
+            "W3 batch 1: stepping nn.GRU / skgru sample",
+            times[loop]["wall_median"] * us / gru,
+            2.0,
+            better="higher",
+        )
     else:
         summary.target(f"W3 batch {batch}: skgru sample / arithmetic floor", gru / floor, 3.0)
 

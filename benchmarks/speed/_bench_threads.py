@@ -30,14 +30,18 @@ def predict_workload(n_sequences, n_frames):
 def _fit_cases(sizes, X1, y1, recording):
     cases = {}
     for threads in (1, 2):
-        w1 = work.skgru_regressor(GRUSequenceRegressor, 7, 20, sizes.threads_w1_epochs,
-                                  n_threads=threads)
+        w1 = work.skgru_regressor(
+            GRUSequenceRegressor, 7, 20, sizes.threads_w1_epochs, n_threads=threads
+        )
         cases[Case("W1 fit", "skgru", "gru", _threads(threads))] = work.quiet(
-            lambda m=w1: m.fit(X1, y1))
-        w2 = work.skgru_regressor(GRUSequenceRegressor, sizes.hidden_w2, 8,
-                                  sizes.threads_w2_epochs, n_threads=threads)
+            lambda m=w1: m.fit(X1, y1)
+        )
+        w2 = work.skgru_regressor(
+            GRUSequenceRegressor, sizes.hidden_w2, 8, sizes.threads_w2_epochs, n_threads=threads
+        )
         cases[Case("W2 fit", "skgru", "gru", _threads(threads))] = work.quiet(
-            lambda m=w2: m.fit(recording))
+            lambda m=w2: m.fit(recording)
+        )
     return cases
 
 
@@ -49,17 +53,21 @@ def measure(sizes):
     cases = _fit_cases(sizes, X1, y1, recording)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        fitted = GRUSequenceRegressor(hidden_size=sizes.hidden_w2, max_iter=1,
-                                      random_state=0).fit(recording)
+        fitted = GRUSequenceRegressor(hidden_size=sizes.hidden_w2, max_iter=1, random_state=0).fit(
+            recording
+        )
     predict = predict_workload(*long_input.shape[:2])
     for threads in (1, 2):
-        cases[Case(predict, "skgru", "gru", _threads(threads))] = (
-            lambda t=threads: fitted.set_params(n_threads=t).predict(long_input))
+        cases[Case(predict, "skgru", "gru", _threads(threads))] = lambda t=threads: (
+            fitted.set_params(n_threads=t).predict(long_input)
+        )
     for dtype in ("float64", "float32"):
-        model = work.skgru_regressor(GRUSequenceRegressor, sizes.hidden_w2, 8,
-                                     sizes.threads_w2_epochs, dtype=dtype)
+        model = work.skgru_regressor(
+            GRUSequenceRegressor, sizes.hidden_w2, 8, sizes.threads_w2_epochs, dtype=dtype
+        )
         cases[Case("W2 fit", "skgru", "gru", _dtype(dtype))] = work.quiet(
-            lambda m=model: m.fit(recording))
+            lambda m=model: m.fit(recording)
+        )
     info = {"predict_shape": list(long_input.shape[:2])}
     return Measured(interleaved(cases, sizes.repeats), info)
 
@@ -70,7 +78,11 @@ def summarise(measured, summary):
     pairs = [(workload, _threads(2), _threads(1)) for workload in ("W1 fit", "W2 fit", predict)]
     pairs.append(("W2 fit", _dtype("float64"), _dtype("float32")))
     for workload, setting, baseline in pairs:
-        summary.compare(SECTION, f"{workload}, {setting} / {baseline}", measured.times,
-                        Case(workload, "skgru", "gru", setting),
-                        Case(workload, "skgru", "gru", baseline),
-                        baseline_name=f"{workload}, {baseline}")
+        summary.compare(
+            SECTION,
+            f"{workload}, {setting} / {baseline}",
+            measured.times,
+            Case(workload, "skgru", "gru", setting),
+            Case(workload, "skgru", "gru", baseline),
+            baseline_name=f"{workload}, {baseline}",
+        )

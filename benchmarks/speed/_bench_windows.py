@@ -16,10 +16,12 @@ def measure(sizes):
     recording = work.motion_like(sizes.long_frames)[None]
     cases = {}
     for setting, window in ((WINDOWED, 100), (WHOLE, None)):
-        model = work.skgru_regressor(GRUSequenceRegressor, sizes.hidden_w2, 8,
-                                     sizes.long_epochs, window_length=window)
+        model = work.skgru_regressor(
+            GRUSequenceRegressor, sizes.hidden_w2, 8, sizes.long_epochs, window_length=window
+        )
         cases[Case(WORKLOAD, "skgru", "gru", setting)] = work.quiet(
-            lambda m=model: m.fit(recording))
+            lambda m=model: m.fit(recording)
+        )
     steps = (sizes.long_frames - 1) * sizes.long_epochs
     return Measured(interleaved(cases, sizes.repeats), {"steps": steps})
 
@@ -32,5 +34,12 @@ def summarise(measured, summary):
     def speed(case):
         return f"{steps / times[case]['wall_median'] / 1e3:.2f}k"
 
-    summary.compare(WORKLOAD, f"fit {WHOLE} / {WINDOWED}", times, whole, windowed,
-                    baseline_name=WINDOWED, note=f"{speed(whole)} vs {speed(windowed)} steps/s")
+    summary.compare(
+        WORKLOAD,
+        f"fit {WHOLE} / {WINDOWED}",
+        times,
+        whole,
+        windowed,
+        baseline_name=WINDOWED,
+        note=f"{speed(whole)} vs {speed(windowed)} steps/s",
+    )

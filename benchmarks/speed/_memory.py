@@ -63,7 +63,9 @@ def save_model(path, *, features=49, hidden_size=120, window_length=100):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         model = GRUSequenceRegressor(
-            hidden_size=hidden_size, max_iter=1, window_length=window_length,
+            hidden_size=hidden_size,
+            max_iter=1,
+            window_length=window_length,
             random_state=0,
         ).fit(rng.standard_normal((2, 120, features)))
     with open(path, "wb") as f:

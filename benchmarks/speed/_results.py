@@ -71,29 +71,67 @@ class Summary:
         self.rows = []
         self.targets = []
 
-    def row(self, section, measurement, value, baseline, baseline_value, ratio,
-            cpu_ratio=None, unit="s", note=""):
+    def row(
+        self,
+        section,
+        measurement,
+        value,
+        baseline,
+        baseline_value,
+        ratio,
+        cpu_ratio=None,
+        unit="s",
+        note="",
+    ):
         """Add a row as given: a value, its baseline's value, and their ratios."""
-        self.rows.append({
-            "section": section, "measurement": measurement, "value": value, "unit": unit,
-            "baseline": baseline, "baseline_value": baseline_value, "ratio": ratio,
-            "cpu_ratio": cpu_ratio, "note": note})
+        self.rows.append(
+            {
+                "section": section,
+                "measurement": measurement,
+                "value": value,
+                "unit": unit,
+                "baseline": baseline,
+                "baseline_value": baseline_value,
+                "ratio": ratio,
+                "cpu_ratio": cpu_ratio,
+                "note": note,
+            }
+        )
 
-    def compare(self, section, measurement, times, case, baseline, *, baseline_name=None,
-                cpu=True, scale=1.0, unit="s", note=""):
+    def compare(
+        self,
+        section,
+        measurement,
+        times,
+        case,
+        baseline,
+        *,
+        baseline_name=None,
+        cpu=True,
+        scale=1.0,
+        unit="s",
+        note="",
+    ):
         """Add the row of ``case`` against ``baseline``, both looked up in ``times``.
 
         ``scale`` turns median seconds into the unit shown (the ratios do not
         depend on it); ``baseline_name`` defaults to the baseline's label.
         """
-        self.row(section, measurement, times[case]["wall_median"] * scale,
-                 baseline.label if baseline_name is None else baseline_name,
-                 times[baseline]["wall_median"] * scale, ratio(times, case, baseline),
-                 ratio(times, case, baseline, "cpu_median") if cpu else None,
-                 unit=unit, note=note)
+        self.row(
+            section,
+            measurement,
+            times[case]["wall_median"] * scale,
+            baseline.label if baseline_name is None else baseline_name,
+            times[baseline]["wall_median"] * scale,
+            ratio(times, case, baseline),
+            ratio(times, case, baseline, "cpu_median") if cpu else None,
+            unit=unit,
+            note=note,
+        )
 
     def target(self, name, value, limit, better="lower"):
         """Add a target: ``value`` must be at most ``limit`` (or at least, ``better="higher"``)."""
         met = value <= limit if better == "lower" else value >= limit
-        self.targets.append({"target": name, "value": value, "limit": limit,
-                             "better": better, "met": bool(met)})
+        self.targets.append(
+            {"target": name, "value": value, "limit": limit, "better": better, "met": bool(met)}
+        )

@@ -63,9 +63,13 @@ FULL = Sizes(
     grid_cv=3,
     grid_backend="loky",
     memory_runs=(
-        ("predict", 1, 10000), ("predict", 10, 10000), ("predict", 100, 10000),
+        ("predict", 1, 10000),
+        ("predict", 10, 10000),
+        ("predict", 100, 10000),
         ("predict", 100, 1000),
-        ("sample", 1, 10000), ("sample", 10, 10000), ("sample", 100, 10000),
+        ("sample", 1, 10000),
+        ("sample", 10, 10000),
+        ("sample", 100, 10000),
         ("sample", 100, 1000),
     ),
 )

@@ -23,8 +23,14 @@ from pathlib import Path
 import torch
 
 from .._output import jsonable
-from . import _bench_fit, _bench_grid_search, _bench_memory, _bench_sample
-from . import _bench_threads, _bench_windows
+from . import (
+    _bench_fit,
+    _bench_grid_search,
+    _bench_memory,
+    _bench_sample,
+    _bench_threads,
+    _bench_windows,
+)
 from . import _workloads as work
 from ._machine import environment, load_average
 from ._report import write
@@ -33,8 +39,14 @@ from ._results import Summary, records
 DEFAULT_OUT = Path(__file__).resolve().parents[1] / "results"
 # Each benchmark is a module with NAME, measure(sizes) -> Measured and
 # summarise(measured, summary); they run, and fill the table, in this order.
-BENCHMARKS = (_bench_fit, _bench_sample, _bench_windows, _bench_threads,
-              _bench_grid_search, _bench_memory)
+BENCHMARKS = (
+    _bench_fit,
+    _bench_sample,
+    _bench_windows,
+    _bench_threads,
+    _bench_grid_search,
+    _bench_memory,
+)
 
 
 def _measure_all(sizes):
@@ -58,9 +70,11 @@ def _measure_all(sizes):
 def _details(measured):
     """What the benchmarks measured besides timings, under the JSON's keys."""
     return {
-        "steps": {"fit": measured["fit"].info["steps"],
-                  "long_sequence": measured["long_sequence"].info["steps"],
-                  "sample_n_steps": measured["sample"].info["n_steps"]},
+        "steps": {
+            "fit": measured["fit"].info["steps"],
+            "long_sequence": measured["long_sequence"].info["steps"],
+            "sample_n_steps": measured["sample"].info["n_steps"],
+        },
         "gemm_peak_flops": measured["sample"].info["gemm_peak_flops"],
         "grid_search": measured["grid_search"].info,
         "memory": measured["memory"].info["runs"],
@@ -78,30 +92,41 @@ def run(quick=False, out=DEFAULT_OUT, repeats=None):
     for bench in BENCHMARKS:
         bench.summarise(measured[bench.NAME], summary)
     env["load_average_at_end"] = load_average()
-    result = jsonable({
-        "mode": "quick" if quick else "full",
-        "environment": env,
-        "sizes": asdict(sizes),
-        "elapsed_s": time.perf_counter() - started,
-        "section_seconds": seconds,
-        "timings": {name: records(m.times) for name, m in measured.items() if m.times},
-        **_details(measured),
-        "rows": summary.rows,
-        "targets": summary.targets,
-    })
+    result = jsonable(
+        {
+            "mode": "quick" if quick else "full",
+            "environment": env,
+            "sizes": asdict(sizes),
+            "elapsed_s": time.perf_counter() - started,
+            "section_seconds": seconds,
+            "timings": {name: records(m.times) for name, m in measured.items() if m.times},
+            **_details(measured),
+            "rows": summary.rows,
+            "targets": summary.targets,
+        }
+    )
     return result, write(result, Path(out))
 
 
 def main(argv=None):
     """The command line: run, write, print the table; returns the exit status."""
     parser = argparse.ArgumentParser(
-        prog="python -m benchmarks.speed.run", description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true",
-                        help="tiny sizes: checks that everything runs, measures nothing")
-    parser.add_argument("--out", default=str(DEFAULT_OUT),
-                        help="folder for benchmarks.json and benchmarks.md")
-    parser.add_argument("--repeats", type=int, default=None,
-                        help="interleaved rounds per comparison (default 7, quick 1)")
+        prog="python -m benchmarks.speed.run", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="tiny sizes: checks that everything runs, measures nothing",
+    )
+    parser.add_argument(
+        "--out", default=str(DEFAULT_OUT), help="folder for benchmarks.json and benchmarks.md"
+    )
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=None,
+        help="interleaved rounds per comparison (default 7, quick 1)",
+    )
     args = parser.parse_args(argv)
     _, table = run(quick=args.quick, out=args.out, repeats=args.repeats)
     print(table)

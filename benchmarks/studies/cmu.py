@@ -1,4 +1,4 @@
-"""The CMU motion-prediction benchmark, by the field's protocol: baselines, the defaults, the recipe.
+"""The CMU motion-prediction benchmark by the field's protocol: baselines, defaults, recipe.
 
 Usage::
 
@@ -41,15 +41,14 @@ from sklearn.exceptions import ConvergenceWarning
 
 from skgru import GRUSequenceRegressor, SeedEnsembleRegressor
 from skgru.datasets import cmu_from_model, cmu_to_model, load_cmu_motion_prediction
-from skgru.mocap import euler_angle_error
 from skgru.forecasting import RidgeAR
+from skgru.mocap import euler_angle_error
 from skgru.reproduce.motion_settings import MotionSettings
 
 from .._output import publish
 
 DEFAULT_OUT = Path(__file__).resolve().parents[1] / "results"
-DEFAULT_DATA = (Path(__file__).resolve().parents[3] / "shared" / "data"
-                / "cmu-motion-prediction")
+DEFAULT_DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "cmu-motion-prediction"
 SETTINGS = ("per action", "all actions")
 RIDGE_ORDERS = (1, 2, 3, 5, 10)
 RIDGE_ALPHAS = (0.1, 1.0, 10.0, 100.0)
@@ -114,8 +113,11 @@ def select_ridge(data, setting, action, orders=RIDGE_ORDERS, alphas=RIDGE_ALPHAS
     folds = []
     for a in actions:
         *rest, held = data.train[a]
-        other = ([t for b, takes in data.train.items() if b != a for t in takes]
-                 if setting == "all actions" else [])
+        other = (
+            [t for b, takes in data.train.items() if b != a for t in takes]
+            if setting == "all actions"
+            else []
+        )
         folds.append((rest + other, validation_windows(held, data)))
     zero = Forecaster(data, zero_velocity)
     baselines = [window_errors(zero, windows, data) for _, windows in folds]
@@ -139,9 +141,12 @@ def make_defaults(seed):
 def make_recipe(seed, settings=None):
     settings = MotionSettings() if settings is None else settings
     member = GRUSequenceRegressor(**settings.recurrent_params)
-    return SeedEnsembleRegressor(member, n_estimators=settings.ensemble_size,
-                                 member_params=[dict(p) for p in settings.member_params],
-                                 random_state=seed)
+    return SeedEnsembleRegressor(
+        member,
+        n_estimators=settings.ensemble_size,
+        member_params=[dict(p) for p in settings.member_params],
+        random_state=seed,
+    )
 
 
 def networks(model):
@@ -170,8 +175,12 @@ def _fit_and_score(data, setting, action, name, seed, quick):
     errors = {a: window_errors(forecaster, data.test_windows[a], data) for a in served}
     nets = networks(model)
     return {
-        "setting": setting, "action": action, "model": name, "seed": seed,
-        "errors": errors, "fit_seconds": seconds,
+        "setting": setting,
+        "action": action,
+        "model": name,
+        "seed": seed,
+        "errors": errors,
+        "fit_seconds": seconds,
         "best_epochs": [int(n.best_epoch_) for n in nets],
         "n_iter": [int(n.n_iter_) for n in nets],
         "kept_start": sum(int(n.best_epoch_ == 0) for n in nets),
@@ -192,10 +201,14 @@ def defaults_per_action(data, seeds, jobs=1, quick=False):
     """
     fits = Parallel(n_jobs=jobs)(
         delayed(_fit_and_score)(data, "per action", action, "defaults", seed, quick)
-        for action in data.actions for seed in seeds)
+        for action in data.actions
+        for seed in seeds
+    )
     zero = zero_velocity_errors(data)
-    ratios = {a: np.mean([f["errors"][a] / zero[a] for f in fits if f["action"] == a], axis=0)
-              for a in data.actions}
+    ratios = {
+        a: np.mean([f["errors"][a] / zero[a] for f in fits if f["action"] == a], axis=0)
+        for a in data.actions
+    }
     return ratios, _fit_facts(fits)["per action / defaults"]
 
 
@@ -212,9 +225,11 @@ def _baseline_errors(data, setting, quick=False):
         ridge_choice[action] = (order, alpha)
         train = [cmu_to_model(data, t) for t in training_sequences(data, setting, action)]
         ridge = RidgeAR(order, alpha).fit(train)
-        for name, rollout in (("zero velocity", zero_velocity),
-                              ("constant velocity", constant_velocity),
-                              ("ridge AR", ridge.rollout)):
+        for name, rollout in (
+            ("zero velocity", zero_velocity),
+            ("constant velocity", constant_velocity),
+            ("ridge AR", ridge.rollout),
+        ):
             errors = window_errors(Forecaster(data, rollout), data.test_windows[action], data)
             rows.setdefault(name, {})[action] = errors
     return rows, ridge_choice
@@ -226,8 +241,9 @@ def _summaries(data, fits, baselines):
     summary = {}
     for setting in baselines:
         zero = baselines[setting]["zero velocity"]
-        models = {name: {a: [errors[a]] for a in errors}
-                  for name, errors in baselines[setting].items()}
+        models = {
+            name: {a: [errors[a]] for a in errors} for name, errors in baselines[setting].items()
+        }
         for fit in fits:
             if fit["setting"] != setting:
                 continue
@@ -248,8 +264,11 @@ def _summaries(data, fits, baselines):
                 }
             mean_ratio = np.mean([rows[a]["ratio"] for a in data.actions], axis=0)
             mean_error = np.mean([rows[a]["error"] for a in data.actions], axis=0)
-            table[name] = {"actions": rows, "mean_ratio": mean_ratio.tolist(),
-                           "mean_error": mean_error.tolist()}
+            table[name] = {
+                "actions": rows,
+                "mean_ratio": mean_ratio.tolist(),
+                "mean_error": mean_error.tolist(),
+            }
         summary[setting] = table
     return summary
 
@@ -258,8 +277,9 @@ def _fit_facts(fits):
     facts = {}
     for fit in fits:
         key = f"{fit['setting']} / {fit['model']}"
-        entry = facts.setdefault(key, {"fit_seconds": [], "kept_start": 0, "networks": 0,
-                                       "best_epochs": []})
+        entry = facts.setdefault(
+            key, {"fit_seconds": [], "kept_start": 0, "networks": 0, "best_epochs": []}
+        )
         entry["fit_seconds"].append(fit["fit_seconds"])
         entry["kept_start"] += fit["kept_start"]
         entry["networks"] += len(fit["best_epochs"])
@@ -276,18 +296,34 @@ def _targets(data, summary, facts):
         if name not in per_action:
             continue
         ratio = np.asarray(per_action[name]["mean_ratio"])
-        rows.append({"target": f"{name}, per action: mean ratio 80-400 ms",
-                     "value": float(ratio[short].mean()), "limit": limits["short"]})
-        rows.append({"target": f"{name}, per action: ratio at 1000 ms",
-                     "value": float(ratio[long]), "limit": limits["long"]})
+        rows.append(
+            {
+                "target": f"{name}, per action: mean ratio 80-400 ms",
+                "value": float(ratio[short].mean()),
+                "limit": limits["short"],
+            }
+        )
+        rows.append(
+            {
+                "target": f"{name}, per action: ratio at 1000 ms",
+                "value": float(ratio[long]),
+                "limit": limits["long"],
+            }
+        )
     if "defaults" in per_action:
-        worst = max(r["worst_ratio_over_horizons"]
-                    for r in per_action["defaults"]["actions"].values())
-        rows.append({"target": "defaults, per action: worst ratio of any action at any "
-                     "of the 25 frames (mean over seeds)", "value": worst, "limit": 1.0})
+        worst = max(
+            r["worst_ratio_over_horizons"] for r in per_action["defaults"]["actions"].values()
+        )
+        rows.append(
+            {
+                "target": "defaults, per action: worst ratio of any action at any "
+                "of the 25 frames (mean over seeds)",
+                "value": worst,
+                "limit": 1.0,
+            }
+        )
     kept = sum(f["kept_start"] for f in facts.values())
-    rows.append({"target": "networks that kept their starting weights", "value": kept,
-                 "limit": 0})
+    rows.append({"target": "networks that kept their starting weights", "value": kept, "limit": 0})
     for row in rows:
         row["met"] = bool(row["value"] <= row["limit"])
     return rows
@@ -301,13 +337,17 @@ def _cell(row, i, spread):
 
 def markdown(result):
     data_ms = result["report_ms"]
-    lines = [f"# CMU motion-prediction benchmark ({result['mode']})", "",
-             f"- seeds {result['seeds']}; total time {result['elapsed_s']:.0f} s; "
-             f"ridge AR (order, lambda) chosen on the training takes: "
-             + ", ".join(f"{a} {tuple(c)}" for a, c in result["ridge_choice"]["per action"].items())
-             + f"; all actions {tuple(next(iter(result['ridge_choice']['all actions'].values())))}",
-             "- errors: Euler-angle error (radians), mean over the 8 windows; recurrent rows "
-             "the mean over seeds (min-max); ratio: error / zero velocity's", ""]
+    lines = [
+        f"# CMU motion-prediction benchmark ({result['mode']})",
+        "",
+        f"- seeds {result['seeds']}; total time {result['elapsed_s']:.0f} s; "
+        f"ridge AR (order, lambda) chosen on the training takes: "
+        + ", ".join(f"{a} {tuple(c)}" for a, c in result["ridge_choice"]["per action"].items())
+        + f"; all actions {tuple(next(iter(result['ridge_choice']['all actions'].values())))}",
+        "- errors: Euler-angle error (radians), mean over the 8 windows; recurrent rows "
+        "the mean over seeds (min-max); ratio: error / zero velocity's",
+        "",
+    ]
     head = "| model | action | " + " | ".join(f"{ms} ms" for ms in data_ms) + " |"
     rule = "|---|---|" + "---|" * len(data_ms)
     for setting, table in result["summary"].items():
@@ -322,16 +362,25 @@ def markdown(result):
             cells = " | ".join(f"{v:.2f}" for v in entry["mean_ratio"])
             lines.append(f"| {name} | **mean ratio to zero velocity** | {cells} |")
         lines.append("")
-    lines += ["## Fits", "", "| setting / model | fit seconds (mean, max) | networks | kept "
-              "starting weights | kept epoch (min-max) |", "|---|---|---|---|---|"]
+    lines += [
+        "## Fits",
+        "",
+        "| setting / model | fit seconds (mean, max) | networks | kept "
+        "starting weights | kept epoch (min-max) |",
+        "|---|---|---|---|---|",
+    ]
     for key, f in result["fits"].items():
         s = f["fit_seconds"]
-        lines.append(f"| {key} | {np.mean(s):.1f}, {np.max(s):.1f} | {f['networks']} | "
-                     f"{f['kept_start']} | {min(f['best_epochs'])}-{max(f['best_epochs'])} |")
+        lines.append(
+            f"| {key} | {np.mean(s):.1f}, {np.max(s):.1f} | {f['networks']} | "
+            f"{f['kept_start']} | {min(f['best_epochs'])}-{max(f['best_epochs'])} |"
+        )
     lines += ["", "## Targets", "", "| target | value | limit | met |", "|---|---|---|---|"]
     for t in result["targets"]:
-        lines.append(f"| {t['target']} | {t['value']:.3g} | <= {t['limit']:.3g} | "
-                     f"{'met' if t['met'] else 'missed'} |")
+        lines.append(
+            f"| {t['target']} | {t['value']:.3g} | <= {t['limit']:.3g} | "
+            f"{'met' if t['met'] else 'missed'} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -341,15 +390,20 @@ def run(data_path, *, seeds=3, jobs=2, quick=False, models=("defaults", "recipe"
     baselines, ridge_choice = {}, {}
     for setting in SETTINGS:
         baselines[setting], ridge_choice[setting] = _baseline_errors(data, setting, quick)
-    tasks = [("per action", action, name, seed)
-             for name in models for action in data.actions for seed in range(seeds)]
+    tasks = [
+        ("per action", action, name, seed)
+        for name in models
+        for action in data.actions
+        for seed in range(seeds)
+    ]
     if "defaults" in models:
         # One model for every action; the recipe's 6 networks on all the
         # files are beyond this command's budget.
         tasks += [("all actions", "all", "defaults", seed) for seed in range(seeds)]
     fits = Parallel(n_jobs=jobs)(
         delayed(_fit_and_score)(data, setting, action, name, seed, quick)
-        for setting, action, name, seed in tasks)
+        for setting, action, name, seed in tasks
+    )
     summary = _summaries(data, fits, baselines)
     facts = _fit_facts(fits)
     return {
@@ -365,21 +419,31 @@ def run(data_path, *, seeds=3, jobs=2, quick=False, models=("defaults", "recipe"
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.cmu",
-                                     description=__doc__.split("\n")[0])
-    parser.add_argument("--data", type=Path, default=DEFAULT_DATA,
-                        help="the folder with the benchmark's train/ and test/")
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.studies.cmu", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument(
+        "--data",
+        type=Path,
+        default=DEFAULT_DATA,
+        help="the folder with the benchmark's train/ and test/",
+    )
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--jobs", type=int, default=2, help="fits run in parallel")
-    parser.add_argument("--models", nargs="+", default=["defaults", "recipe"],
-                        choices=["defaults", "recipe"])
-    parser.add_argument("--quick", action="store_true",
-                        help="one seed, tiny networks: checks that the command works")
+    parser.add_argument(
+        "--models", nargs="+", default=["defaults", "recipe"], choices=["defaults", "recipe"]
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="one seed, tiny networks: checks that the command works",
+    )
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     seeds = 1 if args.quick else args.seeds
-    result = run(args.data, seeds=seeds, jobs=args.jobs, quick=args.quick,
-                 models=tuple(args.models))
+    result = run(
+        args.data, seeds=seeds, jobs=args.jobs, quick=args.quick, models=tuple(args.models)
+    )
     return publish(args.out, "cmu", result, markdown(result))
 
 

@@ -43,9 +43,15 @@ from sklearn.pipeline import Pipeline
 
 from skgru import GRUSequenceRegressor
 from skgru.datasets import load_cmu_motion_prediction, load_mit_walking, make_memory_task
+from skgru.forecasting import (
+    PipelineForecaster,
+    RidgeAR,
+    ZeroVelocity,
+    metrics,
+    protocol_data,
+    select_ridge_ar,
+)
 from skgru.preprocessing import MocapNormalizer
-from skgru.forecasting import (PipelineForecaster, RidgeAR, ZeroVelocity, metrics,
-                               protocol_data, select_ridge_ar)
 
 from .._output import publish
 from . import cmu
@@ -74,8 +80,9 @@ def _quiet_fit(estimator, X, y=None):
 
 
 def _default_pipeline(seed):
-    return Pipeline([("normalize", MocapNormalizer()),
-                     ("gru", GRUSequenceRegressor(random_state=seed))])
+    return Pipeline(
+        [("normalize", MocapNormalizer()), ("gru", GRUSequenceRegressor(random_state=seed))]
+    )
 
 
 def motion_protocol(data, seed, n_generate=1000):
@@ -107,8 +114,11 @@ def motion_baselines(data):
     out = {}
     for name, model in (("zero_velocity", ZeroVelocity()), (ridge.name, ridge)):
         curve = metrics.rollout_mse(model.rollout, data.test)
-        out[name] = {"next_step": metrics.teacher_forced_mse(model.next_step, data.test),
-                     "h25": float(curve[24]), "mean_1_25": float(curve.mean())}
+        out[name] = {
+            "next_step": metrics.teacher_forced_mse(model.next_step, data.test),
+            "h25": float(curve[24]),
+            "mean_1_25": float(curve.mean()),
+        }
     return out
 
 
@@ -126,9 +136,13 @@ def few_frames_task(data, frame_rate, seeds, n_frames=FIRST_FRAMES):
     context = int(round(metrics.CONTEXT * frame_rate / 30.0))
     train_z = data.protocol.transform(first)
     # Scored on the last 60 frames (the first 50 of the validation part are context).
-    (order, alpha), _ = select_ridge_ar([train_z[:-60]], train_z[-60 - metrics.CONTEXT:],
-                                        criterion="next_step", orders=(1, 2, 3, 5),
-                                        alphas=(1e-3, 0.01, 0.1, 1.0))
+    (order, alpha), _ = select_ridge_ar(
+        [train_z[:-60]],
+        train_z[-60 - metrics.CONTEXT :],
+        criterion="next_step",
+        orders=(1, 2, 3, 5),
+        alphas=(1e-3, 0.01, 0.1, 1.0),
+    )
     ridge = RidgeAR(order, alpha).fit([train_z])
     scores = []
     for seed in seeds:
@@ -137,8 +151,9 @@ def few_frames_task(data, frame_rate, seeds, n_frames=FIRST_FRAMES):
         scores.append(metrics.teacher_forced_mse(forecaster.next_step, test, context=context))
     return {
         "gru": scores,
-        "zero_velocity": metrics.teacher_forced_mse(ZeroVelocity().next_step, test,
-                                                    context=context),
+        "zero_velocity": metrics.teacher_forced_mse(
+            ZeroVelocity().next_step, test, context=context
+        ),
         "ridge_ar": metrics.teacher_forced_mse(ridge.next_step, test, context=context),
         "ridge_ar_name": ridge.name,
     }
@@ -164,6 +179,7 @@ def memory_draw(k, inputs="uniform"):
     ``inputs="normal"`` replaces the uniform inputs by standard normal ones
     (the targets are the same sums of lagged inputs).
     """
+
     def draw(seed):
         X, y = make_memory_task(random_state=seed)
         if inputs == "normal":
@@ -190,18 +206,42 @@ def cmu_rows(path, seeds, quick=False):
     worst = ratios[worst_action]
     task = "CMU benchmark, one model per action"
     return [
-        dict(task=task, measure="mean ratio to zero velocity, 80-400 ms",
-             gru=f"{mean[short].mean():.3f}", zero_velocity="1", ridge_ar="",
-             target=f"<= {TARGETS['cmu_short']}", met=mean[short].mean() <= TARGETS["cmu_short"]),
-        dict(task=task, measure="mean ratio to zero velocity, 1000 ms",
-             gru=f"{mean[-1]:.3f}", zero_velocity="1", ridge_ar="",
-             target=f"<= {TARGETS['cmu_long']}", met=mean[-1] <= TARGETS["cmu_long"]),
-        dict(task=task, measure="worst ratio, any action and frame (mean over seeds)",
-             gru=f"{worst.max():.3f} ({worst_action}, frame {int(worst.argmax()) + 1})",
-             zero_velocity="1", ridge_ar="", target="<= 1", met=worst.max() <= 1.0),
-        dict(task=task, measure="networks that kept their starting weights",
-             gru=f"{facts['kept_start']} of {facts['networks']}", zero_velocity="",
-             ridge_ar="", target="0", met=facts["kept_start"] == 0),
+        dict(
+            task=task,
+            measure="mean ratio to zero velocity, 80-400 ms",
+            gru=f"{mean[short].mean():.3f}",
+            zero_velocity="1",
+            ridge_ar="",
+            target=f"<= {TARGETS['cmu_short']}",
+            met=mean[short].mean() <= TARGETS["cmu_short"],
+        ),
+        dict(
+            task=task,
+            measure="mean ratio to zero velocity, 1000 ms",
+            gru=f"{mean[-1]:.3f}",
+            zero_velocity="1",
+            ridge_ar="",
+            target=f"<= {TARGETS['cmu_long']}",
+            met=mean[-1] <= TARGETS["cmu_long"],
+        ),
+        dict(
+            task=task,
+            measure="worst ratio, any action and frame (mean over seeds)",
+            gru=f"{worst.max():.3f} ({worst_action}, frame {int(worst.argmax()) + 1})",
+            zero_velocity="1",
+            ridge_ar="",
+            target="<= 1",
+            met=worst.max() <= 1.0,
+        ),
+        dict(
+            task=task,
+            measure="networks that kept their starting weights",
+            gru=f"{facts['kept_start']} of {facts['networks']}",
+            zero_velocity="",
+            ridge_ar="",
+            target="0",
+            met=facts["kept_start"] == 0,
+        ),
     ], {a: r.tolist() for a, r in ratios.items()}
 
 
@@ -211,14 +251,23 @@ def _spread(values):
 
 
 def markdown(results):
-    lines = ["# skgru's defaults against simple baselines", "",
-             f"Seeds: {results['seeds']}. Mean over seeds (min-max).", "",
-             "| task | measure | default GRU | zero velocity | ridge AR | target | met |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "# skgru's defaults against simple baselines",
+        "",
+        f"Seeds: {results['seeds']}. Mean over seeds (min-max).",
+        "",
+        "| task | measure | default GRU | zero velocity | ridge AR | target | met |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for row in results["rows"]:
-        lines.append("| " + " | ".join(str(row[k]) for k in
-                                         ("task", "measure", "gru", "zero_velocity",
-                                          "ridge_ar", "target", "met")) + " |")
+        lines.append(
+            "| "
+            + " | ".join(
+                str(row[k])
+                for k in ("task", "measure", "gru", "zero_velocity", "ridge_ar", "target", "met")
+            )
+            + " |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -230,25 +279,60 @@ def _motion_rows(runs, baselines):
     low, high = TARGETS["std_ratio"]
     ratios = col("std_ratio")
     return [
-        dict(task="motion protocol", measure="next-step MSE", gru=_spread(col("next_step")),
-             zero_velocity=f"{zero['next_step']:.4g}", ridge_ar=f"{ridge['next_step']:.4g}",
-             target=f"<= {TARGETS['motion_next_step']}",
-             met=all(v <= TARGETS["motion_next_step"] for v in col("next_step"))),
-        dict(task="motion protocol", measure="rollout MSE h=25", gru=_spread(col("h25")),
-             zero_velocity=f"{zero['h25']:.4g}", ridge_ar=f"{ridge['h25']:.4g}",
-             target=f"<= {TARGETS['motion_h25']}",
-             met=all(v <= TARGETS["motion_h25"] for v in col("h25"))),
-        dict(task="motion protocol", measure="horizons 1-25 not better than zero velocity",
-             gru=behind or "none", zero_velocity="", ridge_ar="", target="none",
-             met=not behind),
-        dict(task="motion protocol", measure="1,000 frames: median std ratio",
-             gru=_spread(ratios), zero_velocity="", ridge_ar="", target=f"in [{low}, {high}]",
-             met=all(low <= v <= high for v in ratios) and not any(col("blow_up"))),
-        dict(task="motion protocol", measure="1,000 frames: gait period (real 33.5)",
-             gru=_spread(col("gait_period")), zero_velocity="", ridge_ar="", target="",
-             met=""),
-        dict(task="motion protocol", measure="fit seconds", gru=_spread(col("fit_seconds")),
-             zero_velocity="", ridge_ar="", target="", met=""),
+        dict(
+            task="motion protocol",
+            measure="next-step MSE",
+            gru=_spread(col("next_step")),
+            zero_velocity=f"{zero['next_step']:.4g}",
+            ridge_ar=f"{ridge['next_step']:.4g}",
+            target=f"<= {TARGETS['motion_next_step']}",
+            met=all(v <= TARGETS["motion_next_step"] for v in col("next_step")),
+        ),
+        dict(
+            task="motion protocol",
+            measure="rollout MSE h=25",
+            gru=_spread(col("h25")),
+            zero_velocity=f"{zero['h25']:.4g}",
+            ridge_ar=f"{ridge['h25']:.4g}",
+            target=f"<= {TARGETS['motion_h25']}",
+            met=all(v <= TARGETS["motion_h25"] for v in col("h25")),
+        ),
+        dict(
+            task="motion protocol",
+            measure="horizons 1-25 not better than zero velocity",
+            gru=behind or "none",
+            zero_velocity="",
+            ridge_ar="",
+            target="none",
+            met=not behind,
+        ),
+        dict(
+            task="motion protocol",
+            measure="1,000 frames: median std ratio",
+            gru=_spread(ratios),
+            zero_velocity="",
+            ridge_ar="",
+            target=f"in [{low}, {high}]",
+            met=all(low <= v <= high for v in ratios) and not any(col("blow_up")),
+        ),
+        dict(
+            task="motion protocol",
+            measure="1,000 frames: gait period (real 33.5)",
+            gru=_spread(col("gait_period")),
+            zero_velocity="",
+            ridge_ar="",
+            target="",
+            met="",
+        ),
+        dict(
+            task="motion protocol",
+            measure="fit seconds",
+            gru=_spread(col("fit_seconds")),
+            zero_velocity="",
+            ridge_ar="",
+            target="",
+            met="",
+        ),
     ]
 
 
@@ -256,37 +340,58 @@ def _few_frames_rows(few):
     rows = []
     for rate, r in few.items():
         worst = max(r["gru"])
-        rows.append(dict(
-            task=f"{rate} fps, first {FIRST_FRAMES} frames", measure="next-step MSE",
-            gru=_spread(r["gru"]), zero_velocity=f"{r['zero_velocity']:.4g}",
-            ridge_ar=f"{r['ridge_ar']:.4g} ({r['ridge_ar_name']})",
-            target="< zero velocity, <= 1.1 x ridge AR",
-            met=worst < r["zero_velocity"]
-            and worst <= TARGETS["ridge_ar_margin"] * r["ridge_ar"]))
+        rows.append(
+            dict(
+                task=f"{rate} fps, first {FIRST_FRAMES} frames",
+                measure="next-step MSE",
+                gru=_spread(r["gru"]),
+                zero_velocity=f"{r['zero_velocity']:.4g}",
+                ridge_ar=f"{r['ridge_ar']:.4g} ({r['ridge_ar_name']})",
+                target="< zero velocity, <= 1.1 x ridge AR",
+                met=worst < r["zero_velocity"]
+                and worst <= TARGETS["ridge_ar_margin"] * r["ridge_ar"],
+            )
+        )
     return rows
 
 
 def _memory_rows(mem):
     return [
-        dict(task="memory task, hidden_size=7", measure="held-out R^2",
-             gru=_spread([m["r2"] for m in mem]), zero_velocity="", ridge_ar="",
-             target=f">= {TARGETS['memory_r2']}",
-             met=all(m["r2"] >= TARGETS["memory_r2"] for m in mem)),
-        dict(task="memory task, hidden_size=7", measure="fit seconds, one thread",
-             gru=_spread([m["seconds"] for m in mem]), zero_velocity="", ridge_ar="",
-             target=f"< {TARGETS['memory_seconds']}",
-             met=all(m["seconds"] < TARGETS["memory_seconds"] for m in mem)),
+        dict(
+            task="memory task, hidden_size=7",
+            measure="held-out R^2",
+            gru=_spread([m["r2"] for m in mem]),
+            zero_velocity="",
+            ridge_ar="",
+            target=f">= {TARGETS['memory_r2']}",
+            met=all(m["r2"] >= TARGETS["memory_r2"] for m in mem),
+        ),
+        dict(
+            task="memory task, hidden_size=7",
+            measure="fit seconds, one thread",
+            gru=_spread([m["seconds"] for m in mem]),
+            zero_velocity="",
+            ridge_ar="",
+            target=f"< {TARGETS['memory_seconds']}",
+            met=all(m["seconds"] < TARGETS["memory_seconds"] for m in mem),
+        ),
     ]
 
 
 def _memory_draw_rows(draws):
     rows = []
     for inputs, scores in draws.items():
-        rows.append(dict(
-            task=f"memory task, {inputs} inputs, draws k=0..{len(scores) - 1}",
-            measure="held-out R^2", gru=_spread(scores), zero_velocity="", ridge_ar="",
-            target=f">= {TARGETS['memory_r2']}",
-            met=all(r >= TARGETS["memory_r2"] for r in scores)))
+        rows.append(
+            dict(
+                task=f"memory task, {inputs} inputs, draws k=0..{len(scores) - 1}",
+                measure="held-out R^2",
+                gru=_spread(scores),
+                zero_velocity="",
+                ridge_ar="",
+                target=f">= {TARGETS['memory_r2']}",
+                met=all(r >= TARGETS["memory_r2"] for r in scores),
+            )
+        )
     return rows
 
 
@@ -318,13 +423,18 @@ def run(mocap, seeds, quick=False, cmu_path=None):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.defaults",
-                                     description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.studies.defaults", description=__doc__.split("\n")[0]
+    )
     parser.add_argument("--mocap", type=Path, default=DEFAULT_MOCAP)
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--quick", action="store_true", help="one seed, shorter generation")
-    parser.add_argument("--cmu", type=Path, default=cmu.DEFAULT_DATA,
-                        help="the CMU motion-prediction benchmark's folder")
+    parser.add_argument(
+        "--cmu",
+        type=Path,
+        default=cmu.DEFAULT_DATA,
+        help="the CMU motion-prediction benchmark's folder",
+    )
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     seeds = range(1 if args.quick else args.seeds)

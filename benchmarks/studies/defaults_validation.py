@@ -33,8 +33,8 @@ from sklearn.pipeline import Pipeline
 
 from skgru import GRUSequenceRegressor
 from skgru.datasets import load_mit_walking
-from skgru.preprocessing import MocapNormalizer
 from skgru.forecasting import PipelineForecaster, metrics, protocol_data
+from skgru.preprocessing import MocapNormalizer
 
 from .._output import publish
 from .defaults import DEFAULT_MOCAP, DEFAULT_OUT
@@ -58,8 +58,12 @@ def score_fold(train, held_out, protocol, params, seed):
 
     ``protocol`` is the normaliser whose units ``held_out`` is in.
     """
-    pipeline = Pipeline([("normalize", MocapNormalizer()),
-                         ("gru", GRUSequenceRegressor(random_state=seed, **params))])
+    pipeline = Pipeline(
+        [
+            ("normalize", MocapNormalizer()),
+            ("gru", GRUSequenceRegressor(random_state=seed, **params)),
+        ]
+    )
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -67,9 +71,12 @@ def score_fold(train, held_out, protocol, params, seed):
     seconds = time.perf_counter() - start
     forecaster = PipelineForecaster(pipeline, protocol)
     curve = metrics.rollout_mse(forecaster.rollout, held_out)
-    return {"next_step": metrics.teacher_forced_mse(forecaster.next_step, held_out),
-            "h25": float(curve[-1]), "fit_seconds": seconds,
-            "n_iter": int(pipeline[-1].n_iter_)}
+    return {
+        "next_step": metrics.teacher_forced_mse(forecaster.next_step, held_out),
+        "h25": float(curve[-1]),
+        "fit_seconds": seconds,
+        "n_iter": int(pipeline[-1].n_iter_),
+    }
 
 
 def run(mocap, param_sets, seeds, *, quick=False, n_jobs=2):
@@ -81,45 +88,63 @@ def run(mocap, param_sets, seeds, *, quick=False, n_jobs=2):
         fitted = dict(params, hidden_size=4, max_iter=2) if quick else params
         scores = Parallel(n_jobs=n_jobs)(
             delayed(score_fold)(train, held_out, data.protocol, fitted, seed)
-            for seed in seeds for train, held_out in splits)
+            for seed in seeds
+            for train, held_out in splits
+        )
         shape = (len(seeds), len(blocks))
-        by_fold = {key: np.array([s[key] for s in scores]).reshape(shape).mean(axis=0).tolist()
-                   for key in ("next_step", "h25")}
-        candidates.append({
-            "params": params,
-            "next_step": float(np.mean(by_fold["next_step"])),
-            "h25": float(np.mean(by_fold["h25"])),
-            "by_fold": by_fold,
-            "fit_seconds": float(np.median([s["fit_seconds"] for s in scores])),
-            "n_iter": float(np.mean([s["n_iter"] for s in scores])),
-        })
+        by_fold = {
+            key: np.array([s[key] for s in scores]).reshape(shape).mean(axis=0).tolist()
+            for key in ("next_step", "h25")
+        }
+        candidates.append(
+            {
+                "params": params,
+                "next_step": float(np.mean(by_fold["next_step"])),
+                "h25": float(np.mean(by_fold["h25"])),
+                "by_fold": by_fold,
+                "fit_seconds": float(np.median([s["fit_seconds"] for s in scores])),
+                "n_iter": float(np.mean([s["n_iter"] for s in scores])),
+            }
+        )
     return {"blocks": [list(b) for b in blocks], "seeds": list(seeds), "candidates": candidates}
 
 
 def markdown(results):
     blocks = ", ".join(f"{a}-{b}" for a, b in results["blocks"])
-    lines = ["# The defaults cross-validated over blocks of the training part", "",
-             f"Held-out blocks of sequence 3 (frames {blocks}); seeds {results['seeds']}; "
-             "per-feature MSE in z-units, the mean over seeds.", "",
-             "| parameters | next-step, mean | next-step by block | h=25, mean | "
-             "h=25 by block | fit s (median) | epochs |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "# The defaults cross-validated over blocks of the training part",
+        "",
+        f"Held-out blocks of sequence 3 (frames {blocks}); seeds {results['seeds']}; "
+        "per-feature MSE in z-units, the mean over seeds.",
+        "",
+        "| parameters | next-step, mean | next-step by block | h=25, mean | "
+        "h=25 by block | fit s (median) | epochs |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for c in results["candidates"]:
         label = json.dumps(c["params"]) if c["params"] else "defaults"
         folds_ns = " / ".join(f"{v:.4f}" for v in c["by_fold"]["next_step"])
         folds_h = " / ".join(f"{v:.3f}" for v in c["by_fold"]["h25"])
-        lines.append(f"| {label} | {c['next_step']:.4f} | {folds_ns} | {c['h25']:.3f} | "
-                     f"{folds_h} | {c['fit_seconds']:.1f} | {c['n_iter']:.0f} |")
+        lines.append(
+            f"| {label} | {c['next_step']:.4f} | {folds_ns} | {c['h25']:.3f} | "
+            f"{folds_h} | {c['fit_seconds']:.1f} | {c['n_iter']:.0f} |"
+        )
     return "\n".join(lines) + "\n"
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.studies.defaults_validation",
-                                     description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.studies.defaults_validation", description=__doc__.split("\n")[0]
+    )
     parser.add_argument("--mocap", type=Path, default=DEFAULT_MOCAP)
-    parser.add_argument("--params", type=json.loads, nargs="+", default=[{}],
-                        help='JSON dicts of parameters changed from the defaults, e.g. '
-                             '\'{}\' \'{"ema_momentum": 0}\'')
+    parser.add_argument(
+        "--params",
+        type=json.loads,
+        nargs="+",
+        default=[{}],
+        help="JSON dicts of parameters changed from the defaults, e.g. "
+        "'{}' '{\"ema_momentum\": 0}'",
+    )
     parser.add_argument("--seeds", type=int, default=2)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--quick", action="store_true", help="tiny networks, to check the command")
@@ -129,8 +154,7 @@ def main(argv=None):
         parser.error(f"the MIT walking file is needed: {args.mocap} does not exist")
     if not all(isinstance(p, dict) for p in args.params):
         parser.error("each --params must be a JSON object")
-    results = run(args.mocap, args.params, range(args.seeds), quick=args.quick,
-                  n_jobs=args.jobs)
+    results = run(args.mocap, args.params, range(args.seeds), quick=args.quick, n_jobs=args.jobs)
     return publish(args.out, "defaults_validation", results, markdown(results))
 
 

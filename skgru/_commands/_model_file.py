@@ -20,7 +20,7 @@ def model_metadata(motions, frame_rate, paths):
         "frame_rate": float(frame_rate),
         "channels": skeleton.channel_names(),
         "layout": "6 channels per joint: exponential-map rotation, then offset; "
-                  "absolute root, z up",
+        "absolute root, z up",
         "units": skeleton.units,
         "rotation_orders": list(first.rotation_orders),
         "channel_specs": [list(spec) for spec in first.channel_specs],
@@ -35,11 +35,16 @@ def training_motion(metadata):
     """The skeleton and layout the model was trained on, as an empty Motion."""
     if metadata.get("kind") != MODEL_KIND or "skeleton" not in metadata:
         raise CommandError(
-            "the model file has no motion metadata (skeleton, frame rate); make it with "
-            "skgru train"
+            "the model file has no motion metadata (skeleton, frame rate); make it with skgru train"
         )
     skeleton = Skeleton.from_dict(metadata["skeleton"])
     end_sites = {int(k): np.asarray(v, dtype=np.float64) for k, v in metadata["end_sites"].items()}
     specs = tuple(tuple(spec) for spec in metadata["channel_specs"])
-    return Motion(skeleton, np.zeros((1, skeleton.n_channels)), 1.0 / metadata["frame_rate"],
-                  specs, end_sites, metadata["up_axis"])
+    return Motion(
+        skeleton,
+        np.zeros((1, skeleton.n_channels)),
+        1.0 / metadata["frame_rate"],
+        specs,
+        end_sites,
+        metadata["up_axis"],
+    )

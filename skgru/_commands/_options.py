@@ -57,13 +57,26 @@ def parse_param(text):
 
 def add_reading_options(command):
     """The options that say how motion files are read (``read_motion_file``'s)."""
-    command.add_argument("--asf", metavar="PATH", type=Path, default=None,
-                         help="the skeleton of .amc files (default: the .asf beside them)")
-    command.add_argument("--up-axis", choices=("y", "z"), default="y",
-                         help="the vertical axis of BVH and ASF files (default: y)")
-    command.add_argument("--amc-frame-rate", metavar="F", type=positive_float, default=120.0,
-                         help="frames per second of .amc files, which do not say "
-                              "(default: 120, the CMU database's)")
+    command.add_argument(
+        "--asf",
+        metavar="PATH",
+        type=Path,
+        default=None,
+        help="the skeleton of .amc files (default: the .asf beside them)",
+    )
+    command.add_argument(
+        "--up-axis",
+        choices=("y", "z"),
+        default="y",
+        help="the vertical axis of BVH and ASF files (default: y)",
+    )
+    command.add_argument(
+        "--amc-frame-rate",
+        metavar="F",
+        type=positive_float,
+        default=120.0,
+        help="frames per second of .amc files, which do not say (default: 120, the CMU database's)",
+    )
 
 
 def reading_options(args):

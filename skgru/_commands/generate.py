@@ -12,8 +12,14 @@ import numpy as np
 from .. import persistence
 from ..mocap import generate_motion, plot_filmstrip, read_motions, save_gif, save_html
 from ._model_file import training_motion
-from ._options import (CommandError, add_reading_options, non_negative_float, positive_int,
-                       reading_options, report_errors)
+from ._options import (
+    CommandError,
+    add_reading_options,
+    non_negative_float,
+    positive_int,
+    reading_options,
+    report_errors,
+)
 
 OUTPUT_SUFFIXES = (".bvh", ".gif", ".png", ".npy", ".html")
 
@@ -30,8 +36,9 @@ def write_output(motion, path, *, view="side", step=1, compare=None):
     suffix = Path(path).suffix.lower()
     if suffix == ".html":
         shown = [motion] if compare is None else [compare, motion]
-        labels = ["generated"] if compare is None else ["real continuation (seed file)",
-                                                         "generated"]
+        labels = (
+            ["generated"] if compare is None else ["real continuation (seed file)", "generated"]
+        )
         save_html(path, shown, labels=labels, title=f"skgru generate: {Path(path).name}")
     elif suffix == ".bvh":
         motion.write(path)
@@ -41,8 +48,14 @@ def write_output(motion, path, *, view="side", step=1, compare=None):
         save_gif(motion.positions(), motion.skeleton, path, motion.frame_rate, step=step, view=view)
     else:
         frames = np.unique(np.linspace(0, motion.n_frames - 1, min(8, motion.n_frames)).astype(int))
-        plot_filmstrip(motion.positions(), motion.skeleton, frames, path,
-                       frame_rate=motion.frame_rate, view=view)
+        plot_filmstrip(
+            motion.positions(),
+            motion.skeleton,
+            frames,
+            path,
+            frame_rate=motion.frame_rate,
+            view=view,
+        )
 
 
 def _check_output(args):
@@ -77,14 +90,18 @@ def _seed_motion(args, trained):
 
 def _real_continuation(seed, args, out):
     """The seed file's own frames after the seed frames, as many as generated, or None."""
-    real = seed.channels[args.seed_frames:args.seed_frames + args.frames]
+    real = seed.channels[args.seed_frames : args.seed_frames + args.frames]
     if real.shape[0] == 0:
-        out(f"--compare: {args.seed} has no frames after the first {args.seed_frames}; the "
-            "page shows the generated motion alone")
+        out(
+            f"--compare: {args.seed} has no frames after the first {args.seed_frames}; the "
+            "page shows the generated motion alone"
+        )
         return None
     if real.shape[0] < args.frames:
-        out(f"--compare: {args.seed} has {real.shape[0]} frames after the seed, fewer than the "
-            f"{args.frames} generated; its panel stops there")
+        out(
+            f"--compare: {args.seed} has {real.shape[0]} frames after the seed, fewer than the "
+            f"{args.frames} generated; its panel stops there"
+        )
     return dataclasses.replace(seed, channels=real)
 
 
@@ -94,8 +111,14 @@ def generate(args, out=print):
     trained = training_motion(persistence.read_metadata(args.model))
     model = persistence.load(args.model)
     seed = _seed_motion(args, trained)
-    motion = generate_motion(model, seed, args.frames, seed_frames=args.seed_frames,
-                             noise_scale=args.noise_scale, random_state=args.random_state)
+    motion = generate_motion(
+        model,
+        seed,
+        args.frames,
+        seed_frames=args.seed_frames,
+        noise_scale=args.noise_scale,
+        random_state=args.random_state,
+    )
     compare = _real_continuation(seed, args, out) if args.compare else None
     write_output(motion, args.out, view=args.view, step=args.step, compare=compare)
     out(f"{motion.n_frames} frames at {trained.frame_rate:g} fps: {args.out}")
@@ -105,35 +128,74 @@ def generate(args, out=print):
 def add_parser(commands):
     """Add ``generate`` to an argparse subparsers object."""
     parser = commands.add_parser(
-        "generate", help="generate new motion with a model from skgru train",
+        "generate",
+        help="generate new motion with a model from skgru train",
         description="Continue the first frames of a seed file with the model and write the "
-                    "new frames as BVH, a GIF, a PNG filmstrip, .npy or a 3-D viewer page "
-                    "(.html) (by OUT's extension).",
+        "new frames as BVH, a GIF, a PNG filmstrip, .npy or a 3-D viewer page "
+        "(.html) (by OUT's extension).",
     )
     parser.add_argument("model", metavar="MODEL", type=Path, help="a model file of skgru train")
-    parser.add_argument("--seed", metavar="FILE", type=Path, required=True,
-                        help="motion of the training skeleton to start from (.bvh, .amc or, "
-                             "its first sequence, the MIT .mat)")
-    parser.add_argument("--frames", metavar="N", type=positive_int, required=True,
-                        help="number of frames to generate")
-    parser.add_argument("--out", metavar="OUT", type=Path, required=True,
-                        help="output .bvh, .gif, .png, .npy (channels, absolute root) or .html "
-                             "(a page that plays it in 3-D in a browser)")
-    parser.add_argument("--seed-frames", metavar="K", type=positive_int, default=50,
-                        help="seed frames the model sees (default: 50)")
-    parser.add_argument("--noise-scale", metavar="S", type=non_negative_float, default=0.0,
-                        help="noise of each generated frame: the predicted standard deviation "
-                             "(Gaussian models) or the residual one, times S (default: 0, "
-                             "deterministic)")
-    parser.add_argument("--random-state", metavar="R", type=int, default=None,
-                        help="seed of the noise")
-    parser.add_argument("--view", choices=("side", "front", "3d"), default="side",
-                        help="view of a GIF or PNG (default: side)")
-    parser.add_argument("--step", metavar="K", type=positive_int, default=1,
-                        help="draw every K-th frame in a GIF (default: 1)")
-    parser.add_argument("--compare", action="store_true",
-                        help="in an .html page, show the seed file's own frames after the seed "
-                             "beside the generated ones (as many as it has)")
+    parser.add_argument(
+        "--seed",
+        metavar="FILE",
+        type=Path,
+        required=True,
+        help="motion of the training skeleton to start from (.bvh, .amc or, "
+        "its first sequence, the MIT .mat)",
+    )
+    parser.add_argument(
+        "--frames",
+        metavar="N",
+        type=positive_int,
+        required=True,
+        help="number of frames to generate",
+    )
+    parser.add_argument(
+        "--out",
+        metavar="OUT",
+        type=Path,
+        required=True,
+        help="output .bvh, .gif, .png, .npy (channels, absolute root) or .html "
+        "(a page that plays it in 3-D in a browser)",
+    )
+    parser.add_argument(
+        "--seed-frames",
+        metavar="K",
+        type=positive_int,
+        default=50,
+        help="seed frames the model sees (default: 50)",
+    )
+    parser.add_argument(
+        "--noise-scale",
+        metavar="S",
+        type=non_negative_float,
+        default=0.0,
+        help="noise of each generated frame: the predicted standard deviation "
+        "(Gaussian models) or the residual one, times S (default: 0, "
+        "deterministic)",
+    )
+    parser.add_argument(
+        "--random-state", metavar="R", type=int, default=None, help="seed of the noise"
+    )
+    parser.add_argument(
+        "--view",
+        choices=("side", "front", "3d"),
+        default="side",
+        help="view of a GIF or PNG (default: side)",
+    )
+    parser.add_argument(
+        "--step",
+        metavar="K",
+        type=positive_int,
+        default=1,
+        help="draw every K-th frame in a GIF (default: 1)",
+    )
+    parser.add_argument(
+        "--compare",
+        action="store_true",
+        help="in an .html page, show the seed file's own frames after the seed "
+        "beside the generated ones (as many as it has)",
+    )
     add_reading_options(parser)
     return parser
 

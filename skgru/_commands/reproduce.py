@@ -27,22 +27,44 @@ DESCRIPTION = (
 def add_parser(commands):
     """Add ``reproduce`` to an argparse subparsers object."""
     parser = commands.add_parser(
-        "reproduce", help="reproduce the paper's experiments and write a report",
+        "reproduce",
+        help="reproduce the paper's experiments and write a report",
         description=DESCRIPTION,
     )
-    parser.add_argument("--mocap", metavar="PATH", type=existing_file, default=None,
-                        help="path to the MIT walking motion.mat (default: looked for as above)")
-    parser.add_argument("--out", metavar="DIR", type=Path, default=Path("skgru-report"),
-                        help="folder for the report and figures (default: ./skgru-report)")
-    parser.add_argument("--quick", action="store_true",
-                        help="small sizes exercising every stage in under 2 minutes "
-                             "(a smoke test; not the reported numbers)")
-    parser.add_argument("--jobs", metavar="N", type=positive_int, default=2,
-                        help="processes for the independent fits (memory task, adding problem, "
-                             "the motion models), each with one torch thread (default: 2)")
-    parser.add_argument("--download", action="store_true",
-                        help="download the MIT walking file into the cache first, if it is not "
-                             "there (skgru.datasets.fetch_mit_walking)")
+    parser.add_argument(
+        "--mocap",
+        metavar="PATH",
+        type=existing_file,
+        default=None,
+        help="path to the MIT walking motion.mat (default: looked for as above)",
+    )
+    parser.add_argument(
+        "--out",
+        metavar="DIR",
+        type=Path,
+        default=Path("skgru-report"),
+        help="folder for the report and figures (default: ./skgru-report)",
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="small sizes exercising every stage in under 2 minutes "
+        "(a smoke test; not the reported numbers)",
+    )
+    parser.add_argument(
+        "--jobs",
+        metavar="N",
+        type=positive_int,
+        default=2,
+        help="processes for the independent fits (memory task, adding problem, "
+        "the motion models), each with one torch thread (default: 2)",
+    )
+    parser.add_argument(
+        "--download",
+        action="store_true",
+        help="download the MIT walking file into the cache first, if it is not "
+        "there (skgru.datasets.fetch_mit_walking)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     return parser
 
@@ -57,8 +79,9 @@ def run(args):
             # The report then says how to get the file; the rest still runs.
             print(f"skgru reproduce: {exc}", file=sys.stderr)
     try:
-        result = reproduce(mocap, args.out, quick=args.quick, n_jobs=args.jobs,
-                           progress=not args.quiet)
+        result = reproduce(
+            mocap, args.out, quick=args.quick, n_jobs=args.jobs, progress=not args.quiet
+        )
     except (ImportError, OSError, ValueError) as exc:
         print(f"skgru reproduce: {exc}", file=sys.stderr)
         return 1

@@ -20,8 +20,14 @@ from ..preprocessing import MocapNormalizer
 from ..recipes import motion_params
 from ..regressors import GRUSequenceRegressor
 from ._model_file import model_metadata
-from ._options import (CommandError, add_reading_options, parse_param, positive_float,
-                       reading_options, report_errors)
+from ._options import (
+    CommandError,
+    add_reading_options,
+    parse_param,
+    positive_float,
+    reading_options,
+    report_errors,
+)
 
 #: The frame rate of the MIT data, at which the recipe's settings were chosen.
 DEFAULT_FRAME_RATE = 30.0
@@ -46,8 +52,10 @@ def train(args, out=print):
     params = dict(parse_param(p) for p in args.param)
     motions = read_motions(args.files, args.frame_rate, units=args.units, **reading_options(args))
     n_frames = sum(m.n_frames for m in motions)
-    out(f"{len(motions)} motion(s), {n_frames} frames at {args.frame_rate:g} fps, "
-        f"{motions[0].skeleton.n_joints} joints")
+    out(
+        f"{len(motions)} motion(s), {n_frames} frames at {args.frame_rate:g} fps, "
+        f"{motions[0].skeleton.n_joints} joints"
+    )
     model = make_model(params, random_state=args.random_state, verbose=not args.quiet)
     with warnings.catch_warnings():
         # The recipe trains for a fixed number of epochs, never to convergence.
@@ -61,30 +69,49 @@ def train(args, out=print):
 def add_parser(commands):
     """Add ``train`` to an argparse subparsers object."""
     parser = commands.add_parser(
-        "train", help="train a motion model on BVH, ASF/AMC or MIT .mat files",
+        "train",
+        help="train a motion model on BVH, ASF/AMC or MIT .mat files",
         description="Read the motion files, resample them to one frame rate and fit "
-                    "Pipeline([MocapNormalizer(root_transform=True), GRUSequenceRegressor]) "
-                    "with the parameters of skgru's motion recipe (skgru.recipes); the model "
-                    "file keeps the skeleton, the frame rate and the channel layout for skgru "
-                    "generate.",
+        "Pipeline([MocapNormalizer(root_transform=True), GRUSequenceRegressor]) "
+        "with the parameters of skgru's motion recipe (skgru.recipes); the model "
+        "file keeps the skeleton, the frame rate and the channel layout for skgru "
+        "generate.",
     )
-    parser.add_argument("files", metavar="FILE", nargs="+", type=Path,
-                        help=".bvh, .amc (with its .asf) or the MIT motion.mat")
-    parser.add_argument("--out", metavar="MODEL", type=Path, required=True,
-                        help="the model file to write")
-    parser.add_argument("--frame-rate", metavar="F", type=positive_float,
-                        default=DEFAULT_FRAME_RATE,
-                        help=f"frames per second to train at (default: {DEFAULT_FRAME_RATE:g}, "
-                             "as the recipe)")
-    parser.add_argument("--param", metavar="NAME=VALUE", action="append", default=[],
-                        help="a GRUSequenceRegressor parameter (repeatable; VALUE as JSON or a "
-                             "Python literal, e.g. --param max_iter=3 --param hidden_size=16; "
-                             "normalizer__NAME for the normaliser)")
-    parser.add_argument("--units", metavar="UNIT", default=None,
-                        help="the length unit of the files, for drawings (e.g. cm); BVH files "
-                             "do not say")
-    parser.add_argument("--random-state", metavar="R", type=int, default=0,
-                        help="seed of the training (default: 0)")
+    parser.add_argument(
+        "files",
+        metavar="FILE",
+        nargs="+",
+        type=Path,
+        help=".bvh, .amc (with its .asf) or the MIT motion.mat",
+    )
+    parser.add_argument(
+        "--out", metavar="MODEL", type=Path, required=True, help="the model file to write"
+    )
+    parser.add_argument(
+        "--frame-rate",
+        metavar="F",
+        type=positive_float,
+        default=DEFAULT_FRAME_RATE,
+        help=f"frames per second to train at (default: {DEFAULT_FRAME_RATE:g}, as the recipe)",
+    )
+    parser.add_argument(
+        "--param",
+        metavar="NAME=VALUE",
+        action="append",
+        default=[],
+        help="a GRUSequenceRegressor parameter (repeatable; VALUE as JSON or a "
+        "Python literal, e.g. --param max_iter=3 --param hidden_size=16; "
+        "normalizer__NAME for the normaliser)",
+    )
+    parser.add_argument(
+        "--units",
+        metavar="UNIT",
+        default=None,
+        help="the length unit of the files, for drawings (e.g. cm); BVH files do not say",
+    )
+    parser.add_argument(
+        "--random-state", metavar="R", type=int, default=0, help="seed of the training (default: 0)"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     add_reading_options(parser)
     return parser

@@ -148,12 +148,18 @@ def uses_hand_written_backward(rnn, x):
             return False
     elif type(rnn) is not torch.nn.GRU:
         return False
-    return (x.device.type == "cpu" and rnn.bias and rnn.batch_first
-            and not rnn.bidirectional and rnn.dropout == 0 and rnn.proj_size == 0)
+    return (
+        x.device.type == "cpu"
+        and rnn.bias
+        and rnn.batch_first
+        and not rnn.bidirectional
+        and rnn.dropout == 0
+        and rnn.proj_size == 0
+    )
 
 
 def run_recurrent(rnn, x, h0=None):
-    """``rnn(x, h0)`` for a batch-first ``nn.GRU`` or tanh ``nn.RNN``: the same outputs and gradients.
+    """``rnn(x, h0)`` for a batch-first ``nn.GRU`` or tanh ``nn.RNN``, same outputs and gradients.
 
     Parameters
     ----------
@@ -178,16 +184,17 @@ def run_recurrent(rnn, x, h0=None):
     for i in range(rnn.num_layers):
         weight_ih, bias_ih, weight_hh, bias_hh = (
             getattr(rnn, f"{name}_l{i}")
-            for name in ("weight_ih", "bias_ih", "weight_hh", "bias_hh"))
+            for name in ("weight_ih", "bias_ih", "weight_hh", "bias_hh")
+        )
         if gru:
             projected = torch.nn.functional.linear(layer_input, weight_ih, bias_ih)
-            states = _ResetAfterRecurrence.apply(projected.contiguous(), h0[i].contiguous(),
-                                                 weight_hh, bias_hh)
+            states = _ResetAfterRecurrence.apply(
+                projected.contiguous(), h0[i].contiguous(), weight_hh, bias_hh
+            )
         else:
             # The tanh cell's two biases are one sum: both go into the projection.
             projected = torch.nn.functional.linear(layer_input, weight_ih, bias_ih + bias_hh)
-            states = _TanhRecurrence.apply(projected.contiguous(), h0[i].contiguous(),
-                                           weight_hh)
+            states = _TanhRecurrence.apply(projected.contiguous(), h0[i].contiguous(), weight_hh)
         last.append(states[-1] if states.shape[0] else h0[i])
         layer_input = states
     return layer_input.transpose(0, 1), torch.stack(last)

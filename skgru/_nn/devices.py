@@ -49,9 +49,7 @@ def resolve_device(device):
             "machine; use device='cpu' or device='auto'."
         )
     if resolved.type not in ("cpu", "cuda"):
-        raise ValueError(
-            f"Unsupported device {device!r}; use 'cpu', 'cuda', 'cuda:N' or 'auto'."
-        )
+        raise ValueError(f"Unsupported device {device!r}; use 'cpu', 'cuda', 'cuda:N' or 'auto'.")
     if resolved.type == "cuda" and resolved.index is not None:
         if resolved.index >= torch.cuda.device_count():
             raise ValueError(

@@ -31,17 +31,14 @@ def forward_chunked(module, X, *, batch_size, chunk_length, with_std=False):
             h = None
             stop = min(start + batch_size, n)
             for t0 in range(0, length, chunk_length):
-                x = torch.tensor(
-                    X[start:stop, t0 : t0 + chunk_length], dtype=dtype, device=device
-                )
+                x = torch.tensor(X[start:stop, t0 : t0 + chunk_length], dtype=dtype, device=device)
                 if with_std:
                     *parts, h = module.forward_distribution(x, h)
                 else:
                     out, h = module(x, h)
                     parts = [out]
                 if outputs is None:
-                    outputs = [np.empty((n, length, p.shape[-1]), dtype=np.float64)
-                               for p in parts]
+                    outputs = [np.empty((n, length, p.shape[-1]), dtype=np.float64) for p in parts]
                 for full, part in zip(outputs, parts):
                     full[start:stop, t0 : t0 + x.shape[1]] = part.cpu().numpy()
     return tuple(outputs) if with_std else outputs[0]
@@ -67,8 +64,7 @@ def _seed_groups(lengths, batch_size):
             yield int(length), members[start : start + batch_size]
 
 
-def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_size,
-             chunk_length):
+def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_size, chunk_length):
     """Run each seed, then feed each output back as the next input.
 
     The seeds run through ``module`` in chunks; the generated steps run in
@@ -110,7 +106,11 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
                 noise = _frame_noise(noise_scale, len(rows), generator, device)
             contiguous = rows[-1] - rows[0] + 1 == len(rows)
             frames = stepper.run(
-                h, first_frame, n_steps, previous_frame=x_last[:, -1], noise=noise,
+                h,
+                first_frame,
+                n_steps,
+                previous_frame=x_last[:, -1],
+                noise=noise,
                 chunk_length=chunk_length,
                 # Written in place where the rows are a slice: no second copy.
                 out=result[rows[0] : rows[-1] + 1] if contiguous else None,
@@ -120,8 +120,9 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
     return result
 
 
-def generate_sampled(module, seeds, lengths, n_steps, *, noise_scale, generator, batch_size,
-                     chunk_length):
+def generate_sampled(
+    module, seeds, lengths, n_steps, *, noise_scale, generator, batch_size, chunk_length
+):
     """Like :func:`generate`, drawing each frame from a Gaussian network's distribution.
 
     Each generated frame is ``mean + noise_scale * std * eps`` with ``eps``
@@ -156,8 +157,18 @@ def _frame_noise(scale, batch, generator, device):
     return noise
 
 
-def generate_stepwise(modules, fixed_stds, seeds, lengths, n_steps, *, noise_scale, generator,
-                      batch_size, chunk_length):
+def generate_stepwise(
+    modules,
+    fixed_stds,
+    seeds,
+    lengths,
+    n_steps,
+    *,
+    noise_scale,
+    generator,
+    batch_size,
+    chunk_length,
+):
     """Generate from one network or several at once, feeding back the mean of their frames.
 
     The general loop, one step at a time through each network's own forward
@@ -186,8 +197,9 @@ def generate_stepwise(modules, fixed_stds, seeds, lengths, n_steps, *, noise_sca
     dtype = next(first.parameters()).dtype
     n, _, d = seeds.shape
     result = np.empty((n, n_steps, d), dtype=np.float64)
-    fixed = [None if s is None else torch.as_tensor(s, dtype=dtype, device=device)
-             for s in fixed_stds]
+    fixed = [
+        None if s is None else torch.as_tensor(s, dtype=dtype, device=device) for s in fixed_stds
+    ]
     for module in modules:
         module.eval()
     with torch.no_grad():
@@ -197,14 +209,19 @@ def generate_stepwise(modules, fixed_stds, seeds, lengths, n_steps, *, noise_sca
             outputs = [run[1] for run in runs]
             x = runs[0][2]
             for step in range(n_steps):
-                means = torch.stack([module.from_standardised(out, x)
-                                     for module, out in zip(modules, outputs)])
+                means = torch.stack(
+                    [module.from_standardised(out, x) for module, out in zip(modules, outputs)]
+                )
                 x = means.mean(dim=0)
                 if noise_scale:
-                    stds = torch.stack([
-                        module.standardised_std(out) * module.output_scale if std is None
-                        else std.expand_as(x)
-                        for module, out, std in zip(modules, outputs, fixed)])
+                    stds = torch.stack(
+                        [
+                            module.standardised_std(out) * module.output_scale
+                            if std is None
+                            else std.expand_as(x)
+                            for module, out, std in zip(modules, outputs, fixed)
+                        ]
+                    )
                     second = (stds**2 + means**2).mean(dim=0)
                     spread = torch.sqrt(torch.clamp(second - x**2, min=0.0))
                     eps = torch.randn(x.shape, generator=generator, dtype=x.dtype)

@@ -5,8 +5,8 @@ import math
 import torch
 from torch import nn
 
-from .paper_gru import PaperGRU
 from .cpu_recurrence import run_recurrent
+from .paper_gru import PaperGRU
 
 CELLS = ("gru", "tanh")
 #: The smallest standard deviation of a Gaussian output, in standardised units:
@@ -146,8 +146,9 @@ class SequenceNetwork(nn.Module):
         # The change between finite values near the float limit of opposite
         # signs overflows; kept finite, it saturates the gates like the values.
         big = torch.finfo(x.dtype).max
-        changes = torch.nan_to_num(x - torch.cat([previous, x[:, :-1]], dim=1),
-                                   posinf=big, neginf=-big)
+        changes = torch.nan_to_num(
+            x - torch.cat([previous, x[:, :-1]], dim=1), posinf=big, neginf=-big
+        )
         states, h_n = self._recur(torch.cat([x, changes], dim=-1), h_rnn)
         return self.readout(states), (h_n, x[:, -1:])
 
@@ -169,7 +170,7 @@ class SequenceNetwork(nn.Module):
         return torch.nn.functional.softplus(raw) + MIN_STD
 
     def forward_distribution(self, x, h0=None):
-        """Means and standard deviations (batch, time, output) in the targets' units, and ``h_n``."""
+        """Means and standard deviations (batch, time, output) in target units, and ``h_n``."""
         standardised, h_n = self.standardised(x, h0)
         std = self.standardised_std(standardised) * self.output_scale
         return self.from_standardised(standardised, x), std, h_n

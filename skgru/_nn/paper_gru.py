@@ -63,16 +63,15 @@ class _ResetBeforeRecurrence(torch.autograd.Function):
             candidate.tanh_()
             torch.lerp(h, candidate, zr[:, :H], out=h_new)  # (1 - z) h + z h~
             h = h_new
-        ctx.save_for_backward(h0, states, gates, candidates, reset_states,
-                              weight_hh_zr, weight_hh_h)
+        ctx.save_for_backward(
+            h0, states, gates, candidates, reset_states, weight_hh_zr, weight_hh_h
+        )
         return states
 
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad_states):
-        h0, states, gates, candidates, reset_states, weight_hh_zr, weight_hh_h = (
-            ctx.saved_tensors
-        )
+        h0, states, gates, candidates, reset_states, weight_hh_zr, weight_hh_h = ctx.saved_tensors
         n_steps, batch, H = states.shape
         previous = torch.cat([h0.unsqueeze(0), states[:-1]], dim=0)  # h_{t-1}
         z, r = gates[..., :H], gates[..., H:]

@@ -69,18 +69,25 @@ def _layers_of(network):
     layers = []
     if network.cell == "gru" and not network.reset_after:
         for layer in rnn.layers:
-            layers.append(_Layer(
-                "paper", H, layer.weight_ih.detach(), layer.bias_ih.detach(),
-                {"zr": layer.weight_hh_zr.detach(), "h": layer.weight_hh_h.detach()},
-            ))
+            layers.append(
+                _Layer(
+                    "paper",
+                    H,
+                    layer.weight_ih.detach(),
+                    layer.bias_ih.detach(),
+                    {"zr": layer.weight_hh_zr.detach(), "h": layer.weight_hh_h.detach()},
+                )
+            )
         return layers
     cell = network.cell
     rows = 3 * H if cell == "gru" else H
     for i in range(network.num_layers):
-        w_ih, b_ih = _affine(getattr(rnn, f"weight_ih_l{i}"),
-                             getattr(rnn, f"bias_ih_l{i}", None), rows)
-        w_hh, b_hh = _affine(getattr(rnn, f"weight_hh_l{i}"),
-                             getattr(rnn, f"bias_hh_l{i}", None), rows)
+        w_ih, b_ih = _affine(
+            getattr(rnn, f"weight_ih_l{i}"), getattr(rnn, f"bias_ih_l{i}", None), rows
+        )
+        w_hh, b_hh = _affine(
+            getattr(rnn, f"weight_hh_l{i}"), getattr(rnn, f"bias_hh_l{i}", None), rows
+        )
         layers.append(_Layer(cell, H, w_ih, b_ih, {"w": w_hh, "b": b_hh}))
     return layers
 
@@ -169,8 +176,17 @@ class Stepper:
 
     # ----------------------------------------------------------------- run
 
-    def run(self, h0, first_frame, n_steps, *, previous_frame=None, noise=None,
-            chunk_length=1000, out=None):
+    def run(
+        self,
+        h0,
+        first_frame,
+        n_steps,
+        *,
+        previous_frame=None,
+        noise=None,
+        chunk_length=1000,
+        out=None,
+    ):
         """Generate ``n_steps`` frames after a seed.
 
         Parameters
@@ -203,8 +219,9 @@ class Stepper:
         carried = None
         if self.carry_weight is not None:
             if previous_frame is None:
-                raise ValueError("previous_frame is needed by a residual network or one "
-                                 "fed input differences")
+                raise ValueError(
+                    "previous_frame is needed by a residual network or one fed input differences"
+                )
             carried = previous_frame @ self.carry_weight.t()
         last_noise = noise(1)[0] if noise is not None else None
         frame = first_frame if last_noise is None else first_frame + last_noise
@@ -302,6 +319,7 @@ class Stepper:
             def carry():
                 from_input.add_(carried)
                 advance(next_carried)
+
         if layer.cell == "tanh":
             if carry is None:
                 for bias, h_new in zip(inputs, outputs):
@@ -360,8 +378,7 @@ class Stepper:
                 projected += noise_in[j]
             if carried is not None:
                 projected += carried
-                following = torch.addmm(self.carry_fold_bias, state[-1],
-                                         self.carry_fold_weight.t())
+                following = torch.addmm(self.carry_fold_bias, state[-1], self.carry_fold_weight.t())
                 if noise_carried is not None:
                     following += noise_carried[j]
                 self._advance(carried)(following)

@@ -22,8 +22,7 @@ class DivergenceError(ValueError):
     """The training loss became NaN or infinite."""
 
 
-def make_optimizer(module, *, learning_rate, solver="adam", momentum=0.9, alpha=0.0,
-                   state=None):
+def make_optimizer(module, *, learning_rate, solver="adam", momentum=0.9, alpha=0.0, state=None):
     """Adam or SGD (with ``momentum``) over ``module``'s parameters.
 
     ``alpha`` is the L2 penalty (weight decay). ``state``, an optimiser state
@@ -81,9 +80,21 @@ class Trainer:
         ``torch.optim.swa_utils.AveragedModel`` does).
     """
 
-    def __init__(self, module, inputs, targets, mask, *, optimizer, generator,
-                 max_grad_norm=None, input_noise=0.0, rollout_steps=0,
-                 rollout_weight=1.0, ema_momentum=0.0):
+    def __init__(
+        self,
+        module,
+        inputs,
+        targets,
+        mask,
+        *,
+        optimizer,
+        generator,
+        max_grad_norm=None,
+        input_noise=0.0,
+        rollout_steps=0,
+        rollout_weight=1.0,
+        ema_momentum=0.0,
+    ):
         self.module = module
         self.optimizer = optimizer
         self.generator = generator
@@ -103,7 +114,8 @@ class Trainer:
         self.mask = as_tensor(mask)
         with torch.no_grad():
             self.standardised_targets = (
-                (as_tensor(targets) - module.output_offset) / module.output_scale
+                (as_tensor(targets) - module.output_offset)
+                / module.output_scale
                 * self.mask.unsqueeze(-1)
             )
         # Batches are cut after their last real target.
@@ -117,8 +129,11 @@ class Trainer:
         if bool(self.complete[index].all()):
             return self.inputs[idx], self.standardised_targets[idx], None
         length = int(self.ends[index].max())
-        return (self.inputs[idx, :length], self.standardised_targets[idx, :length],
-                self.mask[idx, :length])
+        return (
+            self.inputs[idx, :length],
+            self.standardised_targets[idx, :length],
+            self.mask[idx, :length],
+        )
 
     def _noisy(self, x):
         if not self.input_noise:

@@ -96,8 +96,7 @@ _MANIFEST = {
 }
 
 _ORIGIN = (
-    "the files are those of the folder data/cmu_mocap/ of the public repository "
-    f"{_REPOSITORY}"
+    f"the files are those of the folder data/cmu_mocap/ of the public repository {_REPOSITORY}"
 )
 
 # What else to do, after a failed download and after a folder that will not load.
@@ -105,9 +104,7 @@ _HINT = (
     "If you have a copy of the data, pass the folder that holds its train/ and "
     "test/ to skgru.datasets.load_cmu_motion_prediction(path)."
 )
-_LOAD_HINT = (
-    "skgru.datasets.fetch_cmu_motion_prediction() downloads a complete copy of the files."
-)
+_LOAD_HINT = "skgru.datasets.fetch_cmu_motion_prediction() downloads a complete copy of the files."
 
 DESCR = f"""\
 .. _cmu_motion_prediction_dataset:
@@ -174,9 +171,7 @@ gives slightly different ones.
 
 
 def _not_this_data(path, problem):
-    return ValueError(
-        f"{path} is not the CMU motion-prediction data: {problem}. {_LOAD_HINT}"
-    )
+    return ValueError(f"{path} is not the CMU motion-prediction data: {problem}. {_LOAD_HINT}")
 
 
 def _read_frames(path):
@@ -478,9 +473,7 @@ def _as_frames(x, name, n_columns):
     return arr
 
 
-@validate_params(
-    {"data": [dict], "frames": ["array-like"]}, prefer_skip_nested_validation=True
-)
+@validate_params({"data": [dict], "frames": ["array-like"]}, prefer_skip_nested_validation=True)
 def cmu_to_model(data, frames):
     """The modelled columns of raw frames, z-scored with the training statistics.
 
@@ -526,9 +519,7 @@ def cmu_to_model(data, frames):
     return (frames[..., columns] - mean[columns]) / std[columns]
 
 
-@validate_params(
-    {"data": [dict], "values": ["array-like"]}, prefer_skip_nested_validation=True
-)
+@validate_params({"data": [dict], "values": ["array-like"]}, prefer_skip_nested_validation=True)
 def cmu_from_model(data, values):
     """Raw frames from z-scored modelled columns, the other columns at their mean.
 

@@ -6,9 +6,7 @@ import numpy as np
 from sklearn.utils import check_random_state
 
 
-def make_memory_task(
-    n_sequences=100, n_timesteps=20, *, lags=(3, 5), noise=0.0, random_state=None
-):
+def make_memory_task(n_sequences=100, n_timesteps=20, *, lags=(3, 5), noise=0.0, random_state=None):
     """Generate the memory task of Pezeshki (2015), section 4.1.
 
     Each sequence has two uniform inputs on [-1, 1]; the target at step t is
@@ -51,9 +49,7 @@ def make_memory_task(
     if len(lags) != 2 or not all(isinstance(k, Integral) and k >= 0 for k in lags):
         raise ValueError(f"lags must be two non-negative integers, got {lags!r}.")
     if max(lags) >= n_timesteps:
-        raise ValueError(
-            f"n_timesteps={n_timesteps} must exceed the longest lag ({max(lags)})."
-        )
+        raise ValueError(f"n_timesteps={n_timesteps} must exceed the longest lag ({max(lags)}).")
     rng = check_random_state(random_state)
     X = rng.uniform(-1.0, 1.0, size=(n_sequences, n_timesteps, 2))
     y = np.zeros((n_sequences, n_timesteps, 1))

@@ -31,7 +31,14 @@ __all__ = ["render_mit_examples"]
     prefer_skip_nested_validation=True,
 )
 def render_mit_examples(
-    walking, out_dir, *, sequence=2, start=60, n_filmstrip=8, filmstrip_step=4, gif_frames=90,
+    walking,
+    out_dir,
+    *,
+    sequence=2,
+    start=60,
+    n_filmstrip=8,
+    filmstrip_step=4,
+    gif_frames=90,
     view="side",
 ):
     """Draw the MIT walking data: a filmstrip PNG and a short GIF.
@@ -88,9 +95,7 @@ def render_mit_examples(
         walking = load_mit_walking(walking, check_sha256=False)
     missing = [key for key in ("data", "skeleton", "frame_rate") if key not in walking]
     if missing:
-        raise ValueError(
-            f"walking must be what load_mit_walking returns; it lacks {missing}"
-        )
+        raise ValueError(f"walking must be what load_mit_walking returns; it lacks {missing}")
     motions = walking["data"]
     if sequence >= len(motions):
         raise ValueError(f"sequence must be in [0, {len(motions)}), got {sequence}")
@@ -102,8 +107,22 @@ def render_mit_examples(
     strip = os.path.join(os.fspath(out_dir), "mit_filmstrip.png")
     gif = os.path.join(os.fspath(out_dir), "mit_walk.gif")
     frames = start + filmstrip_step * np.arange(n_filmstrip)
-    plot_filmstrip(positions, skeleton, frames, strip, frame_rate=frame_rate, view=view,
-                   title=f"MIT walking data, sequence {sequence + 1}")
-    save_gif(positions, skeleton, gif, frame_rate=frame_rate, start=start, max_frames=gif_frames,
-             view=view)
+    plot_filmstrip(
+        positions,
+        skeleton,
+        frames,
+        strip,
+        frame_rate=frame_rate,
+        view=view,
+        title=f"MIT walking data, sequence {sequence + 1}",
+    )
+    save_gif(
+        positions,
+        skeleton,
+        gif,
+        frame_rate=frame_rate,
+        start=start,
+        max_frames=gif_frames,
+        view=view,
+    )
     return {"filmstrip": strip, "gif": gif}

@@ -36,8 +36,23 @@ _SUBFOLDER = "mit_walking"
 
 # The 49 channels that vary (0-based); the other 59 are constant in the file.
 _FEATURE_COLUMNS = np.r_[
-    0:9, 13, 18:21, 25, 30:33, 37, 42:45, 49,
-    54:57, 60:63, 66:69, 72:75, 78:81, 84:87, 90:93, 96:99, 102:105,
+    0:9,
+    13,
+    18:21,
+    25,
+    30:33,
+    37,
+    42:45,
+    49,
+    54:57,
+    60:63,
+    66:69,
+    72:75,
+    78:81,
+    84:87,
+    90:93,
+    96:99,
+    102:105,
 ].astype(np.int64)
 
 DESCR = f"""\
@@ -207,8 +222,7 @@ def load_mit_walking(path, *, check_sha256=True):
 
 
 _MIT_HINT = (
-    "If you have a copy of motion.mat, pass its path to "
-    "skgru.datasets.load_mit_walking(path)."
+    "If you have a copy of motion.mat, pass its path to skgru.datasets.load_mit_walking(path)."
 )
 
 
@@ -247,9 +261,7 @@ def _download(
                         digest.update(block)
                         received += len(block)
             except (OSError, http.client.HTTPException) as exc:
-                raise OSError(
-                    f"Could not download {what} from {url}: {exc}. {hint}"
-                ) from exc
+                raise OSError(f"Could not download {what} from {url}: {exc}. {hint}") from exc
         if announced is not None and announced.strip().isdigit() and received != int(announced):
             raise OSError(
                 f"The download from {url} was cut short: {received} of "

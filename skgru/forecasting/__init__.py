@@ -15,5 +15,12 @@ from .baselines import RidgeAR, ZeroVelocity, select_ridge_ar
 from .forecaster import PipelineForecaster
 from .mit_protocol import ProtocolData, protocol_data
 
-__all__ = ["PipelineForecaster", "ProtocolData", "RidgeAR", "ZeroVelocity", "metrics",
-           "protocol_data", "select_ridge_ar"]
+__all__ = [
+    "PipelineForecaster",
+    "ProtocolData",
+    "RidgeAR",
+    "ZeroVelocity",
+    "metrics",
+    "protocol_data",
+    "select_ridge_ar",
+]

@@ -155,8 +155,14 @@ class RidgeAR:
         return out
 
 
-def select_ridge_ar(train, validation, *, orders=(1, 2, 3, 5, 10), alphas=(0.01, 0.1, 1.0, 10.0),
-                    criterion="rollout"):
+def select_ridge_ar(
+    train,
+    validation,
+    *,
+    orders=(1, 2, 3, 5, 10),
+    alphas=(0.01, 0.1, 1.0, 10.0),
+    criterion="rollout",
+):
     """Choose the order and penalty of a ridge AR on a validation sequence.
 
     Parameters
@@ -183,12 +189,14 @@ def select_ridge_ar(train, validation, *, orders=(1, 2, 3, 5, 10), alphas=(0.01,
     scores = []
     for order, alpha in itertools.product(orders, alphas):
         model = RidgeAR(order, alpha).fit(train)
-        scores.append({
-            "order": order,
-            "alpha": alpha,
-            "next_step": teacher_forced_mse(model.next_step, validation),
-            "rollout_mean": float(np.mean(rollout_mse(model.rollout, validation))),
-        })
+        scores.append(
+            {
+                "order": order,
+                "alpha": alpha,
+                "next_step": teacher_forced_mse(model.next_step, validation),
+                "rollout_mean": float(np.mean(rollout_mse(model.rollout, validation))),
+            }
+        )
     key = "rollout_mean" if criterion == "rollout" else "next_step"
     best = min(scores, key=lambda s: s[key])
     return (best["order"], best["alpha"]), scores

@@ -66,6 +66,7 @@ class PipelineForecaster:
         frames : ndarray of shape (n_seeds, n_steps, n_features)
             In protocol units.
         """
-        frames = self.pipeline[-1].sample(self._to_model(seeds), n_steps,
-                                          noise_scale=noise_scale, random_state=random_state)
+        frames = self.pipeline[-1].sample(
+            self._to_model(seeds), n_steps, noise_scale=noise_scale, random_state=random_state
+        )
         return self._from_model(frames)

@@ -185,8 +185,9 @@ def dominant_period(signal, *, min_lag=8, max_lag=120):
     return float(k + shift)
 
 
-def long_generation_stats(generated, real_std, gait_feature, *, window=LONG_WINDOW,
-                          blow_up=BLOW_UP):
+def long_generation_stats(
+    generated, real_std, gait_feature, *, window=LONG_WINDOW, blow_up=BLOW_UP
+):
     """Summaries of a long generation: amplitude, rhythm, and blow-ups.
 
     Parameters

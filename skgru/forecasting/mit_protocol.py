@@ -68,7 +68,7 @@ class ProtocolData:
         sequences : list of ndarray of shape (n_frames_i, 49)
         """
         *first, last = self.train
-        return [*first, last[: -VALIDATION_FRAMES]]
+        return [*first, last[:-VALIDATION_FRAMES]]
 
     def validation(self):
         """The validation tail (protocol units).
@@ -89,9 +89,13 @@ class ProtocolData:
         data : ProtocolData
         """
         *first, last = self.raw_train
-        return replace(self, raw_train=[*first, last[:-VALIDATION_FRAMES]],
-                       raw_test=last[-VALIDATION_FRAMES:], train=self.fit_part(),
-                       test=self.validation())
+        return replace(
+            self,
+            raw_train=[*first, last[:-VALIDATION_FRAMES]],
+            raw_test=last[-VALIDATION_FRAMES:],
+            train=self.fit_part(),
+            test=self.validation(),
+        )
 
 
 def protocol_data(walking):
@@ -108,8 +112,9 @@ def protocol_data(walking):
     """
     sequences = walking.data
     if len(sequences) != 3 or sequences[2].shape[0] <= TRAIN_END:
-        raise ValueError("The MIT walking data must have 3 sequences, the last longer "
-                         f"than {TRAIN_END} frames.")
+        raise ValueError(
+            f"The MIT walking data must have 3 sequences, the last longer than {TRAIN_END} frames."
+        )
     raw_train = [sequences[0], sequences[1], sequences[2][:TRAIN_END]]
     raw_test = sequences[2][TRAIN_END:]
     protocol = MocapNormalizer().fit(sequences)

@@ -180,7 +180,10 @@ def write_bvh(
     n_frames = arr.shape[0]
     per_joint = arr.reshape(n_frames, n_joints, 6)
 
-    moving = [j == 0 or bool(np.any(per_joint[:, j, 3:6] != per_joint[0, j, 3:6])) for j in range(n_joints)]
+    moving = [
+        j == 0 or bool(np.any(per_joint[:, j, 3:6] != per_joint[0, j, 3:6]))
+        for j in range(n_joints)
+    ]
     file_offsets = per_joint[0, :, 3:6] @ Q.T
 
     walk = _depth_first(skeleton)

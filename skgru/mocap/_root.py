@@ -39,14 +39,10 @@ def _check_channels(channels, name="channels", min_frames=1):
             f"got {arr.shape[1]}"
         )
     if arr.shape[0] < min_frames:
-        raise ValueError(
-            f"{name} needs at least {min_frames} frame(s), got {arr.shape[0]}"
-        )
+        raise ValueError(f"{name} needs at least {min_frames} frame(s), got {arr.shape[0]}")
     if not np.all(np.isfinite(arr[:, :6])):
         rows = np.unique(np.nonzero(~np.isfinite(arr[:, :6]))[0])
-        raise ValueError(
-            f"{name} has NaN or infinite root values (first bad frame: {rows[0]})"
-        )
+        raise ValueError(f"{name} has NaN or infinite root values (first bad frame: {rows[0]})")
     return arr
 
 

@@ -32,10 +32,8 @@ _SMALL_ANGLE = 1e-4
 
 def _as_float_array(x, name, last_shape):
     arr = np.asarray(x, dtype=np.float64)
-    if arr.ndim < len(last_shape) or arr.shape[-len(last_shape):] != last_shape:
-        raise ValueError(
-            f"{name} must have trailing shape {last_shape}, got shape {arr.shape}"
-        )
+    if arr.ndim < len(last_shape) or arr.shape[-len(last_shape) :] != last_shape:
+        raise ValueError(f"{name} must have trailing shape {last_shape}, got shape {arr.shape}")
     return arr
 
 
@@ -200,7 +198,9 @@ def quaternion_to_expmap(q):
     small = n < 1e-8
     # For tiny |v|, angle = 2 atan(n / w) ~ 2 n / w, so the scale is 2 / w
     # (w is close to 1 there, never near 0).
-    scale = np.where(small, 2.0 / np.where(small, w, 1.0), 2.0 * np.arctan2(n, w) / np.where(small, 1.0, n))
+    scale = np.where(
+        small, 2.0 / np.where(small, w, 1.0), 2.0 * np.arctan2(n, w) / np.where(small, 1.0, n)
+    )
     return v * scale[..., None]
 
 
@@ -341,7 +341,8 @@ def matrix_to_euler(R, order="ZXY", *, degrees=False):
     >>> import numpy as np
     >>> from skgru.mocap import euler_to_matrix, matrix_to_euler
     >>> a = np.array([10.0, -20.0, 30.0])
-    >>> np.allclose(matrix_to_euler(euler_to_matrix(a, "XYZ", degrees=True), "XYZ", degrees=True), a)
+    >>> rotation = euler_to_matrix(a, "XYZ", degrees=True)
+    >>> np.allclose(matrix_to_euler(rotation, "XYZ", degrees=True), a)
     True
     """
     order = _check_order(order)

@@ -43,8 +43,9 @@ def _header(content):
             angle = "deg" if key == ":DEGREES" else "rad"
         else:
             raise located(
-                number, f"unknown header {text.split()[0]!r} (expected :FULLY-SPECIFIED, "
-                ":DEGREES or :RADIANS)"
+                number,
+                f"unknown header {text.split()[0]!r} (expected :FULLY-SPECIFIED, "
+                ":DEGREES or :RADIANS)",
             )
     return fully, angle, len(content)
 
@@ -86,7 +87,8 @@ def _bone_values(frame, words, number, widths):
         raise located(number, f"bone {name!r} appears twice in one frame")
     if len(words) - 1 != widths[name]:
         raise located(
-            number, f"bone {name!r} needs {widths[name]} value(s) (its dofs), found {len(words) - 1}"
+            number,
+            f"bone {name!r} needs {widths[name]} value(s) (its dofs), found {len(words) - 1}",
         )
     try:
         values = [float(w) for w in words[1:]]

@@ -127,8 +127,9 @@ class AcclaimSkeleton(Skeleton):
     (('root', 'lfemur', 'lfemur_end'), {'lfemur': 2})
     """
 
-    def __init__(self, root, bones, *, up_axis="y", angle_unit="deg", length_multiplier=1.0,
-                 units=None):
+    def __init__(
+        self, root, bones, *, up_axis="y", angle_unit="deg", length_multiplier=1.0, units=None
+    ):
         by_name = {}
         for bone in bones:
             if bone.name in by_name or bone.name == "root":
@@ -284,7 +285,9 @@ def _parse_units(section):
             else:
                 multiplier = _number(words[1], number, "the length multiplier")
                 if multiplier <= 0:
-                    raise located(number, f"the length multiplier must be positive, found {words[1]!r}")
+                    raise located(
+                        number, f"the length multiplier must be positive, found {words[1]!r}"
+                    )
         elif key == "angle":
             angle = words[1].lower()
             if angle not in ("deg", "rad"):
@@ -308,8 +311,9 @@ def _parse_root(section, last_line, angle_scale, length_scale):
             bad = [w for w in words[1:] if w.upper() not in ROOT_DOFS]
             if bad or not order or len(set(order)) != len(order):
                 raise located(
-                    number, f"the root order must name each of {list(ROOT_DOFS)} at most once, "
-                    f"found {words[1:]}"
+                    number,
+                    f"the root order must name each of {list(ROOT_DOFS)} at most once, "
+                    f"found {words[1:]}",
                 )
             fields[key] = order
         elif key == "axis":
@@ -348,8 +352,10 @@ def _parse_limits(body, start, line):
         if leftover:
             raise located(number, f"expected limits as '(min max)' pairs, found {leftover!r}")
         for low, high in _LIMIT.findall(piece):
-            pair = (_number(low, number, "a limit", finite=False),
-                    _number(high, number, "a limit", finite=False))
+            pair = (
+                _number(low, number, "a limit", finite=False),
+                _number(high, number, "a limit", finite=False),
+            )
             if np.isnan(pair).any():
                 raise located(number, "a limit is NaN")
             limits.append(pair)
@@ -376,9 +382,13 @@ def _bone_field(bone, key, words, number):
             raise located(number, f"the length must not be negative, found {words[0]!r}")
     elif key == "axis":
         if len(words) != 4:
-            raise located(number, f"expected 'axis <x> <y> <z> <order>', found {len(words)} value(s)")
-        bone[key] = (_numbers(words[:3], 3, number, "the axis"),
-                     _order_letters(words[3], number, "the axis order"))
+            raise located(
+                number, f"expected 'axis <x> <y> <z> <order>', found {len(words)} value(s)"
+            )
+        bone[key] = (
+            _numbers(words[:3], 3, number, "the axis"),
+            _order_letters(words[3], number, "the axis order"),
+        )
     elif key == "dof":
         dofs = tuple(w.lower() for w in words)
         bad = [w for w in words if w.lower() not in BONE_DOFS]
@@ -480,7 +490,9 @@ def _parse_hierarchy(section, bones, bone_lines, last_line):
     for number, text in body[1:-1]:
         words = text.split()
         if len(words) < 2:
-            raise located(number, f"expected '<parent> <child> ...' in the hierarchy, found {text!r}")
+            raise located(
+                number, f"expected '<parent> <child> ...' in the hierarchy, found {text!r}"
+            )
         for name in words:
             if name != "root" and name not in known:
                 raise located(number, f"bone {name!r} of the hierarchy is not defined in :bonedata")
@@ -633,8 +645,12 @@ def _build_asf(lines, up_axis, units):
     ordered = [by_name[name] for name in listed]
     try:
         return AcclaimSkeleton(
-            root, ordered, up_axis=up_axis, angle_unit=angle_unit,
-            length_multiplier=multiplier, units=units if units is not None else named_unit,
+            root,
+            ordered,
+            up_axis=up_axis,
+            angle_unit=angle_unit,
+            length_multiplier=multiplier,
+            units=units if units is not None else named_unit,
         )
     except ValueError as exc:
         # a loop in the hierarchy: its bones never reach the root

@@ -129,8 +129,8 @@ def _parse_joint(tokens, keyword_line, parent, joints, end_sites):
                 key = name[0].upper() + name[1:].lower() if name else name
                 if key not in _CHANNEL_NAMES:
                     raise located(
-                        name_line, f"unknown channel {name!r} (expected one of "
-                        f"{sorted(_CHANNEL_NAMES)})"
+                        name_line,
+                        f"unknown channel {name!r} (expected one of {sorted(_CHANNEL_NAMES)})",
                     )
                 if key in names:
                     raise located(name_line, f"channel {name!r} repeated in one joint")
@@ -338,7 +338,9 @@ def read_bvh(path, *, up_axis="y", units=None):
     )
     # An End Site belongs to a leaf; one beside child joints marks nothing.
     leaves = set(skeleton.leaves)
-    end_sites = {k: np.asarray(v, dtype=np.float64) @ Q for k, v in end_sites.items() if k in leaves}
+    end_sites = {
+        k: np.asarray(v, dtype=np.float64) @ Q for k, v in end_sites.items() if k in leaves
+    }
     return Motion(
         skeleton=skeleton,
         channels=channels.reshape(n_frames, 6 * n_joints),
@@ -361,5 +363,5 @@ def _parse_bvh(lines):
         raise located(motion_at + 1, f"expected 'MOTION' alone on its line, found {found!r}")
     joints, end_sites = _parse_hierarchy(lines[:motion_at], first_line=1)
     n_values = sum(len(j["channels"]) for j in joints)
-    values, frame_time = _parse_motion(lines[motion_at + 1:], motion_at + 2, n_values)
+    values, frame_time = _parse_motion(lines[motion_at + 1 :], motion_at + 2, n_values)
     return joints, end_sites, values, frame_time

@@ -34,8 +34,10 @@ def _start_at_seed(preprocessing, first_frame):
     heading = float(np.arctan2(forward[1], forward[0]))
     for _, step in preprocessing.steps:
         if getattr(step, "root_transform", False):
-            step.set_params(initial_heading=heading,
-                            initial_position=(float(first_frame[3]), float(first_frame[4])))
+            step.set_params(
+                initial_heading=heading,
+                initial_position=(float(first_frame[3]), float(first_frame[4])),
+            )
 
 
 @validate_params(
@@ -50,8 +52,9 @@ def _start_at_seed(preprocessing, first_frame):
     },
     prefer_skip_nested_validation=True,
 )
-def generate_motion(model, seed, n_frames, *, seed_frames=50, noise_scale=0.0, random_state=None,
-                    include_seed=False):
+def generate_motion(
+    model, seed, n_frames, *, seed_frames=50, noise_scale=0.0, random_state=None, include_seed=False
+):
     """Generate motion that continues the first frames of a seed motion.
 
     The seed's first ``seed_frames`` frames go through the model's
@@ -124,8 +127,9 @@ def generate_motion(model, seed, n_frames, *, seed_frames=50, noise_scale=0.0, r
     # The whole seed is transformed, so its last used frame still sees the
     # step to the frame after it.
     features = preprocessing.transform([channels])[0][:seed_frames]
-    new = regressor.sample(features[None], n_frames, noise_scale=noise_scale,
-                           random_state=random_state)[0]
+    new = regressor.sample(
+        features[None], n_frames, noise_scale=noise_scale, random_state=random_state
+    )[0]
     frames = preprocessing.inverse_transform([np.concatenate([features, new])])[0]
     if not include_seed:
         frames = frames[seed_frames:]

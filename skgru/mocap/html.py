@@ -38,8 +38,7 @@ _HEADING_WINDOW = 31
 # A Content-Security-Policy that lets the inline code and style run and nothing
 # load: a page that tried to fetch anything would fail loudly instead of
 # quietly depending on a network.
-_POLICY = ("default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; "
-           "img-src data:")
+_POLICY = "default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; img-src data:"
 
 # Runs before the viewer so that an error in it is still recorded.
 _ERROR_CAPTURE = (
@@ -58,8 +57,12 @@ def _as_pairs(motions):
     """``[(positions, skeleton, frame_rate or None), ...]`` from what save_html accepts."""
     if isinstance(motions, Motion):
         return [(motions.positions, motions.skeleton, motions.frame_rate)]
-    if (isinstance(motions, (tuple, list)) and len(motions) == 2
-            and isinstance(motions[1], Skeleton) and not isinstance(motions[0], Motion)):
+    if (
+        isinstance(motions, (tuple, list))
+        and len(motions) == 2
+        and isinstance(motions[1], Skeleton)
+        and not isinstance(motions[0], Motion)
+    ):
         return [(motions[0], motions[1], None)]
     if isinstance(motions, (str, bytes, dict)) or not hasattr(motions, "__iter__"):
         raise TypeError(
@@ -70,8 +73,7 @@ def _as_pairs(motions):
     for i, item in enumerate(motions):
         if isinstance(item, Motion):
             pairs.append((item.positions, item.skeleton, item.frame_rate))
-        elif (isinstance(item, (tuple, list)) and len(item) == 2
-              and isinstance(item[1], Skeleton)):
+        elif isinstance(item, (tuple, list)) and len(item) == 2 and isinstance(item[1], Skeleton):
             pairs.append((item[0], item[1], None))
         else:
             raise TypeError(
@@ -172,27 +174,28 @@ def _script_json(data):
     # "<" (and the two line separators JavaScript once disliked) keeps any
     # label harmless.
     text = json.dumps(data, separators=(",", ":"), allow_nan=False)
-    return (text.replace("<", "\\u003c").replace("\u2028", "\\u2028")
-            .replace("\u2029", "\\u2029"))
+    return text.replace("<", "\\u003c").replace("\u2028", "\\u2028").replace("\u2029", "\\u2029")
 
 
 def _page(data, title):
-    return "".join([
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n",
-        f"<meta http-equiv=\"Content-Security-Policy\" content=\"{_POLICY}\">\n",
-        "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n",
-        f"<meta name=\"generator\" content=\"skgru {html.escape(__version__)}\">\n",
-        f"<title>{html.escape(title)}</title>\n",
-        "<link rel=\"icon\" href=\"data:,\">\n",
-        f"<style>\n{_asset('_viewer.css')}</style>\n</head>\n<body>\n",
-        f"<script>{_ERROR_CAPTURE}</script>\n",
-        "<main id=\"skgru-viewer\"></main>\n",
-        "<noscript>This page draws the motion with JavaScript; allow it to see the "
-        "motion.</noscript>\n",
-        f"<script type=\"application/json\" id=\"skgru-motion-data\">{_script_json(data)}"
-        "</script>\n",
-        f"<script>\n{_asset('_viewer.js')}</script>\n</body>\n</html>\n",
-    ])
+    return "".join(
+        [
+            '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n',
+            f'<meta http-equiv="Content-Security-Policy" content="{_POLICY}">\n',
+            '<meta name="viewport" content="width=device-width, initial-scale=1">\n',
+            f'<meta name="generator" content="skgru {html.escape(__version__)}">\n',
+            f"<title>{html.escape(title)}</title>\n",
+            '<link rel="icon" href="data:,">\n',
+            f"<style>\n{_asset('_viewer.css')}</style>\n</head>\n<body>\n",
+            f"<script>{_ERROR_CAPTURE}</script>\n",
+            '<main id="skgru-viewer"></main>\n',
+            "<noscript>This page draws the motion with JavaScript; allow it to see the "
+            "motion.</noscript>\n",
+            f'<script type="application/json" id="skgru-motion-data">{_script_json(data)}'
+            "</script>\n",
+            f"<script>\n{_asset('_viewer.js')}</script>\n</body>\n</html>\n",
+        ]
+    )
 
 
 @validate_params(
@@ -310,14 +313,13 @@ def save_html(path, motions, *, labels=None, frame_rate=None, units=None, title=
         labels = ["motion"] if len(pairs) == 1 else [f"motion {i + 1}" for i in range(len(pairs))]
     labels = list(labels)
     if len(labels) != len(pairs) or not all(isinstance(label, str) for label in labels):
-        raise ValueError(
-            f"labels must be {len(pairs)} strings, one per motion, got {labels!r}"
-        )
+        raise ValueError(f"labels must be {len(pairs)} strings, one per motion, got {labels!r}")
     positions, skeleton = _check_motions(pairs, labels)
     rate, time_known = _frame_rate_of(pairs, frame_rate)
     title = "skgru motion viewer" if title is None else title
-    data = _payload(positions, skeleton, labels, rate, time_known, _units_of(units, skeleton),
-                    title)
+    data = _payload(
+        positions, skeleton, labels, rate, time_known, _units_of(units, skeleton), title
+    )
     text = _page(data, title)
 
     path = os.fspath(path)

@@ -122,7 +122,8 @@ def euler_angle_error(predicted, true, *, observed=None):
         above 6 (117 for the CMU benchmark).
     true : array-like of the same shape as ``predicted``
         The true frames.
-    observed : array-like of shape (n_seed, n_columns) or (n_windows, n_seed, n_columns), default=None
+    observed : array-like of shape (n_seed, n_columns) or (n_windows, n_seed, n_columns), \
+            default=None
         True frames seen before the predicted ones (the seed), used only to
         choose the columns: when given, a column counts if it moves over
         ``observed`` and ``true`` together, as in the evaluation code of Li et
@@ -173,8 +174,7 @@ def euler_angle_error(predicted, true, *, observed=None):
     true = _check_frames(true, "true")
     if predicted.shape != true.shape:
         raise ValueError(
-            f"predicted and true must have the same shape, got {predicted.shape} "
-            f"and {true.shape}"
+            f"predicted and true must have the same shape, got {predicted.shape} and {true.shape}"
         )
     if true.ndim not in (2, 3):
         raise ValueError(

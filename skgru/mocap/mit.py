@@ -35,8 +35,7 @@ _ORIGIN = (
 
 def _not_this_data(path, problem):
     return ValueError(
-        f"{path} is not the MIT walking file: {problem}. Expected Taylor's "
-        f"motion.mat; {_ORIGIN}."
+        f"{path} is not the MIT walking file: {problem}. Expected Taylor's motion.mat; {_ORIGIN}."
     )
 
 

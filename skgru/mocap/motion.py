@@ -145,7 +145,9 @@ class Motion:
         """
         options = dict(order=self.rotation_orders, up_axis=self.up_axis, end_sites=self.end_sites)
         options.update(kwargs)
-        write_bvh(path, self.skeleton, self.channels, self.frame_rate, ground_invariant=False, **options)
+        write_bvh(
+            path, self.skeleton, self.channels, self.frame_rate, ground_invariant=False, **options
+        )
 
 
 # The name this type had when only BVH files were read.

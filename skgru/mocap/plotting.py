@@ -132,8 +132,12 @@ def _draw_figure(ax, xy, skeleton, linewidth, marker_size):
     for parent, child in _bones_back_to_front(skeleton):
         colour = _SIDE_COLOURS[skeleton.side[child]]
         (line,) = ax.plot(
-            xy[[parent, child], 0], xy[[parent, child], 1], color=colour,
-            linewidth=linewidth, solid_capstyle="round", zorder=2 + _SIDE_DEPTH[skeleton.side[child]],
+            xy[[parent, child], 0],
+            xy[[parent, child], 1],
+            color=colour,
+            linewidth=linewidth,
+            solid_capstyle="round",
+            zorder=2 + _SIDE_DEPTH[skeleton.side[child]],
         )
         artists.append(line)
     colours = [_SIDE_COLOURS[s] for s in skeleton.side]
@@ -148,14 +152,25 @@ def _add_side_legend(ax):
         Line2D([], [], color=_SIDE_COLOURS["left"], linewidth=2.5, label="left limbs"),
         Line2D([], [], color=_SIDE_COLOURS["right"], linewidth=2.5, label="right limbs"),
     ]
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize="small", frameon=False)
+    ax.legend(
+        handles=handles,
+        loc="upper left",
+        bbox_to_anchor=(1.0, 1.0),
+        fontsize="small",
+        frameon=False,
+    )
 
 
 def _draw_figure_3d(ax, xyz, skeleton, linewidth, marker_size):
     for parent, child in skeleton.bones:
-        ax.plot(xyz[[parent, child], 0], xyz[[parent, child], 1], xyz[[parent, child], 2],
-                color=_SIDE_COLOURS[skeleton.side[child]], linewidth=linewidth,
-                solid_capstyle="round")
+        ax.plot(
+            xyz[[parent, child], 0],
+            xyz[[parent, child], 1],
+            xyz[[parent, child], 2],
+            color=_SIDE_COLOURS[skeleton.side[child]],
+            linewidth=linewidth,
+            solid_capstyle="round",
+        )
     colours = [_SIDE_COLOURS[s] for s in skeleton.side]
     ax.scatter(xyz[:, 0], xyz[:, 1], xyz[:, 2], s=marker_size, c=colours, depthshade=False)
 
@@ -174,14 +189,28 @@ def _floor_3d(ax, x_range, y_range, gap, origin=(0.0, 0.0)):
     """
     ox, oy = origin
     for x in gap * np.arange(np.ceil(x_range[0] / gap), np.floor(x_range[1] / gap) + 1):
-        ax.plot([x - ox, x - ox], [y_range[0] - oy, y_range[1] - oy], [0.0, 0.0],
-                color=_FLOOR, linewidth=0.6, alpha=0.6)
+        ax.plot(
+            [x - ox, x - ox],
+            [y_range[0] - oy, y_range[1] - oy],
+            [0.0, 0.0],
+            color=_FLOOR,
+            linewidth=0.6,
+            alpha=0.6,
+        )
     for y in gap * np.arange(np.ceil(y_range[0] / gap), np.floor(y_range[1] / gap) + 1):
-        ax.plot([x_range[0] - ox, x_range[1] - ox], [y - oy, y - oy], [0.0, 0.0],
-                color=_FLOOR, linewidth=0.6, alpha=0.6)
+        ax.plot(
+            [x_range[0] - ox, x_range[1] - ox],
+            [y - oy, y - oy],
+            [0.0, 0.0],
+            color=_FLOOR,
+            linewidth=0.6,
+            alpha=0.6,
+        )
 
 
-def _filmstrip_3d(ax, pos, skeleton, frames, heading, spacing, height, linewidth, frame_rate, units):
+def _filmstrip_3d(
+    ax, pos, skeleton, frames, heading, spacing, height, linewidth, frame_rate, units
+):
     half_depth = 0.4 * max(height, 1e-9)
     for slot, t in enumerate(frames):
         xyz = _heading_frame(pos[t], pos[t, 0, :2], heading[t])
@@ -205,8 +234,9 @@ def _filmstrip_3d(ax, pos, skeleton, frames, heading, spacing, height, linewidth
     ax.set_zlabel(_label("height", units))
 
 
-def _filmstrip_3d_panels(axes, pos, skeleton, frames, heading, height, linewidth, frame_rate, units,
-                         own_figure):
+def _filmstrip_3d_panels(
+    axes, pos, skeleton, frames, heading, height, linewidth, frame_rate, units, own_figure
+):
     """The 3-D filmstrip on a figure of its own: one 3-D panel per frame.
 
     A 3-D axes is always square on the page, so one long strip in a single
@@ -230,8 +260,9 @@ def _filmstrip_3d_panels(axes, pos, skeleton, frames, heading, height, linewidth
         ax.set_xticks([])
         ax.set_yticks([])
         ax.set_zticklabels([])
-        ax.set_title(f"{t / frame_rate:.2f} s" if frame_rate else f"frame {t}", fontsize="small",
-                     pad=0)
+        ax.set_title(
+            f"{t / frame_rate:.2f} s" if frame_rate else f"frame {t}", fontsize="small", pad=0
+        )
     fig = axes[0].figure
     if own_figure:
         fig.subplots_adjust(left=0.05, right=0.9, wspace=0.0)
@@ -239,8 +270,9 @@ def _filmstrip_3d_panels(axes, pos, skeleton, frames, heading, height, linewidth
     fig.supylabel(f"{_label('height', units)}\nfloor grid: {grid}", fontsize="small")
 
 
-def _filmstrip_2d(ax, pos, skeleton, frames, heading, spacing, height, linewidth, frame_rate, view,
-                  units):
+def _filmstrip_2d(
+    ax, pos, skeleton, frames, heading, spacing, height, linewidth, frame_rate, view, units
+):
     for slot, t in enumerate(frames):
         xy = _side_view(pos[t], pos[t, 0, :2], heading[t], view)
         xy[:, 0] += slot * spacing
@@ -271,8 +303,11 @@ def _filmstrip_axes(ax, view, frames, figsize, dpi):
         return panels[0].figure, None, panels
     if ax is None and view == "3d":
         fig = _new_figure(figsize or (max(3.0, 2.0 * len(frames) + 1.0), 3.2), dpi)
-        return fig, None, [fig.add_subplot(1, len(frames), k + 1, projection="3d")
-                           for k in range(len(frames))]
+        return (
+            fig,
+            None,
+            [fig.add_subplot(1, len(frames), k + 1, projection="3d") for k in range(len(frames))],
+        )
     if ax is None:
         fig = _new_figure(figsize or (max(3.0, 1.5 * len(frames) + 1.0), 3.4), dpi)
         return fig, fig.add_subplot(1, 1, 1), None
@@ -289,7 +324,9 @@ def _check_frames(frames, n_frames):
     if frames.ndim != 1 or frames.size == 0 or frames.dtype.kind not in "iu":
         raise ValueError(f"frames must be a non-empty sequence of integers, got {frames!r}")
     if frames.min() < -n_frames or frames.max() >= n_frames:
-        raise ValueError(f"frames must index the {n_frames} frames of positions, got {frames.tolist()}")
+        raise ValueError(
+            f"frames must index the {n_frames} frames of positions, got {frames.tolist()}"
+        )
     return frames % n_frames
 
 
@@ -406,8 +443,9 @@ def plot_filmstrip(
         spacing = 0.8 * max(height, 1e-9)
     args = (ax, pos, skeleton, frames, heading, spacing, height, linewidth, frame_rate)
     if panels is not None:
-        _filmstrip_3d_panels(panels, pos, skeleton, frames, heading, height, linewidth,
-                             frame_rate, units, own_figure)
+        _filmstrip_3d_panels(
+            panels, pos, skeleton, frames, heading, height, linewidth, frame_rate, units, own_figure
+        )
         ax = panels[-1]
     elif view == "3d":
         _filmstrip_3d(*args, units)
@@ -552,11 +590,19 @@ def save_gif(
             if view == "3d":
                 _gif_frame_3d(ax, pos, t, skeleton, heading, height, gap, linewidth)
             else:
-                _gif_frame_2d(ax, pos, t, skeleton, heading, travelled, view, height, gap, linewidth)
+                _gif_frame_2d(
+                    ax, pos, t, skeleton, heading, travelled, view, height, gap, linewidth
+                )
             ax.set_axis_off()
             write = ax.text2D if view == "3d" else ax.text
-            write(0.02, 0.98, f"{t / frame_rate:5.2f} s", transform=ax.transAxes, va="top",
-                  fontsize="small")
+            write(
+                0.02,
+                0.98,
+                f"{t / frame_rate:5.2f} s",
+                transform=ax.transAxes,
+                va="top",
+                fontsize="small",
+            )
             writer.grab_frame()
     return os.fspath(path)
 
@@ -642,8 +688,17 @@ def plot_feature_means(
 
     ax.axvspan(0.0, seed_length * scale, color="0.9", zorder=0, label="seed")
     ax.axvline(seed_length * scale, color="0.4", linewidth=1.0, linestyle=":", zorder=1)
-    ax.plot(t_real, real.mean(axis=1), color="#1f77b4", linestyle="-", linewidth=1.5, label=labels[0])
-    ax.plot(t_gen, generated.mean(axis=1), color="#d62728", linestyle="--", linewidth=1.5, label=labels[1])
+    ax.plot(
+        t_real, real.mean(axis=1), color="#1f77b4", linestyle="-", linewidth=1.5, label=labels[0]
+    )
+    ax.plot(
+        t_gen,
+        generated.mean(axis=1),
+        color="#d62728",
+        linestyle="--",
+        linewidth=1.5,
+        label=labels[1],
+    )
     ax.set_xlabel("time (s)" if frame_rate else "time step")
     ax.set_ylabel(f"mean of the {real.shape[1]} features")
     ax.set_xlim(0.0, max(t_real[-1], t_gen[-1]))
@@ -661,7 +716,9 @@ def _check_series(x, name):
         raise TypeError(f"{name} must be a real numeric array, got dtype {arr.dtype}")
     arr = arr.astype(np.float64)
     if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
-        raise ValueError(f"{name} must have shape (n_steps, n_features) with both > 0, got {arr.shape}")
+        raise ValueError(
+            f"{name} must have shape (n_steps, n_features) with both > 0, got {arr.shape}"
+        )
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} contains NaN or infinite values")
     return arr

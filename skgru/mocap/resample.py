@@ -131,7 +131,9 @@ def resample(motion, frame_rate, *, source_rate=None, ground_invariant=None):
                 "a Motion knows its frame rate and has an absolute root: pass source_rate "
                 "and ground_invariant only with arrays"
             )
-        channels = _resample_absolute(_check_layout(motion.channels), motion.frame_rate / frame_rate)
+        channels = _resample_absolute(
+            _check_layout(motion.channels), motion.frame_rate / frame_rate
+        )
         return dataclasses.replace(motion, channels=channels, frame_time=1.0 / float(frame_rate))
 
     if source_rate is None or ground_invariant is None:

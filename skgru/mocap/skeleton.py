@@ -247,10 +247,7 @@ class Skeleton:
         the root, or its ground-invariant replacement).
         """
         return [
-            f"{name}_{kind}{axis}"
-            for name in self.names
-            for kind in ("r", "o")
-            for axis in "xyz"
+            f"{name}_{kind}{axis}" for name in self.names for kind in ("r", "o") for axis in "xyz"
         ]
 
     def rest_channels(self, n_frames=1):
@@ -404,11 +401,15 @@ class Skeleton:
                 parents.append(-1)
                 continue
             if len(parent) != 1 or not 1 <= parent[0] <= n:
-                raise ValueError(f"tree[{j}].parent must be one joint number in 1..{n}, got {parent}")
+                raise ValueError(
+                    f"tree[{j}].parent must be one joint number in 1..{n}, got {parent}"
+                )
             parents.append(parent[0] - 1)
 
         for j, node in enumerate(nodes):
-            children = sorted(c - 1 for c in _mat_indices(_mat_field(node, "children"), "children", j))
+            children = sorted(
+                c - 1 for c in _mat_indices(_mat_field(node, "children"), "children", j)
+            )
             expected = [k for k in range(n) if parents[k] == j]
             if children != expected:
                 raise ValueError(
@@ -444,5 +445,7 @@ class Skeleton:
             )
 
         if names is None:
-            names = MIT_JOINT_NAMES if n == len(MIT_JOINT_NAMES) else [f"joint{j}" for j in range(n)]
+            names = (
+                MIT_JOINT_NAMES if n == len(MIT_JOINT_NAMES) else [f"joint{j}" for j in range(n)]
+            )
         return cls(names, parents, offs, units=units)

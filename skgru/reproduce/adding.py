@@ -77,8 +77,7 @@ class AddingSettings:
     @classmethod
     def quick(cls):
         params = dict(_ESTIMATOR_PARAMS, hidden_size=8, max_iter=2, n_iter_no_change=2)
-        return cls(lengths=(10, 20), seeds=(0,), n_train=64, n_heldout=32,
-                   estimator_params=params)
+        return cls(lengths=(10, 20), seeds=(0,), n_train=64, n_heldout=32, estimator_params=params)
 
 
 @dataclass(frozen=True)
@@ -135,16 +134,18 @@ def fit_and_score(model, settings, n_timesteps, seed):
     fit : AddingFit
     """
     X, y = make_adding_problem(settings.n_train, n_timesteps, random_state=seed)
-    X_new, y_new = make_adding_problem(settings.n_heldout, n_timesteps,
-                                       random_state=seed + settings.heldout_offset)
+    X_new, y_new = make_adding_problem(
+        settings.n_heldout, n_timesteps, random_state=seed + settings.heldout_offset
+    )
     estimator = make_model(model, settings.estimator_params, seed)
     start = time.perf_counter()
     trained = _fit_or_diverge(estimator, X, y)
     fit_time = time.perf_counter() - start
     if not trained:
         nan = float("nan")
-        return AddingFit(train_r2=nan, heldout_r2=nan, heldout_nmse=nan, fit_time_s=fit_time,
-                         diverged=True)
+        return AddingFit(
+            train_r2=nan, heldout_r2=nan, heldout_nmse=nan, fit_time_s=fit_time, diverged=True
+        )
     trivial_mse = np.mean((y_new - y.mean()) ** 2)
     mse = np.mean((estimator.predict(X_new) - y_new) ** 2)
     return AddingFit(
@@ -164,9 +165,10 @@ def _summaries(keys, fits, name, settings):
     values = {}
     for (model, length, _), fit in zip(keys, fits):
         values.setdefault((model, length), []).append(getattr(fit, name))
-    return {model: {length: SeedSummary.of(values[model, length])
-                    for length in settings.lengths}
-            for model in settings.models}
+    return {
+        model: {length: SeedSummary.of(values[model, length]) for length in settings.lengths}
+        for model in settings.models
+    }
 
 
 def run(settings, *, n_jobs=1, progress=None):
@@ -185,10 +187,16 @@ def run(settings, *, n_jobs=1, progress=None):
     result : AddingResult
     """
     # The longest fits go first, so that parallel workers finish together.
-    keys = [(model, length, seed) for length in sorted(settings.lengths, reverse=True)
-            for model in settings.models for seed in settings.seeds]
-    tasks = [dict(model=model, settings=settings, n_timesteps=length, seed=seed)
-             for model, length, seed in keys]
+    keys = [
+        (model, length, seed)
+        for length in sorted(settings.lengths, reverse=True)
+        for model in settings.models
+        for seed in settings.seeds
+    ]
+    tasks = [
+        dict(model=model, settings=settings, n_timesteps=length, seed=seed)
+        for model, length, seed in keys
+    ]
     fits = run_tasks(fit_and_score, tasks, n_jobs, progress)
     heldout_r2 = _summaries(keys, fits, "heldout_r2", settings)
     diverged = {model: {length: 0 for length in settings.lengths} for model in settings.models}

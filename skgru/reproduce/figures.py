@@ -57,8 +57,14 @@ def memory_figure(scores, example, path):
                 if (solver, model) not in example.outputs:
                     continue
                 r2 = scores[solver][model].heldout_r2
-                ax.plot(steps, example.outputs[(solver, model)], "--", lw=1.5,
-                        color=_COLOURS[model], label=f"{MODELS[model][0]} (R² {r2:.3f})")
+                ax.plot(
+                    steps,
+                    example.outputs[(solver, model)],
+                    "--",
+                    lw=1.5,
+                    color=_COLOURS[model],
+                    label=f"{MODELS[model][0]} (R² {r2:.3f})",
+                )
             ax.legend(fontsize="x-small", frameon=False, loc="upper left")
         axes[1, col].set_ylabel("tanh RNN")
         axes[2, col].set_ylabel("GRU")
@@ -75,8 +81,15 @@ def _against_length(ax, by_model):
         lengths = sorted(by_length)
         mean = np.array([by_length[k].mean for k in lengths])
         std = np.array([by_length[k].std for k in lengths])
-        ax.errorbar(lengths, mean, yerr=std, marker="o", capsize=3, color=_COLOURS[model],
-                    label=MODELS[model][0])
+        ax.errorbar(
+            lengths,
+            mean,
+            yerr=std,
+            marker="o",
+            capsize=3,
+            color=_COLOURS[model],
+            label=MODELS[model][0],
+        )
     ax.set_xscale("log")
     ax.xaxis.set_minor_locator(NullLocator())
     ax.set_xticks(lengths)
@@ -96,8 +109,9 @@ def lag_sweep_figure(sweep, path):
         ax.set_ylim(min(-0.05, ax.get_ylim()[0]), 1.02)
     axes[0].set_ylabel("held-out R²")
     axes[0].legend(fontsize="x-small", frameon=False, loc="lower left")
-    fig.suptitle("How many values each cell holds (7 hidden units, mean ± std over seeds)",
-                 fontsize="medium")
+    fig.suptitle(
+        "How many values each cell holds (7 hidden units, mean ± std over seeds)", fontsize="medium"
+    )
     return _save(fig, path)
 
 
@@ -111,16 +125,24 @@ def adding_figure(adding, hidden_size, path):
     ax.set_ylabel("held-out R²")
     ax.set_ylim(min(-0.1, ax.get_ylim()[0]), 1.05)
     ax.legend(fontsize="x-small", frameon=False, loc="best")
-    fig.suptitle(f"Adding problem: {hidden_size} hidden units, mean ± std over seeds",
-                 fontsize="medium")
+    fig.suptitle(
+        f"Adding problem: {hidden_size} hidden units, mean ± std over seeds", fontsize="medium"
+    )
     return _save(fig, path)
 
 
 def feature_means_figure(real, generated, seed_length, path, *, frame_rate, title):
     """Figures 6 and 7: the mean feature over time, real solid, generated dashed."""
-    fig = plot_feature_means(real, generated, seed_length, generated_start=seed_length,
-                             frame_rate=frame_rate, labels=("real", "generated (GRU)"),
-                             title=title, figsize=(9.0, 3.0))
+    fig = plot_feature_means(
+        real,
+        generated,
+        seed_length,
+        generated_start=seed_length,
+        frame_rate=frame_rate,
+        labels=("real", "generated (GRU)"),
+        title=title,
+        figsize=(9.0, 3.0),
+    )
     return _save(fig, path)
 
 
@@ -149,5 +171,10 @@ def walking_page(real, generated, protocol, skeleton, path, *, frame_rate):
     if len(real):
         motions.insert(0, (generated_positions(real, protocol, skeleton), skeleton))
         labels.insert(0, "real continuation (test part)")
-    return save_html(path, motions, labels=labels, frame_rate=frame_rate,
-                     title="MIT walking: generated after a 50-frame seed from the test part")
+    return save_html(
+        path,
+        motions,
+        labels=labels,
+        frame_rate=frame_rate,
+        title="MIT walking: generated after a 50-frame seed from the test part",
+    )

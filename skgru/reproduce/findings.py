@@ -27,20 +27,28 @@ def _solver_label(solver):
 def _paper_verdict(paper, solver):
     gru = paper[solver]["gru_reset_before"].heldout_r2
     tanh = paper[solver]["tanh"].heldout_r2
-    verdict = ("the tanh RNN fails where the GRU succeeds" if gru - tanh >= LEAD_R2
-               else "the tanh RNN does about as well as the GRU" if abs(gru - tanh) < LEAD_R2
-               else "the tanh RNN does better than the paper's GRU")
-    return (f"With {_solver_label(solver)} on the paper's task (lag 5), {verdict} "
-            f"(held-out R² {tanh:.3f} for tanh, {gru:.3f} for the paper's GRU).")
+    verdict = (
+        "the tanh RNN fails where the GRU succeeds"
+        if gru - tanh >= LEAD_R2
+        else "the tanh RNN does about as well as the GRU"
+        if abs(gru - tanh) < LEAD_R2
+        else "the tanh RNN does better than the paper's GRU"
+    )
+    return (
+        f"With {_solver_label(solver)} on the paper's task (lag 5), {verdict} "
+        f"(held-out R² {tanh:.3f} for tanh, {gru:.3f} for the paper's GRU)."
+    )
 
 
 def _sweep_leads(by_model):
     """The lags at which the best GRU leads the tanh RNN by LEAD_R2 or more."""
     lags = sorted(by_model["tanh"])
     grus = [m for m in by_model if m != "tanh"]
-    return lags, [lag for lag in lags
-                  if max(by_model[m][lag].mean for m in grus) - by_model["tanh"][lag].mean
-                  >= LEAD_R2]
+    return lags, [
+        lag
+        for lag in lags
+        if max(by_model[m][lag].mean for m in grus) - by_model["tanh"][lag].mean >= LEAD_R2
+    ]
 
 
 def optimiser_finding(paper, sweep):
@@ -60,22 +68,28 @@ def optimiser_finding(paper, sweep):
         lags, wide = _sweep_leads(by_model)
         leads[solver] = wide
         if wide:
-            parts.append(f"With {_solver_label(solver)}, the GRU leads the tanh RNN by at "
-                         f"least {LEAD_R2} in R² from lag {wide[0]} on the lags tried "
-                         f"({', '.join(map(str, wide))}).")
+            parts.append(
+                f"With {_solver_label(solver)}, the GRU leads the tanh RNN by at "
+                f"least {LEAD_R2} in R² from lag {wide[0]} on the lags tried "
+                f"({', '.join(map(str, wide))})."
+            )
         else:
-            parts.append(f"With {_solver_label(solver)}, the GRU never leads the tanh RNN by "
-                         f"{LEAD_R2} in R² at the lags tried ({', '.join(map(str, lags))}).")
+            parts.append(
+                f"With {_solver_label(solver)}, the GRU never leads the tanh RNN by "
+                f"{LEAD_R2} in R² at the lags tried ({', '.join(map(str, lags))})."
+            )
     if not any(leads.values()):
-        parts.append("So in these runs neither the paper's optimiser nor longer lags "
-                     "reproduce the paper's contrast: the tanh RNN comes within 0.1 R² of the "
-                     "GRU, or beats it, at every lag and with both optimisers.")
+        parts.append(
+            "So in these runs neither the paper's optimiser nor longer lags "
+            "reproduce the paper's contrast: the tanh RNN comes within 0.1 R² of the "
+            "GRU, or beats it, at every lag and with both optimisers."
+        )
     elif leads.get("adam"):
-        parts.append("So the contrast shows at longer lags, not only with the paper's "
-                     "optimiser.")
+        parts.append("So the contrast shows at longer lags, not only with the paper's optimiser.")
     else:
-        parts.append("So the contrast shows with plain SGD and not with Adam: it comes from "
-                     "the optimiser.")
+        parts.append(
+            "So the contrast shows with plain SGD and not with Adam: it comes from the optimiser."
+        )
     return " ".join(parts)
 
 
@@ -117,16 +131,22 @@ def _tanh_sentence(by_length, fails_from):
     lengths = sorted(by_length)
     if fails_from is None:
         worst = min(lengths, key=lambda t: by_length[t].mean)
-        return (f"The tanh RNN does not fail at the longest T: its lowest mean held-out R² "
-                f"is {by_length[worst].mean:.3f}, at T = {worst}.")
+        return (
+            f"The tanh RNN does not fail at the longest T: its lowest mean held-out R² "
+            f"is {by_length[worst].mean:.3f}, at T = {worst}."
+        )
     shorter = [t for t in lengths if t < fails_from]
     if shorter:
-        where = (f"from T = {fails_from} on (at T = {shorter[-1]} its mean is "
-                 f"{by_length[shorter[-1]].mean:.3f})")
+        where = (
+            f"from T = {fails_from} on (at T = {shorter[-1]} its mean is "
+            f"{by_length[shorter[-1]].mean:.3f})"
+        )
     else:
         where = f"at every T tried, from T = {fails_from}"
-    return (f"The tanh RNN fails (mean held-out R² below {FAILED_R2}, about what always "
-            f"predicting the mean scores) {where}.")
+    return (
+        f"The tanh RNN fails (mean held-out R² below {FAILED_R2}, about what always "
+        f"predicting the mean scores) {where}."
+    )
 
 
 def _seed_values(summary):
@@ -140,16 +160,29 @@ def _gru_sentence(heldout_r2, longest, solved_lengths):
             continue
         s = heldout_r2[model][longest]
         solved = solved_lengths[model]
-        verdict = "solves it" if longest in solved else (
-            "does not solve it" + (f" (it does at T = {', '.join(map(str, solved))})"
-                                   if solved else " (nor at any shorter T)"))
-        parts.append(f"the {MODELS[model][0]} {verdict}: mean R² {s.mean:.3f}, seeds "
-                     f"{_seed_values(s)}")
+        verdict = (
+            "solves it"
+            if longest in solved
+            else (
+                "does not solve it"
+                + (
+                    f" (it does at T = {', '.join(map(str, solved))})"
+                    if solved
+                    else " (nor at any shorter T)"
+                )
+            )
+        )
+        parts.append(
+            f"the {MODELS[model][0]} {verdict}: mean R² {s.mean:.3f}, seeds {_seed_values(s)}"
+        )
     if not parts:
         return ""
-    return (f"At the longest length, T = {longest}, " + "; ".join(parts)
-            + f", where solving means a mean held-out R² of at least {SOLVED_R2} with no "
-            "seed's training diverged.")
+    return (
+        f"At the longest length, T = {longest}, "
+        + "; ".join(parts)
+        + f", where solving means a mean held-out R² of at least {SOLVED_R2} with no "
+        "seed's training diverged."
+    )
 
 
 def adding_finding(heldout_r2, diverged=None):
@@ -169,18 +202,27 @@ def adding_finding(heldout_r2, diverged=None):
     longest = max(next(iter(heldout_r2.values())))
     diverged = diverged or {}
     solved_lengths = {
-        model: [t for t in sorted(by_length) if by_length[t].mean >= SOLVED_R2
-                and not diverged.get(model, {}).get(t, 0)]
-        for model, by_length in heldout_r2.items()}
+        model: [
+            t
+            for t in sorted(by_length)
+            if by_length[t].mean >= SOLVED_R2 and not diverged.get(model, {}).get(t, 0)
+        ]
+        for model, by_length in heldout_r2.items()
+    }
     fails_from = {model: _fails_from(by_length) for model, by_length in heldout_r2.items()}
     text = []
     if "tanh" in heldout_r2:
         text.append(_tanh_sentence(heldout_r2["tanh"], fails_from["tanh"]))
     text.append(_gru_sentence(heldout_r2, longest, solved_lengths))
     return AddingFinding(
-        longest=longest, solved_r2=SOLVED_R2, failed_r2=FAILED_R2, fails_from=fails_from,
+        longest=longest,
+        solved_r2=SOLVED_R2,
+        failed_r2=FAILED_R2,
+        fails_from=fails_from,
         solved_at_longest={m: longest in lengths for m, lengths in solved_lengths.items()},
-        solved_lengths=solved_lengths, text=" ".join(t for t in text if t))
+        solved_lengths=solved_lengths,
+        text=" ".join(t for t in text if t),
+    )
 
 
 def long_term_claim(paper, adding):
@@ -195,29 +237,44 @@ def long_term_claim(paper, adding):
     """
     adam = paper.get("adam") or next(iter(paper.values()))
     gap = adam["gru_reset_before"].heldout_r2 - adam["tanh"].heldout_r2
-    memory = ("does not separate the cells" if abs(gap) < LEAD_R2
-              else "separates the cells" if gap > 0 else "favours the tanh RNN")
-    first = (f"The memory task as the paper poses it {memory} (held-out R² "
-             f"{adam['tanh'].heldout_r2:.3f} for the tanh RNN, "
-             f"{adam['gru_reset_before'].heldout_r2:.3f} for the paper's GRU, with Adam)")
+    memory = (
+        "does not separate the cells"
+        if abs(gap) < LEAD_R2
+        else "separates the cells"
+        if gap > 0
+        else "favours the tanh RNN"
+    )
+    first = (
+        f"The memory task as the paper poses it {memory} (held-out R² "
+        f"{adam['tanh'].heldout_r2:.3f} for the tanh RNN, "
+        f"{adam['gru_reset_before'].heldout_r2:.3f} for the paper's GRU, with Adam)"
+    )
     if adding is None:
         return first + "; the adding problem was not run."
     finding = adding.finding
     tanh_fails = finding.fails_from.get("tanh")
     both = sorted(set.intersection(*(set(finding.solved_lengths.get(m, ())) for m in _GRUS)))
     if tanh_fails is None:
-        second = (f"on the adding problem the tanh RNN does not fail at T = "
-                  f"{finding.longest}, so the claim is not borne out at the lengths tried")
+        second = (
+            f"on the adding problem the tanh RNN does not fail at T = "
+            f"{finding.longest}, so the claim is not borne out at the lengths tried"
+        )
     elif both and both[-1] == finding.longest:
-        second = (f"the adding problem, built for the question, bears the claim out: the tanh "
-                  f"RNN fails from T = {tanh_fails} while both GRUs still solve it at "
-                  f"T = {finding.longest}")
+        second = (
+            f"the adding problem, built for the question, bears the claim out: the tanh "
+            f"RNN fails from T = {tanh_fails} while both GRUs still solve it at "
+            f"T = {finding.longest}"
+        )
     elif both and both[-1] >= tanh_fails:
-        second = (f"the adding problem, built for the question, bears the claim out up to "
-                  f"T = {both[-1]}: the tanh RNN fails from T = {tanh_fails} while both GRUs "
-                  f"solve it up to there; at T = {finding.longest} they do not both solve it "
-                  "within this training budget")
+        second = (
+            f"the adding problem, built for the question, bears the claim out up to "
+            f"T = {both[-1]}: the tanh RNN fails from T = {tanh_fails} while both GRUs "
+            f"solve it up to there; at T = {finding.longest} they do not both solve it "
+            "within this training budget"
+        )
     else:
-        second = (f"on the adding problem the tanh RNN fails from T = {tanh_fails}, but the "
-                  "GRUs do not both solve it there either, so the claim holds only in part")
+        second = (
+            f"on the adding problem the tanh RNN fails from T = {tanh_fails}, but the "
+            "GRUs do not both solve it there either, so the claim holds only in part"
+        )
     return f"{first}; {second}."

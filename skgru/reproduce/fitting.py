@@ -9,10 +9,16 @@ from ..regressors import GRUSequenceRegressor, TanhSequenceRegressor
 
 #: The recurrent models compared, by their stable key: (label, class, parameters).
 MODELS = {
-    "gru_reset_after": ("GRU, reset after (torch's nn.GRU)", GRUSequenceRegressor,
-                        {"reset_after": True}),
-    "gru_reset_before": ("GRU, reset before (the paper's)", GRUSequenceRegressor,
-                         {"reset_after": False}),
+    "gru_reset_after": (
+        "GRU, reset after (torch's nn.GRU)",
+        GRUSequenceRegressor,
+        {"reset_after": True},
+    ),
+    "gru_reset_before": (
+        "GRU, reset before (the paper's)",
+        GRUSequenceRegressor,
+        {"reset_after": False},
+    ),
     "tanh": ("tanh RNN", TanhSequenceRegressor, {}),
 }
 
@@ -73,7 +79,8 @@ def run_tasks(function, tasks, n_jobs, progress=None):
         calls = (function(**task) for task in tasks)
     else:
         calls = Parallel(n_jobs=n_jobs, return_as="generator")(
-            delayed(function)(**task) for task in tasks)
+            delayed(function)(**task) for task in tasks
+        )
     results = []
     for result in calls:
         results.append(result)

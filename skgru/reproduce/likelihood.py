@@ -19,8 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..ensemble import mixture_log_density, mixture_std
-from ..forecasting import metrics
-from ..forecasting import RidgeAR
+from ..forecasting import RidgeAR, metrics
 from .fitting import networks_of
 from .results import NOT_IN_REPORT
 
@@ -99,17 +98,21 @@ def _ridge_gaussian(ridge, data, context):
 
 def _long_generations(pipeline, data, settings):
     normalizer, regressor = pipeline[0], pipeline[-1]
-    seed = normalizer.transform(data.protocol.inverse_transform(
-        data.test[None, : settings.seed_length]))
+    seed = normalizer.transform(
+        data.protocol.inverse_transform(data.test[None, : settings.seed_length])
+    )
     out = {}
     noises = sorted({0.0, float(settings.generation_noise), 1.0})
-    for name, noise in ((f"sampled, noise_scale={n:g}" if n else "deterministic", n)
-                        for n in noises):
-        frames = regressor.sample(seed, settings.n_generate, noise_scale=noise,
-                                  random_state=settings.random_state)
+    for name, noise in (
+        (f"sampled, noise_scale={n:g}" if n else "deterministic", n) for n in noises
+    ):
+        frames = regressor.sample(
+            seed, settings.n_generate, noise_scale=noise, random_state=settings.random_state
+        )
         frames = data.protocol.transform(normalizer.inverse_transform(frames))[0]
-        out[name] = metrics.long_generation_stats(frames, data.real_std, data.gait_feature,
-                                                  window=settings.long_window)
+        out[name] = metrics.long_generation_stats(
+            frames, data.real_std, data.gait_feature, window=settings.long_window
+        )
     return out
 
 
@@ -138,8 +141,11 @@ def run(data, settings, ridge_params, pipeline, fit_time_s):
     gru_label = "GRU, Gaussian output" + (f", mixture of {size} networks" if size > 1 else "")
     for key, label, (mean, std) in (
         ("gru_gaussian", gru_label, _pipeline_gaussian(pipeline, data, context)),
-        ("ridge_ar_gaussian", f"{ridge.name}, Gaussian residuals",
-         _ridge_gaussian(ridge, data, context)),
+        (
+            "ridge_ar_gaussian",
+            f"{ridge.name}, Gaussian residuals",
+            _ridge_gaussian(ridge, data, context),
+        ),
     ):
         scores[key], per_frame[key] = _score(label, truth, mean, std)
     return LikelihoodResult(

@@ -23,8 +23,10 @@ SOLVERS = {
     # Adam has no momentum parameter; 0.9 is written down so that nothing is left
     # to the estimator's defaults.
     "adam": ("Adam, lr 0.01", {"solver": "adam", "learning_rate_init": 0.01, "momentum": 0.9}),
-    "sgd": ("plain SGD, lr 0.1, no momentum",
-            {"solver": "sgd", "learning_rate_init": 0.1, "momentum": 0.0}),
+    "sgd": (
+        "plain SGD, lr 0.1, no momentum",
+        {"solver": "sgd", "learning_rate_init": 0.1, "momentum": 0.0},
+    ),
 }
 
 # Every other parameter of the regressors, so that the experiment does not
@@ -78,13 +80,23 @@ class MemorySettings:
 
     @classmethod
     def quick(cls):
-        return cls(n_sequences=20, max_iter=4, sweep_lags=(5, 10), sweep_seeds=(0,),
-                   sweep_steps_after_lag=5)
+        return cls(
+            n_sequences=20,
+            max_iter=4,
+            sweep_lags=(5, 10),
+            sweep_seeds=(0,),
+            sweep_steps_after_lag=5,
+        )
 
     def estimator_params(self, solver):
         """Every parameter of a regressor trained with ``solver`` (a SOLVERS key)."""
-        return {"hidden_size": self.hidden_size, "max_iter": self.max_iter,
-                "batch_size": self.batch_size, **self.training_params, **SOLVERS[solver][1]}
+        return {
+            "hidden_size": self.hidden_size,
+            "max_iter": self.max_iter,
+            "batch_size": self.batch_size,
+            **self.training_params,
+            **SOLVERS[solver][1],
+        }
 
 
 @dataclass(frozen=True)
@@ -126,8 +138,9 @@ def sweep_task_lags(lag):
     return (max(1, round(3 * lag / 5)), lag)
 
 
-def fit_and_score(model, solver, settings, lags, n_timesteps, train_seed, heldout_seed,
-                  example=False):
+def fit_and_score(
+    model, solver, settings, lags, n_timesteps, train_seed, heldout_seed, example=False
+):
     """Train on one draw of the task and score on a draw of another seed.
 
     Returns
@@ -136,15 +149,17 @@ def fit_and_score(model, solver, settings, lags, n_timesteps, train_seed, heldou
     output : ndarray of shape (n_timesteps,) or None
         With ``example``, the prediction for the first held-out sequence.
     """
-    X, y = make_memory_task(settings.n_sequences, n_timesteps, lags=lags,
-                            random_state=train_seed)
-    X_new, y_new = make_memory_task(settings.n_sequences, n_timesteps, lags=lags,
-                                    random_state=heldout_seed)
+    X, y = make_memory_task(settings.n_sequences, n_timesteps, lags=lags, random_state=train_seed)
+    X_new, y_new = make_memory_task(
+        settings.n_sequences, n_timesteps, lags=lags, random_state=heldout_seed
+    )
     estimator = make_model(model, settings.estimator_params(solver), train_seed)
     fit_quietly(estimator, X, y)
-    scores = FitScores(train_r2=float(estimator.score(X, y)),
-                       heldout_r2=float(estimator.score(X_new, y_new)),
-                       n_iter=int(estimator.n_iter_))
+    scores = FitScores(
+        train_r2=float(estimator.score(X, y)),
+        heldout_r2=float(estimator.score(X_new, y_new)),
+        n_iter=int(estimator.n_iter_),
+    )
     output = estimator.predict(X_new[:1])[0, :, 0] if example else None
     return scores, output
 
@@ -161,14 +176,25 @@ def paper_task(settings, *, n_jobs=1, progress=None):
     """
     pairs = [(solver, model) for solver in settings.solvers for model in settings.models]
     tasks = [
-        dict(model=model, solver=solver, settings=settings, lags=settings.lags,
-             n_timesteps=settings.n_timesteps, train_seed=settings.train_seed,
-             heldout_seed=settings.heldout_seed, example=True)
+        dict(
+            model=model,
+            solver=solver,
+            settings=settings,
+            lags=settings.lags,
+            n_timesteps=settings.n_timesteps,
+            train_seed=settings.train_seed,
+            heldout_seed=settings.heldout_seed,
+            example=True,
+        )
         for solver, model in pairs
     ]
     fits = run_tasks(fit_and_score, tasks, n_jobs, progress)
-    X_new, y_new = make_memory_task(settings.n_sequences, settings.n_timesteps,
-                                    lags=settings.lags, random_state=settings.heldout_seed)
+    X_new, y_new = make_memory_task(
+        settings.n_sequences,
+        settings.n_timesteps,
+        lags=settings.lags,
+        random_state=settings.heldout_seed,
+    )
     scores = {solver: {} for solver in settings.solvers}
     outputs = {}
     for (solver, model), (fit, output) in zip(pairs, fits):
@@ -198,11 +224,17 @@ def lag_sweep(settings, *, n_jobs=1, progress=None):
             for model in settings.models:
                 for seed in settings.sweep_seeds:
                     keys.append((solver, model, lag))
-                    tasks.append(dict(
-                        model=model, solver=solver, settings=settings,
-                        lags=sweep_task_lags(lag), n_timesteps=n_timesteps,
-                        train_seed=seed, heldout_seed=seed + 1000,
-                    ))
+                    tasks.append(
+                        dict(
+                            model=model,
+                            solver=solver,
+                            settings=settings,
+                            lags=sweep_task_lags(lag),
+                            n_timesteps=n_timesteps,
+                            train_seed=seed,
+                            heldout_seed=seed + 1000,
+                        )
+                    )
     fits = run_tasks(fit_and_score, tasks, n_jobs, progress)
     values = {}
     for key, (fit, _) in zip(keys, fits):

@@ -16,8 +16,14 @@ from dataclasses import replace
 from ..forecasting import RidgeAR, ZeroVelocity, protocol_data, select_ridge_ar
 from . import likelihood
 from .fitting import run_tasks
-from .motion_models import (ensemble_size, evaluate, fit_and_evaluate, fit_recipe,
-                            fit_recurrent, seeds_by_kind)
+from .motion_models import (
+    ensemble_size,
+    evaluate,
+    fit_and_evaluate,
+    fit_recipe,
+    fit_recurrent,
+    seeds_by_kind,
+)
 from .motion_results import ModelResult, MotionArrays, MotionResult, data_summary
 from .motion_settings import MotionSettings
 from .neighbours import Blend, NearestNeighbourContinuation, RidgeARFrames, select_neighbours
@@ -30,14 +36,20 @@ def _baselines(data, settings, models, generated):
     are chosen on the validation tail. Returns those choices.
     """
     (order, alpha), candidates = select_ridge_ar(
-        data.fit_part(), data.validation(), orders=settings.ar_orders, alphas=settings.ar_alphas)
+        data.fit_part(), data.validation(), orders=settings.ar_orders, alphas=settings.ar_alphas
+    )
     (window, count), neighbour_scores = select_neighbours(
-        data.fit_part(), data.validation(), windows=settings.neighbour_windows,
-        n_neighbors=settings.neighbour_counts)
+        data.fit_part(),
+        data.validation(),
+        windows=settings.neighbour_windows,
+        n_neighbors=settings.neighbour_counts,
+    )
     ridge = RidgeAR(order, alpha).fit(data.train)
     neighbours = NearestNeighbourContinuation(window, count).fit(data.train)
-    blend = Blend([neighbours, RidgeARFrames(ridge)],
-                  f"mean of the nearest neighbours and the ridge AR({order})")
+    blend = Blend(
+        [neighbours, RidgeARFrames(ridge)],
+        f"mean of the nearest neighbours and the ridge AR({order})",
+    )
     baselines = {
         "zero_velocity": (ZeroVelocity().fit(data.train), None),
         "ridge_ar": (ridge, {"order": order, "alpha": alpha}),
@@ -49,10 +61,16 @@ def _baselines(data, settings, models, generated):
         evaluation = evaluate(model, data, settings)
         generated[key] = evaluation.generated
         models[key] = ModelResult.from_evaluation(
-            evaluation, label=model.name, fit_time_s=time.perf_counter() - start, params=params)
-    return {"ridge_ar": {"order": order, "alpha": alpha, "candidates": candidates},
-            "nearest_neighbours": {"window": window, "n_neighbors": count,
-                                   "candidates": neighbour_scores}}
+            evaluation, label=model.name, fit_time_s=time.perf_counter() - start, params=params
+        )
+    return {
+        "ridge_ar": {"order": order, "alpha": alpha, "candidates": candidates},
+        "nearest_neighbours": {
+            "window": window,
+            "n_neighbors": count,
+            "candidates": neighbour_scores,
+        },
+    }
 
 
 def _run_likelihood(data, settings, ridge):
@@ -64,15 +82,27 @@ def _run_likelihood(data, settings, ridge):
 
 def _reuses_the_recipe(settings):
     """Whether the likelihood experiment can score the GRU recipe itself."""
-    return (settings.recurrent_params.get("loss") == "gaussian" and "gru" in settings.models
-            and not settings.likelihood_params)
+    return (
+        settings.recurrent_params.get("loss") == "gaussian"
+        and "gru" in settings.models
+        and not settings.likelihood_params
+    )
 
 
 def _recurrent_tasks(data, settings, ridge, verbose):
     """The fits other than the GRU recipe, as keyword arguments for :func:`run_tasks`."""
-    tasks = [dict(function=fit_and_evaluate, model=key, data=data, settings=settings,
-                  random_state=settings.random_state, verbose=verbose)
-             for key in settings.models if key != "gru"]
+    tasks = [
+        dict(
+            function=fit_and_evaluate,
+            model=key,
+            data=data,
+            settings=settings,
+            random_state=settings.random_state,
+            verbose=verbose,
+        )
+        for key in settings.models
+        if key != "gru"
+    ]
     if not _reuses_the_recipe(settings):
         tasks.append(dict(function=_run_likelihood, data=data, settings=settings, ridge=ridge))
     return tasks
@@ -123,27 +153,44 @@ def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
         others = background.submit(run_tasks, _call, tasks, 1) if n_jobs > 1 else None
         if "gru" in settings.models:
             size = ensemble_size("gru", settings)
-            say(f"training the GRU recipe ({size} network(s) in {min(n_jobs, size)} "
-                f"process(es)) and {len(tasks)} other recurrent fit(s)")
+            say(
+                f"training the GRU recipe ({size} network(s) in {min(n_jobs, size)} "
+                f"process(es)) and {len(tasks)} other recurrent fit(s)"
+            )
             models["gru"], generated["gru"], train_generated, pipeline, networks = fit_recipe(
-                data, settings, n_jobs=n_jobs, verbose=verbose and n_jobs == 1)
+                data, settings, n_jobs=n_jobs, verbose=verbose and n_jobs == 1
+            )
             if _reuses_the_recipe(settings):
-                likelihood_result = likelihood.run(data, settings, validation["ridge_ar"],
-                                                   pipeline=pipeline,
-                                                   fit_time_s=models["gru"].fit_time_s)
+                likelihood_result = likelihood.run(
+                    data,
+                    settings,
+                    validation["ridge_ar"],
+                    pipeline=pipeline,
+                    fit_time_s=models["gru"].fit_time_s,
+                )
         outputs = others.result() if others is not None else run_tasks(_call, tasks, 1)
     if not _reuses_the_recipe(settings):
         likelihood_result = outputs.pop()
     for task, (result, generation, _, _) in zip(tasks, outputs):
         models[task["model"]], generated[task["model"]] = result, generation
 
-    arrays = MotionArrays(generated=generated, train_generated=train_generated,
-                          train_real=data.train[-1], test_real=data.test,
-                          protocol=data.protocol, skeleton=data.skeleton,
-                          frame_rate=data.frame_rate)
-    return MotionResult(data=data_summary(data), validation=validation, models=models,
-                        arrays=arrays, seeds=seeds_by_kind(networks, settings),
-                        likelihood=likelihood_result)
+    arrays = MotionArrays(
+        generated=generated,
+        train_generated=train_generated,
+        train_real=data.train[-1],
+        test_real=data.test,
+        protocol=data.protocol,
+        skeleton=data.skeleton,
+        frame_rate=data.frame_rate,
+    )
+    return MotionResult(
+        data=data_summary(data),
+        validation=validation,
+        models=models,
+        arrays=arrays,
+        seeds=seeds_by_kind(networks, settings),
+        likelihood=likelihood_result,
+    )
 
 
 __all__ = ["MotionSettings", "run"]

@@ -64,9 +64,12 @@ def make_pipeline(model, settings, random_state=None):
     size = ensemble_size(model, settings)
     regressor = cls(random_state=seed, **params)
     if size > 1:
-        regressor = SeedEnsembleRegressor(cls(**params), n_estimators=size,
-                                          member_params=_member_params(model, settings),
-                                          random_state=seed)
+        regressor = SeedEnsembleRegressor(
+            cls(**params),
+            n_estimators=size,
+            member_params=_member_params(model, settings),
+            random_state=seed,
+        )
     return Pipeline([("normalizer", MocapNormalizer()), ("regressor", regressor)])
 
 
@@ -89,8 +92,9 @@ def fit_recurrent(model, data, settings, *, verbose=False, random_state=None, pi
     template = getattr(pipeline[-1], "estimator", None) or networks[0]
     info = {
         "label": label(model, settings),
-        "params": {k: v for k, v in template.get_params().items()
-                   if k in settings.recurrent_params},
+        "params": {
+            k: v for k, v in template.get_params().items() if k in settings.recurrent_params
+        },
         "fit_time_s": time.perf_counter() - start,
         # Over the networks of an ensemble, their mean.
         "n_iter": int(round(np.mean([n.n_iter_ for n in networks]))),
@@ -110,18 +114,25 @@ def evaluate(forecaster, data, settings, generation_noise=0.0):
     -------
     evaluation : Evaluation
     """
-    curve = metrics.rollout_mse(forecaster.rollout, data.test, context=settings.seed_length,
-                                horizon=settings.horizon)
+    curve = metrics.rollout_mse(
+        forecaster.rollout, data.test, context=settings.seed_length, horizon=settings.horizon
+    )
     seed = data.test[None, : settings.seed_length]
     if generation_noise:
-        generated = forecaster.rollout(seed, settings.n_generate, noise_scale=generation_noise,
-                                       random_state=settings.random_state)[0]
+        generated = forecaster.rollout(
+            seed,
+            settings.n_generate,
+            noise_scale=generation_noise,
+            random_state=settings.random_state,
+        )[0]
     else:
         generated = forecaster.rollout(seed, settings.n_generate)[0]
-    long = metrics.long_generation_stats(generated, data.real_std, data.gait_feature,
-                                         window=settings.long_window)
-    by_feature = metrics.teacher_forced_feature_mse(forecaster.next_step, data.test,
-                                                    context=settings.seed_length)
+    long = metrics.long_generation_stats(
+        generated, data.real_std, data.gait_feature, window=settings.long_window
+    )
+    by_feature = metrics.teacher_forced_feature_mse(
+        forecaster.next_step, data.test, context=settings.seed_length
+    )
     return Evaluation(
         next_step_mse=float(np.mean(by_feature)),
         next_step_by_feature=[float(v) for v in by_feature],
@@ -141,8 +152,9 @@ def fit_and_evaluate(model, data, settings, random_state, verbose=False):
     Returns the ModelResult, the long generation, figure 6's generation and
     the fitted pipeline.
     """
-    forecaster, info = fit_recurrent(model, data, settings, verbose=verbose,
-                                     random_state=random_state)
+    forecaster, info = fit_recurrent(
+        model, data, settings, verbose=verbose, random_state=random_state
+    )
     info["label"] = f"{info['label']}, seed {random_state}"
     return (*_score_recurrent(forecaster, info, data, settings), forecaster.pipeline)
 
@@ -152,9 +164,12 @@ def _score_recurrent(forecaster, info, data, settings):
     evaluation = evaluate(forecaster, data, settings, settings.generation_noise)
     # Figure 6 seeds with training frames, so its real continuation is long.
     seed = data.train[-1][None, : settings.seed_length]
-    train_generated = forecaster.rollout(seed, settings.n_generate,
-                                         noise_scale=settings.generation_noise,
-                                         random_state=settings.random_state)[0]
+    train_generated = forecaster.rollout(
+        seed,
+        settings.n_generate,
+        noise_scale=settings.generation_noise,
+        random_state=settings.random_state,
+    )[0]
     return ModelResult.from_evaluation(evaluation, **info), evaluation.generated, train_generated
 
 
@@ -168,19 +183,23 @@ def fit_recipe(data, settings, *, n_jobs=1, verbose=False):
     pipeline = make_pipeline("gru", settings)
     if ensemble_size("gru", settings) > 1:
         pipeline.set_params(regressor__n_jobs=n_jobs)
-    forecaster, info = fit_recurrent("gru", data, settings, verbose=verbose,
-                                     pipeline=pipeline)
+    forecaster, info = fit_recurrent("gru", data, settings, verbose=verbose, pipeline=pipeline)
     result, generated, train_generated = _score_recurrent(forecaster, info, data, settings)
     networks = []
     for network, kind in zip(networks_of(pipeline[-1]), network_kinds(settings)):
         alone = PipelineForecaster(
-            Pipeline([("normalizer", pipeline[0]), ("regressor", network)]), data.protocol)
+            Pipeline([("normalizer", pipeline[0]), ("regressor", network)]), data.protocol
+        )
         evaluation = evaluate(alone, data, settings, settings.generation_noise)
-        networks.append(ModelResult.from_evaluation(
-            evaluation, label=f"{RECURRENT['gru'][0]}, one network, seed "
-                              f"{network.random_state}, {kind}",
-            fit_time_s=info["fit_time_s"], n_iter=int(network.n_iter_),
-            final_loss=float(network.loss_curve_[-1])))
+        networks.append(
+            ModelResult.from_evaluation(
+                evaluation,
+                label=f"{RECURRENT['gru'][0]}, one network, seed {network.random_state}, {kind}",
+                fit_time_s=info["fit_time_s"],
+                n_iter=int(network.n_iter_),
+                final_loss=float(network.loss_curve_[-1]),
+            )
+        )
     return result, generated, train_generated, pipeline, networks
 
 
@@ -193,4 +212,3 @@ def seeds_by_kind(networks, settings):
         if len(alike) > 1:
             out[kind] = seed_summary(alike)
     return out or None
-

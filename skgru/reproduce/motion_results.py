@@ -52,9 +52,14 @@ class ModelResult:
 
     @classmethod
     def from_evaluation(cls, evaluation, **info):
-        return cls(next_step_mse=evaluation.next_step_mse, rollout_mse=evaluation.rollout_mse,
-                   rollout_curve=evaluation.rollout_curve, long=evaluation.long,
-                   next_step_by_feature=evaluation.next_step_by_feature, **info)
+        return cls(
+            next_step_mse=evaluation.next_step_mse,
+            rollout_mse=evaluation.rollout_mse,
+            rollout_curve=evaluation.rollout_curve,
+            long=evaluation.long,
+            next_step_by_feature=evaluation.next_step_by_feature,
+            **info,
+        )
 
 
 @dataclass
@@ -111,8 +116,10 @@ def seed_summary(results):
     """Mean and spread over seeds of the metrics the report and targets use."""
     metrics_of = {
         "next_step_mse": lambda r: r.next_step_mse,
-        **{key: (lambda r, key=key: r.rollout_mse[key])
-           for key in ("h1", "h5", "h10", "h25", "mean_1_25")},
+        **{
+            key: (lambda r, key=key: r.rollout_mse[key])
+            for key in ("h1", "h5", "h10", "h25", "mean_1_25")
+        },
         "std_ratio_median": lambda r: r.long["std_ratio_median"],
         "gait_period": lambda r: r.long["gait_period"],
         "blow_up": lambda r: float(r.long["blow_up"]),
@@ -128,7 +135,7 @@ def data_summary(data):
         validation_frames=VALIDATION_FRAMES,
         n_features=int(data.test.shape[1]),
         units="z-units: the 49 varying channels z-scored over all 3,826 frames; "
-              "each pipeline's own normaliser uses the training frames only",
+        "each pipeline's own normaliser uses the training frames only",
         gait_feature=GAIT_CHANNEL,
         # The longest stretch of real walking without a seam.
         real_gait_period=metrics.dominant_period(data.train[-1][:, data.gait_feature]),

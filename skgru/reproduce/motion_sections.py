@@ -14,11 +14,14 @@ _WORST_FEATURES = 6
 
 
 def _motion_errors(motion):
-    rows = [[m.label, _f(m.next_step_mse)]
-            + [_f(m.rollout_mse[k]) for k in ("h1", "h5", "h10", "h25", "mean_1_25")]
-            for m in motion.models.values()]
-    return _table(["model", "next-step (teacher-forced)", "h=1", "h=5", "h=10", "h=25",
-                   "mean h=1..25"], rows)
+    rows = [
+        [m.label, _f(m.next_step_mse)]
+        + [_f(m.rollout_mse[k]) for k in ("h1", "h5", "h10", "h25", "mean_1_25")]
+        for m in motion.models.values()
+    ]
+    return _table(
+        ["model", "next-step (teacher-forced)", "h=1", "h=5", "h=10", "h=25", "mean h=1..25"], rows
+    )
 
 
 def _motion_features(motion):
@@ -31,38 +34,67 @@ def _motion_features(motion):
     worst = np.argsort(-errors, kind="stable")[:_WORST_FEATURES]
     rest = np.setdiff1d(np.arange(errors.size), worst)
     scored = [m for m in motion.models.values() if m.next_step_by_feature is not None]
-    rows = [[m.label] + [_f(m.next_step_by_feature[i]) for i in worst]
-            + [_f(float(np.mean(np.asarray(m.next_step_by_feature)[rest])))] for m in scored]
-    text = (f"Next-step errors feature by feature. The {worst.size} features where the GRU "
-            f"recipe's error is largest hold {errors[worst].sum() / errors.sum():.0%} of it "
-            f"(the last column is the mean over the other {rest.size}).")
+    rows = [
+        [m.label]
+        + [_f(m.next_step_by_feature[i]) for i in worst]
+        + [_f(float(np.mean(np.asarray(m.next_step_by_feature)[rest])))]
+        for m in scored
+    ]
+    text = (
+        f"Next-step errors feature by feature. The {worst.size} features where the GRU "
+        f"recipe's error is largest hold {errors[worst].sum() / errors.sum():.0%} of it "
+        f"(the last column is the mean over the other {rest.size})."
+    )
     neighbours = motion.models.get("nearest_neighbours")
     if neighbours is not None and neighbours.next_step_by_feature is not None:
         below = np.asarray(neighbours.next_step_by_feature) < errors
-        text += (f" The nearest-neighbour continuation is below the GRU recipe on "
-                 f"{int(below.sum())} of the {errors.size} features, "
-                 f"{int(below[worst].sum())} of these {worst.size}.")
+        text += (
+            f" The nearest-neighbour continuation is below the GRU recipe on "
+            f"{int(below.sum())} of the {errors.size} features, "
+            f"{int(below[worst].sum())} of these {worst.size}."
+        )
     header = ["model", *(names[i] for i in worst), f"other {rest.size} (mean)"]
     return [text, "", *_table(header, rows), ""]
 
 
 def _motion_long(motion):
-    rows = [[m.label, _f(m.long["std_ratio_median"]), _f(m.long["gait_period"], 1),
-             _f(m.long["blow_up"]), _f(m.long["max_abs"], 2)] for m in motion.models.values()]
-    return _table(["model", "median std ratio", f"gait period ({motion.data.gait_feature})",
-                   "blow-up", "max |z|"], rows)
+    rows = [
+        [
+            m.label,
+            _f(m.long["std_ratio_median"]),
+            _f(m.long["gait_period"], 1),
+            _f(m.long["blow_up"]),
+            _f(m.long["max_abs"], 2),
+        ]
+        for m in motion.models.values()
+    ]
+    return _table(
+        [
+            "model",
+            "median std ratio",
+            f"gait period ({motion.data.gait_feature})",
+            "blow-up",
+            "max |z|",
+        ],
+        rows,
+    )
 
 
 def _motion_fits(motion, settings):
-    fits = "; ".join(f"{motion.models[k].label}: {motion.models[k].n_iter} epochs in "
-                     f"{motion.models[k].fit_time_s:.0f} s"
-                     for k in RECURRENT if k in motion.models)
+    fits = "; ".join(
+        f"{motion.models[k].label}: {motion.models[k].n_iter} epochs in "
+        f"{motion.models[k].fit_time_s:.0f} s"
+        for k in RECURRENT
+        if k in motion.models
+    )
     params = ", ".join(f"{k}={v!r}" for k, v in settings.recurrent_params.items())
     text = f"Recurrent models: {fits}. Parameters: {params}."
     if settings.member_params and settings.ensemble_size > 1:
         kinds = "; ".join(member_kind(p) for p in settings.member_params)
-        text += (f" The GRU recipe's networks change these in turn "
-                 f"(SeedEnsembleRegressor's member_params): {kinds}.")
+        text += (
+            f" The GRU recipe's networks change these in turn "
+            f"(SeedEnsembleRegressor's member_params): {kinds}."
+        )
     return text
 
 
@@ -70,22 +102,46 @@ def _motion_seeds(motion, settings):
     """The GRU recipe's networks over their seeds, mean ± std, one row per kind."""
     if not motion.seeds:
         return []
-    keys = ("next_step_mse", "h1", "h5", "h10", "h25", "mean_1_25", "std_ratio_median",
-            "gait_period")
-    header = ["networks", "next-step", "h=1", "h=5", "h=10", "h=25", "mean h=1..25",
-              "median std ratio", "gait period", "blow-ups"]
+    keys = (
+        "next_step_mse",
+        "h1",
+        "h5",
+        "h10",
+        "h25",
+        "mean_1_25",
+        "std_ratio_median",
+        "gait_period",
+    )
+    header = [
+        "networks",
+        "next-step",
+        "h=1",
+        "h=5",
+        "h=10",
+        "h=25",
+        "mean h=1..25",
+        "median std ratio",
+        "gait period",
+        "blow-ups",
+    ]
     rows = []
     for kind, seeds in motion.seeds.items():
         blow_ups = seeds["blow_up"].values
-        rows.append([f"{len(blow_ups)} with {kind}"]
-                    + [_pm(seeds[k], 4 if k == "next_step_mse" else 3) for k in keys]
-                    + [f"{int(sum(blow_ups))} of {len(blow_ups)}"])
-    return ["The networks of the GRU recipe, each scored on its own, mean ± std over the "
-            "seeds of each kind (the tables above and the quality targets show the recipe, "
-            "their mean; these rows give the spread over seeds of one network). Their long "
-            f"generations draw with the recipe's `noise_scale={settings.generation_noise:g}`, "
-            "chosen for the mean of the networks, which is steadier than a network alone:", "",
-            *_table(header, rows), ""]
+        rows.append(
+            [f"{len(blow_ups)} with {kind}"]
+            + [_pm(seeds[k], 4 if k == "next_step_mse" else 3) for k in keys]
+            + [f"{int(sum(blow_ups))} of {len(blow_ups)}"]
+        )
+    return [
+        "The networks of the GRU recipe, each scored on its own, mean ± std over the "
+        "seeds of each kind (the tables above and the quality targets show the recipe, "
+        "their mean; these rows give the spread over seeds of one network). Their long "
+        f"generations draw with the recipe's `noise_scale={settings.generation_noise:g}`, "
+        "chosen for the mean of the networks, which is steadier than a network alone:",
+        "",
+        *_table(header, rows),
+        "",
+    ]
 
 
 def _likelihood(motion):
@@ -93,17 +149,25 @@ def _likelihood(motion):
     result = motion.likelihood
     if result is None:
         return []
-    rows = [[m.label, _f(m.log_likelihood_per_frame, 2), _f(m.coverage_95), _f(m.mse, 4)]
-            for m in result.models.values()]
-    long_rows = [[name, _f(stats["std_ratio_median"]), _f(stats["gait_period"], 1),
-                  _f(stats["blow_up"])] for name, stats in result.long.items()]
+    rows = [
+        [m.label, _f(m.log_likelihood_per_frame, 2), _f(m.coverage_95), _f(m.mse, 4)]
+        for m in result.models.values()
+    ]
+    long_rows = [
+        [name, _f(stats["std_ratio_median"]), _f(stats["gait_period"], 1), _f(stats["blow_up"])]
+        for name, stats in result.long.items()
+    ]
     changes = ", ".join(f"`{k}={v!r}`" for k, v in result.recipe_changes.items())
-    model = ("The GRU recipe with `loss=\"gaussian\"`" if not changes else
-             f"A GRU of the recipe with `loss=\"gaussian\"` and {changes} (chosen on the "
-             "validation tail by the log-likelihood: the recipe's input noise, there for "
-             "the rollouts, widens the predicted standard deviations)")
+    model = (
+        'The GRU recipe with `loss="gaussian"`'
+        if not changes
+        else f'A GRU of the recipe with `loss="gaussian"` and {changes} (chosen on the '
+        "validation tail by the log-likelihood: the recipe's input noise, there for "
+        "the rollouts, widens the predicted standard deviations)"
+    )
     return [
-        "### The next frame as a distribution", "",
+        "### The next frame as a distribution",
+        "",
         f"{model} predicts a mean and a standard deviation "
         "for each of the 49 features of the next frame. On the test part (targets from "
         "frame 50 on, in z-units), its log-likelihood per frame (nats, summed over the "
@@ -111,12 +175,15 @@ def _likelihood(motion):
         "whose Gaussian has each feature's standard deviation of its training residuals. "
         "The density of a recipe that averages several seeds is the equal mixture of its "
         "networks' Gaussians:",
-        "", *_table(["model", "log-likelihood per frame", "95% coverage", "MSE of the means"],
-                    rows), "",
+        "",
+        *_table(["model", "log-likelihood per frame", "95% coverage", "MSE of the means"], rows),
+        "",
         f"Long generation of the Gaussian GRU (fitted in {result.fit_time_s:.0f} s), the "
         "mean rollout and frames drawn from the predicted Gaussian (its std times "
-        "`noise_scale`):", "",
-        *_table(["generation", "median std ratio", "gait period", "blow-up"], long_rows), "",
+        "`noise_scale`):",
+        "",
+        *_table(["generation", "median std ratio", "gait period", "blow-up"], long_rows),
+        "",
     ]
 
 
@@ -127,18 +194,24 @@ def motion(report):
     result, settings = report.motion, report.settings["motion"]
     data, ar = result.data, result.validation["ridge_ar"]
     nn = result.validation.get("nearest_neighbours")
-    chosen_nn = ("" if nn is None else
-                 f" The nearest-neighbour continuation's window and number of neighbours "
-                 f"({nn['window']} frames, {nn['n_neighbors']} neighbours) were chosen there "
-                 "by the next-step error; the blend averages its next frame with the ridge "
-                 "AR's, and a rollout feeds the average back.")
+    chosen_nn = (
+        ""
+        if nn is None
+        else f" The nearest-neighbour continuation's window and number of neighbours "
+        f"({nn['window']} frames, {nn['n_neighbors']} neighbours) were chosen there "
+        "by the next-step error; the blend averages its next frame with the ridge "
+        "AR's, and a rollout feeds the average back."
+    )
     return out + [
         f"Protocol split: {data.train_frames} training frames, {data.test_frames} test "
         f"frames; {data.units}. Errors are per-feature MSE on the test part. The ridge AR's "
         f"order and penalty (k = {ar['order']}, lambda = {ar['alpha']:g}) were chosen on the "
         f"validation tail (the last {data.validation_frames} training frames of sequence 3) "
         "by the mean rollout error over h = 1..25; the recurrent models' hyper-parameters "
-        "were chosen there too." + chosen_nn, "", *_motion_errors(result), "",
+        "were chosen there too." + chosen_nn,
+        "",
+        *_motion_errors(result),
+        "",
         *_motion_features(result),
         *_motion_seeds(result, settings),
         f"Long generation from the first 50 test frames: {settings.n_generate} frames "
@@ -149,13 +222,22 @@ def motion(report):
         f"`noise_scale={settings.generation_noise:g}` (chosen on the validation tail; their "
         "rollout errors above feed back the means); the other models feed back their "
         "predictions. The deterministic mean rollout of the GRU recipe is in the last "
-        "table below.", "", *_motion_long(result), "",
-        _motion_fits(result, settings), "",
+        "table below.",
+        "",
+        *_motion_long(result),
+        "",
+        _motion_fits(result, settings),
+        "",
         *_likelihood(result),
-        "![figure 6](figure6_train_seed.png)", "",
-        "![figure 7](figure7_test_seed.png)", "",
-        "![filmstrip](filmstrip.png)", "",
-        "![generated walking](generated_walk.gif)", "",
+        "![figure 6](figure6_train_seed.png)",
+        "",
+        "![figure 7](figure7_test_seed.png)",
+        "",
+        "![filmstrip](filmstrip.png)",
+        "",
+        "![generated walking](generated_walk.gif)",
+        "",
         "[The generated walk beside the real continuation, in 3-D](generated_walk.html): a "
-        "page that plays in any browser, offline (drag to turn, wheel to zoom).", "",
+        "page that plays in any browser, offline (drag to turn, wheel to zoom).",
+        "",
     ]

@@ -63,7 +63,15 @@ class MotionSettings:
     @classmethod
     def quick(cls):
         params = dict(motion_params(), hidden_size=16, max_iter=2)
-        return cls(recurrent_params=params, n_generate=150, long_window=(50, 150),
-                   ar_orders=(1, 3), ar_alphas=(1.0,), filmstrip_frames=(100, 110, 120),
-                   gif_step=10, neighbour_windows=(5,),
-                   neighbour_counts=(20,), ensemble_size=4)
+        return cls(
+            recurrent_params=params,
+            n_generate=150,
+            long_window=(50, 150),
+            ar_orders=(1, 3),
+            ar_alphas=(1.0,),
+            filmstrip_frames=(100, 110, 120),
+            gif_step=10,
+            neighbour_windows=(5,),
+            neighbour_counts=(20,),
+            ensemble_size=4,
+        )

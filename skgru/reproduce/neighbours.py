@@ -133,10 +133,12 @@ def select_neighbours(train, validation, *, windows=(5, 10, 20), n_neighbors=(1,
     scores = []
     for window, k in itertools.product(windows, n_neighbors):
         model = NearestNeighbourContinuation(window, k).fit(train)
-        scores.append({
-            "window": window,
-            "n_neighbors": k,
-            "next_step": teacher_forced_mse(model.next_step, validation),
-        })
+        scores.append(
+            {
+                "window": window,
+                "n_neighbors": k,
+                "next_step": teacher_forced_mse(model.next_step, validation),
+            }
+        )
     best = min(scores, key=lambda s: s["next_step"])
     return (best["window"], best["n_neighbors"]), scores

@@ -21,8 +21,15 @@ from .targets import TARGETS, evaluate_targets
 
 SCHEMA_VERSION = 2
 
-__all__ = ["SCHEMA_VERSION", "TARGETS", "MotionData", "Reproduction", "evaluate_targets",
-           "markdown", "write"]
+__all__ = [
+    "SCHEMA_VERSION",
+    "TARGETS",
+    "MotionData",
+    "Reproduction",
+    "evaluate_targets",
+    "markdown",
+    "write",
+]
 
 
 @dataclass

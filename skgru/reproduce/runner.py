@@ -69,8 +69,14 @@ class Progress:
             print(f"[skgru reproduce {elapsed:6.0f} s] {text}", file=self.stream, flush=True)
 
     def bar(self, total, description):
-        return tqdm(total=total, desc=description, unit="fit", file=self.stream, leave=False,
-                    disable=not self.enabled or None)
+        return tqdm(
+            total=total,
+            desc=description,
+            unit="fit",
+            file=self.stream,
+            leave=False,
+            disable=not self.enabled or None,
+        )
 
 
 def machine_info(n_jobs):
@@ -88,16 +94,23 @@ def machine_info(n_jobs):
 
 
 def _memory_stage(settings, out_dir, n_jobs, progress):
-    progress.stage(f"memory task, the paper's setting: {len(settings.solvers)} optimisers x "
-                   f"{len(settings.models)} models")
+    progress.stage(
+        f"memory task, the paper's setting: {len(settings.solvers)} optimisers x "
+        f"{len(settings.models)} models"
+    )
     with progress.bar(memory.n_paper_fits(settings), "paper task") as bar:
         scores, example = memory.paper_task(settings, n_jobs=n_jobs, progress=bar)
-    progress.stage(f"memory task, R² against the lag: lags {settings.sweep_lags}, seeds "
-                   f"{settings.sweep_seeds}")
+    progress.stage(
+        f"memory task, R² against the lag: lags {settings.sweep_lags}, seeds {settings.sweep_seeds}"
+    )
     with progress.bar(memory.n_sweep_fits(settings), "lag sweep") as bar:
         sweep = memory.lag_sweep(settings, n_jobs=n_jobs, progress=bar)
-    result = memory.MemoryResult(paper_task=scores, lag_sweep=sweep, example=example,
-                                 finding=findings.optimiser_finding(scores, sweep))
+    result = memory.MemoryResult(
+        paper_task=scores,
+        lag_sweep=sweep,
+        example=example,
+        finding=findings.optimiser_finding(scores, sweep),
+    )
     figure_paths = {
         "figure4": figures.memory_figure(scores, example, out_dir / "figure4_memory.png"),
         "lag_sweep": figures.lag_sweep_figure(sweep, out_dir / "lag_sweep.png"),
@@ -106,12 +119,15 @@ def _memory_stage(settings, out_dir, n_jobs, progress):
 
 
 def _adding_stage(settings, out_dir, n_jobs, progress):
-    progress.stage(f"adding problem: T in {settings.lengths}, {len(settings.models)} models, "
-                   f"seeds {settings.seeds}")
+    progress.stage(
+        f"adding problem: T in {settings.lengths}, {len(settings.models)} models, "
+        f"seeds {settings.seeds}"
+    )
     with progress.bar(adding.n_fits(settings), "adding problem") as bar:
         result = adding.run(settings, n_jobs=n_jobs, progress=bar)
-    path = figures.adding_figure(result, settings.estimator_params["hidden_size"],
-                                 out_dir / "adding_problem.png")
+    path = figures.adding_figure(
+        result, settings.estimator_params["hidden_size"], out_dir / "adding_problem.png"
+    )
     return result, {"adding": path}
 
 
@@ -121,28 +137,52 @@ def _motion_figures(arrays, settings, out_dir, progress):
     n = settings.n_generate
     paths = {
         "figure6": figures.feature_means_figure(
-            arrays.train_real[: seed + n], arrays.train_generated, seed,
-            out_dir / "figure6_train_seed.png", frame_rate=rate,
+            arrays.train_real[: seed + n],
+            arrays.train_generated,
+            seed,
+            out_dir / "figure6_train_seed.png",
+            frame_rate=rate,
             title=f"GRU: {n} frames generated after a 50-frame seed from the training part "
-                  "(sequence 3, frames 0-49)"),
+            "(sequence 3, frames 0-49)",
+        ),
         "figure7": figures.feature_means_figure(
-            arrays.test_real, arrays.generated["gru"], seed,
-            out_dir / "figure7_test_seed.png", frame_rate=rate,
+            arrays.test_real,
+            arrays.generated["gru"],
+            seed,
+            out_dir / "figure7_test_seed.png",
+            frame_rate=rate,
             title=f"GRU: {n} frames generated after a 50-frame seed from the test part "
-                  f"(the real test part ends after {arrays.test_real.shape[0]} frames)"),
+            f"(the real test part ends after {arrays.test_real.shape[0]} frames)",
+        ),
     }
-    positions = figures.generated_positions(arrays.generated["gru"], arrays.protocol,
-                                            arrays.skeleton)
+    positions = figures.generated_positions(
+        arrays.generated["gru"], arrays.protocol, arrays.skeleton
+    )
     paths["filmstrip"] = figures.filmstrip_figure(
-        positions, arrays.skeleton, settings.filmstrip_frames, out_dir / "filmstrip.png",
-        frame_rate=rate, title="GRU: generated frames (time after the 50-frame seed)")
+        positions,
+        arrays.skeleton,
+        settings.filmstrip_frames,
+        out_dir / "filmstrip.png",
+        frame_rate=rate,
+        title="GRU: generated frames (time after the 50-frame seed)",
+    )
     progress.stage(f"drawing the GIF of {positions.shape[0]} generated frames")
-    paths["gif"] = figures.walking_gif(positions, arrays.skeleton,
-                                       out_dir / "generated_walk.gif", frame_rate=rate,
-                                       step=settings.gif_step)
+    paths["gif"] = figures.walking_gif(
+        positions,
+        arrays.skeleton,
+        out_dir / "generated_walk.gif",
+        frame_rate=rate,
+        step=settings.gif_step,
+    )
     # Beside the GIF, not among the figures (it is no image): a page to play both in 3-D.
-    figures.walking_page(arrays.test_real[seed:seed + n], positions, arrays.protocol,
-                         arrays.skeleton, out_dir / "generated_walk.html", frame_rate=rate)
+    figures.walking_page(
+        arrays.test_real[seed : seed + n],
+        positions,
+        arrays.protocol,
+        arrays.skeleton,
+        out_dir / "generated_walk.html",
+        frame_rate=rate,
+    )
     return paths
 
 
@@ -154,8 +194,13 @@ def _motion_stage(mocap, searched, settings, out_dir, progress, n_jobs):
         return motion_data, None, {}
     progress.stage(f"motion: loading {mocap}")
     walking = load_mit_walking(mocap)
-    result = motion.run(walking, settings, stage=progress.stage, n_jobs=n_jobs,
-                        verbose=progress.enabled and sys.stderr.isatty())
+    result = motion.run(
+        walking,
+        settings,
+        stage=progress.stage,
+        n_jobs=n_jobs,
+        verbose=progress.enabled and sys.stderr.isatty(),
+    )
     progress.stage("motion: figures 6 and 7, filmstrip")
     paths = _motion_figures(result.arrays, settings, out_dir, progress)
     return report.MotionData(found=True, path=str(mocap)), result, paths
@@ -173,8 +218,11 @@ def _check_plotting():
 
 
 def _settings(quick):
-    kinds = {"memory": memory.MemorySettings, "adding": adding.AddingSettings,
-             "motion": motion.MotionSettings}
+    kinds = {
+        "memory": memory.MemorySettings,
+        "adding": adding.AddingSettings,
+        "motion": motion.MotionSettings,
+    }
     return {name: kind.quick() if quick else kind() for name, kind in kinds.items()}
 
 
@@ -217,8 +265,9 @@ def reproduce(mocap=None, out_dir="skgru-report", *, quick=False, n_jobs=1, prog
         memory_result, figure_paths = _memory_stage(settings["memory"], out_dir, n_jobs, say)
         adding_result, paths = _adding_stage(settings["adding"], out_dir, n_jobs, say)
         figure_paths.update(paths)
-        motion_data, motion_result, paths = _motion_stage(mocap, searched, settings["motion"],
-                                                          out_dir, say, n_jobs)
+        motion_data, motion_result, paths = _motion_stage(
+            mocap, searched, settings["motion"], out_dir, say, n_jobs
+        )
         figure_paths.update(paths)
     finally:
         torch.set_num_threads(previous_threads)

@@ -11,26 +11,39 @@ STD_RATIO_RANGE = (0.7, 1.3)
 #: Quality targets: key -> (description, threshold as text).
 TARGETS = {
     "memory_gru_reset_after_heldout_r2": (
-        "memory task, GRU (reset after), 7 units: held-out R²", ">= 0.99"),
+        "memory task, GRU (reset after), 7 units: held-out R²",
+        ">= 0.99",
+    ),
     "memory_gru_reset_before_heldout_r2": (
-        "memory task, GRU (reset before, the paper's), 7 units: held-out R²", ">= 0.99"),
-    "motion_next_step_mse": (
-        "motion, GRU recipe: teacher-forced next-step MSE (test)", "<= 0.042"),
+        "memory task, GRU (reset before, the paper's), 7 units: held-out R²",
+        ">= 0.99",
+    ),
+    "motion_next_step_mse": ("motion, GRU recipe: teacher-forced next-step MSE (test)", "<= 0.042"),
     "motion_rollout_h25_mse": (
         "motion, GRU recipe: open-loop rollout MSE at 25 steps (test)",
-        "<= 0.58"),
+        "<= 0.58",
+    ),
     "motion_long_std_ratio": (
-        "motion, 1,000 generated frames: median std ratio of frames 300-1,000", "in [0.7, 1.3]"),
+        "motion, 1,000 generated frames: median std ratio of frames 300-1,000",
+        "in [0.7, 1.3]",
+    ),
     "motion_long_gait_period": (
-        "motion, 1,000 generated frames: gait period (frames)", "33.5 ± 10% (30.15-36.85)"),
+        "motion, 1,000 generated frames: gait period (frames)",
+        "33.5 ± 10% (30.15-36.85)",
+    ),
     "motion_long_no_blow_up": (
-        "motion, 1,000 generated frames: no value outside [-10, 10]", "no blow-up"),
+        "motion, 1,000 generated frames: no value outside [-10, 10]",
+        "no blow-up",
+    ),
     "motion_gaussian_log_likelihood": (
         "motion, Gaussian GRU: next-frame log-likelihood per frame minus the ridge AR "
-        "Gaussian's (nats)", ">= 5"),
+        "Gaussian's (nats)",
+        ">= 5",
+    ),
     "motion_gaussian_coverage": (
         "motion, Gaussian GRU: share of test values inside its 95% intervals",
-        "in [0.93, 0.97]"),
+        "in [0.93, 0.97]",
+    ),
 }
 
 
@@ -56,8 +69,10 @@ def _gru_values(motion):
     """The GRU recipe's numbers (the mean of its networks, when it has several)."""
     gru = motion.models["gru"]
     return {
-        "next_step": gru.next_step_mse, "h25": gru.rollout_mse["h25"],
-        "std_ratio": gru.long["std_ratio_median"], "gait_period": gru.long["gait_period"],
+        "next_step": gru.next_step_mse,
+        "h25": gru.rollout_mse["h25"],
+        "std_ratio": gru.long["std_ratio_median"],
+        "gait_period": gru.long["gait_period"],
         "blow_up": gru.long["blow_up"],
     }
 
@@ -66,12 +81,16 @@ def _likelihood_checks(motion):
     result = getattr(motion, "likelihood", None)
     if result is None:
         return {}, {}
-    gain = (result.models["gru_gaussian"].log_likelihood_per_frame
-            - result.models["ridge_ar_gaussian"].log_likelihood_per_frame)
+    gain = (
+        result.models["gru_gaussian"].log_likelihood_per_frame
+        - result.models["ridge_ar_gaussian"].log_likelihood_per_frame
+    )
     coverage = result.models["gru_gaussian"].coverage_95
     values = {"motion_gaussian_log_likelihood": gain, "motion_gaussian_coverage": coverage}
-    met = {"motion_gaussian_log_likelihood": gain >= 5.0,
-           "motion_gaussian_coverage": 0.93 <= coverage <= 0.97}
+    met = {
+        "motion_gaussian_log_likelihood": gain >= 5.0,
+        "motion_gaussian_coverage": 0.93 <= coverage <= 0.97,
+    }
     return values, met
 
 
@@ -91,7 +110,8 @@ def _motion_checks(motion):
         "motion_rollout_h25_mse": values["motion_rollout_h25_mse"] <= 0.58,
         "motion_long_std_ratio": low <= values["motion_long_std_ratio"] <= high,
         "motion_long_gait_period": bool(
-            np.isfinite(period) and abs(period - GAIT_PERIOD) <= GAIT_TOLERANCE * GAIT_PERIOD),
+            np.isfinite(period) and abs(period - GAIT_PERIOD) <= GAIT_TOLERANCE * GAIT_PERIOD
+        ),
         "motion_long_no_blow_up": values["motion_long_no_blow_up"],
     }
     likelihood_values, likelihood_met = _likelihood_checks(motion)
@@ -126,6 +146,12 @@ def evaluate_targets(paper_task, motion):
         motion_values, motion_met = _motion_checks(motion)
         values.update(motion_values)
         met.update(motion_met)
-    return {key: Target(description=description, threshold=threshold,
-                        value=values.get(key), status=_status(met.get(key)))
-            for key, (description, threshold) in TARGETS.items()}
+    return {
+        key: Target(
+            description=description,
+            threshold=threshold,
+            value=values.get(key),
+            status=_status(met.get(key)),
+        )
+        for key, (description, threshold) in TARGETS.items()
+    }
