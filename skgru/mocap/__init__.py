@@ -12,7 +12,8 @@ the MIT walking ``.mat`` (:func:`read_mit_walking_file`), by its extension, and
 :func:`resample` changes the frame rate.
 :func:`euler_angle_error` is the motion-prediction papers' error measure.
 
-Everything here is plain numpy; drawing (:mod:`skgru.mocap.plotting`) needs the
+Everything here needs only numpy and scipy (no torch: importing
+:mod:`skgru.mocap` does not load the estimators); drawing (:mod:`skgru.mocap.plotting`) needs the
 optional matplotlib (``pip install skgru[plot]``) and imports it only when
 called. :func:`save_html` writes a web page that plays motion in 3-D in a
 browser, and needs nothing more.
