@@ -10,7 +10,9 @@ ASF/AMC pair of the CMU database (:func:`read_asf`, :func:`read_amc`), both
 read into a :class:`Motion`; :func:`read_motion_file` reads any of them, or
 the MIT walking ``.mat`` (:func:`read_mit_walking_file`), by its extension, and
 :func:`resample` changes the frame rate.
-:func:`euler_angle_error` is the motion-prediction papers' error measure.
+:func:`euler_angle_error` is the motion-prediction papers' error measure;
+:func:`npss`, :func:`sample_diversity` and :func:`sample_coverage` measure
+generated motion.
 
 Everything here needs only numpy and scipy (no torch: importing
 :mod:`skgru.mocap` does not load the estimators); drawing (:mod:`skgru.mocap.plotting`) needs the
@@ -32,6 +34,7 @@ from .asf import AcclaimSkeleton, read_asf
 from .bvh import read_bvh, write_bvh
 from .files import MotionFileError, find_asf, read_motion_file, read_motions
 from .generation import generate_motion
+from .generation_metrics import npss, sample_coverage, sample_diversity
 from .html import save_html
 from .kinematics import check_channels, forward_kinematics
 from .metrics import euler_angle_error, expmap_frames_to_euler
@@ -65,6 +68,7 @@ __all__ = [
     "ground_invariant_to_absolute",
     "matrix_to_euler",
     "matrix_to_expmap",
+    "npss",
     "plot_feature_means",
     "plot_filmstrip",
     "read_amc",
@@ -74,6 +78,8 @@ __all__ = [
     "read_motion_file",
     "read_motions",
     "resample",
+    "sample_coverage",
+    "sample_diversity",
     "save_gif",
     "save_html",
     "write_bvh",
