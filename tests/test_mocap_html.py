@@ -346,6 +346,21 @@ def test_an_existing_page_is_replaced_whole(tmp_path):
     assert _page_data(path)["nFrames"] == 10
 
 
+def test_a_failed_write_keeps_the_page_that_was_there(tmp_path, monkeypatch):
+    import skgru.mocap.html as viewer
+
+    positions, skeleton = _figure(30)
+    path = tmp_path / "page.html"
+    save_html(path, (positions, skeleton))
+    before = path.read_bytes()
+    # A lone surrogate cannot be encoded: the write fails part-way.
+    monkeypatch.setattr(viewer, "_page", lambda data, title: "<html>\ud800")
+    with pytest.raises(UnicodeEncodeError):
+        save_html(path, (positions[:10], skeleton))
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["page.html"]
+
+
 @pytest.mark.slow
 def test_writing_a_page_imports_no_plotting_library(tmp_path):
     code = (

@@ -11,6 +11,7 @@ import base64
 import html
 import json
 import os
+import tempfile
 from importlib import resources
 from numbers import Real
 
@@ -323,12 +324,20 @@ def save_html(path, motions, *, labels=None, frame_rate=None, units=None, title=
     text = _page(data, title)
 
     path = os.fspath(path)
-    f = open(path, "w", encoding="utf-8", newline="\n")
+    # Written beside the target and moved over it in one step, so that a
+    # failed write (a full disk, an interrupt) leaves neither a half-written
+    # page nor the loss of a page that was there.
+    handle, partial = tempfile.mkstemp(
+        prefix=".skgru-", suffix=".html.part", dir=os.path.dirname(os.path.abspath(path))
+    )
     try:
-        with f:
+        with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as f:
             f.write(text)
+        # mkstemp makes the file private; a page is read by a browser.
+        os.chmod(partial, os.stat(path).st_mode & 0o777 if os.path.exists(path) else 0o644)
+        os.replace(partial, path)
     except BaseException:
-        # No half-written page is left behind (a full disk, an interrupt).
-        os.remove(path)
+        if os.path.exists(partial):
+            os.remove(partial)
         raise
     return path
