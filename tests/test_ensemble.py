@@ -1,5 +1,8 @@
 """SeedEnsembleRegressor: members by seed, mean and mixture outputs, generation, persistence."""
 
+import subprocess
+import sys
+
 import joblib
 import numpy as np
 import pytest
@@ -499,3 +502,28 @@ def test_cross_val_score_with_next_step_scoring(X):
     assert scores.shape == (2,) and np.isfinite(scores).all()
     by_hand = [clone(ensemble).fit(X[train]).score(X[test]) for train, test in KFold(2).split(X)]
     np.testing.assert_allclose(scores, by_hand, rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_a_parallel_fit_keeps_the_callers_warning_filters():
+    # The members fit in worker processes, whose warning filters are their
+    # own unless the parent's travel with the jobs: a warning the caller
+    # silenced used to be printed by the workers.
+    script = (
+        "import warnings\n"
+        "import numpy as np\n"
+        "from sklearn.exceptions import ConvergenceWarning\n"
+        "from skgru import GRUSequenceRegressor, SeedEnsembleRegressor\n"
+        "X = np.cumsum(np.random.RandomState(0).normal(size=(4, 20, 2)), axis=1)\n"
+        "member = GRUSequenceRegressor(hidden_size=4, max_iter=1)\n"
+        "with warnings.catch_warnings():\n"
+        "    warnings.simplefilter('ignore', ConvergenceWarning)\n"
+        "    SeedEnsembleRegressor(member, n_estimators=2, n_jobs=2, random_state=0).fit(X)\n"
+        "print('fitted')\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert result.returncode == 0, result.stderr
+    assert "fitted" in result.stdout
+    assert "ConvergenceWarning" not in result.stderr, result.stderr

@@ -2,8 +2,8 @@
 
 import warnings
 
-from joblib import Parallel, delayed
 from sklearn.exceptions import ConvergenceWarning
+from sklearn.utils.parallel import Parallel, delayed
 
 from ..regressors import GRUSequenceRegressor, TanhSequenceRegressor
 
