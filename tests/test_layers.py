@@ -345,6 +345,11 @@ def test_importing_mocap_does_not_import_torch():
     assert result.stdout.strip() == "False"
 
 
+#: The skgru modules outside skgru.mocap that it may load: the exceptions
+#: module, which imports nothing.
+MOCAP_MAY_IMPORT = ("skgru.exceptions",)
+
+
 @pytest.mark.slow
 def test_importing_mocap_imports_only_mocap():
     loaded = {m for m in _imported_by("import skgru.mocap") if m.split(".")[0] == "skgru"}
@@ -352,7 +357,7 @@ def test_importing_mocap_imports_only_mocap():
     others = sorted(
         m
         for m in loaded - package_itself
-        if m != "skgru.mocap" and not m.startswith("skgru.mocap.")
+        if m != "skgru.mocap" and not m.startswith("skgru.mocap.") and m not in MOCAP_MAY_IMPORT
     )
     assert not others, f"import skgru.mocap also imports {others}"
 
