@@ -794,3 +794,33 @@ def test_the_reproduction_and_skgru_train_fit_the_library_s_motion_recipe():
     # A copy every call: changing one leaves the recipe as it is.
     motion_params()["hidden_size"] = 3
     assert motion_params()["hidden_size"] == 120
+
+
+def test_the_generation_measures_of_a_known_sampler():
+    from skgru.forecasting import RidgeAR
+    from skgru.reproduce import generation_measures as gm
+
+    t = np.arange(700)
+    test = np.stack([np.sin(2 * np.pi * t / 32), np.cos(2 * np.pi * t / 32)], axis=1)
+
+    def repeat_real(seeds, n_steps, noise_scale, random_state):
+        # The real continuation of the sine, plus noise of std noise_scale.
+        rng = np.random.default_rng(random_state)
+        phase = np.arctan2(seeds[:, -1, 0], seeds[:, -1, 1])[:, None]
+        steps = phase + 2 * np.pi * np.arange(1, n_steps + 1)[None] / 32
+        frames = np.stack([np.sin(steps), np.cos(steps)], axis=-1)
+        return frames + noise_scale * rng.standard_normal(frames.shape)
+
+    exact = gm.measures(repeat_real, test, 50, 0.0, 0)
+    assert exact == {"npss": pytest.approx(0.0, abs=1e-9)}
+    noisy = gm.measures(repeat_real, test, 50, 0.1, 0)
+    # Samples spread by 0.1 per feature: the mean distance of two is about
+    # 0.1 * sqrt(2) * E|N(0, I_2)| = 0.1 * sqrt(2) * sqrt(pi / 2).
+    assert noisy["diversity"] == pytest.approx(0.1 * np.sqrt(np.pi), rel=0.15)
+    assert 0.85 <= noisy["coverage_95"] <= 1.0
+    # With no residual spread, the ridge sampler is the ridge AR's rollout.
+    ridge = RidgeAR(2, 1e-3).fit([test[:300]])
+    sampler = gm.RidgeSampler(ridge, np.zeros(2))
+    seeds = test[None, :50]
+    np.testing.assert_allclose(sampler(seeds, 40, 1.0, 0), ridge.rollout(seeds, 40))
+    assert gm.deterministic_npss(ridge.rollout, test, 50) < 0.05

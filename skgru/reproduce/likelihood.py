@@ -19,9 +19,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..ensemble import mixture_log_density, mixture_std
-from ..forecasting import RidgeAR, metrics
+from ..forecasting import RidgeAR, ZeroVelocity, metrics
+from . import generation_measures
 from .fitting import networks_of
-from .results import NOT_IN_REPORT
+from .results import NOT_IN_REPORT, OMIT_IF_NONE
 
 #: The two-sided 95% point of the standard normal.
 Z95 = 1.959964
@@ -48,6 +49,8 @@ class LikelihoodResult:
     per_frame: dict = field(repr=False, metadata=NOT_IN_REPORT)
     #: The parameters in which the Gaussian GRU differs from the recipe.
     recipe_changes: dict = field(default_factory=dict)
+    #: Generation label -> its measures (:mod:`.generation_measures`).
+    generation: dict = field(default=None, metadata=OMIT_IF_NONE)
 
 
 def _score(label, truth, means, stds):
@@ -87,11 +90,15 @@ def _pipeline_gaussian(pipeline, data, context):
     return np.stack(means), np.stack(stds)
 
 
-def _ridge_gaussian(ridge, data, context):
+def _ridge_residual_std(ridge, data):
     # Residuals of the steps with a full history behind them.
     k = ridge.order
     residuals = np.concatenate([ridge.next_step(s)[k - 1 : -1] - s[k:] for s in data.train])
-    std = residuals.std(axis=0)
+    return residuals.std(axis=0)
+
+
+def _ridge_gaussian(ridge, data, context):
+    std = _ridge_residual_std(ridge, data)
     mean = ridge.next_step(data.test)[context - 1 : -1]
     return mean[None], np.broadcast_to(std, mean.shape)[None]
 
@@ -113,6 +120,29 @@ def _long_generations(pipeline, data, settings):
         out[name] = metrics.long_generation_stats(
             frames, data.real_std, data.gait_feature, window=settings.long_window
         )
+    return out
+
+
+def _generation_measures(pipeline, ridge, data, settings):
+    """NPSS, diversity and coverage of the Gaussian GRU's generations and the baselines'."""
+    context, seed = settings.seed_length, settings.random_state
+    gru = generation_measures.PipelineSampler(pipeline, data.protocol)
+    out = {}
+    for noise in sorted({0.0, float(settings.generation_noise), 1.0}):
+        name = f"sampled, noise_scale={noise:g}" if noise else "deterministic"
+        out[f"GRU, Gaussian output, {name}"] = generation_measures.measures(
+            gru, data.test, context, noise, seed
+        )
+    ridge_sampler = generation_measures.RidgeSampler(ridge, _ridge_residual_std(ridge, data))
+    out[f"{ridge.name}, deterministic"] = {
+        "npss": generation_measures.deterministic_npss(ridge.rollout, data.test, context)
+    }
+    out[f"{ridge.name}, Gaussian residuals, sampled, noise_scale=1"] = generation_measures.measures(
+        ridge_sampler, data.test, context, 1.0, seed
+    )
+    out["zero velocity"] = {
+        "npss": generation_measures.deterministic_npss(ZeroVelocity().rollout, data.test, context)
+    }
     return out
 
 
@@ -155,6 +185,7 @@ def run(data, settings, ridge_params, pipeline, fit_time_s):
         params=gaussian_params(settings),
         per_frame=per_frame,
         recipe_changes=dict(settings.likelihood_params),
+        generation=_generation_measures(pipeline, ridge, data, settings),
     )
 
 

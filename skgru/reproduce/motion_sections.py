@@ -184,6 +184,33 @@ def _likelihood(motion):
         "",
         *_table(["generation", "median std ratio", "gait period", "blow-up"], long_rows),
         "",
+        *_generation_measures(result),
+    ]
+
+
+def _generation_measures(result):
+    if not result.generation:
+        return []
+    rows = [
+        [name, _f(m["npss"]), _f(m.get("diversity")), _f(m.get("coverage_95"))]
+        for name, m in result.generation.items()
+    ]
+    header = [
+        "generation",
+        "NPSS against the real continuation",
+        "diversity of 10 samples over 100 frames",
+        "real values 25 frames ahead inside the central 95% of 100 samples",
+    ]
+    return [
+        "How the generations compare with the real motion: the normalised power "
+        "spectrum similarity of the generation from the test seed to the real "
+        "continuation (576 frames; in frequency bins, lower is better), the mean "
+        "distance between 10 samples from that seed over 100 frames, and the share of "
+        "the real values 25 frames ahead inside the central 95% of 100 samples from "
+        "each of 23 seed points of the test part:",
+        "",
+        *_table(header, rows),
+        "",
     ]
 
 

@@ -1,0 +1,99 @@
+"""How generated motion compares with the real: spectra, spread and coverage of samples.
+
+For the Gaussian GRU's mean rollout and its samples, and for the baselines,
+on the protocol's test part (z-units):
+
+* NPSS (:func:`skgru.mocap.npss`) of the generation from the test seed
+  against the real continuation, over as many frames as the test part has
+  after the seed (lower is better);
+* the diversity of 10 samples from the test seed over 100 frames
+  (:func:`skgru.mocap.sample_diversity`);
+* the coverage of the real frames 25 ahead by the central 95% of 100
+  samples from each seed point, every 25 frames of the test part
+  (:func:`skgru.mocap.sample_coverage`).
+"""
+
+import numpy as np
+
+from ..forecasting import metrics
+from ..mocap import npss, sample_coverage, sample_diversity
+
+DIVERSITY_SAMPLES = 10
+DIVERSITY_FRAMES = 100
+COVERAGE_SAMPLES = 100
+COVERAGE_HORIZON = 25
+#: Seed points for the coverage: every this many frames of the test part.
+COVERAGE_STRIDE = 25
+
+
+class PipelineSampler:
+    """Samples of a fitted Gaussian pipeline, seeds and frames in protocol units."""
+
+    def __init__(self, pipeline, protocol):
+        self.normalizer, self.regressor = pipeline[0], pipeline[-1]
+        self.protocol = protocol
+
+    def __call__(self, seeds, n_steps, noise_scale, random_state):
+        model_seeds = self.normalizer.transform(self.protocol.inverse_transform(seeds))
+        frames = self.regressor.sample(
+            model_seeds, n_steps, noise_scale=noise_scale, random_state=random_state
+        )
+        return self.protocol.transform(self.normalizer.inverse_transform(frames))
+
+
+class RidgeSampler:
+    """A ridge AR's rollouts with Gaussian noise of its residuals' std on every frame."""
+
+    def __init__(self, ridge, std):
+        self.ridge, self.std = ridge, np.asarray(std, dtype=np.float64)
+
+    def __call__(self, seeds, n_steps, noise_scale, random_state):
+        rng = np.random.default_rng(random_state)
+        seeds = np.asarray(seeds, dtype=np.float64)
+        n, _, d = seeds.shape
+        history = seeds[:, -self.ridge.order :].reshape(n, -1)
+        out = np.empty((n, n_steps, d))
+        for t in range(n_steps):
+            frame = self.ridge.model_.predict(history)
+            frame = frame + noise_scale * self.std * rng.standard_normal(frame.shape)
+            out[:, t] = frame
+            history = np.concatenate([history[:, d:], frame], axis=1)
+        return out
+
+
+def _coverage(sample, test, seed_length, noise_scale, random_state):
+    seeds, truth = metrics.rollout_windows(test, context=seed_length, horizon=COVERAGE_HORIZON)
+    seeds, truth = seeds[::COVERAGE_STRIDE], truth[::COVERAGE_STRIDE, -1]
+    repeated = np.repeat(seeds, COVERAGE_SAMPLES, axis=0)
+    frames = sample(repeated, COVERAGE_HORIZON, noise_scale, random_state)[:, -1]
+    if not np.all(np.isfinite(frames)):
+        return float("nan")
+    frames = frames.reshape(len(seeds), COVERAGE_SAMPLES, -1)
+    return float(np.mean([sample_coverage(f, t) for f, t in zip(frames, truth)]))
+
+
+def measures(sample, test, seed_length, noise_scale, random_state):
+    """NPSS, and for ``noise_scale`` above 0 the diversity and the coverage of ``sample``.
+
+    ``sample(seeds, n_steps, noise_scale, random_state)`` maps seeds
+    ``(n, seed_length, d)`` to generated frames ``(n, n_steps, d)``.
+    """
+    seed = test[None, :seed_length]
+    real = test[seed_length:]
+    generated = sample(seed, real.shape[0], noise_scale, random_state)[0]
+    out = {"npss": npss(real, generated) if np.all(np.isfinite(generated)) else float("nan")}
+    if noise_scale:
+        draws = sample(
+            np.repeat(seed, DIVERSITY_SAMPLES, axis=0), DIVERSITY_FRAMES, noise_scale, random_state
+        )
+        finite = np.all(np.isfinite(draws))
+        out["diversity"] = sample_diversity(draws) if finite else float("nan")
+        out["coverage_95"] = _coverage(sample, test, seed_length, noise_scale, random_state)
+    return out
+
+
+def deterministic_npss(rollout, test, seed_length):
+    """NPSS of a baseline's rollout (``rollout(seeds, n_steps)``) from the test seed."""
+    real = test[seed_length:]
+    generated = np.asarray(rollout(test[None, :seed_length], real.shape[0]))[0]
+    return npss(real, generated)
