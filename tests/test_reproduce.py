@@ -818,9 +818,12 @@ def test_the_generation_measures_of_a_known_sampler():
     # 0.1 * sqrt(2) * E|N(0, I_2)| = 0.1 * sqrt(2) * sqrt(pi / 2).
     assert noisy["diversity"] == pytest.approx(0.1 * np.sqrt(np.pi), rel=0.15)
     assert 0.85 <= noisy["coverage_95"] <= 1.0
-    # With no residual spread, the ridge sampler is the ridge AR's rollout.
+    # With no spread, a ridge AR's sampled rollout is its rollout; with some,
+    # the draws follow the seed and differ from it.
     ridge = RidgeAR(2, 1e-3).fit([test[:300]])
-    sampler = gm.RidgeSampler(ridge, np.zeros(2))
     seeds = test[None, :50]
-    np.testing.assert_allclose(sampler(seeds, 40, 1.0, 0), ridge.rollout(seeds, 40))
+    np.testing.assert_allclose(ridge.rollout(seeds, 40, np.zeros(2), 0), ridge.rollout(seeds, 40))
+    drawn = ridge.rollout(seeds, 40, np.full(2, 0.1), 0)
+    np.testing.assert_array_equal(drawn, ridge.rollout(seeds, 40, np.full(2, 0.1), 0))
+    assert 0 < np.abs(drawn - ridge.rollout(seeds, 40)).max() < 2
     assert gm.deterministic_npss(ridge.rollout, test, 50) < 0.05

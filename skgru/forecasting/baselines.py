@@ -130,7 +130,7 @@ class RidgeAR:
         padded = np.concatenate([np.repeat(frames[:1], self.order - 1, axis=0), frames])
         return self.model_.predict(self._lagged(padded))
 
-    def rollout(self, seeds, n_steps):
+    def rollout(self, seeds, n_steps, noise_std=None, random_state=None):
         """Generate from each seed, feeding back the predictions.
 
         Parameters
@@ -139,6 +139,11 @@ class RidgeAR:
             At least ``order`` frames each.
         n_steps : int
             Frames to generate.
+        noise_std : array-like of shape (n_features,), default=None
+            If given, each generated frame is drawn from a Gaussian around the
+            prediction with this standard deviation, and fed back as drawn.
+        random_state : int, Generator or None, default=None
+            The draws' seed (``numpy.random.default_rng``'s argument).
 
         Returns
         -------
@@ -148,8 +153,11 @@ class RidgeAR:
         n, _, d = seeds.shape
         history = seeds[:, -self.order :].reshape(n, -1)
         out = np.empty((n, n_steps, d))
+        rng = None if noise_std is None else np.random.default_rng(random_state)
         for t in range(n_steps):
             frame = self.model_.predict(history)
+            if rng is not None:
+                frame = frame + np.asarray(noise_std) * rng.standard_normal(frame.shape)
             out[:, t] = frame
             history = np.concatenate([history[:, d:], frame], axis=1)
         return out

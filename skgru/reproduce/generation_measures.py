@@ -26,41 +26,6 @@ COVERAGE_HORIZON = 25
 COVERAGE_STRIDE = 25
 
 
-class PipelineSampler:
-    """Samples of a fitted Gaussian pipeline, seeds and frames in protocol units."""
-
-    def __init__(self, pipeline, protocol):
-        self.normalizer, self.regressor = pipeline[0], pipeline[-1]
-        self.protocol = protocol
-
-    def __call__(self, seeds, n_steps, noise_scale, random_state):
-        model_seeds = self.normalizer.transform(self.protocol.inverse_transform(seeds))
-        frames = self.regressor.sample(
-            model_seeds, n_steps, noise_scale=noise_scale, random_state=random_state
-        )
-        return self.protocol.transform(self.normalizer.inverse_transform(frames))
-
-
-class RidgeSampler:
-    """A ridge AR's rollouts with Gaussian noise of its residuals' std on every frame."""
-
-    def __init__(self, ridge, std):
-        self.ridge, self.std = ridge, np.asarray(std, dtype=np.float64)
-
-    def __call__(self, seeds, n_steps, noise_scale, random_state):
-        rng = np.random.default_rng(random_state)
-        seeds = np.asarray(seeds, dtype=np.float64)
-        n, _, d = seeds.shape
-        history = seeds[:, -self.ridge.order :].reshape(n, -1)
-        out = np.empty((n, n_steps, d))
-        for t in range(n_steps):
-            frame = self.ridge.model_.predict(history)
-            frame = frame + noise_scale * self.std * rng.standard_normal(frame.shape)
-            out[:, t] = frame
-            history = np.concatenate([history[:, d:], frame], axis=1)
-        return out
-
-
 def _coverage(sample, test, seed_length, noise_scale, random_state):
     seeds, truth = metrics.rollout_windows(test, context=seed_length, horizon=COVERAGE_HORIZON)
     seeds, truth = seeds[::COVERAGE_STRIDE], truth[::COVERAGE_STRIDE, -1]

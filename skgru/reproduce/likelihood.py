@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..ensemble import mixture_log_density, mixture_std
-from ..forecasting import RidgeAR, ZeroVelocity, metrics
+from ..forecasting import PipelineForecaster, RidgeAR, ZeroVelocity, metrics
 from . import generation_measures
 from .fitting import networks_of
 from .results import NOT_IN_REPORT, OMIT_IF_NONE
@@ -126,14 +126,18 @@ def _long_generations(pipeline, data, settings):
 def _generation_measures(pipeline, ridge, data, settings):
     """NPSS, diversity and coverage of the Gaussian GRU's generations and the baselines'."""
     context, seed = settings.seed_length, settings.random_state
-    gru = generation_measures.PipelineSampler(pipeline, data.protocol)
+    gru = PipelineForecaster(pipeline, data.protocol).rollout
     out = {}
     for noise in sorted({0.0, float(settings.generation_noise), 1.0}):
         name = f"sampled, noise_scale={noise:g}" if noise else "deterministic"
         out[f"GRU, Gaussian output, {name}"] = generation_measures.measures(
             gru, data.test, context, noise, seed
         )
-    ridge_sampler = generation_measures.RidgeSampler(ridge, _ridge_residual_std(ridge, data))
+    std = _ridge_residual_std(ridge, data)
+
+    def ridge_sampler(seeds, n_steps, noise_scale, random_state):
+        return ridge.rollout(seeds, n_steps, noise_scale * std, random_state)
+
     out[f"{ridge.name}, deterministic"] = {
         "npss": generation_measures.deterministic_npss(ridge.rollout, data.test, context)
     }
