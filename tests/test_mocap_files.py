@@ -275,3 +275,15 @@ def test_read_motions_needs_one_skeleton(tmp_path):
 def test_examples(module):
     result = doctest.testmod(module)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_same_tree_compares_joints_and_parents_not_lengths():
+    from skgru.mocap import Skeleton
+
+    a = Skeleton(["root", "hip", "knee"], [-1, 0, 1], np.ones((3, 3)))
+    longer = Skeleton(["root", "hip", "knee"], [-1, 0, 1], 2 * np.ones((3, 3)), units="cm")
+    other_parents = Skeleton(["root", "hip", "knee"], [-1, 0, 0], np.ones((3, 3)))
+    renamed = Skeleton(["root", "hip", "shin"], [-1, 0, 1], np.ones((3, 3)))
+    assert a.same_tree(longer) and longer.same_tree(a) and a != longer
+    assert not a.same_tree(other_parents)
+    assert not a.same_tree(renamed)

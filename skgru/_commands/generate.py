@@ -24,10 +24,6 @@ from ._options import (
 OUTPUT_SUFFIXES = (".bvh", ".gif", ".png", ".npy", ".html")
 
 
-def _same_tree(a, b):
-    return a.names == b.names and np.array_equal(a.parents, b.parents)
-
-
 def write_output(motion, path, *, view="side", step=1, compare=None):
     """Write ``motion`` as BVH, GIF, PNG filmstrip, .npy or a viewer page, by the extension.
 
@@ -74,7 +70,7 @@ def _check_output(args):
 def _seed_motion(args, trained):
     """The seed file's first motion, in the layout the model was trained on."""
     seed = read_motions([args.seed], trained.frame_rate, **reading_options(args))[0]
-    if not _same_tree(seed.skeleton, trained.skeleton):
+    if not seed.skeleton.same_tree(trained.skeleton):
         raise CommandError(
             f"--seed {args.seed}: its skeleton ({seed.skeleton.n_joints} joints) is not the one "
             f"the model was trained on ({trained.skeleton.n_joints} joints)"

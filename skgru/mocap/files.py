@@ -178,10 +178,6 @@ def read_motion_file(path, *, asf=None, up_axis="y", amc_frame_rate=120.0, units
     return _mit_motions(path)
 
 
-def _same_tree(a, b):
-    return a.names == b.names and np.array_equal(a.parents, b.parents)
-
-
 def read_motions(paths, frame_rate, **options):
     """Read motion files of one skeleton, all at one frame rate.
 
@@ -227,7 +223,7 @@ def read_motions(paths, frame_rate, **options):
         for motion in read_motion_file(path, **options):
             if first is None:
                 first = (path, motion.skeleton)
-            elif not _same_tree(motion.skeleton, first[1]):
+            elif not motion.skeleton.same_tree(first[1]):
                 raise MotionFileError(
                     f"{os.fspath(path)}: its skeleton ({motion.skeleton.n_joints} joints) is not "
                     f"that of {os.fspath(first[0])} ({first[1].n_joints} joints); the motions "

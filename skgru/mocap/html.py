@@ -86,17 +86,13 @@ def _as_pairs(motions):
     return pairs
 
 
-def _same_tree(a, b):
-    return a.names == b.names and np.array_equal(a.parents, b.parents)
-
-
 def _check_motions(pairs, labels):
     """Positions of each motion, all checked, and their common skeleton."""
     skeleton = pairs[0][1]
     checked = []
     for i, (positions, other, _) in enumerate(pairs):
         name = f"motions[{i}] ({labels[i]!r})"
-        if not _same_tree(other, skeleton):
+        if not other.same_tree(skeleton):
             raise ValueError(
                 f"{name} has another skeleton than motions[0]: {other.n_joints} joints "
                 f"{list(other.names)[:4]}... against {skeleton.n_joints} joints "

@@ -267,6 +267,22 @@ class Skeleton:
         row[:, 3:] = self.offsets
         return np.tile(row.reshape(1, -1), (int(n_frames), 1))
 
+    def same_tree(self, other):
+        """Whether ``other`` has the same joints, by name, under the same parents.
+
+        Bone lengths, sides and units may differ: motion of one tree can be
+        drawn, compared or learnt together.
+
+        Parameters
+        ----------
+        other : Skeleton
+
+        Returns
+        -------
+        same : bool
+        """
+        return self.names == other.names and np.array_equal(self.parents, other.parents)
+
     def __eq__(self, other):
         if not isinstance(other, Skeleton):
             return NotImplemented
