@@ -97,8 +97,7 @@ def _ridge_residual_std(ridge, data):
     return residuals.std(axis=0)
 
 
-def _ridge_gaussian(ridge, data, context):
-    std = _ridge_residual_std(ridge, data)
+def _ridge_gaussian(ridge, std, data, context):
     mean = ridge.next_step(data.test)[context - 1 : -1]
     return mean[None], np.broadcast_to(std, mean.shape)[None]
 
@@ -123,7 +122,7 @@ def _long_generations(pipeline, data, settings):
     return out
 
 
-def _generation_measures(pipeline, ridge, data, settings):
+def _generation_measures(pipeline, ridge, ridge_std, data, settings):
     """NPSS, diversity and coverage of the Gaussian GRU's generations and the baselines'."""
     context, seed = settings.seed_length, settings.random_state
     gru = PipelineForecaster(pipeline, data.protocol).rollout
@@ -133,10 +132,9 @@ def _generation_measures(pipeline, ridge, data, settings):
         out[f"GRU, Gaussian output, {name}"] = generation_measures.measures(
             gru, data.test, context, noise, seed
         )
-    std = _ridge_residual_std(ridge, data)
 
     def ridge_sampler(seeds, n_steps, noise_scale, random_state):
-        return ridge.rollout(seeds, n_steps, noise_scale * std, random_state)
+        return ridge.rollout(seeds, n_steps, noise_scale * ridge_std, random_state)
 
     out[f"{ridge.name}, deterministic"] = {
         "npss": generation_measures.deterministic_npss(ridge.rollout, data.test, context)
@@ -170,6 +168,7 @@ def run(data, settings, ridge_params, pipeline, fit_time_s):
     context = settings.seed_length
     truth = data.test[context:]
     ridge = RidgeAR(ridge_params["order"], ridge_params["alpha"]).fit(data.train)
+    ridge_std = _ridge_residual_std(ridge, data)
     scores, per_frame = {}, {}
     size = len(networks_of(pipeline[-1]))
     gru_label = "GRU, Gaussian output" + (f", mixture of {size} networks" if size > 1 else "")
@@ -178,7 +177,7 @@ def run(data, settings, ridge_params, pipeline, fit_time_s):
         (
             "ridge_ar_gaussian",
             f"{ridge.name}, Gaussian residuals",
-            _ridge_gaussian(ridge, data, context),
+            _ridge_gaussian(ridge, ridge_std, data, context),
         ),
     ):
         scores[key], per_frame[key] = _score(label, truth, mean, std)
@@ -189,7 +188,7 @@ def run(data, settings, ridge_params, pipeline, fit_time_s):
         params=gaussian_params(settings),
         per_frame=per_frame,
         recipe_changes=dict(settings.likelihood_params),
-        generation=_generation_measures(pipeline, ridge, data, settings),
+        generation=_generation_measures(pipeline, ridge, ridge_std, data, settings),
     )
 
 
