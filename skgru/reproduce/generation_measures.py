@@ -9,7 +9,8 @@ on the protocol's test part (z-units):
 * the diversity of 10 samples from the test seed over 100 frames
   (:func:`skgru.mocap.sample_diversity`);
 * the coverage of the real frames 25 ahead by the central 95% of 100
-  samples from each seed point, every 25 frames of the test part
+  samples from each seed point, every ``coverage_stride`` frames of the test
+  part (the motion settings' value: 25 in the full run)
   (:func:`skgru.mocap.sample_coverage`).
 """
 
@@ -22,13 +23,11 @@ DIVERSITY_SAMPLES = 10
 DIVERSITY_FRAMES = 100
 COVERAGE_SAMPLES = 100
 COVERAGE_HORIZON = 25
-#: Seed points for the coverage: every this many frames of the test part.
-COVERAGE_STRIDE = 25
 
 
-def _coverage(sample, test, seed_length, noise_scale, random_state):
+def _coverage(sample, test, seed_length, noise_scale, random_state, stride):
     seeds, truth = metrics.rollout_windows(test, context=seed_length, horizon=COVERAGE_HORIZON)
-    seeds, truth = seeds[::COVERAGE_STRIDE], truth[::COVERAGE_STRIDE, -1]
+    seeds, truth = seeds[::stride], truth[::stride, -1]
     repeated = np.repeat(seeds, COVERAGE_SAMPLES, axis=0)
     frames = sample(repeated, COVERAGE_HORIZON, noise_scale, random_state)[:, -1]
     if not np.all(np.isfinite(frames)):
@@ -37,7 +36,7 @@ def _coverage(sample, test, seed_length, noise_scale, random_state):
     return float(np.mean([sample_coverage(f, t) for f, t in zip(frames, truth)]))
 
 
-def measures(sample, test, seed_length, noise_scale, random_state):
+def measures(sample, test, seed_length, noise_scale, random_state, coverage_stride=25):
     """NPSS, and for ``noise_scale`` above 0 the diversity and the coverage of ``sample``.
 
     ``sample(seeds, n_steps, noise_scale, random_state)`` maps seeds
@@ -53,7 +52,9 @@ def measures(sample, test, seed_length, noise_scale, random_state):
         )
         finite = np.all(np.isfinite(draws))
         out["diversity"] = sample_diversity(draws) if finite else float("nan")
-        out["coverage_95"] = _coverage(sample, test, seed_length, noise_scale, random_state)
+        out["coverage_95"] = _coverage(
+            sample, test, seed_length, noise_scale, random_state, coverage_stride
+        )
     return out
 
 

@@ -130,7 +130,7 @@ def _generation_measures(pipeline, ridge, ridge_std, data, settings):
     for noise in sorted({0.0, float(settings.generation_noise), 1.0}):
         name = f"sampled, noise_scale={noise:g}" if noise else "deterministic"
         out[f"GRU, Gaussian output, {name}"] = generation_measures.measures(
-            gru, data.test, context, noise, seed
+            gru, data.test, context, noise, seed, settings.coverage_stride
         )
 
     def ridge_sampler(seeds, n_steps, noise_scale, random_state):
@@ -140,7 +140,7 @@ def _generation_measures(pipeline, ridge, ridge_std, data, settings):
         "npss": generation_measures.deterministic_npss(ridge.rollout, data.test, context)
     }
     out[f"{ridge.name}, Gaussian residuals, sampled, noise_scale=1"] = generation_measures.measures(
-        ridge_sampler, data.test, context, 1.0, seed
+        ridge_sampler, data.test, context, 1.0, seed, settings.coverage_stride
     )
     out["zero velocity"] = {
         "npss": generation_measures.deterministic_npss(ZeroVelocity().rollout, data.test, context)

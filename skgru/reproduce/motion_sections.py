@@ -207,7 +207,7 @@ def _generation_measures(result):
         "continuation (576 frames; in frequency bins, lower is better), the mean "
         "distance between 10 samples from that seed over 100 frames, and the share of "
         "the real values 25 frames ahead inside the central 95% of 100 samples from "
-        "each of 23 seed points of the test part:",
+        "seed points spread over the test part (every 25 frames in the full run):",
         "",
         *_table(header, rows),
         "",

@@ -59,6 +59,8 @@ class MotionSettings:
     ar_alphas: tuple = (0.01, 0.1, 1.0, 10.0)
     filmstrip_frames: tuple = tuple(range(900, 948, 4))
     gif_step: int = 4
+    #: Seed points of the samples' coverage: every this many frames of the test part.
+    coverage_stride: int = 25
 
     @classmethod
     def quick(cls):
@@ -71,6 +73,7 @@ class MotionSettings:
             ar_alphas=(1.0,),
             filmstrip_frames=(100, 110, 120),
             gif_step=10,
+            coverage_stride=275,
             neighbour_windows=(5,),
             neighbour_counts=(20,),
             ensemble_size=4,
