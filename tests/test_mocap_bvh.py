@@ -271,6 +271,16 @@ def test_bad_hierarchy(tmp_path):
         read_bvh(_write(tmp_path, text))
 
 
+@pytest.mark.parametrize("ending", ["MOTION\n", "MOTION", "MOTION\n\n  \n", "MOTION\nFrames: 3\n"])
+def test_a_file_cut_after_motion_names_a_line_it_has(tmp_path, ending):
+    text = HAND_MADE.split("MOTION")[0] + ending
+    last = len(text.splitlines())
+    motion_line = _line_of(text, "MOTION")
+    expected = last if "Frames" in ending else motion_line
+    with pytest.raises(ValueError, match=rf"line {expected}: the MOTION section needs 'Frames:'"):
+        read_bvh(_write(tmp_path, text))
+
+
 def test_write_bad_input(mit, tmp_path):
     skeleton, motions = mit
     with pytest.raises(TypeError, match="ground_invariant"):

@@ -14,7 +14,7 @@ import tempfile
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from skgru.mocap import read_amc, read_asf, read_bvh
@@ -269,6 +269,8 @@ def _read_each(files, read):
 
 @_SETTINGS
 @given(st.lists(_edit, min_size=1, max_size=3))
+# cut right after MOTION: the error once named a line past the end of the file
+@example([("truncate", 275, 1, "0")])
 def test_mutated_bvh(edits):
     text = mutate(BVH, edits)
 

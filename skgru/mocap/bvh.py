@@ -179,7 +179,8 @@ def _parse_motion(lines, first_line, n_values):
     numbered = [(first_line + k, line.strip()) for k, line in enumerate(lines)]
     numbered = [(n, text) for n, text in numbered if text]
     if len(numbered) < 2:
-        end = first_line + max(len(lines) - 1, 0)
+        # the last line that holds anything: the MOTION line itself when nothing follows it
+        end = numbered[-1][0] if numbered else first_line - 1
         raise located(end, "the MOTION section needs 'Frames:' and 'Frame Time:' lines")
 
     line_no, text = numbered[0]
