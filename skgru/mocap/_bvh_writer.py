@@ -154,6 +154,43 @@ def write_bvh(
     True
     """
     arr = check_channels(skeleton, channels)
+    frame_rate, end_sites = _check_write_options(skeleton, frame_rate, end_sites)
+    _, Q = _axes(up_axis)
+    n_joints = skeleton.n_joints
+    orders = _orders_per_joint(order, n_joints)
+    if ground_invariant:
+        arr = ground_invariant_to_absolute(
+            arr, initial_heading=initial_heading, initial_position=initial_position
+        )
+    n_frames = arr.shape[0]
+    per_joint = arr.reshape(n_frames, n_joints, 6)
+    moving = [
+        j == 0 or bool(np.any(per_joint[:, j, 3:6] != per_joint[0, j, 3:6]))
+        for j in range(n_joints)
+    ]
+    columns = []
+    for j in _depth_first(skeleton):
+        if moving[j]:
+            columns.append(per_joint[:, j, 3:6] @ Q.T)
+        R_file = Q @ expmap_to_matrix(per_joint[:, j, 0:3]) @ Q.T
+        columns.append(matrix_to_euler(R_file, orders[j], degrees=True))
+    values = np.concatenate(columns, axis=1) if columns else np.empty((n_frames, 0))
+
+    fmt = f"{{:.{int(decimals)}f}}"
+    out = ["HIERARCHY"]
+    file_offsets = per_joint[0, :, 3:6] @ Q.T
+    _emit_joint(out, skeleton, 0, 0, file_offsets, orders, moving, end_sites, Q, fmt)
+    out.append("MOTION")
+    out.append(f"Frames: {n_frames}")
+    out.append(f"Frame Time: {1.0 / frame_rate:.15g}")
+    row_fmt = " ".join([f"%.{int(decimals)}f"] * values.shape[1])
+    out.extend(row_fmt % tuple(row) for row in values)
+    with open(os.fspath(path), "w", encoding="utf-8", newline="\n") as f:
+        f.write("\n".join(out) + "\n")
+
+
+def _check_write_options(skeleton, frame_rate, end_sites):
+    """The frame rate as a float and the End Sites as a dict, checked against ``skeleton``."""
     # The reader joins the words of a name with single spaces, so only such
     # names come back unchanged.
     bad_names = [n for n in skeleton.names if not re.fullmatch(r"[^\s{}]+( [^\s{}]+)*", n)]
@@ -165,66 +202,34 @@ def write_bvh(
     frame_rate = float(frame_rate)
     if not np.isfinite(frame_rate):
         raise ValueError(f"frame_rate must be finite, got {frame_rate}")
-    _, Q = _axes(up_axis)
-    n_joints = skeleton.n_joints
-    orders = _orders_per_joint(order, n_joints)
     end_sites = {} if end_sites is None else dict(end_sites)
     for key in end_sites:
         if key not in skeleton.leaves:
             raise ValueError(f"end_sites has joint {key!r}, which is not a leaf of the skeleton")
+    return frame_rate, end_sites
 
-    if ground_invariant:
-        arr = ground_invariant_to_absolute(
-            arr, initial_heading=initial_heading, initial_position=initial_position
+
+def _emit_joint(out, skeleton, j, depth, file_offsets, orders, moving, end_sites, Q, fmt):
+    """Append joint ``j``'s HIERARCHY lines, and its descendants', to ``out``."""
+    pad = "  " * depth
+    keyword = "ROOT" if j == 0 else "JOINT"
+    out.append(f"{pad}{keyword} {skeleton.names[j]}")
+    out.append(f"{pad}{{")
+    offset = np.zeros(3) if j == 0 else file_offsets[j]
+    out.append(f"{pad}  OFFSET " + " ".join(fmt.format(x) for x in offset))
+    names = [f"{a}rotation" for a in orders[j]]
+    if moving[j]:
+        names = ["Xposition", "Yposition", "Zposition"] + names
+    out.append(f"{pad}  CHANNELS {len(names)} " + " ".join(names))
+    kids = skeleton.children(j)
+    for child in kids:
+        _emit_joint(
+            out, skeleton, child, depth + 1, file_offsets, orders, moving, end_sites, Q, fmt
         )
-    n_frames = arr.shape[0]
-    per_joint = arr.reshape(n_frames, n_joints, 6)
-
-    moving = [
-        j == 0 or bool(np.any(per_joint[:, j, 3:6] != per_joint[0, j, 3:6]))
-        for j in range(n_joints)
-    ]
-    file_offsets = per_joint[0, :, 3:6] @ Q.T
-
-    walk = _depth_first(skeleton)
-    columns = []
-    for j in walk:
-        if moving[j]:
-            columns.append(per_joint[:, j, 3:6] @ Q.T)
-        R_file = Q @ expmap_to_matrix(per_joint[:, j, 0:3]) @ Q.T
-        columns.append(matrix_to_euler(R_file, orders[j], degrees=True))
-    values = np.concatenate(columns, axis=1) if columns else np.empty((n_frames, 0))
-
-    fmt = f"{{:.{int(decimals)}f}}"
-    out = ["HIERARCHY"]
-
-    def emit(j, depth):
-        pad = "  " * depth
-        keyword = "ROOT" if j == 0 else "JOINT"
-        out.append(f"{pad}{keyword} {skeleton.names[j]}")
-        out.append(f"{pad}{{")
-        offset = np.zeros(3) if j == 0 else file_offsets[j]
-        out.append(f"{pad}  OFFSET " + " ".join(fmt.format(x) for x in offset))
-        names = [f"{a}rotation" for a in orders[j]]
-        if moving[j]:
-            names = ["Xposition", "Yposition", "Zposition"] + names
-        out.append(f"{pad}  CHANNELS {len(names)} " + " ".join(names))
-        kids = skeleton.children(j)
-        for child in kids:
-            emit(child, depth + 1)
-        if not kids:
-            tip = np.asarray(end_sites.get(j, np.zeros(3)), dtype=np.float64).reshape(3) @ Q.T
-            out.append(f"{pad}  End Site")
-            out.append(f"{pad}  {{")
-            out.append(f"{pad}    OFFSET " + " ".join(fmt.format(x) for x in tip))
-            out.append(f"{pad}  }}")
-        out.append(f"{pad}}}")
-
-    emit(0, 0)
-    out.append("MOTION")
-    out.append(f"Frames: {n_frames}")
-    out.append(f"Frame Time: {1.0 / frame_rate:.15g}")
-    row_fmt = " ".join([f"%.{int(decimals)}f"] * values.shape[1])
-    out.extend(row_fmt % tuple(row) for row in values)
-    with open(os.fspath(path), "w", encoding="utf-8", newline="\n") as f:
-        f.write("\n".join(out) + "\n")
+    if not kids:
+        tip = np.asarray(end_sites.get(j, np.zeros(3)), dtype=np.float64).reshape(3) @ Q.T
+        out.append(f"{pad}  End Site")
+        out.append(f"{pad}  {{")
+        out.append(f"{pad}    OFFSET " + " ".join(fmt.format(x) for x in tip))
+        out.append(f"{pad}  }}")
+    out.append(f"{pad}}}")
