@@ -528,3 +528,52 @@ def test_the_cmu_ridge_ar_is_chosen_without_the_test_windows(cmu_path, monkeypat
             assert any(
                 np.array_equal(w, held[s : s + len(w)]) for s in range(len(held) - len(w) + 1)
             )
+
+
+def test_the_cmu_validation_scores_held_out_training_takes_only(cmu_path, tmp_path, monkeypatch):
+    from benchmarks.studies import cmu_validation
+    from skgru.datasets import load_cmu_motion_prediction
+
+    data = load_cmu_motion_prediction(cmu_path)
+    scored = []
+    real_window_errors = cmu_validation.window_errors
+
+    def recording(forecaster, windows, data):
+        scored.append(windows)
+        return real_window_errors(forecaster, windows, data)
+
+    monkeypatch.setattr(cmu_validation, "window_errors", recording)
+    args = ["--quick", "--data", str(cmu_path), "--jobs", "1", "--out", str(tmp_path)]
+    assert (
+        cmu_validation.main([*args, "--params", "{}", '{"alpha": 0.001}', "--held-out", "1"]) == 0
+    )
+    result = json.loads((tmp_path / "cmu_validation.json").read_text())
+    assert set(result) == {"{}", '{"alpha": 0.001}'}
+    for entry in result.values():
+        folds = entry["folds"]
+        assert sorted(f["action"] for f in folds) == sorted(data.actions)
+        assert all(f["held_out"] == 1 and len(f["ratio"]) == data.horizon for f in folds)
+        summary = entry["summary"]
+        assert summary["fits"] == len(data.actions)
+        assert summary["short"] == pytest.approx(
+            np.mean([a["short"] for a in summary["actions"].values()])
+        )
+    # Every scored window is a stretch of the held-out training take, none a test window.
+    for windows in scored:
+        assert windows.shape[1:] == (
+            data.seed_length + data.horizon,
+            data.test_windows["walking"].shape[-1],
+        )
+        takes = [data.train[a][1] for a in data.actions]
+        for window in windows:
+            assert any(_is_stretch_of(window, take) for take in takes)
+            assert not any(
+                np.array_equal(window, w) for ws in data.test_windows.values() for w in ws
+            )
+    assert "| `{}` |" in (tmp_path / "cmu_validation.md").read_text()
+
+
+def _is_stretch_of(window, take):
+    n = len(window)
+    starts = np.flatnonzero((take[: len(take) - n + 1] == window[0]).all(axis=1))
+    return any(np.array_equal(take[s : s + n], window) for s in starts)

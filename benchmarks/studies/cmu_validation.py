@@ -1,0 +1,154 @@
+"""Parameters cross-validated over the takes of the CMU benchmark's training files.
+
+Usage::
+
+    python -m benchmarks.studies.cmu_validation [--data PATH] [--params JSON ...]
+        [--held-out K ...] [--seeds N] [--jobs N] [--quick] [--out DIR]
+
+For each parameter set of ``--params`` (a JSON dict of what changes from
+``GRUSequenceRegressor()``'s defaults; ``{}`` is the defaults), each action
+and each held-out take (``--held-out``, takes 1 and 2 of each action by
+default), one model is trained on the action's other training takes and
+scored on 8 windows of the held-out take (50 seed frames, 25 to predict,
+drawn as :func:`benchmarks.studies.cmu.validation_windows` draws them), by
+the benchmark's Euler-angle error relative to zero velocity's. The figure of
+a parameter set is the mean over actions and folds of that ratio, averaged
+over 80-400 ms and at 1000 ms. The test windows are never read. It writes
+``DIR/cmu_validation.md`` and ``.json``.
+"""
+
+import argparse
+import json
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+from joblib import Parallel, delayed
+from sklearn.exceptions import ConvergenceWarning
+
+from skgru import GRUSequenceRegressor
+from skgru.datasets import cmu_to_model, load_cmu_motion_prediction
+
+from .._output import publish
+from .cmu import (
+    DEFAULT_DATA,
+    DEFAULT_OUT,
+    SHORT_MS,
+    Forecaster,
+    validation_windows,
+    window_errors,
+    zero_velocity,
+)
+
+HELD_OUT_TAKES = (1, 2)
+
+
+def score_fold(data, action, held_out, params, seed, quick=False):
+    """Ratios to zero velocity of one model trained without take ``held_out``."""
+    takes = data.train[action]
+    train = [cmu_to_model(data, t) for k, t in enumerate(takes) if k != held_out]
+    windows = validation_windows(takes[held_out], data)
+    model = GRUSequenceRegressor(random_state=seed, **params)
+    if quick:
+        model.set_params(hidden_size=8, max_iter=2)
+    start = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(train)
+    seconds = time.perf_counter() - start
+    errors = window_errors(Forecaster(data, model.sample), windows, data)
+    zero = window_errors(Forecaster(data, zero_velocity), windows, data)
+    return {
+        "action": action,
+        "held_out": held_out,
+        "seed": seed,
+        "ratio": (errors / zero).tolist(),
+        "fit_seconds": seconds,
+        "best_epoch": int(model.best_epoch_),
+        "n_iter": int(model.n_iter_),
+    }
+
+
+def summarise(data, folds):
+    """The mean ratio over actions and folds at 80-400 ms and at 1000 ms, and per action."""
+    short = [data.report_frames[data.report_ms.index(ms)] - 1 for ms in SHORT_MS]
+    long = data.report_frames[data.report_ms.index(1000)] - 1
+    per_action = {}
+    for fold in folds:
+        ratio = np.asarray(fold["ratio"])
+        entry = per_action.setdefault(fold["action"], {"short": [], "long": []})
+        entry["short"].append(float(ratio[short].mean()))
+        entry["long"].append(float(ratio[long]))
+    actions = {a: {k: float(np.mean(v)) for k, v in e.items()} for a, e in per_action.items()}
+    return {
+        "short": float(np.mean([a["short"] for a in actions.values()])),
+        "long": float(np.mean([a["long"] for a in actions.values()])),
+        "actions": actions,
+        "kept_start": sum(int(f["best_epoch"] == 0) for f in folds),
+        "fits": len(folds),
+        "fit_seconds": float(np.mean([f["fit_seconds"] for f in folds])),
+    }
+
+
+def run(data_path, params_list, *, held_out=HELD_OUT_TAKES, seeds=1, jobs=2, quick=False):
+    data = load_cmu_motion_prediction(data_path)
+    jobs_list = [
+        (json.dumps(params, sort_keys=True), action, k, seed)
+        for params in params_list
+        for action in data.actions
+        for k in held_out
+        if k < len(data.train[action])
+        for seed in range(seeds)
+    ]
+    folds = Parallel(n_jobs=jobs)(
+        delayed(score_fold)(data, action, k, json.loads(key), seed, quick)
+        for key, action, k, seed in jobs_list
+    )
+    results = {}
+    for (key, *_), fold in zip(jobs_list, folds):
+        results.setdefault(key, []).append(fold)
+    return {key: {"summary": summarise(data, f), "folds": f} for key, f in results.items()}
+
+
+def markdown(result):
+    actions = sorted(next(iter(result.values()))["summary"]["actions"])
+    lines = [
+        "Mean over actions and held-out takes of (error / zero velocity's error)",
+        "",
+        "| parameters | 80-400 ms | 1000 ms | " + " | ".join(actions) + " | kept start | fit s |",
+        "|---|---|---|" + "---|" * len(actions) + "---|---|",
+    ]
+    for key, entry in result.items():
+        s = entry["summary"]
+        cells = " | ".join(f"{s['actions'][a]['short']:.3f}" for a in actions)
+        lines.append(
+            f"| `{key}` | {s['short']:.3f} | {s['long']:.3f} | {cells} | "
+            f"{s['kept_start']}/{s['fits']} | {s['fit_seconds']:.0f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    parser.add_argument("--params", type=json.loads, nargs="*", default=[{}])
+    parser.add_argument("--held-out", type=int, nargs="*", default=list(HELD_OUT_TAKES))
+    parser.add_argument("--seeds", type=int, default=1)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--quick", action="store_true", help="tiny fits, to check the script")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    args = parser.parse_args(argv)
+    result = run(
+        args.data,
+        args.params,
+        held_out=tuple(args.held_out),
+        seeds=args.seeds,
+        jobs=args.jobs,
+        quick=args.quick,
+    )
+    return publish(args.out, "cmu_validation", result, markdown(result))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
