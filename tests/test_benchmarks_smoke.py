@@ -510,39 +510,36 @@ def test_the_cmu_ridge_ar_is_chosen_without_the_test_windows(cmu_path, monkeypat
     from skgru.datasets import load_cmu_motion_prediction
 
     data = load_cmu_motion_prediction(cmu_path)
-    scored = []
-    original = cmu.window_errors
-
-    def spy(forecaster, windows, data_):
-        scored.append(windows)
-        return original(forecaster, windows, data_)
-
-    monkeypatch.setattr(cmu, "window_errors", spy)
+    scored = _record_scored_windows(cmu, monkeypatch)
     cmu.select_ridge(data, "per action", "walking", orders=(1, 2), alphas=(1.0,))
     test = data.test_windows["walking"]
     held = data.train["walking"][-1]
     for windows in scored:
         assert not any(np.array_equal(w, t) for w in windows for t in test)
         # Every window is a stretch of the held-out last training take.
-        for w in windows:
-            assert any(
-                np.array_equal(w, held[s : s + len(w)]) for s in range(len(held) - len(w) + 1)
-            )
+        assert all(_is_stretch_of(w, held) for w in windows)
 
 
+def _record_scored_windows(module, monkeypatch):
+    """The windows that ``module.window_errors`` scores from now on, as a list that grows."""
+    scored = []
+    original = module.window_errors
+
+    def spy(forecaster, windows, data):
+        scored.append(windows)
+        return original(forecaster, windows, data)
+
+    monkeypatch.setattr(module, "window_errors", spy)
+    return scored
+
+
+@pytest.mark.slow
 def test_the_cmu_validation_scores_held_out_training_takes_only(cmu_path, tmp_path, monkeypatch):
     from benchmarks.studies import cmu_validation
     from skgru.datasets import load_cmu_motion_prediction
 
     data = load_cmu_motion_prediction(cmu_path)
-    scored = []
-    real_window_errors = cmu_validation.window_errors
-
-    def recording(forecaster, windows, data):
-        scored.append(windows)
-        return real_window_errors(forecaster, windows, data)
-
-    monkeypatch.setattr(cmu_validation, "window_errors", recording)
+    scored = _record_scored_windows(cmu_validation, monkeypatch)
     args = ["--quick", "--data", str(cmu_path), "--jobs", "1", "--out", str(tmp_path)]
     assert (
         cmu_validation.main([*args, "--params", "{}", '{"alpha": 0.001}', "--held-out", "1"]) == 0
