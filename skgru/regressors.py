@@ -101,7 +101,10 @@ _SHARED_PARAMETERS = """
         random step of its windows, and adds their error to the loss, so the
         model learns to recover from its own mistakes when it generates. 0
         trains with teacher forcing alone (the real previous frame as input).
-        "auto" is 10 for next-step training and 0 with targets.
+        "auto" is 10 for next-step training and 0 with targets. With
+        ``loss="gaussian"`` the generated steps train the means only: the
+        standard deviations learn from the real frames, so they stay the
+        spread of one step ahead, which ``sample`` draws from.
     rollout_weight : float, default=1.0
         The weight in the loss of each generated step of ``rollout_steps``,
         relative to a step with the real previous frame as input: 1 weighs

@@ -211,6 +211,52 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_we
     np.testing.assert_allclose(float(loss.detach()), expected, rtol=1e-10)
 
 
+def _gaussian_readout_gradients(rollout_steps):
+    """Gradients of a Gaussian network's mean and deviation readout rows, and the loss weight."""
+    X = _walks()
+    model = GRUSequenceRegressor(
+        hidden_size=4,
+        max_iter=1,
+        dtype="float64",
+        random_state=0,
+        loss="gaussian",
+        window_length=None,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(X)
+    module = copy.deepcopy(model.module_)
+    inputs, targets = X[:, :-1], X[:, 1:]
+    trainer = training.Trainer(
+        module,
+        inputs,
+        targets,
+        np.ones(inputs.shape[:2]),
+        optimizer=training.make_optimizer(module, learning_rate=0.01),
+        generator=devices.make_generator(3),
+        rollout_steps=rollout_steps,
+    )
+    loss, weight = trainer.batch_loss(np.arange(len(X)), noise=True)
+    loss.backward()
+    n = module.output_size
+    grad = module.readout.weight.grad.numpy()
+    return grad[:n], grad[n:], float(weight)
+
+
+def test_gaussian_rollouts_train_the_means_and_leave_the_deviations_to_real_steps():
+    """The deviations are the spread of one step from real frames, which sampling draws from.
+
+    With rollouts, the loss averages over more values, so the deviation rows'
+    gradient is the teacher-forced one scaled by the share of teacher-forced
+    values; the mean rows also learn from the generated steps.
+    """
+    forced_means, forced_stds, forced_weight = _gaussian_readout_gradients(0)
+    means, stds, weight = _gaussian_readout_gradients(5)
+    assert weight > forced_weight
+    np.testing.assert_allclose(stds, forced_stds * forced_weight / weight, rtol=1e-9, atol=1e-14)
+    assert not np.allclose(means, forced_means * forced_weight / weight, rtol=1e-3)
+
+
 def test_rollout_weight_zero_trains_as_teacher_forcing_alone():
     X = _walks(length=20)
     fits = []

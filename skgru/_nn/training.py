@@ -67,7 +67,9 @@ class Trainer:
         Next-step training only (targets are the inputs one step ahead): each
         training batch also generates this many steps from the model's own
         outputs, from a random step of the window, and adds their error to
-        the loss. 0 trains with teacher forcing alone.
+        the loss (for a Gaussian network, the error of its means: its
+        deviations learn from the teacher-forced steps). 0 trains with
+        teacher forcing alone.
     rollout_weight : float, default=1.0
         Weight of each generated step's error in the loss, relative to a
         teacher-forced step's.
@@ -189,7 +191,7 @@ class Trainer:
         frame = network.from_standardised(head[:, -1:], x[:, p - 1 : p])
         for step in range(p, p + k):
             output, h = network.standardised(frame, h)
-            outputs.append(output)
+            outputs.append(self._means_only(output))
             targets.append(self._relative_to(target[:, step : step + 1], frame))
             frame = network.from_standardised(output, frame)
         if mask is None and self.rollout_weight != 1.0:
@@ -198,6 +200,20 @@ class Trainer:
             # The mask doubles as each step's weight in the masked mean.
             mask = torch.cat([mask, self.rollout_weight * mask[:, p : p + k]], dim=1)
         return torch.cat(outputs, dim=1), torch.cat(targets, dim=1), mask
+
+    def _means_only(self, output):
+        """A generated step's output, through which only the means learn.
+
+        A Gaussian network's deviations learn from the teacher-forced steps
+        alone: they stay the spread of the next frame given real frames,
+        which is what sampling draws each frame from. Learnt on generated
+        steps too, they would also cover the rollout's drift, and sampling
+        with them would add that drift at every step.
+        """
+        if not self.module.gaussian:
+            return output
+        n = self.module.output_size
+        return torch.cat([output[..., :n], output[..., n:].detach()], dim=-1)
 
     def set_learning_rate(self, learning_rate):
         for group in self.optimizer.param_groups:
