@@ -161,29 +161,12 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_we
     Each fed-back step weighs ``rollout_weight`` in the mean.
     """
     X = _walks()
-    model = GRUSequenceRegressor(
-        hidden_size=4,
-        max_iter=1,
-        dtype="float64",
-        random_state=0,
-        reset_after=reset_after,
-        residual=True,
-        window_length=None,
-    )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model.fit(X)
-    module = model.module_
+    module = _one_epoch_network(X, reset_after=reset_after, residual=True)
     inputs, targets = X[:, :-1], X[:, 1:]
     k, seed = 5, 3
-    trainer = training.Trainer(
+    trainer = _next_step_trainer(
         module,
-        inputs,
-        targets,
-        np.ones(inputs.shape[:2]),
-        optimizer=training.make_optimizer(module, learning_rate=0.01),
-        max_grad_norm=None,
-        input_noise=0.0,
+        X,
         generator=devices.make_generator(seed),
         rollout_steps=k,
         rollout_weight=rollout_weight,
@@ -211,32 +194,40 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_we
     np.testing.assert_allclose(float(loss.detach()), expected, rtol=1e-10)
 
 
-def _gaussian_readout_gradients(rollout_steps):
-    """Gradients of a Gaussian network's mean and deviation readout rows, and the loss weight."""
-    X = _walks()
+def _one_epoch_network(X, **params):
+    """The float64 network of a one-epoch fit on ``X`` (whole sequences, seed 0)."""
     model = GRUSequenceRegressor(
-        hidden_size=4,
-        max_iter=1,
-        dtype="float64",
-        random_state=0,
-        loss="gaussian",
-        window_length=None,
+        hidden_size=4, max_iter=1, dtype="float64", random_state=0, window_length=None, **params
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit(X)
-    module = copy.deepcopy(model.module_)
+    return model.module_
+
+
+def _next_step_trainer(module, X, **options):
+    """A Trainer of ``module`` on next-step samples of ``X``, every step real."""
     inputs, targets = X[:, :-1], X[:, 1:]
-    trainer = training.Trainer(
+    return training.Trainer(
         module,
         inputs,
         targets,
         np.ones(inputs.shape[:2]),
         optimizer=training.make_optimizer(module, learning_rate=0.01),
-        generator=devices.make_generator(3),
-        rollout_steps=rollout_steps,
+        **options,
+    )
+
+
+def _gaussian_readout_gradients(rollout_steps):
+    """Gradients of a Gaussian network's mean and deviation readout rows, and the loss weight."""
+    X = _walks()
+    module = _one_epoch_network(X, loss="gaussian")
+    trainer = _next_step_trainer(
+        module, X, generator=devices.make_generator(3), rollout_steps=rollout_steps
     )
     loss, weight = trainer.batch_loss(np.arange(len(X)), noise=True)
+    # The fit leaves its last minibatch's gradients on the parameters.
+    module.zero_grad(set_to_none=True)
     loss.backward()
     n = module.output_size
     grad = module.readout.weight.grad.numpy()
