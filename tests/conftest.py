@@ -10,13 +10,16 @@ sets it), in which case they fail.
 """
 
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from sklearn.exceptions import ConvergenceWarning
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
+from skgru._nn import training
 
 # One torch thread: with another process on a small machine, more threads make
 # these tiny models many times slower, and results must not depend on it.
@@ -143,3 +146,27 @@ def small_mocap_pipeline(**kw):
     params = dict(hidden_size=8, max_iter=3, random_state=0)
     params.update(kw)
     return Pipeline([("norm", MocapNormalizer()), ("gru", GRUSequenceRegressor(**params))])
+
+
+def one_epoch_network(X, **params):
+    """The float64 network of a one-epoch GRUSequenceRegressor fit on ``X``, whole sequences."""
+    model = GRUSequenceRegressor(
+        hidden_size=4, max_iter=1, dtype="float64", random_state=0, window_length=None, **params
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(X)
+    return model.module_
+
+
+def next_step_trainer(module, X, *, learning_rate=0.01, **options):
+    """A ``Trainer`` of ``module`` on the next-step samples of ``X``, every step real."""
+    inputs, targets = X[:, :-1], X[:, 1:]
+    return training.Trainer(
+        module,
+        inputs,
+        targets,
+        np.ones(inputs.shape[:2]),
+        optimizer=training.make_optimizer(module, learning_rate=learning_rate),
+        **options,
+    )

@@ -6,6 +6,7 @@ import warnings
 import numpy as np
 import pytest
 import torch
+from conftest import next_step_trainer, one_epoch_network
 from sklearn.exceptions import ConvergenceWarning
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
@@ -161,10 +162,10 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_we
     Each fed-back step weighs ``rollout_weight`` in the mean.
     """
     X = _walks()
-    module = _one_epoch_network(X, reset_after=reset_after, residual=True)
+    module = one_epoch_network(X, reset_after=reset_after, residual=True)
     inputs, targets = X[:, :-1], X[:, 1:]
     k, seed = 5, 3
-    trainer = _next_step_trainer(
+    trainer = next_step_trainer(
         module,
         X,
         generator=devices.make_generator(seed),
@@ -194,35 +195,11 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_we
     np.testing.assert_allclose(float(loss.detach()), expected, rtol=1e-10)
 
 
-def _one_epoch_network(X, **params):
-    """The float64 network of a one-epoch fit on ``X`` (whole sequences, seed 0)."""
-    model = GRUSequenceRegressor(
-        hidden_size=4, max_iter=1, dtype="float64", random_state=0, window_length=None, **params
-    )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model.fit(X)
-    return model.module_
-
-
-def _next_step_trainer(module, X, **options):
-    """A Trainer of ``module`` on next-step samples of ``X``, every step real."""
-    inputs, targets = X[:, :-1], X[:, 1:]
-    return training.Trainer(
-        module,
-        inputs,
-        targets,
-        np.ones(inputs.shape[:2]),
-        optimizer=training.make_optimizer(module, learning_rate=0.01),
-        **options,
-    )
-
-
 def _gaussian_readout_gradients(rollout_steps):
     """Gradients of a Gaussian network's mean and deviation readout rows, and the loss weight."""
     X = _walks()
-    module = _one_epoch_network(X, loss="gaussian")
-    trainer = _next_step_trainer(
+    module = one_epoch_network(X, loss="gaussian")
+    trainer = next_step_trainer(
         module, X, generator=devices.make_generator(3), rollout_steps=rollout_steps
     )
     loss, weight = trainer.batch_loss(np.arange(len(X)), noise=True)

@@ -6,10 +6,11 @@ import warnings
 import numpy as np
 import pytest
 import torch
+from conftest import next_step_trainer, one_epoch_network
 from sklearn.exceptions import ConvergenceWarning
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
-from skgru._nn import devices, training
+from skgru._nn import devices
 
 
 def _walks(n=6, length=30, seed=0):
@@ -20,23 +21,14 @@ def _walks(n=6, length=30, seed=0):
 
 
 def _fitted_module():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = GRUSequenceRegressor(
-            hidden_size=4, max_iter=1, dtype="float64", window_length=None, random_state=0
-        ).fit(_walks())
-    return model.module_
+    return one_epoch_network(_walks())
 
 
 def _trainer(module, ema_momentum):
-    X = _walks()
-    inputs, targets = X[:, :-1], X[:, 1:]
-    return training.Trainer(
+    return next_step_trainer(
         module,
-        inputs,
-        targets,
-        np.ones(inputs.shape[:2]),
-        optimizer=training.make_optimizer(module, learning_rate=0.05),
+        _walks(),
+        learning_rate=0.05,
         generator=devices.make_generator(0),
         input_noise=0.1,
         rollout_steps=3,
