@@ -5,8 +5,9 @@ Like :mod:`.sections`, each function returns lines ending with a blank one.
 
 import numpy as np
 
+from . import generation_measures as gm
 from .motion_models import member_kind
-from .motion_settings import RECURRENT
+from .motion_settings import RECURRENT, MotionSettings
 from .sections import _f, _pm, _table
 
 #: Features shown one by one in the table of next-step errors by feature.
@@ -144,8 +145,11 @@ def _motion_seeds(motion, settings):
     ]
 
 
-def _likelihood(motion):
-    """The Gaussian GRU's log-likelihoods against the ridge AR's Gaussian."""
+def _likelihood(motion, continuation_frames):
+    """The Gaussian GRU's log-likelihoods against the ridge AR's Gaussian.
+
+    ``continuation_frames``: the test part's frames after the seed, which NPSS compares.
+    """
     result = motion.likelihood
     if result is None:
         return []
@@ -184,30 +188,33 @@ def _likelihood(motion):
         "",
         *_table(["generation", "median std ratio", "gait period", "blow-up"], long_rows),
         "",
-        *_generation_measures(result),
+        *_generation_measures(result, continuation_frames),
     ]
 
 
-def _generation_measures(result):
+def _generation_measures(result, continuation_frames):
     if not result.generation:
         return []
     rows = [
         [name, _f(m["npss"]), _f(m.get("diversity")), _f(m.get("coverage_95"))]
         for name, m in result.generation.items()
     ]
+    n_diverse, diverse_frames = gm.DIVERSITY_SAMPLES, gm.DIVERSITY_FRAMES
+    n_covering, horizon = gm.COVERAGE_SAMPLES, gm.COVERAGE_HORIZON
     header = [
         "generation",
         "NPSS against the real continuation",
-        "diversity of 10 samples over 100 frames",
-        "real values 25 frames ahead inside the central 95% of 100 samples",
+        f"diversity of {n_diverse} samples over {diverse_frames} frames",
+        f"real values {horizon} frames ahead inside the central 95% of {n_covering} samples",
     ]
     return [
         "How the generations compare with the real motion: the normalised power "
         "spectrum similarity of the generation from the test seed to the real "
-        "continuation (576 frames; in frequency bins, lower is better), the mean "
-        "distance between 10 samples from that seed over 100 frames, and the share of "
-        "the real values 25 frames ahead inside the central 95% of 100 samples from "
-        "seed points spread over the test part (every 25 frames in the full run):",
+        f"continuation ({continuation_frames} frames; in frequency bins, lower is better), "
+        f"the mean distance between {n_diverse} samples from that seed over {diverse_frames} "
+        f"frames, and the share of the real values {horizon} frames ahead inside the central "
+        f"95% of {n_covering} samples from seed points spread over the test part (every "
+        f"{MotionSettings.coverage_stride} frames in the full run):",
         "",
         *_table(header, rows),
         "",
@@ -255,7 +262,7 @@ def motion(report):
         "",
         _motion_fits(result, settings),
         "",
-        *_likelihood(result),
+        *_likelihood(result, data.test_frames - settings.seed_length),
         "![figure 6](figure6_train_seed.png)",
         "",
         "![figure 7](figure7_test_seed.png)",
