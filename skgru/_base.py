@@ -24,7 +24,7 @@ from . import _targets as targets
 from ._finite_outputs import check_finite_outputs, check_finite_steps
 from ._fit_input import validate_fit_input
 from ._nn import devices, inference
-from ._scoring import gaussian_log_density, score_r2
+from ._scoring import gaussian_log_density, gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from
 from ._sequence_member import Generation
 from ._sequences import (
@@ -64,7 +64,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     # as skgru did before each existed: a model saved without one (a pickle,
     # or a safe file) loads with that value, so a refit or a warm start goes
     # on as the model was trained rather than with a newer default.
-    _parameters_added = {"rollout_weight": 1.0, "ema_momentum": 0.0}
+    _parameters_added = {"rollout_weight": 1.0, "ema_momentum": 0.0, "n_components": 5}
 
     _parameter_constraints = {
         "hidden_size": [Interval(Integral, 1, None, closed="left")],
@@ -89,7 +89,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "input_noise": [Interval(Real, 0, None, closed="left")],
         "rollout_steps": [Interval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
         "rollout_weight": [Interval(Real, 0, None, closed="left")],
-        "loss": [StrOptions({"squared_error", "gaussian"})],
+        "loss": [StrOptions({"squared_error", "gaussian", "gaussian_mixture"})],
+        "n_components": [Interval(Integral, 1, None, closed="left")],
         "dtype": [StrOptions({"float32", "float64"})],
         "device": [str],
         "n_threads": [
@@ -128,6 +129,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         rollout_steps="auto",
         rollout_weight=1.0,
         loss="squared_error",
+        n_components=5,
         dtype="float32",
         device="cpu",
         n_threads=1,
@@ -158,6 +160,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.rollout_steps = rollout_steps
         self.rollout_weight = rollout_weight
         self.loss = loss
+        self.n_components = n_components
         self.dtype = dtype
         self.device = device
         self.n_threads = n_threads
@@ -227,6 +230,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     def _is_gaussian(self):
         return self.module_.gaussian
 
+    def _is_mixture(self):
+        return self.module_.is_mixture
+
     def _forward(self, seqs, with_std=False):
         """Outputs at every step (n, max_length, n_outputs), and with ``with_std`` their stds.
 
@@ -290,23 +296,54 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         mean, std = self._forward(seqs, with_std=True)
         return self._in_target_structure(seqs, mean), self._in_target_structure(seqs, std)
 
-    def _scored_rows(self, seqs, y, method, with_std=False):
-        """Targets and outputs (and stds) at every scored step, and the sequence of each.
-
-        Returns a tuple ``(true, pred[, std], owner)`` of row arrays. One of
-        the methods that ensembles call (:class:`~skgru._sequence_member.SequenceMember`).
-        """
-        true, target_type, counts = targets.scored_targets(
+    def _scored_targets(self, seqs, y, method):
+        """The targets at every scored step, their type, and each sequence's count of them."""
+        return targets.scored_targets(
             y,
             seqs,
             name=type(self).__name__,
             method=method,
             outputs_match_inputs=self.n_outputs_ == self.n_features_in_,
         )
+
+    def _scored_rows(self, seqs, y, method, with_std=False):
+        """Targets and outputs (and stds) at every scored step, and the sequence of each.
+
+        Returns a tuple ``(true, pred[, std], owner)`` of row arrays. One of
+        the methods that ensembles call (:class:`~skgru._sequence_member.SequenceMember`).
+        """
+        true, target_type, counts = self._scored_targets(seqs, y, method)
         outputs = self._forward(seqs, with_std)
         outputs = outputs if with_std else (outputs,)
         rows = [targets.flatten_real_steps(o, seqs, target_type) for o in outputs]
         return (true, *rows, np.repeat(np.arange(seqs.n_sequences), counts))
+
+    def _scored_mixture(self, seqs, y, method):
+        """Targets and the predictive mixture at every scored step, and the sequence of each.
+
+        Returns ``(true, log_weights, means, stds, owner)``: rows of shapes
+        (m, d), (m, K), (m, K, d), (m, K, d) and (m,). A network with one
+        Gaussian, or trained with the squared error, is a mixture of one
+        component (with the training residuals' deviations). One of the
+        methods that ensembles call.
+        """
+        if not (self._is_gaussian() and self._is_mixture()):
+            true, mean, std, owner = self._scored_rows(seqs, y, method, with_std=True)
+            return true, np.zeros((len(true), 1)), mean[:, None], std[:, None], owner
+        true, target_type, counts = self._scored_targets(seqs, y, method)
+        with devices.torch_threads(self.n_threads):
+            parts = inference.forward_mixture(
+                devices.as_float64(self.module_),
+                seqs.padded,
+                batch_size=auto_parameters.inference_batch_size(self.batch_size),
+                chunk_length=self._chunk_length(),
+            )
+        for part, what in zip(parts, ("mixture weights", "predictions", "standard deviations")):
+            check_finite_steps(part, seqs.lengths, f"predicted {what}")
+        log_weights, means, stds = (targets.flatten_real_steps(p, seqs, target_type) for p in parts)
+        k = log_weights.shape[1]
+        means, stds = means.reshape(len(means), k, -1), stds.reshape(len(stds), k, -1)
+        return true, log_weights, means, stds, np.repeat(np.arange(seqs.n_sequences), counts)
 
     def score(self, X, y=None):
         """Return the coefficient of determination R^2 of the predictions.
@@ -351,7 +388,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
 
         The density of each target is that of a Gaussian with the predicted
         mean and standard deviation (see ``predict(X, return_std=True)``),
-        independent across outputs and steps given the past; a sequence's
+        independent across outputs and steps given the past (with
+        ``loss="gaussian_mixture"``, each step's targets together have the
+        predicted mixture's density); a sequence's
         log-likelihood is the sum over its scored steps and outputs. Divide by
         the number of scored steps for a figure per frame. Offered for models
         of sequences: next-step training (``y=None``) and one target per step.
@@ -370,8 +409,12 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self)
         seqs = check_sequences(self, X, reset=False)
-        true, mean, std, owner = self._scored_rows(seqs, y, "score_samples", with_std=True)
-        per_row = gaussian_log_density(true, mean, std)
+        if self._is_mixture():
+            true, log_weights, means, stds, owner = self._scored_mixture(seqs, y, "score_samples")
+            per_row = gaussian_mixture_log_density(true, log_weights, means, stds)
+        else:
+            true, mean, std, owner = self._scored_rows(seqs, y, "score_samples", with_std=True)
+            per_row = gaussian_log_density(true, mean, std)
         return np.bincount(owner, weights=per_row, minlength=seqs.n_sequences)
 
     # ---------------------------------------------------------------- sample
@@ -397,7 +440,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             network's predicted standard deviation times ``noise_scale`` for
             ``loss="gaussian"``, and ``noise_scale * residual_std_`` (the
             per-output residual standard deviation on the training data) for
-            ``loss="squared_error"``.
+            ``loss="squared_error"``. With ``loss="gaussian_mixture"`` each
+            frame is ``mean + noise_scale * (draw - mean)``, ``draw`` a draw
+            from the predicted mixture (1 samples the model's distribution).
         random_state : int, RandomState instance or None, default=None
             Seeds the noise; unused when ``noise_scale == 0``.
 
@@ -411,7 +456,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         shape = dict(batch_size=generation.batch_size, chunk_length=generation.chunk_length)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
         with devices.torch_threads(generation.n_threads):
-            if noise_scale and generation.fixed_std is None:
+            # A mixture's mean is not linear in the readout, which the
+            # deterministic loop folds into the next step's input projection.
+            if (noise_scale and generation.fixed_std is None) or self._is_mixture():
                 frames = inference.generate_sampled(
                     generation.network,
                     seqs.padded,

@@ -188,13 +188,21 @@ def _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
             dtype=devices.TORCH_DTYPES[estimator.dtype],
         )
         return TrainingStart(module, None, None, TrainingHistory())
-    fitted_gaussian = estimator.module_.gaussian
-    if fitted_gaussian != (estimator.loss == "gaussian"):
+    fitted = estimator.module_
+    fitted_output = (fitted.gaussian, fitted.n_components)
+    if fitted_output != _output_kind(estimator):
+        fitted_loss = (
+            ("gaussian_mixture" if fitted.is_mixture else "gaussian")
+            if fitted.gaussian
+            else "squared_error"
+        )
+        asked = f" with n_components={estimator.n_components}"
+        asked = asked if estimator.loss == "gaussian_mixture" else ""
+        had = f" with n_components={fitted.n_components}" if fitted.is_mixture else ""
         raise ValueError(
-            f"warm_start=True continues the previous fit, so loss={estimator.loss!r} "
-            "cannot change the network's output; the model was fitted with loss="
-            f"{'gaussian' if fitted_gaussian else 'squared_error'!r}. Refit "
-            "with warm_start=False."
+            f"warm_start=True continues the previous fit, so loss={estimator.loss!r}"
+            f"{asked} cannot change the network's output; the model was fitted with "
+            f"loss={fitted_loss!r}{had}. Refit with warm_start=False."
         )
     if target_type != estimator._target_type or n_outputs != estimator.n_outputs_:
         raise ValueError(
@@ -218,6 +226,13 @@ def _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
     )
 
 
+def _output_kind(estimator):
+    """``(gaussian, n_components)`` of the network that ``estimator``'s loss trains."""
+    if estimator.loss == "gaussian_mixture":
+        return True, estimator.n_components
+    return estimator.loss == "gaussian", 1
+
+
 def _build_module(estimator, n_features, n_outputs, samples, generator, resolved):
     residual = resolved.residual
     module = build_network(
@@ -228,7 +243,8 @@ def _build_module(estimator, n_features, n_outputs, samples, generator, resolved
         n_outputs,
         num_layers=estimator.num_layers,
         residual=residual,
-        gaussian=estimator.loss == "gaussian",
+        gaussian=_output_kind(estimator)[0],
+        n_components=_output_kind(estimator)[1],
         input_differences=resolved.input_differences,
         **estimator._cell_options(),
     )

@@ -1,10 +1,11 @@
-"""The scores of the sequence regressors: R^2 and Gaussian log-densities.
+"""The scores of the sequence regressors: R^2 and Gaussian (mixture) log-densities.
 
 Each works on rows of targets and predictions, the real steps of the
 sequences already taken out of their padding.
 """
 
 import numpy as np
+from scipy.special import logsumexp
 from sklearn.metrics import r2_score
 from sklearn.utils.validation import check_array
 
@@ -71,3 +72,14 @@ def gaussian_log_density(true, mean, std):
         )
     z = (true - mean) / std
     return (-0.5 * z**2 - np.log(std) - _HALF_LOG_TWO_PI).sum(axis=-1)
+
+
+def gaussian_mixture_log_density(true, log_weights, means, stds):
+    """Each row's log-density under a mixture of diagonal Gaussians.
+
+    ``true`` is (m, d); ``log_weights`` (m, K), the log of each component's
+    weight; ``means`` and ``stds`` (m, K, d). A row's density is over its
+    last axis (the outputs), as in :func:`gaussian_log_density`.
+    """
+    per_component = gaussian_log_density(true[:, None], means, stds)
+    return logsumexp(log_weights + per_component, axis=1)

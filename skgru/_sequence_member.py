@@ -4,7 +4,7 @@ A member is a fitted :class:`~skgru.GRUSequenceRegressor` or
 :class:`~skgru.TanhSequenceRegressor`. Besides ``fit``, ``predict`` and the
 input attributes, the ensemble combines the members at a level below those:
 their outputs at every scored step, and their networks inside one generation
-loop. :class:`SequenceMember` names the three private methods it calls for
+loop. :class:`SequenceMember` names the four private methods it calls for
 that, which the regressors' base class implements; nothing else of a
 member's internals is read.
 """
@@ -49,6 +49,14 @@ class SequenceMember(Protocol):
         reset=False)``), ``y`` the targets as ``score`` takes them and
         ``method`` the public method's name, for the messages. Returns the
         tuple ``(true, pred[, std], owner)`` of row arrays.
+        """
+
+    def _scored_mixture(self, seqs, y, method):
+        """Targets and the predictive mixture at every scored step, and the sequence of each.
+
+        As :meth:`_scored_rows`; returns ``(true, log_weights, means, stds,
+        owner)``, the mixture's rows of shapes (m, K), (m, K, d) and (m, K, d):
+        one component for a network that outputs a single Gaussian or none.
         """
 
     def _generation(self):

@@ -3,12 +3,14 @@
 :class:`SeedEnsembleRegressor` drives its members through scikit-learn's API
 (their parameters, ``fit``, ``predict``, ``score`` and the input attributes)
 and, where it combines them below the level of their predictions, through
-the three private methods named by
+the four private methods named by
 :class:`~skgru._sequence_member.SequenceMember`:
 
 * ``_scored_rows(seqs, y, method, with_std=False)``: a member's targets and
   outputs (and standard deviations) at every scored step, which ``score``
-  averages and ``score_samples`` mixes;
+  averages;
+* ``_scored_mixture(seqs, y, method)``: a member's predictive mixture at
+  every scored step, which ``score_samples`` mixes;
 * ``_generation()``: a member's network in float64, the standard deviation
   it feeds back with when it outputs none, and its batch and chunk sizes,
   which ``sample`` runs together in one generation loop;
@@ -29,7 +31,7 @@ from sklearn.utils.validation import check_is_fitted
 from ._base import SAMPLE_PARAMETERS
 from ._finite_outputs import check_finite_outputs
 from ._nn import devices, inference
-from ._scoring import gaussian_log_density, score_r2
+from ._scoring import gaussian_log_density, gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from, seeds_from
 from ._sequences import check_sequences, is_sequence_input
 from .regressors import GRUSequenceRegressor
@@ -123,7 +125,9 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
     equal mixture of the members' Gaussians (their spread around the mean
     included), and :meth:`score_samples` the mixture's log-density of each
     step given the real past: one Gaussian per member for Gaussian members
-    (``loss="gaussian"``), one with the training residual std otherwise.
+    (``loss="gaussian"``), each member's own mixture for
+    ``loss="gaussian_mixture"``, and one Gaussian with the training residual
+    std otherwise.
 
     Examples
     --------
@@ -301,7 +305,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         """Log-likelihood of each sequence under the members' mixture, in nats.
 
         Each scored step's density is the equal mixture of the members'
-        Gaussians (given the real past); a sequence's log-likelihood is the
+        predictive distributions (given the real past); a sequence's log-likelihood is the
         sum over its scored steps.
 
         Parameters
@@ -317,8 +321,11 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         log_likelihood : ndarray of shape (n_sequences,)
         """
         check_is_fitted(self)
-        true, means, stds, owner, seqs = self._stacked_rows(X, y, "score_samples", True)
-        per_row = mixture_log_density(true, means, stds)
+        seqs = check_sequences(self.estimators_[0], X, reset=False)
+        mixtures = [m._scored_mixture(seqs, y, "score_samples") for m in self.estimators_]
+        true, owner = mixtures[0][0], mixtures[0][-1]
+        per_member = [gaussian_mixture_log_density(true, *m[1:4]) for m in mixtures]
+        per_row = logsumexp(per_member, axis=0) - np.log(len(per_member))
         return np.bincount(owner, weights=per_row, minlength=seqs.n_sequences)
 
     # ---------------------------------------------------------------- sample

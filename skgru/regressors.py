@@ -113,7 +113,8 @@ _SHARED_PARAMETERS = """
         only correct them, and the teacher-forced next-step error, which the
         rollouts would otherwise raise, is kept (see the user guide's
         "choosing parameters" page). 0 trains as ``rollout_steps=0``.
-    loss : {"squared_error", "gaussian"}, default="squared_error"
+    loss : {"squared_error", "gaussian", "gaussian_mixture"}, \
+            default="squared_error"
         "squared_error" trains point predictions by their mean squared error.
         "gaussian" makes the network output a mean and a standard deviation
         for every output at every step (a diagonal Gaussian; the deviation is
@@ -121,6 +122,17 @@ _SHARED_PARAMETERS = """
         trained by the negative log-likelihood: ``predict(X, return_std=True)``
         then gives a deviation that varies with the input, and :meth:`sample`
         draws each generated frame from the predicted distribution.
+        "gaussian_mixture" outputs a mixture of ``n_components`` diagonal
+        Gaussians at every step (a mixture density network), trained by its
+        negative log-likelihood, which is shared out over the outputs so that
+        the loss is per target value as for "gaussian": one component is
+        drawn for a whole frame, so the mixture carries what the outputs of a
+        step have in common. ``predict`` gives the mixture's mean and, with
+        ``return_std``, its standard deviation; :meth:`score_samples` its
+        density.
+    n_components : int, default=5
+        The number of Gaussians of ``loss="gaussian_mixture"``; unused with
+        the other losses.
     dtype : {"float32", "float64"}, default="float32"
         Precision of the weights during training. Predictions are computed and
         returned in float64 whatever this is.
@@ -278,6 +290,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         rollout_steps="auto",
         rollout_weight=1.0,
         loss="squared_error",
+        n_components=5,
         dtype="float32",
         device="cpu",
         n_threads=1,
@@ -310,6 +323,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
             rollout_steps=rollout_steps,
             rollout_weight=rollout_weight,
             loss=loss,
+            n_components=n_components,
             dtype=dtype,
             device=device,
             n_threads=n_threads,

@@ -331,7 +331,7 @@ def test_the_ensemble_calls_only_the_members_documented_private_methods():
         for name, value in vars(SequenceMember).items()
         if inspect.isfunction(value) and not name.startswith("__")
     }
-    assert interface == {"_scored_rows", "_generation", "_check_score_samples"}
+    assert interface == {"_scored_rows", "_scored_mixture", "_generation", "_check_score_samples"}
     for name in interface:
         expected = inspect.signature(getattr(SequenceMember, name))
         for cls in (GRUSequenceRegressor, skgru.TanhSequenceRegressor):

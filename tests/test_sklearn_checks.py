@@ -32,6 +32,7 @@ ESTIMATORS = [
 VARIANTS = [
     GRUSequenceRegressor(reset_after=False),
     TanhSequenceRegressor(loss="gaussian"),
+    GRUSequenceRegressor(loss="gaussian_mixture"),
 ]
 
 NUMERIC_CHECKS = {

@@ -195,10 +195,10 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_we
     np.testing.assert_allclose(float(loss.detach()), expected, rtol=1e-10)
 
 
-def _gaussian_readout_gradients(rollout_steps):
-    """Gradients of a Gaussian network's mean and deviation readout rows, and the loss weight."""
+def _gaussian_readout_gradients(rollout_steps, **params):
+    """Gradients of a Gaussian network's mean and other readout rows, and the loss weight."""
     X = _walks()
-    module = one_epoch_network(X, loss="gaussian")
+    module = one_epoch_network(X, **params)
     trainer = next_step_trainer(
         module, X, generator=devices.make_generator(3), rollout_steps=rollout_steps
     )
@@ -206,20 +206,26 @@ def _gaussian_readout_gradients(rollout_steps):
     # The fit leaves its last minibatch's gradients on the parameters.
     module.zero_grad(set_to_none=True)
     loss.backward()
-    n = module.output_size
+    n = module.output_size * module.n_components
     grad = module.readout.weight.grad.numpy()
     return grad[:n], grad[n:], float(weight)
 
 
-def test_gaussian_rollouts_train_the_means_and_leave_the_deviations_to_real_steps():
+@pytest.mark.parametrize(
+    "params",
+    [{"loss": "gaussian"}, {"loss": "gaussian_mixture", "n_components": 3}],
+    ids=["gaussian", "mixture"],
+)
+def test_gaussian_rollouts_train_the_means_and_leave_the_deviations_to_real_steps(params):
     """The deviations are the spread of one step from real frames, which sampling draws from.
 
     With rollouts, the loss averages over more values, so the deviation rows'
-    gradient is the teacher-forced one scaled by the share of teacher-forced
-    values; the mean rows also learn from the generated steps.
+    gradient (and a mixture's weight rows') is the teacher-forced one scaled
+    by the share of teacher-forced values; the mean rows also learn from the
+    generated steps.
     """
-    forced_means, forced_stds, forced_weight = _gaussian_readout_gradients(0)
-    means, stds, weight = _gaussian_readout_gradients(5)
+    forced_means, forced_stds, forced_weight = _gaussian_readout_gradients(0, **params)
+    means, stds, weight = _gaussian_readout_gradients(5, **params)
     assert weight > forced_weight
     np.testing.assert_allclose(stds, forced_stds * forced_weight / weight, rtol=1e-9, atol=1e-14)
     assert not np.allclose(means, forced_means * forced_weight / weight, rtol=1e-3)

@@ -128,6 +128,9 @@ def generate_sampled(
     Each generated frame is ``mean + noise_scale * std * eps`` with ``eps``
     standard normal from ``generator``, and is fed back as the next input. The
     standard deviation depends on the state, so the steps run one by one.
+    A mixture's frame is ``mean + noise_scale * (draw - mean)``, ``draw`` a
+    draw from the mixture and ``mean`` the mixture's mean (with
+    ``noise_scale=0``, the deterministic rollout of the mixture's means).
     """
     device = module_device(module)
     n, _, d = seeds.shape
@@ -138,13 +141,67 @@ def generate_sampled(
             h, standardised, x = _run_seed(module, seeds, rows, length, chunk_length)
             for step in range(n_steps):
                 mean = module.from_standardised(standardised, x)
-                std = module.standardised_std(standardised) * module.output_scale
-                eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
-                x = mean + noise_scale * std * eps.to(device)
+                if module.is_mixture:
+                    if noise_scale:
+                        draw = _mixture_draw(module, standardised, x, generator)
+                        mean = mean + noise_scale * (draw - mean)
+                    x = mean
+                else:
+                    std = module.standardised_std(standardised) * module.output_scale
+                    eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
+                    x = mean + noise_scale * std * eps.to(device)
                 result[rows, step] = x[:, 0].cpu().numpy()
                 if step + 1 < n_steps:
                     standardised, h = module.standardised(x, h)
     return result
+
+
+def _mixture_draw(module, standardised, x, generator):
+    """One draw from a mixture network's distribution at each row, in the targets' units.
+
+    The component is chosen by its weight, then the frame drawn from its
+    Gaussian; both from ``generator`` (on the CPU, whatever the device).
+    """
+    log_weights, means, stds = module.mixture(standardised)
+    device, dtype = means.device, means.dtype
+    u = torch.rand(log_weights.shape[:-1] + (1,), generator=generator, dtype=dtype).to(device)
+    cumulative = torch.cumsum(log_weights.exp(), dim=-1)
+    choice = (cumulative < u).sum(dim=-1).clamp(max=module.n_components - 1)
+    index = choice[..., None, None].expand(*choice.shape, 1, means.shape[-1])
+    mean = torch.gather(means, -2, index).squeeze(-2)
+    std = torch.gather(stds, -2, index).squeeze(-2)
+    eps = torch.randn(mean.shape, generator=generator, dtype=dtype).to(device)
+    return module.to_target_units(mean + std * eps, x)
+
+
+def forward_mixture(module, X, *, batch_size, chunk_length):
+    """A Gaussian network's components at every step of the padded sequences ``X``.
+
+    Returns ``(log_weights, means, stds)`` as float64 arrays of shapes
+    (n, max_length, K), (n, max_length, K * d) and (n, max_length, K * d):
+    each step's components side by side, in the targets' units (a residual
+    network's means include the input). Chunked as :func:`forward_chunked`.
+    """
+    device = module_device(module)
+    dtype = next(module.parameters()).dtype
+    n, length, _ = X.shape
+    k, d = module.n_components, module.output_size
+    outputs = [np.empty((n, length, width), dtype=np.float64) for width in (k, k * d, k * d)]
+    module.eval()
+    with torch.no_grad():
+        for start in range(0, n, batch_size):
+            h = None
+            stop = min(start + batch_size, n)
+            for t0 in range(0, length, chunk_length):
+                x = torch.tensor(X[start:stop, t0 : t0 + chunk_length], dtype=dtype, device=device)
+                standardised, h = module.standardised(x, h)
+                log_weights, means, stds = module.mixture(standardised)
+                means = module.to_target_units(means, x.unsqueeze(-2))
+                stds = stds * module.output_scale
+                parts = (log_weights, means.flatten(-2), stds.flatten(-2))
+                for full, part in zip(outputs, parts):
+                    full[start:stop, t0 : t0 + x.shape[1]] = part.cpu().numpy()
+    return tuple(outputs)
 
 
 def _frame_noise(scale, batch, generator, device):

@@ -14,6 +14,8 @@ CELLS = ("gru", "tanh")
 MIN_STD = 1e-3
 # softplus(_STD_BIAS) = 1: a Gaussian output starts at the targets' own scale.
 _STD_BIAS = math.log(math.expm1(1.0))
+# The share of its random start that a residual mixture's component means keep.
+_MIXTURE_MEAN_START = 0.1
 
 
 class SequenceNetwork(nn.Module):
@@ -34,6 +36,12 @@ class SequenceNetwork(nn.Module):
     gaussian : bool, default=False
         Also output a standard deviation for every output: the readout has
         ``2 * output_size`` units, the means' and the standard deviations'.
+    n_components : int, default=1
+        Gaussian only: the number of components of a mixture of diagonal
+        Gaussians (a mixture density network). Above 1 the readout has
+        ``n_components * (2 * output_size + 1)`` units: each component's
+        means, then each component's deviations, then the components'
+        weight logits.
     input_differences : bool, default=False
         Feed the recurrent layers each step's change from the previous step
         beside the step itself (``[x_t, x_t - x_{t-1}]``, the change 0 at a
@@ -45,6 +53,9 @@ class SequenceNetwork(nn.Module):
     ``x_t`` when residual); the two buffers hold the targets' mean and scale.
     A Gaussian output's standard deviation is
     ``output_scale * (softplus(s_t) + MIN_STD)``, ``s_t`` its readout units.
+    A mixture's means, deviations and log-weights are given by
+    :meth:`mixture`; its output (:meth:`from_standardised`) is the mixture's
+    mean.
     """
 
     def __init__(
@@ -58,8 +69,12 @@ class SequenceNetwork(nn.Module):
         residual=False,
         gaussian=False,
         input_differences=False,
+        n_components=1,
     ):
         super().__init__()
+        if n_components < 1 or (n_components > 1 and not gaussian):
+            raise ValueError("n_components above 1 needs gaussian=True")
+        self.n_components = int(n_components)
         self.input_differences = bool(input_differences)
         rnn_input = 2 * input_size if input_differences else input_size
         if cell not in CELLS:
@@ -79,7 +94,7 @@ class SequenceNetwork(nn.Module):
             self.rnn = nn.GRU(rnn_input, hidden_size, num_layers, batch_first=True)
         else:
             self.rnn = PaperGRU(rnn_input, hidden_size, num_layers)
-        self.readout = nn.Linear(hidden_size, 2 * output_size if gaussian else output_size)
+        self.readout = nn.Linear(hidden_size, self._readout_size(output_size))
         # Outputs are learnt standardised and mapped back to the targets' units
         # here, so one learning rate suits targets of any scale and generation
         # can feed outputs straight back as inputs.
@@ -94,6 +109,20 @@ class SequenceNetwork(nn.Module):
             self.output_size = self.readout.out_features
         if "input_differences" not in self.__dict__:
             self.input_differences = False
+        if "n_components" not in self.__dict__:
+            self.n_components = 1
+
+    def _readout_size(self, output_size):
+        if not self.gaussian:
+            return output_size
+        if self.n_components == 1:
+            return 2 * output_size
+        return self.n_components * (2 * output_size + 1)
+
+    @property
+    def is_mixture(self):
+        """Whether the output is a mixture of several Gaussians."""
+        return self.n_components > 1
 
     @property
     def num_layers(self):
@@ -122,6 +151,7 @@ class SequenceNetwork(nn.Module):
             "residual": self.residual,
             "gaussian": self.gaussian,
             "input_differences": self.input_differences,
+            "n_components": self.n_components,
         }
 
     def forward(self, x, h0=None):
@@ -159,15 +189,50 @@ class SequenceNetwork(nn.Module):
 
     def from_standardised(self, standardised, x):
         """Outputs (means) in the targets' units from :meth:`standardised` ones at inputs ``x``."""
-        if self.gaussian:
+        if self.is_mixture:
+            log_weights, means, _ = self.mixture(standardised)
+            standardised = (log_weights.exp().unsqueeze(-1) * means).sum(dim=-2)
+        elif self.gaussian:
             standardised = standardised[..., : self.output_size]
-        out = torch.addcmul(self.output_offset, standardised, self.output_scale)
+        return self.to_target_units(standardised, x)
+
+    def to_target_units(self, standardised_means, x):
+        """Means in standardised units (any leading axes) mapped to the targets' units at ``x``."""
+        out = torch.addcmul(self.output_offset, standardised_means, self.output_scale)
         return out + x if self.residual else out
 
     def standardised_std(self, standardised):
-        """A Gaussian output's standard deviation, in standardised units."""
+        """A Gaussian output's standard deviation, in standardised units.
+
+        For a mixture, the standard deviation of the whole mixture.
+        """
+        if self.is_mixture:
+            log_weights, means, stds = self.mixture(standardised)
+            weights = log_weights.exp().unsqueeze(-1)
+            mean = (weights * means).sum(dim=-2)
+            second = (weights * (stds**2 + means**2)).sum(dim=-2)
+            return torch.sqrt(torch.clamp(second - mean**2, min=0.0) + MIN_STD**2)
         raw = standardised[..., self.output_size :]
         return torch.nn.functional.softplus(raw) + MIN_STD
+
+    def mixture(self, standardised):
+        """A Gaussian output's components, in standardised units.
+
+        Returns ``(log_weights, means, stds)`` of shapes ``(..., K)``,
+        ``(..., K, output_size)`` and ``(..., K, output_size)``, ``K`` the
+        number of components (1 for a single Gaussian, whose log-weight is 0).
+        A residual network's means are of the change from the input.
+        """
+        d, k = self.output_size, self.n_components
+        if not self.is_mixture:
+            mean = standardised[..., :d].unsqueeze(-2)
+            std = (torch.nn.functional.softplus(standardised[..., d:]) + MIN_STD).unsqueeze(-2)
+            return torch.zeros_like(standardised[..., :1]), mean, std
+        lead = standardised.shape[:-1]
+        means = standardised[..., : k * d].reshape(*lead, k, d)
+        raw = standardised[..., k * d : 2 * k * d].reshape(*lead, k, d)
+        log_weights = torch.log_softmax(standardised[..., 2 * k * d :], dim=-1)
+        return log_weights, means, torch.nn.functional.softplus(raw) + MIN_STD
 
     def forward_distribution(self, x, h0=None):
         """Means and standard deviations (batch, time, output) in target units, and ``h_n``."""
@@ -176,7 +241,7 @@ class SequenceNetwork(nn.Module):
         return self.from_standardised(standardised, x), std, h_n
 
     def mean_readout(self):
-        """Weight and bias of the readout units that give the means."""
+        """Weight and bias of the readout units that give the means (not for a mixture)."""
         rows = slice(0, self.output_size)
         bias = None if self.readout.bias is None else self.readout.bias[rows]
         return self.readout.weight[rows], bias
@@ -196,15 +261,23 @@ class SequenceNetwork(nn.Module):
             fan_in = self.readout.in_features
             for p in self.readout.parameters():
                 _fill_uniform(p, 1.0 / math.sqrt(fan_in), generator)
+            d, k = self.output_size, self.n_components
             if self.residual:
                 # A residual network starts by predicting no change from the
                 # input (the targets' mean change, through the output offset):
                 # training starts from that baseline instead of random noise.
-                mean_rows = slice(0, self.output_size)
-                self.readout.weight[mean_rows] = 0.0
-                self.readout.bias[mean_rows] = 0.0
+                # A mixture's components keep a small part of their random
+                # start: equal components would get equal gradients and never
+                # part.
+                mean_rows = slice(0, k * d)
+                if self.is_mixture:
+                    self.readout.weight[mean_rows] *= _MIXTURE_MEAN_START
+                    self.readout.bias[mean_rows] *= _MIXTURE_MEAN_START
+                else:
+                    self.readout.weight[mean_rows] = 0.0
+                    self.readout.bias[mean_rows] = 0.0
             if self.gaussian:
-                self.readout.bias[self.output_size :] += _STD_BIAS
+                self.readout.bias[k * d : 2 * k * d] += _STD_BIAS
         return self
 
 

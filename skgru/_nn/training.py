@@ -188,10 +188,11 @@ class Trainer:
         tail, _ = network.standardised(x[:, p:], h)
         outputs = [head, tail]
         targets = [self._relative_to(target, x)]
-        frame = network.from_standardised(head[:, -1:], x[:, p - 1 : p])
+        frame = network.from_standardised(self._means_only(head[:, -1:]), x[:, p - 1 : p])
         for step in range(p, p + k):
             output, h = network.standardised(frame, h)
-            outputs.append(self._means_only(output))
+            output = self._means_only(output)
+            outputs.append(output)
             targets.append(self._relative_to(target[:, step : step + 1], frame))
             frame = network.from_standardised(output, frame)
         if mask is None and self.rollout_weight != 1.0:
@@ -204,7 +205,8 @@ class Trainer:
     def _means_only(self, output):
         """A generated step's output, through which only the means learn.
 
-        A Gaussian network's deviations learn from the teacher-forced steps
+        A Gaussian network's deviations (and a mixture's weights, which also
+        shape the mean that is fed back) learn from the teacher-forced steps
         alone: they stay the spread of the next frame given real frames,
         which is what sampling draws each frame from. Learnt on generated
         steps too, they would also cover the rollout's drift, and sampling
@@ -212,7 +214,9 @@ class Trainer:
         """
         if not self.module.gaussian:
             return output
-        n = self.module.output_size
+        # A mixture's means come first too, then its deviations and weights,
+        # which also learn from the teacher-forced steps alone.
+        n = self.module.output_size * self.module.n_components
         return torch.cat([output[..., :n], output[..., n:].detach()], dim=-1)
 
     def set_learning_rate(self, learning_rate):
@@ -334,7 +338,18 @@ class RealSteps:
 
 
 def _gaussian_nll(network, output, target):
-    """Negative log-density of each standardised target under the network's Gaussian."""
+    """Negative log-density of each standardised target under the network's Gaussian.
+
+    A mixture's density is of a step's whole target vector: its negative log
+    is shared out equally among the step's values, so that the loss stays a
+    mean per target value as for one Gaussian.
+    """
+    if network.is_mixture:
+        log_weights, means, stds = network.mixture(output)
+        z = (target.unsqueeze(-2) - means) / stds
+        per_component = (-0.5 * z**2 - torch.log(stds) - _HALF_LOG_TWO_PI).sum(dim=-1)
+        per_step = -torch.logsumexp(log_weights + per_component, dim=-1, keepdim=True)
+        return (per_step / target.shape[-1]).expand_as(target)
     mean = output[..., : network.output_size]
     std = network.standardised_std(output)
     return 0.5 * ((target - mean) / std) ** 2 + torch.log(std) + _HALF_LOG_TWO_PI

@@ -53,6 +53,7 @@ _ESTIMATOR_PARAMS = {
     "rollout_weight": 1.0,
     "ema_momentum": 0.0,
     "loss": "squared_error",
+    "n_components": 5,
     **RUN_PARAMS,
 }
 

@@ -36,6 +36,7 @@ _TRAINING_PARAMS = {
     "num_layers": 1,
     "learning_rate": "constant",
     "loss": "squared_error",
+    "n_components": 5,
     "tol": 1e-4,
     "n_iter_no_change": 10,
     "early_stopping": False,
