@@ -99,6 +99,8 @@ def test_every_target_kind_and_option_runs_on_cuda(cls, extra, seqs, cuda):
         (dict(solver="sgd", rollout_steps=2), seqs, None),
         (dict(loss="gaussian", rollout_steps=2, residual=True), seqs, None),
         (dict(loss="gaussian"), ragged, step_targets),
+        (dict(loss="gaussian_mixture", n_components=3, rollout_steps=2), seqs, None),
+        (dict(loss="gaussian_mixture", n_components=2), ragged, step_targets),
     ]
     for params, X, y in cases:
         model = _make(cls, extra, device="cuda", **params).fit(X, y)
@@ -106,7 +108,7 @@ def test_every_target_kind_and_option_runs_on_cuda(cls, extra, seqs, cuda):
         pred = model.predict(X)
         parts = pred if isinstance(pred, list) else [pred]
         assert all(np.isfinite(p).all() and p.dtype == np.float64 for p in parts), params
-        if params.get("loss") == "gaussian":
+        if params.get("loss") in ("gaussian", "gaussian_mixture"):
             _, std = model.predict(X, return_std=True)
             stds = std if isinstance(std, list) else [std]
             assert all((d > 0).all() and np.isfinite(d).all() for d in stds), params
