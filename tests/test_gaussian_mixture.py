@@ -177,23 +177,32 @@ def test_predict_gives_the_mixtures_mean_and_std(mixture_model, signs):
     assert np.allclose(w.sum(axis=2), 1.0)
 
 
+def _rows_log_density_by_hand(true, log_w, means, stds):
+    """Each row's mixture log-density, a loop over rows and components."""
+    density = np.zeros(len(true))
+    for row in range(len(true)):
+        density[row] = logsumexp(
+            [
+                log_w[row, c]
+                + np.sum(
+                    -0.5 * ((true[row] - means[row, c]) / stds[row, c]) ** 2
+                    - np.log(stds[row, c])
+                    - 0.5 * np.log(2 * np.pi)
+                )
+                for c in range(log_w.shape[1])
+            ]
+        )
+    return density
+
+
 def test_score_samples_is_the_mixture_density_of_each_steps_targets(mixture_model, signs):
     X = signs[:3]
     seqs = check_sequences(mixture_model, X, reset=False)
     true, log_w, means, stds, owner = mixture_model._scored_mixture(seqs, None, "score_samples")
     assert true.shape == (3 * 39, 2) and log_w.shape == (3 * 39, 2)
-    by_hand = np.zeros(3)
-    for row in range(len(true)):
-        per_component = [
-            log_w[row, c]
-            + np.sum(
-                -0.5 * ((true[row] - means[row, c]) / stds[row, c]) ** 2
-                - np.log(stds[row, c])
-                - 0.5 * np.log(2 * np.pi)
-            )
-            for c in range(2)
-        ]
-        by_hand[owner[row]] += logsumexp(per_component)
+    by_hand = np.bincount(
+        owner, weights=_rows_log_density_by_hand(true, log_w, means, stds), minlength=3
+    )
     np.testing.assert_allclose(mixture_model.score_samples(X), by_hand, rtol=1e-10)
     # The targets are the next frames.
     np.testing.assert_array_equal(true[:39], X[0, 1:])
@@ -326,20 +335,7 @@ def test_an_ensemble_of_mixtures_scores_the_equal_mixture_of_their_mixtures(sign
     per_member = []
     for member in ensemble.estimators_:
         true, log_w, means, stds, owner = member._scored_mixture(seqs, None, "score_samples")
-        density = np.zeros(len(true))
-        for row in range(len(true)):
-            density[row] = logsumexp(
-                [
-                    log_w[row, c]
-                    + np.sum(
-                        -0.5 * ((true[row] - means[row, c]) / stds[row, c]) ** 2
-                        - np.log(stds[row, c])
-                        - 0.5 * np.log(2 * np.pi)
-                    )
-                    for c in range(2)
-                ]
-            )
-        per_member.append(density)
+        per_member.append(_rows_log_density_by_hand(true, log_w, means, stds))
     per_row = logsumexp(per_member, axis=0) - np.log(2)
     by_hand = np.bincount(owner, weights=per_row, minlength=3)
     np.testing.assert_allclose(ensemble.score_samples(X), by_hand, rtol=1e-10)

@@ -21,6 +21,46 @@ def forward_chunked(module, X, *, batch_size, chunk_length, with_std=False):
     change a real step's output. ``with_std`` (Gaussian networks) returns the
     means and the standard deviations.
     """
+    if with_std:
+        return _chunked(module, X, batch_size, chunk_length, _distribution)
+    return _chunked(module, X, batch_size, chunk_length, _outputs)[0]
+
+
+def forward_mixture(module, X, *, batch_size, chunk_length):
+    """A Gaussian network's components at every step of the padded sequences ``X``.
+
+    Returns ``(log_weights, means, stds)`` as float64 arrays of shapes
+    (n, max_length, K), (n, max_length, K * d) and (n, max_length, K * d):
+    each step's components side by side, in the targets' units (a residual
+    network's means include the input). Chunked as :func:`forward_chunked`.
+    """
+    return _chunked(module, X, batch_size, chunk_length, _components)
+
+
+def _outputs(module, x, h):
+    out, h = module(x, h)
+    return (out,), h
+
+
+def _distribution(module, x, h):
+    *parts, h = module.forward_distribution(x, h)
+    return parts, h
+
+
+def _components(module, x, h):
+    standardised, h = module.standardised(x, h)
+    log_weights, means, stds = module.mixture(standardised)
+    means = module.to_target_units(means, x.unsqueeze(-2))
+    stds = stds * module.output_scale
+    return (log_weights, means.flatten(-2), stds.flatten(-2)), h
+
+
+def _chunked(module, X, batch_size, chunk_length, step):
+    """The arrays that ``step(module, x, h) -> (parts, h)`` gives, over every step of ``X``.
+
+    In batches of ``batch_size`` sequences and chunks of ``chunk_length``
+    steps, with the state carried over; one float64 array per part.
+    """
     device = module_device(module)
     dtype = next(module.parameters()).dtype
     n, length, _ = X.shape
@@ -32,16 +72,12 @@ def forward_chunked(module, X, *, batch_size, chunk_length, with_std=False):
             stop = min(start + batch_size, n)
             for t0 in range(0, length, chunk_length):
                 x = torch.tensor(X[start:stop, t0 : t0 + chunk_length], dtype=dtype, device=device)
-                if with_std:
-                    *parts, h = module.forward_distribution(x, h)
-                else:
-                    out, h = module(x, h)
-                    parts = [out]
+                parts, h = step(module, x, h)
                 if outputs is None:
                     outputs = [np.empty((n, length, p.shape[-1]), dtype=np.float64) for p in parts]
                 for full, part in zip(outputs, parts):
                     full[start:stop, t0 : t0 + x.shape[1]] = part.cpu().numpy()
-    return tuple(outputs) if with_std else outputs[0]
+    return tuple(outputs)
 
 
 def _run_seed(module, seeds, rows, length, chunk_length):
@@ -172,36 +208,6 @@ def _mixture_draw(module, standardised, x, generator):
     std = torch.gather(stds, -2, index).squeeze(-2)
     eps = torch.randn(mean.shape, generator=generator, dtype=dtype).to(device)
     return module.to_target_units(mean + std * eps, x)
-
-
-def forward_mixture(module, X, *, batch_size, chunk_length):
-    """A Gaussian network's components at every step of the padded sequences ``X``.
-
-    Returns ``(log_weights, means, stds)`` as float64 arrays of shapes
-    (n, max_length, K), (n, max_length, K * d) and (n, max_length, K * d):
-    each step's components side by side, in the targets' units (a residual
-    network's means include the input). Chunked as :func:`forward_chunked`.
-    """
-    device = module_device(module)
-    dtype = next(module.parameters()).dtype
-    n, length, _ = X.shape
-    k, d = module.n_components, module.output_size
-    outputs = [np.empty((n, length, width), dtype=np.float64) for width in (k, k * d, k * d)]
-    module.eval()
-    with torch.no_grad():
-        for start in range(0, n, batch_size):
-            h = None
-            stop = min(start + batch_size, n)
-            for t0 in range(0, length, chunk_length):
-                x = torch.tensor(X[start:stop, t0 : t0 + chunk_length], dtype=dtype, device=device)
-                standardised, h = module.standardised(x, h)
-                log_weights, means, stds = module.mixture(standardised)
-                means = module.to_target_units(means, x.unsqueeze(-2))
-                stds = stds * module.output_scale
-                parts = (log_weights, means.flatten(-2), stds.flatten(-2))
-                for full, part in zip(outputs, parts):
-                    full[start:stop, t0 : t0 + x.shape[1]] = part.cpu().numpy()
-    return tuple(outputs)
 
 
 def _frame_noise(scale, batch, generator, device):
