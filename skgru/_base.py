@@ -24,7 +24,7 @@ from . import _targets as targets
 from ._finite_outputs import check_finite_outputs, check_finite_steps
 from ._fit_input import validate_fit_input
 from ._nn import devices, inference
-from ._scoring import gaussian_log_density, gaussian_mixture_log_density, score_r2
+from ._scoring import gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from
 from ._sequence_member import Generation
 from ._sequences import (
@@ -327,7 +327,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         component (with the training residuals' deviations). One of the
         methods that ensembles call.
         """
-        if not (self._is_gaussian() and self._is_mixture()):
+        if not self._is_mixture():
             true, mean, std, owner = self._scored_rows(seqs, y, method, with_std=True)
             return true, np.zeros((len(true), 1)), mean[:, None], std[:, None], owner
         true, target_type, counts = self._scored_targets(seqs, y, method)
@@ -409,12 +409,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self)
         seqs = check_sequences(self, X, reset=False)
-        if self._is_mixture():
-            true, log_weights, means, stds, owner = self._scored_mixture(seqs, y, "score_samples")
-            per_row = gaussian_mixture_log_density(true, log_weights, means, stds)
-        else:
-            true, mean, std, owner = self._scored_rows(seqs, y, "score_samples", with_std=True)
-            per_row = gaussian_log_density(true, mean, std)
+        true, log_weights, means, stds, owner = self._scored_mixture(seqs, y, "score_samples")
+        per_row = gaussian_mixture_log_density(true, log_weights, means, stds)
         return np.bincount(owner, weights=per_row, minlength=seqs.n_sequences)
 
     # ---------------------------------------------------------------- sample

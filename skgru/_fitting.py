@@ -235,6 +235,7 @@ def _output_kind(estimator):
 
 def _build_module(estimator, n_features, n_outputs, samples, generator, resolved):
     residual = resolved.residual
+    gaussian, n_components = _output_kind(estimator)
     module = build_network(
         generator,
         estimator._cell,
@@ -243,8 +244,8 @@ def _build_module(estimator, n_features, n_outputs, samples, generator, resolved
         n_outputs,
         num_layers=estimator.num_layers,
         residual=residual,
-        gaussian=_output_kind(estimator)[0],
-        n_components=_output_kind(estimator)[1],
+        gaussian=gaussian,
+        n_components=n_components,
         input_differences=resolved.input_differences,
         **estimator._cell_options(),
     )
