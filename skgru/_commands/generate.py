@@ -167,8 +167,8 @@ def add_parser(commands):
         type=non_negative_float,
         default=0.0,
         help="noise of each generated frame: the predicted standard deviation "
-        "(Gaussian models) or the residual one, times S (default: 0, "
-        "deterministic)",
+        "(Gaussian models) or the residual one, times S; for a mixture model, S "
+        "times a draw's distance from the mean (default: 0, deterministic)",
     )
     parser.add_argument(
         "--random-state", metavar="R", type=int, default=None, help="seed of the noise"
