@@ -457,6 +457,45 @@ def test_the_defaults_validation_command_writes_its_table(mit_path, tmp_path):
     assert "| defaults |" in text and '| {"ema_momentum": 0} |' in text
 
 
+def test_the_sampling_validation_samples_from_the_held_out_block_only(
+    mit_path, tmp_path, monkeypatch
+):
+    from benchmarks.studies import sampling_validation
+    from skgru.datasets import load_mit_walking
+    from skgru.forecasting import PipelineForecaster, protocol_data
+
+    seeds = []
+    rollout = PipelineForecaster.rollout
+
+    def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None):
+        if noise_scale:
+            seeds.append(np.asarray(seed_frames).copy())
+        return rollout(self, seed_frames, n_steps, noise_scale, random_state)
+
+    monkeypatch.setattr(PipelineForecaster, "rollout", recording_rollout)
+    args = ["--mocap", str(mit_path), "--quick", "--seeds", "1", "--samples", "2"]
+    args += ["--frames", "320", "--jobs", "1", "--out", str(tmp_path)]
+    status = sampling_validation.main([*args, "--params", "{}", '{"input_noise": 0.2}'])
+    assert status == 0
+    results = json.loads((tmp_path / "sampling_validation.json").read_text())
+    assert [c["params"] for c in results["candidates"]] == [{}, {"input_noise": 0.2}]
+    for candidate in results["candidates"]:
+        (fit,) = candidate["fits"]
+        assert len(fit["samples"]) == 2 and fit["next_step"] > 0
+        summary = candidate["summary"]
+        assert summary["n_samples"] == 2
+        assert summary["frames_beyond"] == sum(s["frames_beyond"] for s in fit["samples"])
+    # Every sample starts from the held-out block's first 50 frames.
+    data = protocol_data(load_mit_walking(mit_path))
+    start, stop = sampling_validation.BLOCK
+    block = data.protocol.transform(data.raw_train[2][start:stop])
+    assert len(seeds) == 4
+    for seed in seeds:
+        np.testing.assert_allclose(seed[0], block[:50])
+    text = (tmp_path / "sampling_validation.md").read_text()
+    assert '| `{"input_noise": 0.2}` |' in text
+
+
 # ------------------------------------------------------------ CMU benchmark
 
 

@@ -53,10 +53,10 @@ def folds(data, blocks=BLOCKS):
         yield [first, second, *pieces], data.protocol.transform(long[start:stop])
 
 
-def score_fold(train, held_out, protocol, params, seed):
-    """The pipeline with ``params`` fitted on ``train``, scored on ``held_out``.
+def fit_pipeline(train, params, seed):
+    """``Pipeline([MocapNormalizer(), GRUSequenceRegressor(**params)])`` fitted on ``train``.
 
-    ``protocol`` is the normaliser whose units ``held_out`` is in.
+    Returns the pipeline and the seconds its fit took.
     """
     pipeline = Pipeline(
         [
@@ -68,7 +68,15 @@ def score_fold(train, held_out, protocol, params, seed):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         pipeline.fit(train)
-    seconds = time.perf_counter() - start
+    return pipeline, time.perf_counter() - start
+
+
+def score_fold(train, held_out, protocol, params, seed):
+    """The pipeline with ``params`` fitted on ``train``, scored on ``held_out``.
+
+    ``protocol`` is the normaliser whose units ``held_out`` is in.
+    """
+    pipeline, seconds = fit_pipeline(train, params, seed)
     forecaster = PipelineForecaster(pipeline, protocol)
     curve = metrics.rollout_mse(forecaster.rollout, held_out)
     return {
