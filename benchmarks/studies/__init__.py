@@ -7,7 +7,12 @@
 * ``python -m benchmarks.studies.recipe_validation``: the ``skgru
   reproduce`` recipe on the validation tail it was chosen on;
 * ``python -m benchmarks.studies.cmu``: the CMU motion-prediction benchmark,
-  by the field's protocol.
+  by the field's protocol;
+* ``python -m benchmarks.studies.cmu_validation``: parameter sets
+  cross-validated over the CMU benchmark's training takes;
+* ``python -m benchmarks.studies.sampling_validation``: samples at
+  ``noise_scale=1`` from networks trained without a block of the MIT walk's
+  training part, seeded from it.
 
 See ``benchmarks/README.md``.
 """
