@@ -21,11 +21,9 @@ recording give a choice that rests on more of the data. The first blocks
 are harder to predict than the last, so compare candidates block by block.
 """
 
-import argparse
 import json
 import time
 import warnings
-from pathlib import Path
 
 import numpy as np
 from joblib import Parallel, delayed
@@ -37,7 +35,7 @@ from skgru.forecasting import PipelineForecaster, metrics, protocol_data
 from skgru.preprocessing import MocapNormalizer
 
 from .._output import publish
-from .defaults import DEFAULT_MOCAP, DEFAULT_OUT
+from . import _mit_study
 
 #: The held-out blocks: frames of sequence 3's training part.
 BLOCKS = ((0, 550), (650, 1200), (1300, 1850), (1952, 2502))
@@ -141,27 +139,14 @@ def markdown(results):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(
-        prog="python -m benchmarks.studies.defaults_validation", description=__doc__.split("\n")[0]
+    parser = _mit_study.parser(
+        "python -m benchmarks.studies.defaults_validation",
+        __doc__.split("\n")[0],
+        changed_from="the defaults",
+        example='{"ema_momentum": 0}',
+        seeds=2,
     )
-    parser.add_argument("--mocap", type=Path, default=DEFAULT_MOCAP)
-    parser.add_argument(
-        "--params",
-        type=json.loads,
-        nargs="+",
-        default=[{}],
-        help="JSON dicts of parameters changed from the defaults, e.g. "
-        "'{}' '{\"ema_momentum\": 0}'",
-    )
-    parser.add_argument("--seeds", type=int, default=2)
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--quick", action="store_true", help="tiny networks, to check the command")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
-    args = parser.parse_args(argv)
-    if not args.mocap.is_file():
-        parser.error(f"the MIT walking file is needed: {args.mocap} does not exist")
-    if not all(isinstance(p, dict) for p in args.params):
-        parser.error("each --params must be a JSON object")
+    args = _mit_study.parse(parser, argv)
     results = run(args.mocap, args.params, range(args.seeds), quick=args.quick, n_jobs=args.jobs)
     return publish(args.out, "defaults_validation", results, markdown(results))
 

@@ -17,9 +17,7 @@ part, and the frames with a value beyond 10 standard deviations). Nothing of
 the test part is scored. It writes ``DIR/sampling_validation.md`` and ``.json``.
 """
 
-import argparse
 import json
-from pathlib import Path
 
 import numpy as np
 from joblib import Parallel, delayed
@@ -29,7 +27,7 @@ from skgru.forecasting import PipelineForecaster, metrics, protocol_data
 from skgru.recipes import motion_params
 
 from .._output import publish
-from .defaults import DEFAULT_MOCAP, DEFAULT_OUT
+from . import _mit_study
 from .defaults_validation import BLOCKS, fit_pipeline, folds
 
 #: The held-out block: the last fold of the defaults' cross-validation.
@@ -142,30 +140,16 @@ def markdown(results):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(
-        prog="python -m benchmarks.studies.sampling_validation",
-        description=__doc__.split("\n")[0],
+    parser = _mit_study.parser(
+        "python -m benchmarks.studies.sampling_validation",
+        __doc__.split("\n")[0],
+        changed_from="the recipe's network",
+        example='{"loss": "gaussian_mixture", "input_noise": 0.2}',
+        seeds=3,
     )
-    parser.add_argument("--mocap", type=Path, default=DEFAULT_MOCAP)
-    parser.add_argument(
-        "--params",
-        type=json.loads,
-        nargs="+",
-        default=[{}],
-        help="JSON dicts of parameters changed from the recipe's network, e.g. "
-        '\'{}\' \'{"loss": "gaussian_mixture", "input_noise": 0.2}\'',
-    )
-    parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--samples", type=int, default=5)
     parser.add_argument("--frames", type=int, default=2000)
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--quick", action="store_true", help="tiny networks, to check the command")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
-    args = parser.parse_args(argv)
-    if not args.mocap.is_file():
-        parser.error(f"the MIT walking file is needed: {args.mocap} does not exist")
-    if not all(isinstance(p, dict) for p in args.params):
-        parser.error("each --params must be a JSON object")
+    args = _mit_study.parse(parser, argv)
     if args.frames <= MEASURED_FROM + 1:
         parser.error(f"--frames must be above {MEASURED_FROM + 1}: samples are measured from there")
     results = run(
