@@ -8,6 +8,7 @@ import numpy as np
 import torch
 
 from .devices import module_device
+from .network import mixture_mean
 from .stepper import Stepper
 
 
@@ -176,13 +177,15 @@ def generate_sampled(
         for length, rows in _seed_groups(lengths, batch_size):
             h, standardised, x = _run_seed(module, seeds, rows, length, chunk_length)
             for step in range(n_steps):
-                mean = module.from_standardised(standardised, x)
                 if module.is_mixture:
+                    parts = module.mixture(standardised)
+                    mean = module.to_target_units(mixture_mean(*parts[:2]), x)
                     if noise_scale:
-                        draw = _mixture_draw(module, standardised, x, generator)
+                        draw = _mixture_draw(module, parts, x, generator)
                         mean = mean + noise_scale * (draw - mean)
                     x = mean
                 else:
+                    mean = module.from_standardised(standardised, x)
                     std = module.standardised_std(standardised) * module.output_scale
                     eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
                     x = mean + noise_scale * std * eps.to(device)
@@ -192,13 +195,14 @@ def generate_sampled(
     return result
 
 
-def _mixture_draw(module, standardised, x, generator):
+def _mixture_draw(module, parts, x, generator):
     """One draw from a mixture network's distribution at each row, in the targets' units.
 
-    The component is chosen by its weight, then the frame drawn from its
-    Gaussian; both from ``generator`` (on the CPU, whatever the device).
+    ``parts`` are the network's :meth:`~SequenceNetwork.mixture` at inputs
+    ``x``. The component is chosen by its weight, then the frame drawn from
+    its Gaussian; both from ``generator`` (on the CPU, whatever the device).
     """
-    log_weights, means, stds = module.mixture(standardised)
+    log_weights, means, stds = parts
     device, dtype = means.device, means.dtype
     u = torch.rand(log_weights.shape[:-1] + (1,), generator=generator, dtype=dtype).to(device)
     cumulative = torch.cumsum(log_weights.exp(), dim=-1)

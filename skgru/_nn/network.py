@@ -94,7 +94,7 @@ class SequenceNetwork(nn.Module):
             self.rnn = nn.GRU(rnn_input, hidden_size, num_layers, batch_first=True)
         else:
             self.rnn = PaperGRU(rnn_input, hidden_size, num_layers)
-        self.readout = nn.Linear(hidden_size, self._readout_size(output_size))
+        self.readout = nn.Linear(hidden_size, self._readout_size())
         # Outputs are learnt standardised and mapped back to the targets' units
         # here, so one learning rate suits targets of any scale and generation
         # can feed outputs straight back as inputs.
@@ -112,12 +112,13 @@ class SequenceNetwork(nn.Module):
         if "n_components" not in self.__dict__:
             self.n_components = 1
 
-    def _readout_size(self, output_size):
+    def _readout_size(self):
+        d = self.output_size
         if not self.gaussian:
-            return output_size
+            return d
         if self.n_components == 1:
-            return 2 * output_size
-        return self.n_components * (2 * output_size + 1)
+            return 2 * d
+        return self.n_components * (2 * d + 1)
 
     @property
     def is_mixture(self):
@@ -190,8 +191,7 @@ class SequenceNetwork(nn.Module):
     def from_standardised(self, standardised, x):
         """Outputs (means) in the targets' units from :meth:`standardised` ones at inputs ``x``."""
         if self.is_mixture:
-            log_weights, means, _ = self.mixture(standardised)
-            standardised = (log_weights.exp().unsqueeze(-1) * means).sum(dim=-2)
+            standardised = mixture_mean(*self.mixture(standardised)[:2])
         elif self.gaussian:
             standardised = standardised[..., : self.output_size]
         return self.to_target_units(standardised, x)
@@ -208,9 +208,8 @@ class SequenceNetwork(nn.Module):
         """
         if self.is_mixture:
             log_weights, means, stds = self.mixture(standardised)
-            weights = log_weights.exp().unsqueeze(-1)
-            mean = (weights * means).sum(dim=-2)
-            second = (weights * (stds**2 + means**2)).sum(dim=-2)
+            mean = mixture_mean(log_weights, means)
+            second = mixture_mean(log_weights, stds**2 + means**2)
             return torch.sqrt(torch.clamp(second - mean**2, min=0.0) + MIN_STD**2)
         raw = standardised[..., self.output_size :]
         return torch.nn.functional.softplus(raw) + MIN_STD
@@ -279,6 +278,11 @@ class SequenceNetwork(nn.Module):
             if self.gaussian:
                 self.readout.bias[k * d : 2 * k * d] += _STD_BIAS
         return self
+
+
+def mixture_mean(log_weights, values):
+    """The mixture's mean of per-component ``values`` (..., K, d), with weights (..., K)."""
+    return (log_weights.exp().unsqueeze(-1) * values).sum(dim=-2)
 
 
 def build_network(generator, *args, **kwargs):
