@@ -464,13 +464,21 @@ def test_the_sampling_validation_samples_from_the_held_out_block_only(
     from skgru.datasets import load_mit_walking
     from skgru.forecasting import PipelineForecaster, protocol_data
 
-    seeds = []
+    data = protocol_data(load_mit_walking(mit_path))
+    # A knee value of 12 is beyond anything in the training part; a left
+    # collar value of 12 is not (that channel reaches 21.6 there).
+    knee, collar = (data.feature_names.index(name) for name in ("lknee_ry", "lcollar_ry"))
+    seeds, samples = [], []
     rollout = PipelineForecaster.rollout
 
     def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None):
+        frames = rollout(self, seed_frames, n_steps, noise_scale, random_state)
         if noise_scale:
             seeds.append(np.asarray(seed_frames).copy())
-        return rollout(self, seed_frames, n_steps, noise_scale, random_state)
+            frames = frames.copy()
+            frames[0, 100, knee] = frames[0, 200, collar] = 12.0
+            samples.append(frames[0])
+        return frames
 
     monkeypatch.setattr(PipelineForecaster, "rollout", recording_rollout)
     args = ["--mocap", str(mit_path), "--quick", "--seeds", "1", "--samples", "2"]
@@ -486,14 +494,28 @@ def test_the_sampling_validation_samples_from_the_held_out_block_only(
         assert summary["n_samples"] == 2
         assert summary["frames_beyond"] == sum(s["frames_beyond"] for s in fit["samples"])
     # Every sample starts from the held-out block's first 50 frames.
-    data = protocol_data(load_mit_walking(mit_path))
     start, stop = sampling_validation.BLOCK
-    block = data.protocol.transform(data.raw_train[2][start:stop])
+    long = data.raw_train[2]
+    block = data.protocol.transform(long[start:stop])
     assert len(seeds) == 4
     for seed in seeds:
         np.testing.assert_allclose(seed[0], block[:50])
+    # The frames beyond 10 are counted in every channel and in those the
+    # training part keeps within 10, and the largest value is relative to its
+    # channel's largest in the training part (without the block).
+    train = np.concatenate([*data.raw_train[:2], long[:start], long[stop:]])
+    train_max = np.abs(data.protocol.transform(train)).max(axis=0)
+    assert train_max[collar] > 10 >= train_max[knee]
+    measured = [s for c in results["candidates"] for s in c["fits"][0]["samples"]]
+    for frames, stats in zip(samples, measured):
+        beyond = np.abs(frames) > 10
+        assert stats["frames_beyond"] == beyond.any(axis=1).sum() >= 2
+        assert stats["frames_beyond_data"] == beyond[:, train_max <= 10].any(axis=1).sum() >= 1
+        assert stats["frames_beyond_data"] < stats["frames_beyond"]
+        assert stats["range_ratio"] == pytest.approx((np.abs(frames) / train_max).max())
+        assert stats["range_ratio"] >= 12.0 / train_max[knee]
     text = (tmp_path / "sampling_validation.md").read_text()
-    assert '| `{"input_noise": 0.2}` |' in text
+    assert '| `{"input_noise": 0.2}` |' in text and "frames beyond the data" in text
 
 
 # ------------------------------------------------------------ CMU benchmark

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from skgru.cli import main
-from skgru.forecasting import RidgeAR, ZeroVelocity, metrics
+from skgru.datasets import load_mit_walking
+from skgru.forecasting import RidgeAR, ZeroVelocity, metrics, protocol_data
 from skgru.reproduce import report, targets
 from skgru.reproduce.runner import candidate_paths, find_mit_walking
 
@@ -179,6 +180,15 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
         len(motion["data"]["feature_names"]) == 49 and "rtoe_ry" in motion["data"]["feature_names"]
     )
     assert "Next-step errors feature by feature" in text
+    # The real training frames' own tails, beside which a blow-up reads.
+    real = protocol_data(load_mit_walking(mit_path))
+    frames = np.abs(np.concatenate(real.train))
+    assert motion["data"]["train_max_abs"] == pytest.approx(frames.max()) and frames.max() > 10
+    assert motion["data"]["train_frames_beyond"] == (frames > 10).any(axis=1).sum() > 0
+    assert "lcollar_ry" in motion["data"]["train_channels_beyond"]
+    assert "lknee_ry" not in motion["data"]["train_channels_beyond"]
+    assert f"The real training frames reach {frames.max():.2f} themselves" in text
+    assert "| generation | median std ratio | gait period | blow-up | max |z| |" in text
     # The recipe's networks over their seeds, each kind on its own (4 networks,
     # 2 of each), and the Gaussian output against the ridge AR's.
     assert set(motion["seeds"]) == {"rollout_steps=0, input_noise=0.05", "the recipe's parameters"}
@@ -388,6 +398,24 @@ def test_the_report_shows_the_features_where_the_gru_errs_most():
     assert motion_sections._motion_features(SimpleNamespace(data=motion.data, models={})) == []
 
 
+def test_the_report_reads_a_blow_up_beside_the_real_frames_tails():
+    from types import SimpleNamespace
+
+    from skgru.reproduce import motion_sections
+
+    tails = SimpleNamespace(
+        train_max_abs=21.5, train_frames_beyond=3, train_channels_beyond=["a", "b"]
+    )
+    (line, blank) = motion_sections._real_tails(tails)
+    assert line.startswith("A blow-up is a value outside [-10, 10].")
+    assert "reach 21.50 themselves, 3 of them with a value beyond that line (in a, b)" in line
+    assert blank == ""
+    calm = SimpleNamespace(train_max_abs=4.0, train_frames_beyond=0, train_channels_beyond=[])
+    assert "reach 4.00 themselves, none of them beyond:" in motion_sections._real_tails(calm)[0]
+    # A report written before these fields has no such line.
+    assert motion_sections._real_tails(SimpleNamespace(train_max_abs=None)) == []
+
+
 def test_rollout_windows_follow_the_protocol():
     frames = np.arange(626 * 2, dtype=float).reshape(626, 2)
     seeds, truth = metrics.rollout_windows(frames)
@@ -427,9 +455,6 @@ def test_long_generation_stats():
 
 
 def test_baselines_match_the_protocols_anchors(mit_path):
-    from skgru.datasets import load_mit_walking
-    from skgru.forecasting import protocol_data
-
     data = protocol_data(load_mit_walking(mit_path))
     assert data.test.shape == (626, 49) and sum(len(s) for s in data.train) == 3200
     anchors = {

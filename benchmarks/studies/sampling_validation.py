@@ -13,8 +13,12 @@ of :mod:`benchmarks.studies.defaults_validation`) and scored on that block:
 the next-step error, the error 25 frames ahead, and ``--samples`` samples of
 ``--frames`` frames at ``noise_scale=1`` from the block's first 50 frames,
 measured from frame 300 on (median std ratio and gait against the training
-part, and the frames with a value beyond 10 standard deviations). Nothing of
-the test part is scored. It writes ``DIR/sampling_validation.md`` and ``.json``.
+part, and the frames with a value beyond 10 standard deviations). The
+training part itself has values beyond 10 in a few channels (the collar and
+wrists), so the samples' frames beyond 10 are also counted in the channels
+that the training part keeps within 10 ("beyond the data"), and each sample's
+largest value is given relative to its channel's largest in the training
+part. Nothing of the test part is scored. It writes ``DIR/sampling_validation.md`` and ``.json``.
 """
 
 import json
@@ -43,6 +47,8 @@ def score_seed(train, block, data, params, seed, n_samples, n_frames):
     real_std = np.concatenate(data.train).std(axis=0)
     moving = real_std > 1e-6
     gait = int(moving[: data.gait_feature].sum())
+    # Each channel's largest magnitude in the frames the network was fitted on.
+    train_max = np.abs(data.protocol.transform(np.concatenate(train))).max(axis=0)[moving]
     samples = []
     for random_state in range(n_samples):
         frames = forecaster.rollout(
@@ -51,7 +57,10 @@ def score_seed(train, block, data, params, seed, n_samples, n_frames):
         stats = metrics.long_generation_stats(
             frames, real_std[moving], gait, window=(MEASURED_FROM, n_frames)
         )
-        stats["frames_beyond"] = int((np.abs(frames) > metrics.BLOW_UP).any(axis=1).sum())
+        beyond = np.abs(frames) > metrics.BLOW_UP
+        stats["frames_beyond"] = int(beyond.any(axis=1).sum())
+        stats["frames_beyond_data"] = int(beyond[:, train_max <= metrics.BLOW_UP].any(axis=1).sum())
+        stats["range_ratio"] = float((np.abs(frames) / train_max).max())
         samples.append(stats)
     return {
         "seed": seed,
@@ -79,6 +88,9 @@ def summarise(fits):
         "n_samples": len(samples),
         "frames_beyond": sum(s["frames_beyond"] for s in samples),
         "largest": float(max(s["max_abs"] for s in samples)),
+        "samples_beyond_data": sum(s["frames_beyond_data"] > 0 for s in samples),
+        "frames_beyond_data": sum(s["frames_beyond_data"] for s in samples),
+        "range_ratio": span([s["range_ratio"] for s in samples]),
     }
 
 
@@ -125,8 +137,9 @@ def markdown(results):
         f"frame {MEASURED_FROM}; parameters changed from the motion recipe's network.",
         "",
         "| parameters | next step | 25 frames | std ratio | gait | samples beyond 10 | "
-        "frames beyond 10 | largest |",
-        "|---|---|---|---|---|---|---|---|",
+        "frames beyond 10 | largest | samples beyond the data | frames beyond the data | "
+        "largest / training range |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for candidate in results["candidates"]:
         s = candidate["summary"]
@@ -134,7 +147,8 @@ def markdown(results):
             f"| `{json.dumps(candidate['params'])}` | {_span(s['next_step'], 4)} | "
             f"{_span(s['h25'], 3)} | {_span(s['std_ratio'], 2)} | {_span(s['gait'], 1)} | "
             f"{s['samples_beyond']} of {s['n_samples']} | {s['frames_beyond']} | "
-            f"{s['largest']:.1f} |"
+            f"{s['largest']:.1f} | {s['samples_beyond_data']} of {s['n_samples']} | "
+            f"{s['frames_beyond_data']} | {_span(s['range_ratio'], 2)} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -75,6 +75,12 @@ class DataSummary:
     real_gait_period: float
     #: The 49 features' channel names, in the order of the protocol's columns.
     feature_names: list = field(default=None, metadata=OMIT_IF_NONE)
+    #: The real training frames' own tails, beside which a generation's
+    #: blow-up reads: their largest magnitude, how many of them have a value
+    #: beyond ``metrics.BLOW_UP``, and in which channels.
+    train_max_abs: float = field(default=None, metadata=OMIT_IF_NONE)
+    train_frames_beyond: int = field(default=None, metadata=OMIT_IF_NONE)
+    train_channels_beyond: list = field(default=None, metadata=OMIT_IF_NONE)
 
 
 @dataclass
@@ -129,6 +135,8 @@ def seed_summary(results):
 
 def data_summary(data):
     """The split of :class:`~skgru.forecasting.ProtocolData` as the report describes it."""
+    train = np.abs(np.concatenate(data.train))
+    beyond = train > metrics.BLOW_UP
     return DataSummary(
         train_frames=int(sum(s.shape[0] for s in data.train)),
         test_frames=int(data.test.shape[0]),
@@ -140,4 +148,9 @@ def data_summary(data):
         # The longest stretch of real walking without a seam.
         real_gait_period=metrics.dominant_period(data.train[-1][:, data.gait_feature]),
         feature_names=list(data.feature_names),
+        train_max_abs=float(train.max()),
+        train_frames_beyond=int(beyond.any(axis=1).sum()),
+        train_channels_beyond=[
+            name for name, tail in zip(data.feature_names, beyond.any(axis=0)) if tail
+        ],
     )

@@ -5,6 +5,7 @@ Like :mod:`.sections`, each function returns lines ending with a blank one.
 
 import numpy as np
 
+from ..forecasting import metrics
 from . import generation_measures as gm
 from .motion_models import member_kind
 from .motion_settings import RECURRENT, MotionSettings
@@ -79,6 +80,25 @@ def _motion_long(motion):
         ],
         rows,
     )
+
+
+def _real_tails(data):
+    """What the real training frames reach, beside which a blow-up reads."""
+    if data.train_max_abs is None:
+        return []
+    if not data.train_frames_beyond:
+        where = "none of them beyond"
+    else:
+        where = (
+            f"{data.train_frames_beyond} of them with a value beyond that line (in "
+            f"{', '.join(data.train_channels_beyond)})"
+        )
+    return [
+        f"A blow-up is a value outside [-{metrics.BLOW_UP:g}, {metrics.BLOW_UP:g}]. The real "
+        f"training frames reach {_f(data.train_max_abs, 2)} themselves, {where}: a "
+        "generation that keeps the data's tails can cross the line without diverging.",
+        "",
+    ]
 
 
 def _motion_fits(motion, settings):
@@ -158,7 +178,13 @@ def _likelihood(motion, continuation_frames):
         for m in result.models.values()
     ]
     long_rows = [
-        [name, _f(stats["std_ratio_median"]), _f(stats["gait_period"], 1), _f(stats["blow_up"])]
+        [
+            name,
+            _f(stats["std_ratio_median"]),
+            _f(stats["gait_period"], 1),
+            _f(stats["blow_up"]),
+            _f(stats.get("max_abs"), 2),
+        ]
         for name, stats in result.long.items()
     ]
     changes = ", ".join(f"`{k}={v!r}`" for k, v in result.recipe_changes.items())
@@ -186,7 +212,7 @@ def _likelihood(motion, continuation_frames):
         "mean rollout and frames drawn from the predicted Gaussian (its std times "
         "`noise_scale`):",
         "",
-        *_table(["generation", "median std ratio", "gait period", "blow-up"], long_rows),
+        *_table(["generation", "median std ratio", "gait period", "blow-up", "max |z|"], long_rows),
         "",
         *_generation_measures(result, continuation_frames),
     ]
@@ -260,6 +286,7 @@ def motion(report):
         "",
         *_motion_long(result),
         "",
+        *_real_tails(data),
         _motion_fits(result, settings),
         "",
         *_likelihood(result, data.test_frames - settings.seed_length),
