@@ -635,3 +635,83 @@ def _is_stretch_of(window, take):
     n = len(window)
     starts = np.flatnonzero((take[: len(take) - n + 1] == window[0]).all(axis=1))
     return any(np.array_equal(take[s : s + n], window) for s in starts)
+
+
+def test_the_cmu_generation_measures_of_a_known_sampler():
+    from benchmarks.studies import cmu_generation as cg
+    from skgru.mocap import npss
+
+    d, n_samples, n_frames = 3, 5, 400
+    alternating = np.where(np.arange(600) % 2, 1.0, -1.0)[:, None] * np.ones(d)
+    train = [alternating[:300], alternating[300:]]  # std 1 in every column
+    rng = np.random.RandomState(0)
+    test = rng.normal(size=(120, d))
+    windows = rng.normal(size=(8, 75, d))
+    windows[:4, -1] = 0.0  # inside the samples' central 95%
+    windows[4:, -1] = 5.0  # outside it
+    rollout = np.cumsum(rng.normal(size=(1, 70, d)), axis=1)
+
+    def sample(seeds, n_steps, noise_scale, random_state):
+        n = len(seeds)
+        if n_steps == n_frames:  # the long generation: std 2, one value beyond 10
+            frames = np.repeat(2.0 * alternating[None, :n_steps], n, axis=0)
+            frames[1, 350, 0] = 11.0
+            return frames
+        if n_steps == 70:  # the continuation NPSS compares
+            return rollout if noise_scale == 0 else 2.0 * rollout
+        if n_steps == cg.DIVERSITY_FRAMES:  # sample i is i everywhere
+            return np.arange(n, dtype=float)[:, None, None] * np.ones((n, n_steps, d))
+        # The coverage: 100 samples per window, spread over [-1, 1].
+        spread = np.linspace(-1.0, 1.0, cg.COVERAGE_SAMPLES)
+        return np.tile(spread, n // cg.COVERAGE_SAMPLES)[:, None, None] * np.ones((n, n_steps, d))
+
+    out = cg.measure(sample, train, test, windows, n_samples, n_frames, seed_length=50)
+    assert out["blow_ups"] == 1 and out["n_samples"] == n_samples and out["largest"] == 11.0
+    assert out["std_ratio"] == pytest.approx([2.0] * n_samples)
+    assert out["npss_mean"] == pytest.approx(npss(test[50:], rollout[0]))
+    assert out["npss_sampled"] == pytest.approx(npss(test[50:], 2.0 * rollout[0]))
+    # Pairs of samples i < j of 10 are |i - j| * sqrt(d) apart: 165 / 45 on average.
+    assert out["diversity"] == pytest.approx(165 / 45 * np.sqrt(d))
+    assert out["coverage_95"] == 0.5
+
+
+def test_the_cmu_generations_start_after_the_releases_first_frame(cmu_path):
+    from benchmarks.studies import cmu_generation as cg
+    from skgru.datasets import cmu_to_model, load_cmu_motion_prediction
+
+    data = load_cmu_motion_prediction(cmu_path)
+    train, test = cg.action_data(data, "walking")
+    np.testing.assert_array_equal(test, cmu_to_model(data, data.test["walking"][1:]))
+    # The first frame of each file is far off in two columns; the rest is not.
+    assert np.abs(cmu_to_model(data, data.test["walking"][:1])).max() > 30
+    assert np.abs(test).max() < 10 and all(np.abs(t[1:]).max() < 10 for t in train)
+
+
+@pytest.mark.slow
+def test_the_cmu_generation_command_measures_both_actions_and_models(cmu_path, tmp_path, capsys):
+    from benchmarks.studies import cmu_generation as cg
+
+    args = ["--quick", "--data", str(cmu_path), "--jobs", "1", "--out", str(tmp_path)]
+    assert cg.main([*args, "--samples", "2", "--frames", "320"]) == 0
+    result = json.loads((tmp_path / "cmu_generation.json").read_text())
+    assert result["mode"] == "quick" and result["seeds"] == [0]
+    assert {(f["action"], f["model"]) for f in result["fits"]} == {
+        (a, m) for a in ("walking", "running") for m in ("recipe", "single")
+    }
+    for fit in result["fits"]:
+        assert fit["n_samples"] == 2 and len(fit["std_ratio"]) == 2
+        assert 0 <= fit["blow_ups"] <= 2 and 0 <= fit["coverage_95"] <= 1
+        assert fit["blow_ups"] == 0 or fit["largest"] > 10
+    assert set(result["targets"]) == {
+        f"{a}, {m}: no blow-up at noise_scale=1"
+        for a in ("walking", "running")
+        for m in ("recipe", "single")
+    }
+    for action, base in result["baselines"].items():
+        assert base["ridge"]["order"] in (1, 3) and base["train_largest"] < 10
+        assert base["continuation_frames"] == {"walking": 129, "running": 31}[action]
+    text = (tmp_path / "cmu_generation.md").read_text()
+    assert "| walking | recipe (6 networks) |" in text and "| running | zero velocity |" in text
+    with pytest.raises(SystemExit):
+        cg.main([*args, "--frames", "300"])
+    assert "--frames must be above 301" in capsys.readouterr().err

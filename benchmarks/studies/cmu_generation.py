@@ -1,0 +1,325 @@
+"""Generation at noise_scale=1 on the CMU benchmark's walking and running actions.
+
+Usage::
+
+    python -m benchmarks.studies.cmu_generation [--data PATH] [--seeds N] [--samples N]
+        [--frames N] [--params JSON] [--jobs N] [--quick] [--out DIR]
+
+For each of the two actions and each model seed, two models are trained on
+the action's training takes (the per-action setting of
+:mod:`benchmarks.studies.cmu`): the motion recipe (its parameters and its 6
+networks) and one ``GRUSequenceRegressor(loss="gaussian")`` with the other
+parameters at their defaults. In the models' units (the 70 modelled columns,
+z-scored with the benchmark's statistics), seeded with the first 50 frames
+of the action's test take after its first (whose two columns hold an
+artifact of the release, 32 standard deviations away):
+
+* **long generation**: ``--samples`` samples of ``--frames`` frames at
+  ``noise_scale=1``; a blow-up is a value outside [-10, 10]; the median std
+  ratio (over the columns that move in the action) is measured from frame
+  300 on against the action's training takes, whose own largest value
+  (without their first frames) is given beside it;
+* **NPSS** (:func:`skgru.mocap.npss`) against the real continuation of the
+  test take (its frames after the seed), of the rollout of the means and of
+  one sample at ``noise_scale=1``;
+* **diversity** of 10 samples over 100 frames from that seed
+  (:func:`skgru.mocap.sample_diversity`);
+* **coverage**: for each of the protocol's 8 test windows, 100 samples of
+  25 frames from its 50 seed frames; the share of the real values 25 frames
+  ahead inside the samples' central 95% (:func:`skgru.mocap.sample_coverage`).
+
+The same measures for a ridge AR (order and penalty chosen on the training
+takes, as in :mod:`benchmarks.studies.cmu`) with Gaussian residuals, and the
+NPSS of its mean rollout and of zero velocity. The test take is only ever
+scored: nothing is chosen on it. It writes ``DIR/cmu_generation.md`` and
+``.json``.
+"""
+
+import argparse
+import json
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+from joblib import Parallel, delayed
+from sklearn.exceptions import ConvergenceWarning
+
+from skgru import GRUSequenceRegressor
+from skgru.datasets import cmu_to_model, load_cmu_motion_prediction
+from skgru.forecasting import RidgeAR, metrics
+from skgru.mocap import npss, sample_coverage, sample_diversity
+from skgru.reproduce.motion_settings import MotionSettings
+
+from .._output import publish
+from .cmu import DEFAULT_DATA, DEFAULT_OUT, make_recipe, select_ridge, zero_velocity
+
+ACTIONS = ("walking", "running")
+MODELS = ("recipe", "single")
+#: Generated frames before this are not measured: the seed's pull has worn off.
+MEASURED_FROM = 300
+DIVERSITY_SAMPLES, DIVERSITY_FRAMES = 10, 100
+COVERAGE_SAMPLES = 100
+
+
+def make_model(name, seed, quick=False, params=None):
+    """The recipe, or one Gaussian network with the other parameters at their defaults.
+
+    ``params`` changes the parameters of the recipe's networks (before its
+    ``member_params``) or of the single network.
+    """
+    params = {} if params is None else params
+    if name == "recipe":
+        model = make_recipe(seed, MotionSettings.quick() if quick else None)
+        return model.set_params(**{f"estimator__{k}": v for k, v in params.items()})
+    model = GRUSequenceRegressor(loss="gaussian", random_state=seed)
+    if quick:
+        model.set_params(hidden_size=8, max_iter=2)
+    return model.set_params(**params)
+
+
+def action_data(data, action):
+    """The action's training takes and its test take from its second frame, in the models' units.
+
+    The first frame of every file of the release holds, in two columns that
+    are 0 elsewhere, a value 32 standard deviations away: the generations
+    start after it, and the training takes' largest value leaves it out.
+    """
+    train = [cmu_to_model(data, take) for take in data.train[action]]
+    return train, cmu_to_model(data, data.test[action][1:])
+
+
+def measure(sample, train, test, windows, n_samples, n_frames, seed_length):
+    """The measures of a sampler ``sample(seeds, n_steps, noise_scale, random_state)``.
+
+    ``windows`` are the protocol's test windows in the models' units, (8,
+    seed_length + 25, d).
+    """
+    frames = np.concatenate(train)
+    train_std = frames.std(axis=0)
+    moving = train_std > 1e-6
+    seed, real = test[None, :seed_length], test[seed_length:]
+    long = sample(np.repeat(seed, n_samples, axis=0), n_frames, 1.0, 0)
+    finite = np.isfinite(long).all(axis=(1, 2))
+    part = long[:, MEASURED_FROM:, moving]
+    ratios = np.median(part.std(axis=1) / train_std[moving], axis=1)
+    out = {
+        "blow_ups": int(sum(~finite | (np.abs(long) > metrics.BLOW_UP).any(axis=(1, 2)))),
+        "n_samples": n_samples,
+        "largest": float(np.abs(long).max()) if finite.all() else float("inf"),
+        "std_ratio": [float(r) for r in ratios],
+        "npss_mean": npss(real, sample(seed, real.shape[0], 0.0, 0)[0]),
+        "npss_sampled": _finite_or_nan(npss, real, sample(seed, real.shape[0], 1.0, 0)[0]),
+    }
+    draws = sample(np.repeat(seed, DIVERSITY_SAMPLES, axis=0), DIVERSITY_FRAMES, 1.0, 0)
+    out["diversity"] = _finite_or_nan(sample_diversity, draws)
+    seeds, truth = windows[:, :seed_length], windows[:, -1]
+    ahead = sample(
+        np.repeat(seeds, COVERAGE_SAMPLES, axis=0), windows.shape[1] - seed_length, 1.0, 0
+    )
+    ahead = ahead[:, -1].reshape(len(seeds), COVERAGE_SAMPLES, -1)
+    out["coverage_95"] = (
+        float(np.mean([sample_coverage(a, t) for a, t in zip(ahead, truth)]))
+        if np.isfinite(ahead).all()
+        else float("nan")
+    )
+    return out
+
+
+def _finite_or_nan(measure_of, *arrays):
+    return measure_of(*arrays) if all(np.isfinite(a).all() for a in arrays) else float("nan")
+
+
+def _fit_and_measure(data, action, name, seed, n_samples, n_frames, quick, params):
+    train, test = action_data(data, action)
+    windows = cmu_to_model(data, data.test_windows[action])
+    model = make_model(name, seed, quick, params)
+    start = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(train)
+    seconds = time.perf_counter() - start
+
+    def sample(seeds, n_steps, noise_scale, random_state):
+        return model.sample(seeds, n_steps, noise_scale=noise_scale, random_state=random_state)
+
+    result = measure(sample, train, test, windows, n_samples, n_frames, data.seed_length)
+    return {"action": action, "model": name, "seed": seed, "fit_seconds": seconds, **result}
+
+
+def _baselines(data, action, n_samples, n_frames, quick):
+    """The ridge AR with Gaussian residuals, and the NPSS of zero velocity."""
+    grid = {"orders": (1, 3), "alphas": (1.0,)} if quick else {}
+    order, alpha = select_ridge(data, "per action", action, **grid)
+    train, test = action_data(data, action)
+    windows = cmu_to_model(data, data.test_windows[action])
+    ridge = RidgeAR(order, alpha).fit(train)
+    # Residuals of the steps with a full history behind them.
+    residuals = np.concatenate([ridge.next_step(s)[order - 1 : -1] - s[order:] for s in train])
+    std = residuals.std(axis=0)
+
+    def sample(seeds, n_steps, noise_scale, random_state):
+        return ridge.rollout(seeds, n_steps, noise_scale * std, random_state)
+
+    ridge_row = measure(sample, train, test, windows, n_samples, n_frames, data.seed_length)
+    seed, real = test[None, : data.seed_length], test[data.seed_length :]
+    zero = npss(real, zero_velocity(seed, real.shape[0])[0])
+    largest = float(np.abs(np.concatenate([take[1:] for take in train])).max())
+    return {
+        "ridge": {"order": order, "alpha": alpha, **ridge_row},
+        "zero_velocity_npss": zero,
+        "train_largest": largest,
+        "continuation_frames": int(real.shape[0]),
+    }
+
+
+def run(data_path, *, seeds=3, n_samples=5, n_frames=2000, jobs=2, quick=False, params=None):
+    start = time.perf_counter()
+    data = load_cmu_motion_prediction(data_path)
+    tasks = [(a, m, s) for a in ACTIONS for m in MODELS for s in range(seeds)]
+    fits = Parallel(n_jobs=jobs)(
+        delayed(_fit_and_measure)(data, a, m, s, n_samples, n_frames, quick, params or {})
+        for a, m, s in tasks
+    )
+    baselines = {a: _baselines(data, a, n_samples, n_frames, quick) for a in ACTIONS}
+    targets = {
+        f"{action}, {name}: no blow-up at noise_scale=1": not any(
+            f["blow_ups"] for f in fits if f["action"] == action and f["model"] == name
+        )
+        for action in ACTIONS
+        for name in MODELS
+    }
+    return {
+        "mode": "quick" if quick else "full",
+        "seeds": list(range(seeds)),
+        "params": dict(params or {}),
+        "n_samples": n_samples,
+        "n_frames": n_frames,
+        "fits": fits,
+        "baselines": baselines,
+        "targets": targets,
+        "elapsed_s": time.perf_counter() - start,
+    }
+
+
+def label(name, params):
+    if name == "recipe":
+        return "recipe (6 networks)"
+    loss = params.get("loss", "gaussian")
+    return f'one network, loss="{loss}", the other parameters at their defaults'
+
+
+def _num(value, digits=2):
+    # A diverging rollout reaches values that fixed-point notation spells out digit by digit.
+    return f"{value:.{digits}f}" if abs(value) < 1e4 else f"{value:.2e}"
+
+
+def _span(values, digits=2):
+    values = [v for v in values if np.isfinite(v)]
+    if not values:
+        return "n/a"
+    low, high = _num(min(values), digits), _num(max(values), digits)
+    return low if low == high else f"{low} to {high}"
+
+
+def markdown(result):
+    n = result["n_samples"] * len(result["seeds"])
+    lines = [
+        "# Generation at noise_scale=1 on CMU walking and running",
+        "",
+        f"Seeds {result['seeds']} of the model; {result['n_samples']} samples of "
+        f"{result['n_frames']} frames per fit, std ratios from frame {MEASURED_FROM}; "
+        "seeded with the test take's frames 1-50, NPSS against its frames after them, "
+        "coverage on the 8 test "
+        "windows. Ranges over the seeds (and the samples), lowest to highest.",
+        "",
+        *(
+            [f"Parameters changed in both models: `{json.dumps(result['params'])}`.", ""]
+            if result.get("params")
+            else []
+        ),
+        "| action | model | blow-ups | largest | median std ratio | NPSS, mean rollout | "
+        "NPSS, sampled | diversity | coverage 95% |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for action in ACTIONS:
+        base = result["baselines"][action]
+        for name in MODELS:
+            fits = [f for f in result["fits"] if f["action"] == action and f["model"] == name]
+            lines.append(
+                f"| {action} | {label(name, result['params'])} | "
+                f"{sum(f['blow_ups'] for f in fits)} of {n} | "
+                f"{_num(max(f['largest'] for f in fits), 1)} | "
+                f"{_span([r for f in fits for r in f['std_ratio']])} | "
+                f"{_span([f['npss_mean'] for f in fits])} | "
+                f"{_span([f['npss_sampled'] for f in fits])} | "
+                f"{_span([f['diversity'] for f in fits])} | "
+                f"{_span([f['coverage_95'] for f in fits], 3)} |"
+            )
+        ridge = base["ridge"]
+        lines.append(
+            f"| {action} | ridge AR({ridge['order']}), lambda={ridge['alpha']:g}, Gaussian "
+            f"residuals | {ridge['blow_ups']} of {ridge['n_samples']} | "
+            f"{_num(ridge['largest'], 1)} | "
+            f"{_span(ridge['std_ratio'])} | {ridge['npss_mean']:.2f} | "
+            f"{ridge['npss_sampled']:.2f} | {ridge['diversity']:.2f} | "
+            f"{ridge['coverage_95']:.3f} |"
+        )
+        lines.append(f"| {action} | zero velocity | | | | {base['zero_velocity_npss']:.2f} | | | |")
+    lines += [
+        "",
+        "The training takes' own largest |z| (without their first frames), and the frames "
+        "NPSS compares:",
+        "",
+    ]
+    for action in ACTIONS:
+        base = result["baselines"][action]
+        lines.append(
+            f"- {action}: {base['train_largest']:.2f}; {base['continuation_frames']} frames"
+        )
+    lines += ["", "| target | met |", "|---|---|"]
+    lines += [f"| {t} | {'met' if met else 'missed'} |" for t, met in result["targets"].items()]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.studies.cmu_generation", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--samples", type=int, default=5)
+    parser.add_argument("--frames", type=int, default=2000)
+    parser.add_argument(
+        "--params",
+        type=json.loads,
+        default={},
+        help="JSON dict of parameters changed in both models, e.g. "
+        '\'{"loss": "gaussian_mixture", "input_noise": 0.2}\'',
+    )
+    parser.add_argument("--jobs", type=int, default=2, help="fits run in parallel")
+    parser.add_argument(
+        "--quick", action="store_true", help="one seed, tiny networks: checks the command"
+    )
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    args = parser.parse_args(argv)
+    if args.frames <= MEASURED_FROM + 1:
+        parser.error(f"--frames must be above {MEASURED_FROM + 1}: std ratios start there")
+    if args.samples < 1:
+        parser.error("--samples must be at least 1")
+    if not isinstance(args.params, dict):
+        parser.error("--params must be a JSON object")
+    result = run(
+        args.data,
+        seeds=1 if args.quick else args.seeds,
+        n_samples=args.samples,
+        n_frames=args.frames,
+        jobs=args.jobs,
+        quick=args.quick,
+        params=args.params,
+    )
+    return publish(args.out, "cmu_generation", result, markdown(result))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
