@@ -53,7 +53,8 @@ def validate_fit_input(estimator, X, y):
         )
         seqs = check_sequences(estimator, X, reset=False)
     target_type = targets.LAST_1D if y.ndim == 1 else targets.LAST_2D
-    return seqs, target_type, y.reshape(y.shape[0], -1).astype(np.float64, copy=False)
+    # C order: torch refuses arrays of negative strides (such as y[::-1]).
+    return seqs, target_type, np.ascontiguousarray(y.reshape(y.shape[0], -1), dtype=np.float64)
 
 
 def check_training_options(estimator, seqs, target_type, n_outputs):

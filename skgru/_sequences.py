@@ -262,6 +262,8 @@ def check_sequences(
             ensure_all_finite=ensure_all_finite,
             ensure_min_features=1,
             copy=copy,
+            # torch refuses arrays of negative strides (such as X[:, ::-1]).
+            order="C",
             input_name="X",
         )
         if X.shape[2] == 0:
@@ -280,6 +282,7 @@ def check_sequences(
             dtype=dtype,
             ensure_all_finite=ensure_all_finite,
             copy=copy,
+            order="C",
         )
         data = Sequences(X[:, None, :], np.ones(X.shape[0], dtype=np.int64), structure="2d")
     too_short = np.flatnonzero(data.lengths < min_length)

@@ -24,7 +24,7 @@ import numpy as np
 from scipy.special import logsumexp
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context, clone
 from sklearn.utils._available_if import available_if
-from sklearn.utils._param_validation import HasMethods, Interval, validate_params
+from sklearn.utils._param_validation import HasMethods, Interval, StrOptions, validate_params
 from sklearn.utils.parallel import Parallel, delayed
 from sklearn.utils.validation import check_is_fitted
 
@@ -330,13 +330,16 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
 
     # ---------------------------------------------------------------- sample
 
-    @validate_params(SAMPLE_PARAMETERS, prefer_skip_nested_validation=True)
-    def sample(self, X, n_steps, *, noise_scale=0.0, random_state=None):
+    @validate_params(
+        {**SAMPLE_PARAMETERS, "draw": [StrOptions({"moments", "members"})]},
+        prefer_skip_nested_validation=True,
+    )
+    def sample(self, X, n_steps, *, noise_scale=0.0, draw="moments", random_state=None):
         """Generate ``n_steps`` frames after each seed, feeding back the members' mean.
 
         Every member runs the seed; then at each step the mean of the members'
-        predicted frames is the generated frame, and it is every member's next
-        input.
+        predicted frames is the generated frame (drawn around that mean when
+        ``noise_scale`` is above 0), and it is every member's next input.
 
         Parameters
         ----------
@@ -347,8 +350,16 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
             Number of frames to generate, at least 1.
         noise_scale : float, default=0.0
             0 generates deterministically. A positive value draws each frame
-            from a Gaussian around the mean whose standard deviation is
-            ``noise_scale`` times the mixture's (see :meth:`predict`).
+            around the mean, as ``draw`` says.
+        draw : {"moments", "members"}, default="moments"
+            ``"moments"`` draws each frame from a Gaussian around the mean
+            whose standard deviation is ``noise_scale`` times the members'
+            mixture's (see :meth:`predict`). ``"members"`` draws it from the
+            mixture itself: a member chosen at random for each sequence and
+            step draws a frame from its own distribution (its Gaussian, or
+            its mixture for ``loss="gaussian_mixture"``), and the frame is
+            ``mean + noise_scale * (draw - mean)``, so at ``noise_scale=1``
+            exactly that member's draw. Unused when ``noise_scale == 0``.
         random_state : int, RandomState instance or None, default=None
             Seeds the noise; unused when ``noise_scale == 0``.
 
@@ -374,6 +385,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
                 generator=generator,
                 batch_size=first.batch_size,
                 chunk_length=first.chunk_length,
+                draw=draw,
             )
         return check_finite_outputs(frames, "generated frames")
 

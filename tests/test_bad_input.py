@@ -109,6 +109,25 @@ def test_numeric_object_and_int_input_work(X):
     GRUSequenceRegressor(max_iter=1).fit(X.astype(object))
 
 
+def test_views_of_negative_stride_work_like_their_copies(X):
+    """Time-reversed views (X[:, ::-1], y[::-1]), which torch cannot wrap, are copied first."""
+    backwards = X[:, ::-1]
+    copy = backwards.copy()
+    model = GRUSequenceRegressor(hidden_size=3, max_iter=2, random_state=0)
+    expected = model.fit(copy).predict(copy)
+    np.testing.assert_array_equal(model.fit(backwards).predict(backwards), expected)
+    np.testing.assert_array_equal(model.sample(backwards, 3), model.sample(copy, 3))
+    y = X[:, -1, 0]
+    last = GRUSequenceRegressor(hidden_size=3, max_iter=2, random_state=0)
+    np.testing.assert_array_equal(
+        last.fit(X, y[::-1]).predict(X), last.fit(X, y[::-1].copy()).predict(X)
+    )
+    flat = X[:, 0][::-1]
+    np.testing.assert_array_equal(
+        last.fit(flat, y[::-1]).predict(flat), last.fit(flat.copy(), y[::-1].copy()).predict(flat)
+    )
+
+
 def test_predict_score_or_sample_before_fit(X):
     model = GRUSequenceRegressor()
     for call in (lambda: model.predict(X), lambda: model.sample(X, 3), lambda: model.score(X)):

@@ -305,6 +305,64 @@ def test_sample_with_noise_is_reproducible_by_random_state(X, model, request):
     np.testing.assert_array_equal(ensemble.sample(seed, n_steps=6, random_state=3), plain)
 
 
+@pytest.mark.parametrize("loss", ["gaussian", "gaussian_mixture"])
+def test_sample_drawn_from_one_member_alone_is_the_members_own_sample(X, loss):
+    params = {"loss": loss, "n_components": 3} if loss == "gaussian_mixture" else {"loss": loss}
+    ensemble = _ensemble(n_estimators=1, **params).fit(X)
+    seed = X[:, :12]
+    for noise_scale in (1.0, 0.5):
+        np.testing.assert_allclose(
+            ensemble.sample(seed, 8, noise_scale=noise_scale, draw="members", random_state=4),
+            ensemble.estimators_[0].sample(seed, 8, noise_scale=noise_scale, random_state=4),
+            rtol=1e-9,
+            atol=1e-12,
+        )
+
+
+def _kolmogorov_distance(values, cdf):
+    values = np.sort(values)
+    expected = cdf(values)
+    n = len(values)
+    return max(np.max(np.arange(1, n + 1) / n - expected), np.max(expected - np.arange(n) / n))
+
+
+def test_sample_drawn_from_the_members_follows_their_mixture(X, gaussian):
+    """Two members that disagree: the members' draw is bimodal, the moments' Gaussian is not."""
+    ensemble = clone(gaussian).set_params(n_estimators=2).fit(X)
+    # The second member's predictions moved up by 2: its outputs' offset in
+    # the targets' units.
+    with torch.no_grad():
+        ensemble.estimators_[1].module_.output_offset += 2.0
+    seed = np.repeat(X[:1, :12], 20000, axis=0)
+    means, stds = zip(*(m.predict(seed[:1], return_std=True) for m in ensemble.estimators_))
+    means = np.array([m[0, -1, 0] for m in means])
+    stds = np.array([s[0, -1, 0] for s in stds])
+    assert abs(means[0] - means[1]) > 2 * stds.sum()  # two separate modes
+
+    def mixture_cdf(v):
+        return norm.cdf(v[:, None], means, stds).mean(axis=1)
+
+    mean = means.mean()
+    spread = np.sqrt(np.mean(stds**2 + means**2) - mean**2)
+
+    def moments_cdf(v):
+        return norm.cdf(v, mean, spread)
+
+    members = ensemble.sample(seed, 1, noise_scale=1.0, draw="members", random_state=0)[:, 0, 0]
+    moments = ensemble.sample(seed, 1, noise_scale=1.0, random_state=0)[:, 0, 0]
+    assert _kolmogorov_distance(members, mixture_cdf) < 0.015
+    assert _kolmogorov_distance(moments, moments_cdf) < 0.015
+    assert _kolmogorov_distance(moments, mixture_cdf) > 0.05
+    # The members are chosen with equal odds.
+    nearer_first = np.abs(members - means[0]) < np.abs(members - means[1])
+    assert abs(nearer_first.mean() - 0.5) < 0.02
+
+
+def test_sample_refuses_an_unknown_draw(X, gaussian):
+    with pytest.raises(ValueError, match="draw"):
+        gaussian.sample(X[:, :10], n_steps=2, noise_scale=1.0, draw="component")
+
+
 @pytest.mark.parametrize("n_steps", [0, True, -1, 2.0])
 def test_sample_refuses_bad_n_steps(X, fitted, n_steps):
     with pytest.raises(ValueError, match="n_steps"):

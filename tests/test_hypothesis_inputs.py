@@ -4,7 +4,7 @@ Every public call (fit, predict, score, sample; transform, inverse_transform
 and fit of the normalizer) is fed inputs drawn by hypothesis over the
 structures users send: 2D, 3D and ragged lists, empty and length-one
 sequences, NaN and inf placed anywhere, huge and tiny magnitudes, int,
-float16/32/64, object, bool and complex dtypes, Fortran order, strided views,
+float16/32/64, object, bool and complex dtypes, Fortran order, strided and reversed views,
 read-only and memory-mapped arrays, nested lists and pandas frames, and
 things that are not arrays at all. The property, for every call:
 
@@ -69,7 +69,15 @@ DTYPES = (
     "complex128",
 )
 FAMILIES = {
-    "3d": ("3d", "3d-fortran", "3d-readonly", "3d-memmap", "3d-strided", "3d-nested"),
+    "3d": (
+        "3d",
+        "3d-fortran",
+        "3d-readonly",
+        "3d-memmap",
+        "3d-strided",
+        "3d-reversed",
+        "3d-nested",
+    ),
     "list": (
         "list",
         "tuple",
@@ -78,8 +86,9 @@ FAMILIES = {
         "list-frames",
         "list-nested",
         "list-memmap",
+        "list-reversed",
     ),
-    "2d": ("2d", "2d-fortran", "2d-readonly", "2d-memmap", "2d-frame", "2d-nested"),
+    "2d": ("2d", "2d-fortran", "2d-readonly", "2d-memmap", "2d-frame", "2d-reversed", "2d-nested"),
 }
 NOT_ARRAYS = ("1d", "4d", "scalar", "none", "string", "dict", "empty-list", "list-of-1d-and-2d")
 
@@ -246,6 +255,11 @@ def _strided(a):
     return wide[..., ::2]
 
 
+def _reversed(a, axis):
+    """The same values, stored backwards along ``axis`` (a view of negative stride)."""
+    return np.flip(np.flip(a, axis).copy(), axis)
+
+
 def _container(recipe, arrays, folder):
     c, d = recipe.container, recipe.n_features
     dtype = arrays[0].dtype if arrays else np.dtype(recipe.dtype)
@@ -258,6 +272,7 @@ def _container(recipe, arrays, folder):
             "3d-readonly": lambda: _readonly(a),
             "3d-memmap": lambda: _memmap(a, folder),
             "3d-strided": lambda: _strided(a),
+            "3d-reversed": lambda: _reversed(a, 1),
             "3d-nested": lambda: a.tolist(),
         }[c]()
     if recipe.family == "2d":
@@ -268,6 +283,7 @@ def _container(recipe, arrays, folder):
             "2d-readonly": lambda: _readonly(a),
             "2d-memmap": lambda: _memmap(a, folder),
             "2d-frame": lambda: pd.DataFrame(a, columns=[f"c{j}" for j in range(d)]),
+            "2d-reversed": lambda: _reversed(a, 0),
             "2d-nested": lambda: a.tolist(),
         }[c]()
     if recipe.family == "list":
@@ -279,6 +295,7 @@ def _container(recipe, arrays, folder):
             "list-frames": lambda: [pd.DataFrame(a) for a in arrays],
             "list-nested": lambda: [a.tolist() for a in arrays],
             "list-memmap": lambda: [_memmap(a, folder) for a in arrays],
+            "list-reversed": lambda: [_reversed(a, 0) for a in arrays],
         }[c]()
     flat = np.concatenate([a.ravel() for a in arrays]) if arrays else np.zeros(0)
     return {

@@ -214,6 +214,31 @@ def _mixture_draw(module, parts, x, generator):
     return module.to_target_units(mean + std * eps, x)
 
 
+def _draw_from_one_member(modules, outputs, fixed_stds, means, x, generator):
+    """One draw per row from the equal mixture of the networks' distributions.
+
+    Each network draws from its own distribution (its Gaussian, its mixture,
+    or its mean with its fixed deviation); then a network chosen uniformly
+    at random for each row gives that row's frame. ``means`` are the
+    networks' mean frames, ``x`` the input frames they were predicted from.
+    """
+    draws = []
+    for module, out, mean, std in zip(modules, outputs, means, fixed_stds):
+        if module.is_mixture:
+            draws.append(_mixture_draw(module, module.mixture(out), x, generator))
+            continue
+        if std is None:
+            std = module.standardised_std(out) * module.output_scale
+        eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype).to(mean.device)
+        draws.append(mean + std * eps)
+    if len(draws) == 1:
+        # No choice to draw: one network samples exactly as on its own.
+        return draws[0]
+    draws = torch.stack(draws)
+    choice = torch.randint(len(modules), (x.shape[0],), generator=generator).to(x.device)
+    return draws[choice, torch.arange(x.shape[0], device=x.device)]
+
+
 def _frame_noise(scale, batch, generator, device):
     """``noise(k)``: Gaussian noise of ``k`` frames, shape (k, batch, d), times ``scale``."""
 
@@ -235,15 +260,21 @@ def generate_stepwise(
     generator,
     batch_size,
     chunk_length,
+    draw="moments",
 ):
     """Generate from one network or several at once, feeding back the mean of their frames.
 
     The general loop, one step at a time through each network's own forward
     pass (for ensembles, whose members feed back their mean frame). Every
-    network runs the seeds; then at each step each predicts a frame,
-    their mean (plus, with ``noise_scale``, Gaussian noise of ``noise_scale``
-    times the standard deviation of the equal mixture of their Gaussians) is
-    the generated frame, and it is every network's next input.
+    network runs the seeds; then at each step each predicts a frame, and
+    their mean is the generated frame, which is every network's next input.
+    With ``noise_scale``, the frame is drawn around that mean: with
+    ``draw="moments"``, by Gaussian noise of ``noise_scale`` times the
+    standard deviation of the equal mixture of the networks'
+    distributions; with ``draw="members"``, as ``mean + noise_scale *
+    (sample - mean)``, ``sample`` drawn from one network chosen at random
+    for each row and step, from its own distribution (so at
+    ``noise_scale=1``, a draw from the equal mixture itself).
 
     Parameters
     ----------
@@ -254,6 +285,8 @@ def generate_stepwise(
         Gaussian network).
     seeds, lengths, n_steps, generator, batch_size, chunk_length
         As in :func:`generate_sampled`.
+    draw : {"moments", "members"}, default="moments"
+        How a frame is drawn when ``noise_scale`` is not 0.
 
     Returns
     -------
@@ -279,8 +312,13 @@ def generate_stepwise(
                 means = torch.stack(
                     [module.from_standardised(out, x) for module, out in zip(modules, outputs)]
                 )
-                x = means.mean(dim=0)
-                if noise_scale:
+                previous, x = x, means.mean(dim=0)
+                if noise_scale and draw == "members":
+                    sample = _draw_from_one_member(
+                        modules, outputs, fixed, means, previous, generator
+                    )
+                    x = x + noise_scale * (sample - x)
+                elif noise_scale:
                     stds = torch.stack(
                         [
                             module.standardised_std(out) * module.output_scale
