@@ -471,7 +471,8 @@ def test_the_sampling_validation_samples_from_the_held_out_block_only(
     seeds, samples = [], []
     rollout = PipelineForecaster.rollout
 
-    def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None):
+    def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None, **kw):
+        assert not kw  # one network samples its own distribution, with no draw to choose
         frames = rollout(self, seed_frames, n_steps, noise_scale, random_state)
         if noise_scale:
             seeds.append(np.asarray(seed_frames).copy())
@@ -489,10 +490,13 @@ def test_the_sampling_validation_samples_from_the_held_out_block_only(
     assert [c["params"] for c in results["candidates"]] == [{}, {"input_noise": 0.2}]
     for candidate in results["candidates"]:
         (fit,) = candidate["fits"]
-        assert len(fit["samples"]) == 2 and fit["next_step"] > 0
+        assert candidate["draw"] == "moments"
+        assert len(fit["samples"]["moments"]) == 2 and fit["next_step"] > 0
         summary = candidate["summary"]
         assert summary["n_samples"] == 2
-        assert summary["frames_beyond"] == sum(s["frames_beyond"] for s in fit["samples"])
+        assert summary["frames_beyond"] == sum(
+            s["frames_beyond"] for s in fit["samples"]["moments"]
+        )
     # Every sample starts from the held-out block's first 50 frames.
     start, stop = sampling_validation.BLOCK
     long = data.raw_train[2]
@@ -506,7 +510,7 @@ def test_the_sampling_validation_samples_from_the_held_out_block_only(
     train = np.concatenate([*data.raw_train[:2], long[:start], long[stop:]])
     train_max = np.abs(data.protocol.transform(train)).max(axis=0)
     assert train_max[collar] > 10 >= train_max[knee]
-    measured = [s for c in results["candidates"] for s in c["fits"][0]["samples"]]
+    measured = [s for c in results["candidates"] for s in c["fits"][0]["samples"]["moments"]]
     for frames, stats in zip(samples, measured):
         beyond = np.abs(frames) > 10
         assert stats["frames_beyond"] == beyond.any(axis=1).sum() >= 2
@@ -515,7 +519,57 @@ def test_the_sampling_validation_samples_from_the_held_out_block_only(
         assert stats["range_ratio"] == pytest.approx((np.abs(frames) / train_max).max())
         assert stats["range_ratio"] >= 12.0 / train_max[knee]
     text = (tmp_path / "sampling_validation.md").read_text()
-    assert '| `{"input_noise": 0.2}` |' in text and "frames beyond the data" in text
+    assert '| `{"input_noise": 0.2}` | own |' in text and "frames beyond the data" in text
+
+
+def test_the_sampling_validation_draws_an_ensemble_in_each_way_asked(
+    mit_path, tmp_path, monkeypatch
+):
+    from benchmarks.studies import sampling_validation
+    from skgru import SeedEnsembleRegressor
+
+    draws, members = [], []
+    sample = SeedEnsembleRegressor.sample
+
+    def recording_sample(self, X, n_steps, **kw):
+        if kw.get("noise_scale"):
+            draws.append(kw["draw"])
+            members.append([m.get_params()["rollout_steps"] for m in self.estimators_])
+        return sample(self, X, n_steps, **kw)
+
+    monkeypatch.setattr(SeedEnsembleRegressor, "sample", recording_sample)
+    args = ["--mocap", str(mit_path), "--quick", "--seeds", "1", "--samples", "2"]
+    args += ["--frames", "320", "--jobs", "1", "--out", str(tmp_path), "--ensemble", "2"]
+    args += ["--member-params", '[{"rollout_steps": 0}, {"rollout_steps": 3}]']
+    assert sampling_validation.main([*args, "--draw", "moments", "members"]) == 0
+    assert draws == ["moments"] * 2 + ["members"] * 2
+    assert all(m == [0, 3] for m in members)
+    results = json.loads((tmp_path / "sampling_validation.json").read_text())
+    assert results["ensemble"] == 2
+    assert [c["draw"] for c in results["candidates"]] == ["moments", "members"]
+    first, second = results["candidates"]
+    assert first["fits"] == second["fits"]  # one fit, sampled both ways
+    assert first["summary"]["n_samples"] == second["summary"]["n_samples"] == 2
+    text = (tmp_path / "sampling_validation.md").read_text()
+    assert "ensemble of 2" in text and "| `{}` | members |" in text
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--draw", "members"], "apply to ensembles"),
+        (["--ensemble", "2", "--member-params", '{"a": 1}'], "JSON list of objects"),
+        (["--ensemble", "0"], "at least 1"),
+    ],
+)
+def test_the_sampling_validation_refuses_ensemble_options_that_cannot_apply(
+    mit_path, extra, message, capsys
+):
+    from benchmarks.studies import sampling_validation
+
+    with pytest.raises(SystemExit):
+        sampling_validation.main(["--mocap", str(mit_path), "--quick", *extra])
+    assert message in capsys.readouterr().err
 
 
 # ------------------------------------------------------------ CMU benchmark

@@ -62,6 +62,11 @@ def fit_pipeline(train, params, seed):
             ("gru", GRUSequenceRegressor(random_state=seed, **params)),
         ]
     )
+    return fit_timed(pipeline, train)
+
+
+def fit_timed(pipeline, train):
+    """``pipeline`` fitted on ``train`` (its warnings silenced), and the seconds the fit took."""
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -3,7 +3,8 @@
 Usage::
 
     python -m benchmarks.studies.sampling_validation [--mocap PATH] [--params JSON ...]
-        [--seeds N] [--samples N] [--frames N] [--jobs N] [--quick] [--out DIR]
+        [--seeds N] [--samples N] [--frames N] [--ensemble N] [--member-params JSON]
+        [--draw moments|members ...] [--jobs N] [--quick] [--out DIR]
 
 For each parameter set of ``--params`` (a JSON dict of what changes from the
 motion recipe's network, :func:`skgru.recipes.motion_params`; ``{}`` is the
@@ -18,7 +19,12 @@ training part itself has values beyond 10 in a few channels (the collar and
 wrists), so the samples' frames beyond 10 are also counted in the channels
 that the training part keeps within 10 ("beyond the data"), and each sample's
 largest value is given relative to its channel's largest in the training
-part. Nothing of the test part is scored. It writes ``DIR/sampling_validation.md`` and ``.json``.
+part. Nothing of the test part is scored. With ``--ensemble N``, the model
+is the recipe's :class:`~skgru.SeedEnsembleRegressor` of N networks with those
+parameters (its members alternating as the recipe's, or as
+``--member-params`` says: ``'[{}]'`` trains them all alike), the seed being
+the ensemble's, and its samples are drawn in each way that ``--draw`` names
+(the ``draw`` of its ``sample``). It writes ``DIR/sampling_validation.md`` and ``.json``.
 """
 
 import json
@@ -28,11 +34,11 @@ from joblib import Parallel, delayed
 
 from skgru.datasets import load_mit_walking
 from skgru.forecasting import PipelineForecaster, metrics, protocol_data
-from skgru.recipes import motion_params
+from skgru.recipes import make_motion_pipeline, motion_params
 
 from .._output import publish
 from . import _mit_study
-from .defaults_validation import BLOCKS, fit_pipeline, folds
+from .defaults_validation import BLOCKS, fit_pipeline, fit_timed, folds
 
 #: The held-out block: the last fold of the defaults' cross-validation.
 BLOCK = BLOCKS[-1]
@@ -40,28 +46,62 @@ BLOCK = BLOCKS[-1]
 MEASURED_FROM = 300
 
 
-def score_seed(train, block, data, params, seed, n_samples, n_frames):
-    """One network's errors on ``block`` and the measures of its samples."""
-    pipeline, seconds = fit_pipeline(train, params, seed)
+def fit_model(train, params, seed, ensemble=1, member_params=None):
+    """One network (``ensemble=1``) or the recipe's ensemble, fitted on ``train``.
+
+    Returns the pipeline and the seconds its fit took.
+    """
+    if ensemble == 1:
+        return fit_pipeline(train, params, seed)
+    pipeline = make_motion_pipeline(n_estimators=ensemble, random_state=seed, **params)
+    if member_params is not None:
+        pipeline.set_params(regressor__member_params=member_params)
+    return fit_timed(pipeline, train)
+
+
+def score_seed(
+    train,
+    block,
+    data,
+    params,
+    seed,
+    n_samples,
+    n_frames,
+    ensemble=1,
+    member_params=None,
+    draws=("moments",),
+):
+    """One model's errors on ``block`` and the measures of its samples, per way of drawing."""
+    pipeline, seconds = fit_model(train, params, seed, ensemble, member_params)
     forecaster = PipelineForecaster(pipeline, data.protocol)
     real_std = np.concatenate(data.train).std(axis=0)
     moving = real_std > 1e-6
     gait = int(moving[: data.gait_feature].sum())
     # Each channel's largest magnitude in the frames the network was fitted on.
     train_max = np.abs(data.protocol.transform(np.concatenate(train))).max(axis=0)[moving]
-    samples = []
-    for random_state in range(n_samples):
-        frames = forecaster.rollout(
-            block[None, :50], n_frames, noise_scale=1.0, random_state=random_state
-        )[0][:, moving]
-        stats = metrics.long_generation_stats(
-            frames, real_std[moving], gait, window=(MEASURED_FROM, n_frames)
-        )
-        beyond = np.abs(frames) > metrics.BLOW_UP
-        stats["frames_beyond"] = int(beyond.any(axis=1).sum())
-        stats["frames_beyond_data"] = int(beyond[:, train_max <= metrics.BLOW_UP].any(axis=1).sum())
-        stats["range_ratio"] = float((np.abs(frames) / train_max).max())
-        samples.append(stats)
+    # A single network samples in one way: its own distribution.
+    draw_params = {d: {"draw": d} if ensemble > 1 else {} for d in draws}
+    samples = {}
+    for draw, sample_params in draw_params.items():
+        samples[draw] = []
+        for random_state in range(n_samples):
+            frames = forecaster.rollout(
+                block[None, :50],
+                n_frames,
+                noise_scale=1.0,
+                random_state=random_state,
+                **sample_params,
+            )[0][:, moving]
+            stats = metrics.long_generation_stats(
+                frames, real_std[moving], gait, window=(MEASURED_FROM, n_frames)
+            )
+            beyond = np.abs(frames) > metrics.BLOW_UP
+            stats["frames_beyond"] = int(beyond.any(axis=1).sum())
+            stats["frames_beyond_data"] = int(
+                beyond[:, train_max <= metrics.BLOW_UP].any(axis=1).sum()
+            )
+            stats["range_ratio"] = float((np.abs(frames) / train_max).max())
+            samples[draw].append(stats)
     return {
         "seed": seed,
         "next_step": metrics.teacher_forced_mse(forecaster.next_step, block),
@@ -71,9 +111,9 @@ def score_seed(train, block, data, params, seed, n_samples, n_frames):
     }
 
 
-def summarise(fits):
-    """Ranges over the fits and their samples of one parameter set."""
-    samples = [s for fit in fits for s in fit["samples"]]
+def summarise(fits, draw="moments"):
+    """Ranges over the fits and their samples (drawn as ``draw``) of one parameter set."""
+    samples = [s for fit in fits for s in fit["samples"][draw]]
     gaits = [s["gait_period"] for s in samples if np.isfinite(s["gait_period"])]
 
     def span(values):
@@ -94,7 +134,19 @@ def summarise(fits):
     }
 
 
-def run(mocap, param_sets, seeds, *, n_samples=5, n_frames=2000, quick=False, n_jobs=2):
+def run(
+    mocap,
+    param_sets,
+    seeds,
+    *,
+    n_samples=5,
+    n_frames=2000,
+    ensemble=1,
+    member_params=None,
+    draws=("moments",),
+    quick=False,
+    n_jobs=2,
+):
     data = protocol_data(load_mit_walking(mocap))
     ((train, block),) = folds(data, (BLOCK,))
     base = motion_params()
@@ -103,7 +155,16 @@ def run(mocap, param_sets, seeds, *, n_samples=5, n_frames=2000, quick=False, n_
     jobs = [(json.dumps(p, sort_keys=True), seed) for p in param_sets for seed in seeds]
     fits = Parallel(n_jobs=n_jobs)(
         delayed(score_seed)(
-            train, block, data, {**base, **json.loads(key)}, seed, n_samples, n_frames
+            train,
+            block,
+            data,
+            {**base, **json.loads(key)},
+            seed,
+            n_samples,
+            n_frames,
+            ensemble,
+            member_params,
+            tuple(draws),
         )
         for key, seed in jobs
     )
@@ -114,9 +175,12 @@ def run(mocap, param_sets, seeds, *, n_samples=5, n_frames=2000, quick=False, n_
         "block": list(BLOCK),
         "seeds": list(seeds),
         "n_frames": n_frames,
+        "ensemble": ensemble,
+        "member_params": member_params,
         "candidates": [
-            {"params": json.loads(key), "summary": summarise(f), "fits": f}
+            {"params": json.loads(key), "draw": draw, "summary": summarise(f, draw), "fits": f}
             for key, f in by_params.items()
+            for draw in draws
         ],
     }
 
@@ -135,16 +199,26 @@ def markdown(results):
         "",
         f"Seeds {results['seeds']}; {results['n_frames']} frames per sample, measured from "
         f"frame {MEASURED_FROM}; parameters changed from the motion recipe's network.",
+    ]
+    ensemble = results.get("ensemble", 1)
+    if ensemble > 1:
+        members = results.get("member_params")
+        lines.append(
+            f"Each model is an ensemble of {ensemble} such networks, their members "
+            + ("as the recipe's." if members is None else f"varied by {json.dumps(members)}.")
+        )
+    lines += [
         "",
-        "| parameters | next step | 25 frames | std ratio | gait | samples beyond 10 | "
+        "| parameters | draw | next step | 25 frames | std ratio | gait | samples beyond 10 | "
         "frames beyond 10 | largest | samples beyond the data | frames beyond the data | "
         "largest / training range |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for candidate in results["candidates"]:
         s = candidate["summary"]
+        draw = candidate["draw"] if ensemble > 1 else "own"
         lines.append(
-            f"| `{json.dumps(candidate['params'])}` | {_span(s['next_step'], 4)} | "
+            f"| `{json.dumps(candidate['params'])}` | {draw} | {_span(s['next_step'], 4)} | "
             f"{_span(s['h25'], 3)} | {_span(s['std_ratio'], 2)} | {_span(s['gait'], 1)} | "
             f"{s['samples_beyond']} of {s['n_samples']} | {s['frames_beyond']} | "
             f"{s['largest']:.1f} | {s['samples_beyond_data']} of {s['n_samples']} | "
@@ -163,15 +237,43 @@ def main(argv=None):
     )
     parser.add_argument("--samples", type=int, default=5)
     parser.add_argument("--frames", type=int, default=2000)
+    parser.add_argument(
+        "--ensemble", type=int, default=1, help="networks per model (default: 1, one network)"
+    )
+    parser.add_argument(
+        "--member-params",
+        type=json.loads,
+        default=None,
+        help="the ensemble's member_params as a JSON list (default: the recipe's)",
+    )
+    parser.add_argument(
+        "--draw",
+        nargs="+",
+        choices=("moments", "members"),
+        default=["moments"],
+        help="how an ensemble draws its frames (SeedEnsembleRegressor.sample's draw)",
+    )
     args = _mit_study.parse(parser, argv)
     if args.frames <= MEASURED_FROM + 1:
         parser.error(f"--frames must be above {MEASURED_FROM + 1}: samples are measured from there")
+    if args.ensemble < 1:
+        parser.error("--ensemble must be at least 1")
+    if args.ensemble == 1 and (args.member_params is not None or args.draw != ["moments"]):
+        parser.error("--member-params and --draw apply to ensembles: give --ensemble 2 or more")
+    if args.member_params is not None and not (
+        isinstance(args.member_params, list)
+        and all(isinstance(p, dict) for p in args.member_params)
+    ):
+        parser.error("--member-params must be a JSON list of objects")
     results = run(
         args.mocap,
         args.params,
         range(args.seeds),
         n_samples=args.samples,
         n_frames=args.frames,
+        ensemble=args.ensemble,
+        member_params=args.member_params,
+        draws=list(dict.fromkeys(args.draw)),
         quick=args.quick,
         n_jobs=args.jobs,
     )

@@ -214,6 +214,13 @@ def _mixture_draw(module, parts, x, generator):
     return module.to_target_units(mean + std * eps, x)
 
 
+def _std_in_target_units(module, standardised, fixed_std):
+    """A network's predicted standard deviation, or ``fixed_std`` when it predicts none."""
+    if fixed_std is None:
+        return module.standardised_std(standardised) * module.output_scale
+    return fixed_std
+
+
 def _draw_from_one_member(modules, outputs, fixed_stds, means, x, generator):
     """One draw per row from the equal mixture of the networks' distributions.
 
@@ -227,10 +234,8 @@ def _draw_from_one_member(modules, outputs, fixed_stds, means, x, generator):
         if module.is_mixture:
             draws.append(_mixture_draw(module, module.mixture(out), x, generator))
             continue
-        if std is None:
-            std = module.standardised_std(out) * module.output_scale
         eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype).to(mean.device)
-        draws.append(mean + std * eps)
+        draws.append(mean + _std_in_target_units(module, out, std) * eps)
     if len(draws) == 1:
         # No choice to draw: one network samples exactly as on its own.
         return draws[0]
@@ -321,9 +326,7 @@ def generate_stepwise(
                 elif noise_scale:
                     stds = torch.stack(
                         [
-                            module.standardised_std(out) * module.output_scale
-                            if std is None
-                            else std.expand_as(x)
+                            _std_in_target_units(module, out, std).expand_as(x)
                             for module, out, std in zip(modules, outputs, fixed)
                         ]
                     )

@@ -46,7 +46,7 @@ class PipelineForecaster:
         raw = self.protocol.inverse_transform(np.asarray(frames)[None])
         return self._from_model(self.pipeline.predict(raw))[0]
 
-    def rollout(self, seeds, n_steps, noise_scale=0.0, random_state=None):
+    def rollout(self, seeds, n_steps, noise_scale=0.0, random_state=None, **sample_params):
         """Generate frames after each seed with the regressor's ``sample``.
 
         Parameters
@@ -60,6 +60,9 @@ class PipelineForecaster:
             the predicted Gaussian with its spread scaled by this.
         random_state : int, RandomState instance or None, default=None
             The draws' seed.
+        **sample_params
+            Further arguments of the regressor's ``sample``, such as
+            ``draw`` for a :class:`~skgru.SeedEnsembleRegressor`.
 
         Returns
         -------
@@ -67,6 +70,10 @@ class PipelineForecaster:
             In protocol units.
         """
         frames = self.pipeline[-1].sample(
-            self._to_model(seeds), n_steps, noise_scale=noise_scale, random_state=random_state
+            self._to_model(seeds),
+            n_steps,
+            noise_scale=noise_scale,
+            random_state=random_state,
+            **sample_params,
         )
         return self._from_model(frames)
