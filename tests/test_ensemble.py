@@ -358,6 +358,27 @@ def test_sample_drawn_from_the_members_follows_their_mixture(X, gaussian):
     assert abs(nearer_first.mean() - 0.5) < 0.02
 
 
+def test_sample_drawn_from_the_members_follows_its_definition_step_by_step(X, gaussian):
+    """Each frame: every member draws from its Gaussian given the frames so far, one is kept."""
+    from skgru._nn.devices import make_generator
+    from skgru._seeding import seed_from
+
+    seed = X[:, :12]
+    frames = gaussian.sample(seed, 4, noise_scale=1.0, draw="members", random_state=3)
+    generator = make_generator(seed_from(3))
+    history, rows = seed, np.arange(N_SEQ)
+    for step in range(4):
+        draws = []
+        for member in gaussian.estimators_:
+            mean, std = (a[:, -1] for a in member.predict(history, return_std=True))
+            eps = torch.randn((N_SEQ, 1, N_FEATURES), generator=generator, dtype=torch.float64)
+            draws.append(mean + std * eps[:, 0].numpy())
+        choice = torch.randint(len(draws), (N_SEQ,), generator=generator).numpy()
+        expected = np.stack(draws)[choice, rows]
+        np.testing.assert_allclose(frames[:, step], expected, rtol=1e-4, atol=1e-5)
+        history = np.concatenate([history, frames[:, step : step + 1]], axis=1)
+
+
 def test_sample_refuses_an_unknown_draw(X, gaussian):
     with pytest.raises(ValueError, match="draw"):
         gaussian.sample(X[:, :10], n_steps=2, noise_scale=1.0, draw="component")
