@@ -12,7 +12,7 @@ import numpy as np
 from sklearn.utils.validation import check_array, validate_data
 
 from . import _targets as targets
-from ._sequences import check_sequences, is_sequence_input
+from ._sequences import check_sequences, is_sequence_input, positive_strides
 
 
 def validate_fit_input(estimator, X, y):
@@ -53,8 +53,8 @@ def validate_fit_input(estimator, X, y):
         )
         seqs = check_sequences(estimator, X, reset=False)
     target_type = targets.LAST_1D if y.ndim == 1 else targets.LAST_2D
-    # C order: torch refuses arrays of negative strides (such as y[::-1]).
-    return seqs, target_type, np.ascontiguousarray(y.reshape(y.shape[0], -1), dtype=np.float64)
+    y = y.reshape(y.shape[0], -1).astype(np.float64, copy=False)
+    return seqs, target_type, positive_strides(np.ascontiguousarray(y))
 
 
 def check_training_options(estimator, seqs, target_type, n_outputs):

@@ -213,6 +213,15 @@ def adopt_input_attributes(estimator, recorder):
             estimator.__dict__[key] = recorder.__dict__[key]
 
 
+def positive_strides(array):
+    """``array``, copied if any of its strides is negative (torch refuses those).
+
+    C order alone does not do it: an axis of length one (``X[::-1]`` of one
+    row) may keep a negative stride in an array that numpy calls contiguous.
+    """
+    return array.copy() if any(stride < 0 for stride in array.strides) else array
+
+
 def check_sequences(
     estimator,
     X,
@@ -262,10 +271,10 @@ def check_sequences(
             ensure_all_finite=ensure_all_finite,
             ensure_min_features=1,
             copy=copy,
-            # torch refuses arrays of negative strides (such as X[:, ::-1]).
             order="C",
             input_name="X",
         )
+        X = positive_strides(X)
         if X.shape[2] == 0:
             raise ValueError(
                 f"Found array with 0 feature(s) (shape={X.shape}) while a minimum "
@@ -284,6 +293,7 @@ def check_sequences(
             copy=copy,
             order="C",
         )
+        X = positive_strides(X)
         data = Sequences(X[:, None, :], np.ones(X.shape[0], dtype=np.int64), structure="2d")
     too_short = np.flatnonzero(data.lengths < min_length)
     if too_short.size:

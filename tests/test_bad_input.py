@@ -126,6 +126,12 @@ def test_views_of_negative_stride_work_like_their_copies(X):
     np.testing.assert_array_equal(
         last.fit(flat, y[::-1]).predict(flat), last.fit(flat.copy(), y[::-1].copy()).predict(flat)
     )
+    # One row reversed: numpy calls it contiguous, its stride stays negative.
+    row = X[:1, 0].astype(np.float32)[::-1]
+    assert row.flags.c_contiguous and row.strides[0] < 0
+    np.testing.assert_array_equal(model.fit(X).predict(row), model.predict(row.copy()))
+    one = np.flip(np.flip(X[:1], 0).copy(), 0)
+    np.testing.assert_array_equal(model.sample(one, 2), model.sample(X[:1], 2))
 
 
 def test_predict_score_or_sample_before_fit(X):
