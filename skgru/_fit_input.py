@@ -54,7 +54,7 @@ def validate_fit_input(estimator, X, y):
         seqs = check_sequences(estimator, X, reset=False)
     target_type = targets.LAST_1D if y.ndim == 1 else targets.LAST_2D
     y = y.reshape(y.shape[0], -1).astype(np.float64, copy=False)
-    return seqs, target_type, positive_strides(np.ascontiguousarray(y))
+    return seqs, target_type, positive_strides(y)
 
 
 def check_training_options(estimator, seqs, target_type, n_outputs):

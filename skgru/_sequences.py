@@ -216,8 +216,9 @@ def adopt_input_attributes(estimator, recorder):
 def positive_strides(array):
     """``array``, copied if any of its strides is negative (torch refuses those).
 
-    C order alone does not do it: an axis of length one (``X[::-1]`` of one
-    row) may keep a negative stride in an array that numpy calls contiguous.
+    Read from the strides themselves: an axis of length one (``X[::-1]`` of
+    one row) may keep a negative stride in an array that numpy calls
+    contiguous, which asking for C order leaves as it is.
     """
     return array.copy() if any(stride < 0 for stride in array.strides) else array
 
@@ -271,7 +272,6 @@ def check_sequences(
             ensure_all_finite=ensure_all_finite,
             ensure_min_features=1,
             copy=copy,
-            order="C",
             input_name="X",
         )
         X = positive_strides(X)
@@ -291,7 +291,6 @@ def check_sequences(
             dtype=dtype,
             ensure_all_finite=ensure_all_finite,
             copy=copy,
-            order="C",
         )
         X = positive_strides(X)
         data = Sequences(X[:, None, :], np.ones(X.shape[0], dtype=np.int64), structure="2d")
