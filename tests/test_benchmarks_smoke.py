@@ -598,6 +598,7 @@ def test_the_cmu_benchmark_command_writes_every_setting_and_target(cmu_path, tmp
         "constant velocity",
         "ridge AR",
         "defaults",
+        "recipe",
     }
     for entry in per_action.values():
         assert list(entry["actions"]) == actions
@@ -612,11 +613,30 @@ def test_the_cmu_benchmark_command_writes_every_setting_and_target(cmu_path, tmp
     assert facts["per action / recipe"]["networks"] == 20
     assert facts["per action / defaults"]["networks"] == 5
     assert facts["all actions / defaults"]["networks"] == 1
+    assert facts["all actions / recipe"]["networks"] == 4
     assert [t["met"] for t in result["targets"]] == [
         t["value"] <= t["limit"] for t in result["targets"]
     ]
+    targets = [t["target"] for t in result["targets"]]
+    # The recipe's targets in both settings, the defaults' per action only.
+    assert "recipe, all actions: mean ratio 80-400 ms" in targets
+    assert "recipe, per action: mean ratio 80-400 ms" in targets
+    assert not any(t.startswith("defaults, all actions") for t in targets)
     text = (tmp_path / "cmu.md").read_text()
     assert "## per action" in text and "## all actions" in text and "## Targets" in text
+
+
+@pytest.mark.slow
+def test_the_cmu_benchmark_command_runs_one_setting_and_model(cmu_path, tmp_path):
+    from benchmarks.studies import cmu
+
+    argv = ["--quick", "--data", str(cmu_path), "--jobs", "1", "--out", str(tmp_path)]
+    assert cmu.main([*argv, "--settings", "all actions", "--models", "recipe"]) == 0
+    result = json.loads((tmp_path / "cmu.json").read_text())
+    assert set(result["summary"]) == {"all actions"}
+    assert "defaults" not in result["summary"]["all actions"]
+    assert set(result["fits"]) == {"all actions / recipe"}
+    assert "all actions (" in (tmp_path / "cmu.md").read_text()
 
 
 @pytest.mark.slow

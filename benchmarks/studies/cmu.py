@@ -2,7 +2,8 @@
 
 Usage::
 
-    python -m benchmarks.studies.cmu [--data PATH] [--seeds N] [--jobs N] [--quick] [--out DIR]
+    python -m benchmarks.studies.cmu [--data PATH] [--seeds N] [--jobs N]
+        [--settings SETTING ...] [--models MODEL ...] [--quick] [--out DIR]
 
 The data and the protocol are those of
 :func:`skgru.datasets.load_cmu_motion_prediction`: every second frame, the 70
@@ -17,11 +18,13 @@ windows of 50 seed frames and 25 frames to predict per action, scored by
   (the statistics-only actions included), as the papers train, scored on
   each action's windows.
 
-Rows: zero velocity (the last seed frame repeated), constant velocity (the
-last change repeated), a ridge AR whose order and penalty are chosen on the
-training takes (each action's last take held out), ``GRUSequenceRegressor()``
-with every default, and, per action, the motion recipe of ``skgru
-reproduce`` (its parameters and its 6 networks). The recurrent rows are the
+Rows, in each setting: zero velocity (the last seed frame repeated),
+constant velocity (the last change repeated), a ridge AR whose order and
+penalty are chosen on the training takes (each action's last take held out),
+``GRUSequenceRegressor()`` with every default, and the motion recipe of
+``skgru reproduce`` (its parameters and its 6 networks). ``--settings`` and
+``--models`` run a part of the table: the recipe on all the files is the
+longest part, about a quarter of an hour per seed on one core. The recurrent rows are the
 mean over seeds with the spread (min to max), with the fit time and the
 number of networks that kept their starting weights (``best_epoch_ == 0``).
 The test windows are only ever scored: nothing is chosen on them.
@@ -291,25 +294,29 @@ def _targets(data, summary, facts):
     short = [data.report_ms.index(ms) for ms in SHORT_MS]
     long = data.report_ms.index(1000)
     rows = []
-    per_action = summary["per action"]
-    for name, limits in TARGETS.items():
-        if name not in per_action:
-            continue
-        ratio = np.asarray(per_action[name]["mean_ratio"])
-        rows.append(
-            {
-                "target": f"{name}, per action: mean ratio 80-400 ms",
-                "value": float(ratio[short].mean()),
-                "limit": limits["short"],
-            }
-        )
-        rows.append(
-            {
-                "target": f"{name}, per action: ratio at 1000 ms",
-                "value": float(ratio[long]),
-                "limit": limits["long"],
-            }
-        )
+    for setting, table in summary.items():
+        for name, limits in TARGETS.items():
+            # The defaults' targets are those of one model per action, what a
+            # user does with a folder of one motion; the recipe's may be met
+            # in either setting.
+            if name not in table or (name == "defaults" and setting != "per action"):
+                continue
+            ratio = np.asarray(table[name]["mean_ratio"])
+            rows.append(
+                {
+                    "target": f"{name}, {setting}: mean ratio 80-400 ms",
+                    "value": float(ratio[short].mean()),
+                    "limit": limits["short"],
+                }
+            )
+            rows.append(
+                {
+                    "target": f"{name}, {setting}: ratio at 1000 ms",
+                    "value": float(ratio[long]),
+                    "limit": limits["long"],
+                }
+            )
+    per_action = summary.get("per action", {})
     if "defaults" in per_action:
         worst = max(
             r["worst_ratio_over_horizons"] for r in per_action["defaults"]["actions"].values()
@@ -335,15 +342,23 @@ def _cell(row, i, spread):
     return f"{row['error'][i]:.3f} ({row['error_min'][i]:.3f}-{row['error_max'][i]:.3f})"
 
 
+def _ridge_choices(result):
+    choice = result["ridge_choice"]
+    parts = []
+    if "per action" in choice:
+        parts.append(", ".join(f"{a} {tuple(c)}" for a, c in choice["per action"].items()))
+    if "all actions" in choice:
+        parts.append(f"all actions {tuple(next(iter(choice['all actions'].values())))}")
+    return "; ".join(parts)
+
+
 def markdown(result):
     data_ms = result["report_ms"]
     lines = [
         f"# CMU motion-prediction benchmark ({result['mode']})",
         "",
         f"- seeds {result['seeds']}; total time {result['elapsed_s']:.0f} s; "
-        f"ridge AR (order, lambda) chosen on the training takes: "
-        + ", ".join(f"{a} {tuple(c)}" for a, c in result["ridge_choice"]["per action"].items())
-        + f"; all actions {tuple(next(iter(result['ridge_choice']['all actions'].values())))}",
+        f"ridge AR (order, lambda) chosen on the training takes: " + _ridge_choices(result),
         "- errors: Euler-angle error (radians), mean over the 8 windows; recurrent rows "
         "the mean over seeds (min-max); ratio: error / zero velocity's",
         "",
@@ -384,22 +399,25 @@ def markdown(result):
     return "\n".join(lines) + "\n"
 
 
-def run(data_path, *, seeds=3, jobs=2, quick=False, models=("defaults", "recipe")):
+def run(
+    data_path, *, seeds=3, jobs=2, quick=False, models=("defaults", "recipe"), settings=SETTINGS
+):
     start = time.perf_counter()
     data = load_cmu_motion_prediction(data_path)
+    settings = [s for s in SETTINGS if s in settings]
     baselines, ridge_choice = {}, {}
-    for setting in SETTINGS:
+    for setting in settings:
         baselines[setting], ridge_choice[setting] = _baseline_errors(data, setting, quick)
+    actions = {"per action": data.actions, "all actions": ("all",)}
     tasks = [
-        ("per action", action, name, seed)
+        (setting, action, name, seed)
+        for setting in settings
         for name in models
-        for action in data.actions
+        for action in actions[setting]
         for seed in range(seeds)
     ]
-    if "defaults" in models:
-        # One model for every action; the recipe's 6 networks on all the
-        # files are beyond this command's budget.
-        tasks += [("all actions", "all", "defaults", seed) for seed in range(seeds)]
+    # The longest fits first, so that the last ones to finish are short.
+    tasks.sort(key=lambda task: (task[0] != "all actions", task[2] != "recipe"))
     fits = Parallel(n_jobs=jobs)(
         delayed(_fit_and_score)(data, setting, action, name, seed, quick)
         for setting, action, name, seed in tasks
@@ -434,6 +452,13 @@ def main(argv=None):
         "--models", nargs="+", default=["defaults", "recipe"], choices=["defaults", "recipe"]
     )
     parser.add_argument(
+        "--settings",
+        nargs="+",
+        default=list(SETTINGS),
+        choices=SETTINGS,
+        help="one model per action, one model on all the files, or both",
+    )
+    parser.add_argument(
         "--quick",
         action="store_true",
         help="one seed, tiny networks: checks that the command works",
@@ -442,7 +467,12 @@ def main(argv=None):
     args = parser.parse_args(argv)
     seeds = 1 if args.quick else args.seeds
     result = run(
-        args.data, seeds=seeds, jobs=args.jobs, quick=args.quick, models=tuple(args.models)
+        args.data,
+        seeds=seeds,
+        jobs=args.jobs,
+        quick=args.quick,
+        models=tuple(args.models),
+        settings=tuple(args.settings),
     )
     return publish(args.out, "cmu", result, markdown(result))
 
