@@ -789,3 +789,41 @@ def test_the_cmu_generation_command_measures_both_actions_and_models(cmu_path, t
     with pytest.raises(SystemExit):
         cg.main([*args, "--frames", "300"])
     assert "--frames must be above 301" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cg.main([*args, "--member-params", '{"input_noise": 0.2}'])
+    assert "--member-params must be a JSON list of objects" in capsys.readouterr().err
+
+
+def test_the_cmu_generation_recipe_takes_member_params_and_draw(monkeypatch):
+    from types import SimpleNamespace
+
+    from benchmarks.studies import cmu_generation as cg
+    from skgru import SeedEnsembleRegressor
+
+    members = [{"input_noise": 0.2}, {"rollout_steps": 0}]
+    recipe = cg.make_model("recipe", 0, quick=True, params={"alpha": 0.01}, member_params=members)
+    assert recipe.member_params == members and recipe.estimator.alpha == 0.01
+    # Without member_params the recipe keeps its own.
+    assert cg.make_model("recipe", 0, quick=True).member_params != members
+
+    draws = []
+    original = SeedEnsembleRegressor.sample
+
+    def spy(self, *args, **kwargs):
+        draws.append(kwargs.get("draw", "not given"))
+        return original(self, *args, **kwargs)
+
+    rng = np.random.RandomState(0)
+    train = [rng.normal(size=(60, 2)) for _ in range(3)]
+    monkeypatch.setattr(SeedEnsembleRegressor, "sample", spy)
+    monkeypatch.setattr(cg, "action_data", lambda data, action: (train, train[0]))
+    monkeypatch.setattr(cg, "cmu_to_model", lambda data, frames: frames)
+    monkeypatch.setattr(
+        cg, "measure", lambda sample, *rest: {"shape": sample(train[0][None], 3, 1.0, 0).shape}
+    )
+    data = SimpleNamespace(test_windows={"walking": None}, seed_length=50)
+    for draw in ("members", None):
+        fit = cg._fit_and_measure(data, "walking", "recipe", 0, 1, 320, True, {}, members, draw)
+        assert fit["shape"] == (1, 3, 2)
+    # The draw asked for reaches sample; none asked leaves sample's default.
+    assert draws == ["members", "not given"]

@@ -3,13 +3,17 @@
 Usage::
 
     python -m benchmarks.studies.cmu_generation [--data PATH] [--seeds N] [--samples N]
-        [--frames N] [--params JSON] [--jobs N] [--quick] [--out DIR]
+        [--frames N] [--params JSON] [--member-params JSON] [--draw moments|members]
+        [--jobs N] [--quick] [--out DIR]
 
 For each of the two actions and each model seed, two models are trained on
 the action's training takes (the per-action setting of
 :mod:`benchmarks.studies.cmu`): the motion recipe (its parameters and its 6
 networks) and one ``GRUSequenceRegressor(loss="gaussian")`` with the other
-parameters at their defaults. In the models' units (the 70 modelled columns,
+parameters at their defaults. ``--params`` changes both models' networks,
+``--member-params`` the recipe's ``member_params`` (``'[{}]'`` trains its
+networks all alike) and ``--draw`` how the recipe draws each frame
+(:meth:`skgru.SeedEnsembleRegressor.sample`). In the models' units (the 70 modelled columns,
 z-scored with the benchmark's statistics), seeded with the first 50 frames
 of the action's test take after its first (whose two columns hold an
 artifact of the release, 32 standard deviations away):
@@ -62,15 +66,18 @@ DIVERSITY_SAMPLES, DIVERSITY_FRAMES = 10, 100
 COVERAGE_SAMPLES = 100
 
 
-def make_model(name, seed, quick=False, params=None):
+def make_model(name, seed, quick=False, params=None, member_params=None):
     """The recipe, or one Gaussian network with the other parameters at their defaults.
 
     ``params`` changes the parameters of the recipe's networks (before its
-    ``member_params``) or of the single network.
+    ``member_params``) or of the single network; ``member_params``, if
+    given, replaces the recipe's.
     """
     params = {} if params is None else params
     if name == "recipe":
         model = make_recipe(seed, MotionSettings.quick() if quick else None)
+        if member_params is not None:
+            model.set_params(member_params=member_params)
         return model.set_params(**{f"estimator__{k}": v for k, v in params.items()})
     model = GRUSequenceRegressor(loss="gaussian", random_state=seed)
     if quick:
@@ -130,10 +137,14 @@ def _finite_or_nan(measure_of, *arrays):
     return measure_of(*arrays) if all(np.isfinite(a).all() for a in arrays) else float("nan")
 
 
-def _fit_and_measure(data, action, name, seed, n_samples, n_frames, quick, params):
+def _fit_and_measure(
+    data, action, name, seed, n_samples, n_frames, quick, params, member_params=None, draw=None
+):
     train, test = action_data(data, action)
     windows = cmu_to_model(data, data.test_windows[action])
-    model = make_model(name, seed, quick, params)
+    model = make_model(name, seed, quick, params, member_params)
+    # How the recipe's ensemble draws; one network has nothing to choose.
+    how = {} if name != "recipe" or draw is None else {"draw": draw}
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -141,7 +152,9 @@ def _fit_and_measure(data, action, name, seed, n_samples, n_frames, quick, param
     seconds = time.perf_counter() - start
 
     def sample(seeds, n_steps, noise_scale, random_state):
-        return model.sample(seeds, n_steps, noise_scale=noise_scale, random_state=random_state)
+        return model.sample(
+            seeds, n_steps, noise_scale=noise_scale, random_state=random_state, **how
+        )
 
     result = measure(sample, train, test, windows, n_samples, n_frames, data.seed_length)
     return {"action": action, "model": name, "seed": seed, "fit_seconds": seconds, **result}
@@ -173,12 +186,25 @@ def _baselines(data, action, n_samples, n_frames, quick):
     }
 
 
-def run(data_path, *, seeds=3, n_samples=5, n_frames=2000, jobs=2, quick=False, params=None):
+def run(
+    data_path,
+    *,
+    seeds=3,
+    n_samples=5,
+    n_frames=2000,
+    jobs=2,
+    quick=False,
+    params=None,
+    member_params=None,
+    draw="moments",
+):
     start = time.perf_counter()
     data = load_cmu_motion_prediction(data_path)
     tasks = [(a, m, s) for a in ACTIONS for m in MODELS for s in range(seeds)]
     fits = Parallel(n_jobs=jobs)(
-        delayed(_fit_and_measure)(data, a, m, s, n_samples, n_frames, quick, params or {})
+        delayed(_fit_and_measure)(
+            data, a, m, s, n_samples, n_frames, quick, params or {}, member_params, draw
+        )
         for a, m, s in tasks
     )
     baselines = {a: _baselines(data, a, n_samples, n_frames, quick) for a in ACTIONS}
@@ -193,6 +219,8 @@ def run(data_path, *, seeds=3, n_samples=5, n_frames=2000, jobs=2, quick=False, 
         "mode": "quick" if quick else "full",
         "seeds": list(range(seeds)),
         "params": dict(params or {}),
+        "member_params": member_params,
+        "draw": draw,
         "n_samples": n_samples,
         "n_frames": n_frames,
         "fits": fits,
@@ -238,6 +266,13 @@ def markdown(result):
             if result.get("params")
             else []
         ),
+        *(
+            [f"The recipe's members varied by `{json.dumps(result['member_params'])}`.", ""]
+            if result.get("member_params") is not None
+            else []
+        ),
+        f'The recipe draws its frames with `draw="{result.get("draw", "moments")}"`.',
+        "",
         "| action | model | blow-ups | largest | median std ratio | NPSS, mean rollout | "
         "NPSS, sampled | diversity | coverage 95% |",
         "|---|---|---|---|---|---|---|---|---|",
@@ -297,6 +332,18 @@ def main(argv=None):
         help="JSON dict of parameters changed in both models, e.g. "
         '\'{"loss": "gaussian_mixture", "input_noise": 0.2}\'',
     )
+    parser.add_argument(
+        "--member-params",
+        type=json.loads,
+        default=None,
+        help="the recipe's member_params as a JSON list (default: the recipe's own)",
+    )
+    parser.add_argument(
+        "--draw",
+        choices=("moments", "members"),
+        default="moments",
+        help="how the recipe draws its frames (SeedEnsembleRegressor.sample's draw)",
+    )
     parser.add_argument("--jobs", type=int, default=2, help="fits run in parallel")
     parser.add_argument(
         "--quick", action="store_true", help="one seed, tiny networks: checks the command"
@@ -309,6 +356,11 @@ def main(argv=None):
         parser.error("--samples must be at least 1")
     if not isinstance(args.params, dict):
         parser.error("--params must be a JSON object")
+    if args.member_params is not None and not (
+        isinstance(args.member_params, list)
+        and all(isinstance(p, dict) for p in args.member_params)
+    ):
+        parser.error("--member-params must be a JSON list of objects")
     result = run(
         args.data,
         seeds=1 if args.quick else args.seeds,
@@ -317,6 +369,8 @@ def main(argv=None):
         jobs=args.jobs,
         quick=args.quick,
         params=args.params,
+        member_params=args.member_params,
+        draw=args.draw,
     )
     return publish(args.out, "cmu_generation", result, markdown(result))
 
