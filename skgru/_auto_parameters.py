@@ -37,7 +37,7 @@ class ResolvedParameters:
 
     learning_rate_init: float
     residual: bool
-    input_differences: bool
+    input_differences: object
     rollout_steps: int
     window_stride: object
     early_stopping: object = None
@@ -70,10 +70,15 @@ def resolve(estimator, target_type):
             _LEARNING_RATE_NEXT_STEP if next_step else _LEARNING_RATE_TARGETS,
         ),
         residual=bool(either(estimator.residual, next_step)),
-        input_differences=bool(either(estimator.input_differences, next_step)),
+        input_differences=_input_differences(either(estimator.input_differences, next_step)),
         rollout_steps=int(either(estimator.rollout_steps, _ROLLOUT_STEPS if next_step else 0)),
         window_stride=stride,
     )
+
+
+def _input_differences(value):
+    # "only" feeds the changes alone; otherwise a plain bool.
+    return value if value == "only" else bool(value)
 
 
 def validates(early_stopping, n_held, n_train):

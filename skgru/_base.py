@@ -85,7 +85,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "window_length": [Interval(Integral, 1, None, closed="left"), None],
         "window_stride": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"}), None],
         "residual": ["boolean", StrOptions({"auto"})],
-        "input_differences": ["boolean", StrOptions({"auto"})],
+        "input_differences": ["boolean", StrOptions({"auto", "only"})],
         "input_noise": [Interval(Real, 0, None, closed="left")],
         "rollout_steps": [Interval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
         "rollout_weight": [Interval(Real, 0, None, closed="left")],

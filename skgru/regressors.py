@@ -83,15 +83,17 @@ _SHARED_PARAMETERS = """
         next-step training (``fit(X)`` with ``y=None``), where a frame is best
         predicted as the previous one plus a change, and False with targets.
         A residual network starts by predicting no change (the mean change).
-    input_differences : bool or "auto", default="auto"
+    input_differences : bool, "only" or "auto", default="auto"
         Feed the recurrent layers each step's change from the previous step
         beside the step itself, ``[x_t, x_t - x_{t-1}]`` (the change is 0 at
         a sequence's first step), so the velocity need not be recovered from
-        the state. "auto" is True for next-step training, where it lowers the
-        error one step and 25 steps ahead (see the user guide's "choosing
-        parameters" page), and False with targets. Generation keeps its fast
-        loop with them: the previous frame's part of each step's input is
-        carried from one step to the next.
+        the state. "only" feeds the change alone, ``x_t - x_{t-1}``: the
+        network then sees how the sequence moves but never where it is, as a
+        model of velocities does. "auto" is True for next-step training,
+        where it lowers the error one step and 25 steps ahead (see the user
+        guide's "choosing parameters" page), and False with targets.
+        Generation keeps its fast loop with them: the previous frame's part
+        of each step's input is carried from one step to the next.
     input_noise : float, default=0.0
         Standard deviation of Gaussian noise added to the inputs while training,
         which makes generation from the model's own outputs more robust.
@@ -200,8 +202,9 @@ _ATTRIBUTES = """
         not overlap, or sequences are not cut).
     residual_ : bool
         Whether the network predicts the change from its input.
-    input_differences_ : bool
-        Whether the network is fed each step's change beside the step.
+    input_differences_ : bool or "only"
+        Whether the network is fed each step's change beside the step, or
+        ("only") the change alone.
     rollout_steps_ : int
         The steps generated from the model's own outputs in each minibatch.
     residual_std_ : ndarray of shape (`n_outputs_`,)

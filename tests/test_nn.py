@@ -116,13 +116,14 @@ CONFIGS = [
         residual,
         layers,
         differences,
-        id=f"{name}-res{residual}-L{layers}" + ("-diff" if differences else ""),
+        id=f"{name}-res{residual}-L{layers}"
+        + {False: "", True: "-diff", "only": "-changes"}[differences],
     )
     for (name, cell, reset_after), residual, layers, differences in itertools.product(
         [("gru", "gru", True), ("paper", "gru", False), ("tanh", "tanh", True)],
         [False, True],
         [1, 2],
-        [False, True],
+        [False, True, "only"],
     )
 ]
 
@@ -300,11 +301,22 @@ def test_networks_pickled_before_input_differences_load_without_them():
     assert loaded.config["input_differences"] is False and loaded.config["input_size"] == 2
 
 
+def test_networks_pickled_before_changes_only_load_with_frames_and_changes():
+    import pickle
+
+    network = SequenceNetwork("gru", 2, 3, 2, input_differences=True)
+    del network.__dict__["changes_only"]
+    loaded = pickle.loads(pickle.dumps(network))
+    assert loaded.config["input_differences"] is True and loaded.config["input_size"] == 2
+
+
 @pytest.mark.parametrize("cell", ["gru", "tanh"])
-def test_a_network_with_input_differences_rebuilds_from_its_config(cell):
-    network = SequenceNetwork(cell, 3, 4, 3, residual=True, input_differences=True)
+@pytest.mark.parametrize("differences, width", [(True, 6), ("only", 3)])
+def test_a_network_with_input_differences_rebuilds_from_its_config(cell, differences, width):
+    network = SequenceNetwork(cell, 3, 4, 3, residual=True, input_differences=differences)
     rebuilt = SequenceNetwork(**network.config)
-    assert rebuilt.rnn.input_size == 6 and rebuilt.config == network.config
+    assert rebuilt.rnn.input_size == width and rebuilt.config == network.config
+    assert rebuilt.config["input_differences"] == differences
     rebuilt.load_state_dict(network.state_dict())
     x = torch.randn(2, 5, 3)
     torch.testing.assert_close(rebuilt(x)[0], network(x)[0])

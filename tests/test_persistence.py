@@ -223,6 +223,7 @@ def test_safe_round_trips_are_bit_identical_for_every_target_kind(cls, extra, ca
         {"early_stopping": True, "validation_fraction": 0.5, "window_length": None},
         {"input_noise": 0.1, "rollout_steps": 2, "window_length": 6, "window_stride": 3},
         {"loss": "gaussian", "learning_rate": "adaptive"},
+        {"input_differences": "only", "loss": "gaussian"},
     ],
 )
 def test_safe_round_trips_keep_dtype_and_training_options(params, tmp_path):

@@ -484,16 +484,26 @@ def test_auto_input_differences_apply_to_next_step_training_only():
     assert next_step.module_.input_differences and next_step.module_.rnn.input_size == 6
     assert not targets.module_.input_differences and targets.module_.rnn.input_size == 3
     assert forced.module_.input_differences and not off.module_.input_differences
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        only = TanhSequenceRegressor(hidden_size=3, max_iter=1, input_differences="only").fit(X)
+    assert only.input_differences_ == "only" and only.module_.rnn.input_size == 3
 
 
 @pytest.mark.parametrize("Estimator", ESTIMATORS)
-def test_input_differences_feed_the_change_from_the_previous_step(Estimator):
-    """The recurrent layers see [x_t, x_t - x_{t-1}], the change 0 at the first step."""
+@pytest.mark.parametrize("differences", [True, "only"])
+def test_input_differences_feed_the_change_from_the_previous_step(Estimator, differences):
+    """The recurrent layers see [x_t, x_t - x_{t-1}] (or the change alone), the change 0 at
+    the first step."""
     X = _walks(length=12)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         model = Estimator(
-            hidden_size=3, max_iter=2, input_differences=True, dtype="float64", random_state=0
+            hidden_size=3,
+            max_iter=2,
+            input_differences=differences,
+            dtype="float64",
+            random_state=0,
         ).fit(X)
     network = model.module_
     seen = []
@@ -512,16 +522,22 @@ def test_input_differences_feed_the_change_from_the_previous_step(Estimator):
         del network._recur
     fed = torch.cat(seen, dim=1).numpy()
     changes = np.diff(X, axis=1, prepend=X[:, :1])
-    np.testing.assert_allclose(fed, np.concatenate([X, changes], axis=-1), atol=1e-12)
+    expected = changes if differences == "only" else np.concatenate([X, changes], axis=-1)
+    np.testing.assert_allclose(fed, expected, atol=1e-12)
 
 
-def test_input_differences_give_the_same_outputs_whole_in_chunks_and_generated():
+@pytest.mark.parametrize("differences", [True, "only"])
+def test_input_differences_give_the_same_outputs_whole_in_chunks_and_generated(differences):
     """The state carries the last input: chunks and generation see the same changes."""
     X = _walks(length=30)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         whole = GRUSequenceRegressor(
-            hidden_size=4, max_iter=3, input_differences=True, window_length=None, random_state=0
+            hidden_size=4,
+            max_iter=3,
+            input_differences=differences,
+            window_length=None,
+            random_state=0,
         ).fit(X)
     chunked = copy.deepcopy(whole).set_params(window_length=7)
     np.testing.assert_allclose(chunked.predict(X), whole.predict(X), atol=1e-12)

@@ -42,12 +42,12 @@ class SequenceNetwork(nn.Module):
         ``n_components * (2 * output_size + 1)`` units: each component's
         means, then each component's deviations, then the components'
         weight logits.
-    input_differences : bool, default=False
+    input_differences : bool or "only", default=False
         Feed the recurrent layers each step's change from the previous step
         beside the step itself (``[x_t, x_t - x_{t-1}]``, the change 0 at a
-        sequence's first step). The recurrent state then also carries the last
-        input: it is the pair ``(h, x_last)``, which every caller passes back
-        unchanged.
+        sequence's first step), or, with "only", the change alone. The
+        recurrent state then also carries the last input: it is the pair
+        ``(h, x_last)``, which every caller passes back unchanged.
 
     The output is ``output_offset + output_scale * readout(h_t)`` (plus
     ``x_t`` when residual); the two buffers hold the targets' mean and scale.
@@ -76,7 +76,9 @@ class SequenceNetwork(nn.Module):
             raise ValueError("n_components above 1 needs gaussian=True")
         self.n_components = int(n_components)
         self.input_differences = bool(input_differences)
-        rnn_input = 2 * input_size if input_differences else input_size
+        # With changes only, the recurrent layers never see a frame itself.
+        self.changes_only = input_differences == "only"
+        rnn_input = 2 * input_size if self._frames_and_changes else input_size
         if cell not in CELLS:
             raise ValueError(f"cell must be one of {CELLS}, got {cell!r}")
         if residual and output_size != input_size:
@@ -111,6 +113,12 @@ class SequenceNetwork(nn.Module):
             self.input_differences = False
         if "n_components" not in self.__dict__:
             self.n_components = 1
+        if "changes_only" not in self.__dict__:
+            self.changes_only = False
+
+    @property
+    def _frames_and_changes(self):
+        return self.input_differences and not self.changes_only
 
     def _readout_size(self):
         d = self.output_size
@@ -144,14 +152,14 @@ class SequenceNetwork(nn.Module):
         """
         return {
             "cell": self.cell,
-            "input_size": self.rnn.input_size // (2 if self.input_differences else 1),
+            "input_size": self.rnn.input_size // (2 if self._frames_and_changes else 1),
             "hidden_size": self.hidden_size,
             "output_size": self.output_size,
             "num_layers": self.num_layers,
             "reset_after": self.reset_after,
             "residual": self.residual,
             "gaussian": self.gaussian,
-            "input_differences": self.input_differences,
+            "input_differences": "only" if self.changes_only else self.input_differences,
             "n_components": self.n_components,
         }
 
@@ -180,7 +188,8 @@ class SequenceNetwork(nn.Module):
         changes = torch.nan_to_num(
             x - torch.cat([previous, x[:, :-1]], dim=1), posinf=big, neginf=-big
         )
-        states, h_n = self._recur(torch.cat([x, changes], dim=-1), h_rnn)
+        fed = changes if self.changes_only else torch.cat([x, changes], dim=-1)
+        states, h_n = self._recur(fed, h_rnn)
         return self.readout(states), (h_n, x[:, -1:])
 
     def _recur(self, x, h0):

@@ -115,8 +115,12 @@ class Stepper:
         first = self.layers[0]
         d = self.readout_weight.shape[0]
         # The first layer sees [x_t, x_t - x_{t-1}] with input differences:
-        # W x_t + V (x_t - x_{t-1}) = (W + V) x_t - V x_{t-1}.
-        if network.input_differences:
+        # W x_t + V (x_t - x_{t-1}) = (W + V) x_t - V x_{t-1}; with the
+        # changes only, W is 0.
+        if network.changes_only:
+            w_frame, w_change = None, first.weight_ih
+            self.input_weight = w_change
+        elif network.input_differences:
             w_frame, w_change = first.weight_ih[:, :d], first.weight_ih[:, d:]
             self.input_weight = w_frame + w_change
         else:
@@ -125,7 +129,8 @@ class Stepper:
         # What a step's input projection needs of the frames before the one it
         # consumes, ``carry_weight`` times the previous frame: with residual the
         # frames accumulate, so W x_{t-1} is carried along (the fed frame is
-        # x_{t-1} plus the new change); without, only the input differences
+        # x_{t-1} plus the new change, and with the changes only the fed
+        # change is that new change); without, only the input differences
         # look back, through -V x_{t-1}. None: nothing is carried.
         if self.residual:
             self.carry_weight = w_frame
