@@ -56,6 +56,7 @@ from skgru.mocap import npss, sample_coverage, sample_diversity
 from skgru.reproduce.motion_settings import MotionSettings
 
 from .._output import publish
+from . import _ensemble_options
 from .cmu import DEFAULT_DATA, DEFAULT_OUT, make_recipe, select_ridge, zero_velocity
 
 ACTIONS = ("walking", "running")
@@ -332,18 +333,7 @@ def main(argv=None):
         help="JSON dict of parameters changed in both models, e.g. "
         '\'{"loss": "gaussian_mixture", "input_noise": 0.2}\'',
     )
-    parser.add_argument(
-        "--member-params",
-        type=json.loads,
-        default=None,
-        help="the recipe's member_params as a JSON list (default: the recipe's own)",
-    )
-    parser.add_argument(
-        "--draw",
-        choices=("moments", "members"),
-        default="moments",
-        help="how the recipe draws its frames (SeedEnsembleRegressor.sample's draw)",
-    )
+    _ensemble_options.add_arguments(parser, ensemble="the recipe", several_draws=False)
     parser.add_argument("--jobs", type=int, default=2, help="fits run in parallel")
     parser.add_argument(
         "--quick", action="store_true", help="one seed, tiny networks: checks the command"
@@ -356,11 +346,7 @@ def main(argv=None):
         parser.error("--samples must be at least 1")
     if not isinstance(args.params, dict):
         parser.error("--params must be a JSON object")
-    if args.member_params is not None and not (
-        isinstance(args.member_params, list)
-        and all(isinstance(p, dict) for p in args.member_params)
-    ):
-        parser.error("--member-params must be a JSON list of objects")
+    _ensemble_options.check(parser, args)
     result = run(
         args.data,
         seeds=1 if args.quick else args.seeds,

@@ -37,7 +37,7 @@ from skgru.forecasting import PipelineForecaster, metrics, protocol_data
 from skgru.recipes import make_motion_pipeline, motion_params
 
 from .._output import publish
-from . import _mit_study
+from . import _ensemble_options, _mit_study
 from .defaults_validation import BLOCKS, fit_pipeline, fit_timed, folds
 
 #: The held-out block: the last fold of the defaults' cross-validation.
@@ -240,19 +240,7 @@ def main(argv=None):
     parser.add_argument(
         "--ensemble", type=int, default=1, help="networks per model (default: 1, one network)"
     )
-    parser.add_argument(
-        "--member-params",
-        type=json.loads,
-        default=None,
-        help="the ensemble's member_params as a JSON list (default: the recipe's)",
-    )
-    parser.add_argument(
-        "--draw",
-        nargs="+",
-        choices=("moments", "members"),
-        default=["moments"],
-        help="how an ensemble draws its frames (SeedEnsembleRegressor.sample's draw)",
-    )
+    _ensemble_options.add_arguments(parser, ensemble="the ensemble", several_draws=True)
     args = _mit_study.parse(parser, argv)
     if args.frames <= MEASURED_FROM + 1:
         parser.error(f"--frames must be above {MEASURED_FROM + 1}: samples are measured from there")
@@ -260,11 +248,7 @@ def main(argv=None):
         parser.error("--ensemble must be at least 1")
     if args.ensemble == 1 and (args.member_params is not None or args.draw != ["moments"]):
         parser.error("--member-params and --draw apply to ensembles: give --ensemble 2 or more")
-    if args.member_params is not None and not (
-        isinstance(args.member_params, list)
-        and all(isinstance(p, dict) for p in args.member_params)
-    ):
-        parser.error("--member-params must be a JSON list of objects")
+    _ensemble_options.check(parser, args)
     results = run(
         args.mocap,
         args.params,
