@@ -24,9 +24,10 @@ penalty are chosen on the training takes (each action's last take held out),
 ``GRUSequenceRegressor()`` with every default, and the motion recipe of
 ``skgru reproduce`` (its parameters and its 6 networks). ``--settings`` and
 ``--models`` run a part of the table: the recipe on all the files is the
-longest part, about a quarter of an hour per seed on one core. The recurrent rows are the
-mean over seeds with the spread (min to max), with the fit time and the
-number of networks that kept their starting weights (``best_epoch_ == 0``).
+longest part, about a quarter of an hour per seed on one core. The recurrent
+rows are the mean over seeds with the spread (min to max), with the fit time
+and the number of networks that kept their starting weights
+(``best_epoch_ == 0``).
 The test windows are only ever scored: nothing is chosen on them.
 
 It writes ``DIR/cmu.md`` and ``DIR/cmu.json``.
