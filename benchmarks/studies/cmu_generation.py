@@ -272,7 +272,7 @@ def markdown(result):
             if result.get("member_params") is not None
             else []
         ),
-        f'The recipe draws its frames with `draw="{result.get("draw", "moments")}"`.',
+        f'The recipe draws its frames with `draw="{result["draw"]}"`.',
         "",
         "| action | model | blow-ups | largest | median std ratio | NPSS, mean rollout | "
         "NPSS, sampled | diversity | coverage 95% |",
