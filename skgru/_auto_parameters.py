@@ -24,7 +24,7 @@ _ROLLOUT_STEPS = 10
 # task need larger ones to converge in time (the choosing-parameters page
 # has the figures).
 _LEARNING_RATE_NEXT_STEP = 0.003
-_LEARNING_RATE_TARGETS = 0.005
+_LEARNING_RATE_TARGETS = 0.01
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ _SHARED_PARAMETERS = """
     learning_rate_init : float or "auto", default="auto"
         The optimiser's initial learning rate. "auto" is 0.003 for next-step
         training (``y=None``), whose residual network learns small changes
-        from the last frame, and 0.005 with targets.
+        from the last frame, and 0.01 with targets.
     learning_rate : {"constant", "cosine", "adaptive"}, default="cosine"
         The schedule of the learning rate over the epochs: "constant" keeps
         ``learning_rate_init``; "cosine" decays it along half a cosine to

@@ -574,7 +574,7 @@ def test_fitted_attributes_give_what_each_auto_parameter_resolved_to(y_kind):
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit(X, y)
     next_step = y is None
-    assert model.learning_rate_init_ == (0.003 if next_step else 0.005)
+    assert model.learning_rate_init_ == (0.003 if next_step else 0.01)
     assert model.residual_ is next_step and model.input_differences_ is next_step
     assert model.rollout_steps_ == (10 if next_step else 0)
     assert model.window_stride_ == 4
@@ -584,7 +584,7 @@ def test_fitted_attributes_give_what_each_auto_parameter_resolved_to(y_kind):
     explicit = GRUSequenceRegressor(
         hidden_size=4,
         max_iter=2,
-        learning_rate_init=0.01,
+        learning_rate_init=0.02,
         residual=False,
         input_differences=False,
         rollout_steps=0,
@@ -602,7 +602,7 @@ def test_fitted_attributes_give_what_each_auto_parameter_resolved_to(y_kind):
         explicit.window_stride_,
         explicit.batch_size_,
         explicit.early_stopping_,
-    ) == (0.01, False, False, 0, None, 7, False)
+    ) == (0.02, False, False, 0, None, 7, False)
 
 
 def test_a_warm_start_that_keeps_the_weights_it_continued_from_says_so():

@@ -470,7 +470,7 @@ def test_auto_learning_rate_depends_on_the_type_of_target(monkeypatch):
             learning_rate_init=0.02,
             random_state=0,
         ).fit(X)
-    assert seen == [0.003, 0.005, 0.02]
+    assert seen == [0.003, 0.01, 0.02]
 
 
 def test_auto_input_differences_apply_to_next_step_training_only():
