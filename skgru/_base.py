@@ -64,7 +64,12 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     # as skgru did before each existed: a model saved without one (a pickle,
     # or a safe file) loads with that value, so a refit or a warm start goes
     # on as the model was trained rather than with a newer default.
-    _parameters_added = {"rollout_weight": 1.0, "ema_momentum": 0.0, "n_components": 5}
+    _parameters_added = {
+        "rollout_weight": 1.0,
+        "ema_momentum": 0.0,
+        "n_components": 5,
+        "rollout_noise_scale": 0.0,
+    }
 
     _parameter_constraints = {
         "hidden_size": [Interval(Integral, 1, None, closed="left")],
@@ -89,6 +94,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "input_noise": [Interval(Real, 0, None, closed="left")],
         "rollout_steps": [Interval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
         "rollout_weight": [Interval(Real, 0, None, closed="left")],
+        "rollout_noise_scale": [Interval(Real, 0, None, closed="left")],
         "loss": [StrOptions({"squared_error", "gaussian", "gaussian_mixture"})],
         "n_components": [Interval(Integral, 1, None, closed="left")],
         "dtype": [StrOptions({"float32", "float64"})],
@@ -128,6 +134,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         input_noise=0.0,
         rollout_steps="auto",
         rollout_weight=1.0,
+        rollout_noise_scale=0.0,
         loss="squared_error",
         n_components=5,
         dtype="float32",
@@ -159,6 +166,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.input_noise = input_noise
         self.rollout_steps = rollout_steps
         self.rollout_weight = rollout_weight
+        self.rollout_noise_scale = rollout_noise_scale
         self.loss = loss
         self.n_components = n_components
         self.dtype = dtype

@@ -275,6 +275,7 @@ def _make_trainer(estimator, start, samples, generator, resolved):
         input_noise=estimator.input_noise,
         rollout_steps=resolved.rollout_steps,
         rollout_weight=estimator.rollout_weight,
+        rollout_noise_scale=estimator.rollout_noise_scale,
         ema_momentum=estimator.ema_momentum,
     )
 

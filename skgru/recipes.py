@@ -40,6 +40,7 @@ _MOTION_PARAMS = {
     "loss": "gaussian",
     "input_differences": True,
     "rollout_weight": 1.0,
+    "rollout_noise_scale": 0.0,
     # An ensemble's mean already averages out its networks' noise.
     "ema_momentum": 0.0,
 }

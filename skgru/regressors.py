@@ -115,6 +115,16 @@ _SHARED_PARAMETERS = """
         only correct them, and the teacher-forced next-step error, which the
         rollouts would otherwise raise, is kept (see the user guide's
         "choosing parameters" page). 0 trains as ``rollout_steps=0``.
+    rollout_noise_scale : float, default=0.0
+        With ``loss="gaussian"`` or ``"gaussian_mixture"`` and
+        ``rollout_steps``: each frame that a training rollout feeds back is
+        drawn from the network's predicted distribution, as ``sample``
+        draws it with ``noise_scale`` equal to this value (0 feeds back the
+        means). The network so learns to go on from its own draws, which is
+        what it is given when sampling at ``noise_scale=1``. The draws carry
+        no gradient: the means learn to recover from them, and the
+        deviations still learn from the real frames only (see the user
+        guide's "probabilistic outputs" page).
     loss : {"squared_error", "gaussian", "gaussian_mixture"}, \
             default="squared_error"
         "squared_error" trains point predictions by their mean squared error.
@@ -292,6 +302,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         input_noise=0.0,
         rollout_steps="auto",
         rollout_weight=1.0,
+        rollout_noise_scale=0.0,
         loss="squared_error",
         n_components=5,
         dtype="float32",
@@ -325,6 +336,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
             input_noise=input_noise,
             rollout_steps=rollout_steps,
             rollout_weight=rollout_weight,
+            rollout_noise_scale=rollout_noise_scale,
             loss=loss,
             n_components=n_components,
             dtype=dtype,

@@ -1058,11 +1058,12 @@ def test_a_pickle_saved_before_ema_momentum_loads_as_it_was_trained(cls, seqs):
     model = _small(cls, {}).fit(seqs)
     state = model.__getstate__()
     # What a model pickled before the parameters existed holds.
-    del state["ema_momentum"], state["rollout_weight"]
+    del state["ema_momentum"], state["rollout_weight"], state["rollout_noise_scale"]
     old = cls.__new__(cls)
     old.__setstate__(state)
     assert old.get_params()["ema_momentum"] == 0.0
     assert old.get_params()["rollout_weight"] == 1.0
+    assert old.get_params()["rollout_noise_scale"] == 0.0
     np.testing.assert_array_equal(old.predict(seqs), model.predict(seqs))
     assert cls().ema_momentum == 0.995  # a new model has the new default
 

@@ -11,6 +11,7 @@ from sklearn.exceptions import ConvergenceWarning
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
 from skgru._nn import devices, training
+from skgru._nn.network import mixture_draw
 from skgru.datasets import make_memory_task
 
 ESTIMATORS = [GRUSequenceRegressor, TanhSequenceRegressor]
@@ -195,12 +196,16 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_we
     np.testing.assert_allclose(float(loss.detach()), expected, rtol=1e-10)
 
 
-def _gaussian_readout_gradients(rollout_steps, **params):
+def _gaussian_readout_gradients(rollout_steps, rollout_noise_scale=0.0, **params):
     """Gradients of a Gaussian network's mean and other readout rows, and the loss weight."""
     X = _walks()
     module = one_epoch_network(X, **params)
     trainer = next_step_trainer(
-        module, X, generator=devices.make_generator(3), rollout_steps=rollout_steps
+        module,
+        X,
+        generator=devices.make_generator(3),
+        rollout_steps=rollout_steps,
+        rollout_noise_scale=rollout_noise_scale,
     )
     loss, weight = trainer.batch_loss(np.arange(len(X)), noise=True)
     # The fit leaves its last minibatch's gradients on the parameters.
@@ -229,6 +234,123 @@ def test_gaussian_rollouts_train_the_means_and_leave_the_deviations_to_real_step
     assert weight > forced_weight
     np.testing.assert_allclose(stds, forced_stds * forced_weight / weight, rtol=1e-9, atol=1e-14)
     assert not np.allclose(means, forced_means * forced_weight / weight, rtol=1e-3)
+
+
+@pytest.mark.parametrize(
+    "params",
+    [{"loss": "gaussian"}, {"loss": "gaussian_mixture", "n_components": 3}],
+    ids=["gaussian", "mixture"],
+)
+def test_rollout_noise_feeds_back_draws_of_the_network_distribution(params):
+    """With rollout_noise_scale, each fed-back frame is its mean plus scale x (a draw - mean).
+
+    Recomputed step by step, the draws taken from a generator in the order the
+    trainer takes them: the rollout's start, then one draw per fed-back frame.
+    """
+    X = _walks()
+    module = one_epoch_network(X, residual=True, **params)
+    inputs, targets = X[:, :-1], X[:, 1:]
+    k, seed, scale = 5, 3, 0.7
+    trainer = next_step_trainer(
+        module,
+        X,
+        generator=devices.make_generator(seed),
+        rollout_steps=k,
+        rollout_noise_scale=scale,
+    )
+    loss, _ = trainer.batch_loss(np.arange(len(X)), noise=True)
+
+    generator = devices.make_generator(seed)
+    length = inputs.shape[1]
+    p = int(torch.randint(1, length - k + 1, (1,), generator=generator))
+    output_scale = module.output_scale
+
+    def draw(out, x):
+        mean = module.from_standardised(out, x)
+        if module.is_mixture:
+            offset = mixture_draw(module, module.mixture(out), x, generator) - mean
+        else:
+            eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
+            offset = module.standardised_std(out) * output_scale * eps
+        return mean + scale * offset
+
+    with torch.no_grad():
+        x = torch.tensor(inputs)
+        target = (torch.tensor(targets) - module.output_offset) / output_scale
+        teacher, _ = module.standardised(x)
+        outputs, fed = [teacher], [target - x / output_scale]
+        head, h = module.standardised(x[:, :p])
+        frame = draw(head[:, -1:], x[:, p - 1 : p])
+        for t in range(p, p + k):
+            out, h = module.standardised(frame, h)
+            outputs.append(out)
+            fed.append(target[:, t : t + 1] - frame / output_scale)
+            frame = draw(out, frame)
+        expected = training._gaussian_nll(module, torch.cat(outputs, 1), torch.cat(fed, 1))
+    np.testing.assert_allclose(float(loss.detach()), float(expected.mean()), rtol=1e-10)
+    # Fed back as means, the same rollout has another loss.
+    plain = next_step_trainer(
+        module, X, generator=devices.make_generator(seed), rollout_steps=k
+    ).batch_loss(np.arange(len(X)), noise=True)[0]
+    assert abs(float(plain.detach()) - float(loss.detach())) > 1e-6
+
+
+@pytest.mark.parametrize(
+    "params",
+    [{"loss": "gaussian"}, {"loss": "gaussian_mixture", "n_components": 3}],
+    ids=["gaussian", "mixture"],
+)
+def test_rollout_noise_leaves_the_deviations_to_real_steps(params):
+    """The draws carry no gradient: the deviations learn from the teacher-forced steps alone."""
+    forced_means, forced_stds, forced_weight = _gaussian_readout_gradients(0, **params)
+    means, stds, weight = _gaussian_readout_gradients(5, rollout_noise_scale=1.0, **params)
+    np.testing.assert_allclose(stds, forced_stds * forced_weight / weight, rtol=1e-9, atol=1e-14)
+    assert not np.allclose(means, forced_means * forced_weight / weight, rtol=1e-3)
+
+
+def test_rollout_noise_scale_zero_feeds_back_the_means_and_draws_nothing():
+    X = _walks()
+    module = one_epoch_network(X, loss="gaussian")
+    losses, states = [], []
+    for options in ({}, {"rollout_noise_scale": 0.0}):
+        generator = devices.make_generator(3)
+        trainer = next_step_trainer(module, X, generator=generator, rollout_steps=5, **options)
+        losses.append(float(trainer.batch_loss(np.arange(len(X)), noise=True)[0].detach()))
+        states.append(generator.get_state())
+    assert losses[0] == losses[1]
+    torch.testing.assert_close(states[0], states[1])
+
+
+def test_rollout_noise_needs_a_distribution():
+    with pytest.raises(ValueError, match="rollout_noise_scale=0.5 .*loss='squared_error'"):
+        GRUSequenceRegressor(hidden_size=2, max_iter=1, rollout_noise_scale=0.5).fit(_walks())
+    with pytest.raises(ValueError, match="rollout_noise_scale"):
+        GRUSequenceRegressor(loss="gaussian", rollout_noise_scale=-1.0).fit(_walks())
+    module = one_epoch_network(_walks())
+    with pytest.raises(ValueError, match="needs a Gaussian network"):
+        next_step_trainer(
+            module, _walks(), generator=devices.make_generator(0), rollout_noise_scale=1.0
+        )
+
+
+def test_rollout_noise_fits_are_reproducible_and_differ_from_mean_rollouts():
+    X = _walks(length=20)
+    fits = []
+    for scale in (1.0, 1.0, 0.0):
+        model = GRUSequenceRegressor(
+            hidden_size=5,
+            max_iter=3,
+            window_length=8,
+            loss="gaussian",
+            rollout_steps=4,
+            rollout_noise_scale=scale,
+            random_state=1,
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            fits.append(model.fit(X).predict(X))
+    np.testing.assert_array_equal(fits[0], fits[1])
+    assert not np.allclose(fits[0], fits[2])
 
 
 def test_rollout_weight_zero_trains_as_teacher_forcing_alone():

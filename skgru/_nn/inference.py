@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from .devices import module_device
-from .network import mixture_mean
+from .network import mixture_draw, mixture_mean
 from .stepper import Stepper
 
 
@@ -181,7 +181,7 @@ def generate_sampled(
                     parts = module.mixture(standardised)
                     mean = module.to_target_units(mixture_mean(*parts[:2]), x)
                     if noise_scale:
-                        draw = _mixture_draw(module, parts, x, generator)
+                        draw = mixture_draw(module, parts, x, generator)
                         mean = mean + noise_scale * (draw - mean)
                     x = mean
                 else:
@@ -193,25 +193,6 @@ def generate_sampled(
                 if step + 1 < n_steps:
                     standardised, h = module.standardised(x, h)
     return result
-
-
-def _mixture_draw(module, parts, x, generator):
-    """One draw from a mixture network's distribution at each row, in the targets' units.
-
-    ``parts`` are the network's :meth:`~SequenceNetwork.mixture` at inputs
-    ``x``. The component is chosen by its weight, then the frame drawn from
-    its Gaussian; both from ``generator`` (on the CPU, whatever the device).
-    """
-    log_weights, means, stds = parts
-    device, dtype = means.device, means.dtype
-    u = torch.rand(log_weights.shape[:-1] + (1,), generator=generator, dtype=dtype).to(device)
-    cumulative = torch.cumsum(log_weights.exp(), dim=-1)
-    choice = (cumulative < u).sum(dim=-1).clamp(max=module.n_components - 1)
-    index = choice[..., None, None].expand(*choice.shape, 1, means.shape[-1])
-    mean = torch.gather(means, -2, index).squeeze(-2)
-    std = torch.gather(stds, -2, index).squeeze(-2)
-    eps = torch.randn(mean.shape, generator=generator, dtype=dtype).to(device)
-    return module.to_target_units(mean + std * eps, x)
 
 
 def _std_in_target_units(module, standardised, fixed_std):
@@ -232,7 +213,7 @@ def _draw_from_one_member(modules, outputs, fixed_stds, means, x, generator):
     draws = []
     for module, out, mean, std in zip(modules, outputs, means, fixed_stds):
         if module.is_mixture:
-            draws.append(_mixture_draw(module, module.mixture(out), x, generator))
+            draws.append(mixture_draw(module, module.mixture(out), x, generator))
             continue
         eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype).to(mean.device)
         draws.append(mean + _std_in_target_units(module, out, std) * eps)

@@ -294,6 +294,25 @@ def mixture_mean(log_weights, values):
     return (log_weights.exp().unsqueeze(-1) * values).sum(dim=-2)
 
 
+def mixture_draw(module, parts, x, generator):
+    """One draw from a mixture network's distribution at each row, in the targets' units.
+
+    ``parts`` are the network's :meth:`~SequenceNetwork.mixture` at inputs
+    ``x``. The component is chosen by its weight, then the frame drawn from
+    its Gaussian; both from ``generator`` (on the CPU, whatever the device).
+    """
+    log_weights, means, stds = parts
+    device, dtype = means.device, means.dtype
+    u = torch.rand(log_weights.shape[:-1] + (1,), generator=generator, dtype=dtype).to(device)
+    cumulative = torch.cumsum(log_weights.exp(), dim=-1)
+    choice = (cumulative < u).sum(dim=-1).clamp(max=module.n_components - 1)
+    index = choice[..., None, None].expand(*choice.shape, 1, means.shape[-1])
+    mean = torch.gather(means, -2, index).squeeze(-2)
+    std = torch.gather(stds, -2, index).squeeze(-2)
+    eps = torch.randn(mean.shape, generator=generator, dtype=dtype).to(device)
+    return module.to_target_units(mean + std * eps, x)
+
+
 def build_network(generator, *args, **kwargs):
     """A :class:`SequenceNetwork` initialised from ``generator`` alone.
 

@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from . import devices
+from .network import mixture_draw
 
 _HALF_LOG_TWO_PI = 0.5 * math.log(2.0 * math.pi)
 
@@ -73,6 +74,12 @@ class Trainer:
     rollout_weight : float, default=1.0
         Weight of each generated step's error in the loss, relative to a
         teacher-forced step's.
+    rollout_noise_scale : float, default=0.0
+        Gaussian networks only: each frame a rollout feeds back is drawn
+        around its mean from the network's distribution, the draw's offset
+        from the mean times this scale (as ``sample``'s ``noise_scale``); 0
+        feeds back the means. The offset is drawn without gradient: the
+        means learn to recover from draws of the network's own spread.
     ema_momentum : float, default=0.0
         Momentum of an exponential moving average of the weights, updated
         after every optimiser step; 0 keeps no average. Between epochs the
@@ -95,6 +102,7 @@ class Trainer:
         input_noise=0.0,
         rollout_steps=0,
         rollout_weight=1.0,
+        rollout_noise_scale=0.0,
         ema_momentum=0.0,
     ):
         self.module = module
@@ -104,6 +112,9 @@ class Trainer:
         self.input_noise = float(input_noise)
         self.rollout_steps = int(rollout_steps)
         self.rollout_weight = float(rollout_weight)
+        self.rollout_noise_scale = float(rollout_noise_scale)
+        if self.rollout_noise_scale and not module.gaussian:
+            raise ValueError("rollout_noise_scale above 0 needs a Gaussian network")
         self.ema_momentum = float(ema_momentum)
         # The moving average, and the raw weights while the module holds it.
         self._average = None
@@ -188,19 +199,41 @@ class Trainer:
         tail, _ = network.standardised(x[:, p:], h)
         outputs = [head, tail]
         targets = [self._relative_to(target, x)]
-        frame = network.from_standardised(self._means_only(head[:, -1:]), x[:, p - 1 : p])
+        frame = self._fed_back(self._means_only(head[:, -1:]), x[:, p - 1 : p])
         for step in range(p, p + k):
             output, h = network.standardised(frame, h)
             output = self._means_only(output)
             outputs.append(output)
             targets.append(self._relative_to(target[:, step : step + 1], frame))
-            frame = network.from_standardised(output, frame)
+            frame = self._fed_back(output, frame)
         if mask is None and self.rollout_weight != 1.0:
             mask = torch.ones(x.shape[:2], dtype=x.dtype, device=x.device)
         if mask is not None:
             # The mask doubles as each step's weight in the masked mean.
             mask = torch.cat([mask, self.rollout_weight * mask[:, p : p + k]], dim=1)
         return torch.cat(outputs, dim=1), torch.cat(targets, dim=1), mask
+
+    def _fed_back(self, output, x):
+        """The frame that a rollout feeds back after ``output``, predicted at input ``x``.
+
+        The mean, or with ``rollout_noise_scale`` a draw around it: the
+        network then learns to go on from frames like those that ``sample``
+        feeds back, its own draws, and not only from its means. The draw's
+        offset carries no gradient, so the deviations still learn from the
+        teacher-forced steps alone.
+        """
+        network = self.module
+        mean = network.from_standardised(output, x)
+        if not self.rollout_noise_scale:
+            return mean
+        with torch.no_grad():
+            if network.is_mixture:
+                offset = mixture_draw(network, network.mixture(output), x, self.generator) - mean
+            else:
+                std = network.standardised_std(output) * network.output_scale
+                eps = torch.randn(mean.shape, generator=self.generator, dtype=mean.dtype)
+                offset = std * eps.to(mean.device)
+        return mean + self.rollout_noise_scale * offset
 
     def _means_only(self, output):
         """A generated step's output, through which only the means learn.

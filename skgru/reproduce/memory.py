@@ -50,6 +50,7 @@ _TRAINING_PARAMS = {
     "input_noise": 0.0,
     "rollout_steps": 0,
     "rollout_weight": 1.0,
+    "rollout_noise_scale": 0.0,
     "ema_momentum": 0.0,
     **RUN_PARAMS,
 }
