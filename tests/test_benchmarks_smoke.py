@@ -554,12 +554,48 @@ def test_the_sampling_validation_draws_an_ensemble_in_each_way_asked(
     assert "ensemble of 2" in text and "| `{}` | members |" in text
 
 
+def test_the_sampling_validation_can_start_from_the_estimators_defaults(
+    mit_path, tmp_path, monkeypatch
+):
+    from benchmarks.studies import defaults_validation, sampling_validation
+    from skgru import GRUSequenceRegressor
+
+    fitted = []
+    fit_pipeline = defaults_validation.fit_pipeline
+
+    def recording_fit(train, params, seed):
+        pipeline, seconds = fit_pipeline(train, params, seed)
+        fitted.append(pipeline[-1].get_params())
+        return pipeline, seconds
+
+    monkeypatch.setattr(sampling_validation, "fit_pipeline", recording_fit)
+    args = ["--mocap", str(mit_path), "--quick", "--seeds", "1", "--samples", "1"]
+    args += ["--frames", "320", "--jobs", "1", "--out", str(tmp_path), "--base", "defaults"]
+    assert sampling_validation.main([*args, "--params", '{"rollout_noise_scale": 1.0}']) == 0
+    (params,) = fitted
+    defaults = GRUSequenceRegressor().get_params()
+    changed = {k: v for k, v in params.items() if v != defaults[k]}
+    assert changed == {
+        "loss": "gaussian",
+        "rollout_noise_scale": 1.0,
+        "hidden_size": 4,
+        "max_iter": 2,
+        "random_state": 0,
+    }
+    results = json.loads((tmp_path / "sampling_validation.json").read_text())
+    assert results["base"] == "defaults"
+    assert (
+        'GRUSequenceRegressor(loss="gaussian")' in (tmp_path / "sampling_validation.md").read_text()
+    )
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [
         (["--draw", "members"], "apply to ensembles"),
         (["--ensemble", "2", "--member-params", '{"a": 1}'], "JSON list of objects"),
         (["--ensemble", "0"], "at least 1"),
+        (["--ensemble", "2", "--base", "defaults"], "one network"),
     ],
 )
 def test_the_sampling_validation_refuses_ensemble_options_that_cannot_apply(

@@ -4,11 +4,14 @@ Usage::
 
     python -m benchmarks.studies.sampling_validation [--mocap PATH] [--params JSON ...]
         [--seeds N] [--samples N] [--frames N] [--ensemble N] [--member-params JSON]
-        [--draw moments|members ...] [--jobs N] [--quick] [--out DIR]
+        [--draw moments|members ...] [--base recipe|defaults] [--jobs N] [--quick]
+        [--out DIR]
 
 For each parameter set of ``--params`` (a JSON dict of what changes from the
 motion recipe's network, :func:`skgru.recipes.motion_params`; ``{}`` is the
-recipe's) and each model seed, one network is trained on the training part
+recipe's; with ``--base defaults``, from
+``GRUSequenceRegressor(loss="gaussian")`` with its other parameters at their
+defaults) and each model seed, one network is trained on the training part
 without the block of frames 1,952-2,502 of its long recording (the last fold
 of :mod:`benchmarks.studies.defaults_validation`) and scored on that block:
 the next-step error, the error 25 frames ahead, and ``--samples`` samples of
@@ -44,6 +47,9 @@ from .defaults_validation import BLOCKS, fit_pipeline, fit_timed, folds
 BLOCK = BLOCKS[-1]
 #: Generated frames before this are not measured: the seed's pull has worn off.
 MEASURED_FROM = 300
+#: What ``--params`` changes: the recipe's network, or GRUSequenceRegressor's
+#: defaults with a Gaussian output (the issue's single default network).
+BASES = {"recipe": motion_params, "defaults": lambda: {"loss": "gaussian"}}
 
 
 def fit_model(train, params, seed, ensemble=1, member_params=None):
@@ -144,21 +150,22 @@ def run(
     ensemble=1,
     member_params=None,
     draws=("moments",),
+    base="recipe",
     quick=False,
     n_jobs=2,
 ):
     data = protocol_data(load_mit_walking(mocap))
     ((train, block),) = folds(data, (BLOCK,))
-    base = motion_params()
+    base_params = BASES[base]()
     if quick:
-        base.update(hidden_size=4, max_iter=2)
+        base_params.update(hidden_size=4, max_iter=2)
     jobs = [(json.dumps(p, sort_keys=True), seed) for p in param_sets for seed in seeds]
     fits = Parallel(n_jobs=n_jobs)(
         delayed(score_seed)(
             train,
             block,
             data,
-            {**base, **json.loads(key)},
+            {**base_params, **json.loads(key)},
             seed,
             n_samples,
             n_frames,
@@ -173,6 +180,7 @@ def run(
         by_params.setdefault(key, []).append(fit)
     return {
         "block": list(BLOCK),
+        "base": base,
         "seeds": list(seeds),
         "n_frames": n_frames,
         "ensemble": ensemble,
@@ -198,7 +206,12 @@ def markdown(results):
         f"# Sampling at noise_scale=1, block {start}-{stop} of the training part held out",
         "",
         f"Seeds {results['seeds']}; {results['n_frames']} frames per sample, measured from "
-        f"frame {MEASURED_FROM}; parameters changed from the motion recipe's network.",
+        f"frame {MEASURED_FROM}; parameters changed from "
+        + (
+            '`GRUSequenceRegressor(loss="gaussian")`\'s defaults.'
+            if results.get("base") == "defaults"
+            else "the motion recipe's network."
+        ),
     ]
     ensemble = results.get("ensemble", 1)
     if ensemble > 1:
@@ -240,8 +253,17 @@ def main(argv=None):
     parser.add_argument(
         "--ensemble", type=int, default=1, help="networks per model (default: 1, one network)"
     )
+    parser.add_argument(
+        "--base",
+        choices=sorted(BASES),
+        default="recipe",
+        help="what --params change: the recipe's network (default), or "
+        "GRUSequenceRegressor(loss='gaussian') with its other defaults",
+    )
     _ensemble_options.add_arguments(parser, ensemble="the ensemble", several_draws=True)
     args = _mit_study.parse(parser, argv)
+    if args.base == "defaults" and args.ensemble != 1:
+        parser.error("--base defaults is one network: the ensembles are the recipe's")
     if args.frames <= MEASURED_FROM + 1:
         parser.error(f"--frames must be above {MEASURED_FROM + 1}: samples are measured from there")
     if args.ensemble < 1:
@@ -258,6 +280,7 @@ def main(argv=None):
         ensemble=args.ensemble,
         member_params=args.member_params,
         draws=list(dict.fromkeys(args.draw)),
+        base=args.base,
         quick=args.quick,
         n_jobs=args.jobs,
     )
