@@ -156,6 +156,14 @@ def test_rollout_steps_needs_next_step_training():
         GRUSequenceRegressor(rollout_steps=-1).fit(_walks())
 
 
+def _rollout_batch_loss(module, X, k, seed, **options):
+    """The training loss of one batch of all of ``X``, with rollouts of ``k`` steps."""
+    trainer = next_step_trainer(
+        module, X, generator=devices.make_generator(seed), rollout_steps=k, **options
+    )
+    return trainer.batch_loss(np.arange(len(X)), noise=True)
+
+
 @pytest.mark.parametrize("reset_after, rollout_weight", [(True, 1.0), (False, 1.0), (True, 0.25)])
 def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_weight):
     """Teacher-forced error on every step plus the error of k steps fed back from p.
@@ -166,14 +174,7 @@ def test_rollout_loss_matches_a_step_by_step_computation(reset_after, rollout_we
     module = one_epoch_network(X, reset_after=reset_after, residual=True)
     inputs, targets = X[:, :-1], X[:, 1:]
     k, seed = 5, 3
-    trainer = next_step_trainer(
-        module,
-        X,
-        generator=devices.make_generator(seed),
-        rollout_steps=k,
-        rollout_weight=rollout_weight,
-    )
-    loss, weight = trainer.batch_loss(np.arange(len(X)), noise=True)
+    loss, weight = _rollout_batch_loss(module, X, k, seed, rollout_weight=rollout_weight)
 
     length = inputs.shape[1]
     p = int(torch.randint(1, length - k + 1, (1,), generator=devices.make_generator(seed)))
@@ -251,14 +252,7 @@ def test_rollout_noise_feeds_back_draws_of_the_network_distribution(params):
     module = one_epoch_network(X, residual=True, **params)
     inputs, targets = X[:, :-1], X[:, 1:]
     k, seed, scale = 5, 3, 0.7
-    trainer = next_step_trainer(
-        module,
-        X,
-        generator=devices.make_generator(seed),
-        rollout_steps=k,
-        rollout_noise_scale=scale,
-    )
-    loss, _ = trainer.batch_loss(np.arange(len(X)), noise=True)
+    loss, _ = _rollout_batch_loss(module, X, k, seed, rollout_noise_scale=scale)
 
     generator = devices.make_generator(seed)
     length = inputs.shape[1]
@@ -289,9 +283,7 @@ def test_rollout_noise_feeds_back_draws_of_the_network_distribution(params):
         expected = training._gaussian_nll(module, torch.cat(outputs, 1), torch.cat(fed, 1))
     np.testing.assert_allclose(float(loss.detach()), float(expected.mean()), rtol=1e-10)
     # Fed back as means, the same rollout has another loss.
-    plain = next_step_trainer(
-        module, X, generator=devices.make_generator(seed), rollout_steps=k
-    ).batch_loss(np.arange(len(X)), noise=True)[0]
+    plain, _ = _rollout_batch_loss(module, X, k, seed)
     assert abs(float(plain.detach()) - float(loss.detach())) > 1e-6
 
 
