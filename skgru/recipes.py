@@ -22,7 +22,7 @@ _MOTION_PARAMS = {
     "hidden_size": 120,
     "num_layers": 1,
     "residual": True,
-    "input_noise": 0.1,
+    "input_noise": 0.0,
     "rollout_steps": 25,
     "alpha": 1e-3,
     "solver": "adam",
@@ -40,14 +40,19 @@ _MOTION_PARAMS = {
     "loss": "gaussian",
     "input_differences": True,
     "rollout_weight": 1.0,
-    "rollout_noise_scale": 0.0,
+    # Rollouts that go on from the network's own draws teach its means to
+    # recover from the frames that sampling feeds back.
+    "rollout_noise_scale": 1.0,
     # An ensemble's mean already averages out its networks' noise.
     "ema_momentum": 0.0,
 }
 
 # Teacher-forced networks are the sharpest one step ahead, rollout-trained
 # ones the steadiest when they generate; the mean of both kinds is both.
-_MOTION_MEMBER_PARAMS = ({"rollout_steps": 0, "input_noise": 0.05}, {})
+# Draws fed back in training cost next-step accuracy, which the larger
+# teacher-forced share wins back.
+_TEACHER_FORCED = {"rollout_steps": 0, "input_noise": 0.05}
+_MOTION_MEMBER_PARAMS = (_TEACHER_FORCED, _TEACHER_FORCED, {})
 
 #: The number of networks that the motion recipe averages.
 MOTION_ENSEMBLE_SIZE = 6
@@ -76,8 +81,9 @@ def motion_member_params():
     """What the recipe's networks change from :func:`motion_params`, in turn.
 
     The ``member_params`` of the recipe's
-    :class:`~skgru.SeedEnsembleRegressor`: with 6 networks, 3 are trained
-    with teacher forcing alone (and less input noise) and 3 with rollouts.
+    :class:`~skgru.SeedEnsembleRegressor`: with 6 networks, 4 are trained
+    with teacher forcing alone (with a little input noise) and 2 with
+    rollouts that feed back their own draws.
 
     Returns
     -------
@@ -87,7 +93,7 @@ def motion_member_params():
     --------
     >>> from skgru.recipes import motion_member_params
     >>> motion_member_params()
-    [{'rollout_steps': 0, 'input_noise': 0.05}, {}]
+    [{'rollout_steps': 0, 'input_noise': 0.05}, {'rollout_steps': 0, 'input_noise': 0.05}, {}]
     """
     return [dict(changes) for changes in _MOTION_MEMBER_PARAMS]
 

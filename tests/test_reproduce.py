@@ -189,11 +189,12 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert "lknee_ry" not in motion["data"]["train_channels_beyond"]
     assert f"The real training frames reach {frames.max():.2f} themselves" in text
     assert "| generation | median std ratio | gait period | blow-up | max |z| |" in text
-    # The recipe's networks over their seeds, each kind on its own (4 networks,
-    # 2 of each), and the Gaussian output against the ridge AR's.
+    # The recipe's networks over their seeds, each kind on its own (4 networks:
+    # 3 teacher-forced, 1 with rollouts), and the Gaussian output against the ridge AR's.
     assert set(motion["seeds"]) == {"rollout_steps=0, input_noise=0.05", "the recipe's parameters"}
-    assert all(len(kind["next_step_mse"]["values"]) == 2 for kind in motion["seeds"].values())
-    assert "2 with rollout_steps=0, input_noise=0.05" in text
+    assert len(motion["seeds"]["rollout_steps=0, input_noise=0.05"]["next_step_mse"]["values"]) == 3
+    assert len(motion["seeds"]["the recipe's parameters"]["next_step_mse"]["values"]) == 1
+    assert "3 with rollout_steps=0, input_noise=0.05" in text
     likelihood = motion["likelihood"]["models"]
     assert set(likelihood) == {"gru_gaussian", "ridge_ar_gaussian"}
     assert all(
@@ -213,8 +214,8 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert 'The GRU recipe with `loss="gaussian"`' in text
     assert "nearest neighbours" in text and "The networks of the GRU recipe" in text
     assert motion["models"]["gru"]["label"] == (
-        "GRU, 16 units, mean of 4 networks (2 with rollout_steps=0, input_noise=0.05, "
-        "2 with the recipe's parameters)"
+        "GRU, 16 units, mean of 4 networks (3 with rollout_steps=0, input_noise=0.05, "
+        "1 with the recipe's parameters)"
     )
     # The recipe's parameters are the template's, not its first network's.
     assert motion["models"]["gru"]["params"]["rollout_steps"] == 25
@@ -775,7 +776,7 @@ def test_the_likelihood_scores_the_recipe_itself_only_when_it_changes_nothing():
     )
 
 
-def test_the_recipe_alternates_teacher_forced_and_rollout_networks():
+def test_the_recipe_has_two_teacher_forced_networks_for_each_rollout_one():
     from skgru import SeedEnsembleRegressor, TanhSequenceRegressor
     from skgru.reproduce import motion_models as motion
     from skgru.reproduce.motion_settings import MotionSettings
@@ -783,17 +784,16 @@ def test_the_recipe_alternates_teacher_forced_and_rollout_networks():
     settings = MotionSettings()
     regressor = motion.make_pipeline("gru", settings)[-1]
     assert isinstance(regressor, SeedEnsembleRegressor) and regressor.n_estimators == 6
-    assert regressor.member_params == [{"rollout_steps": 0, "input_noise": 0.05}, {}]
+    teacher_forced = {"rollout_steps": 0, "input_noise": 0.05}
+    assert regressor.member_params == [teacher_forced, teacher_forced, {}]
     # The template is the readable recipe, which the member_params change.
     assert (
         regressor.estimator.get_params()["rollout_steps"]
         == settings.recurrent_params["rollout_steps"]
         == 25
     )
-    assert (
-        motion.network_kinds(settings)
-        == ["rollout_steps=0, input_noise=0.05", "the recipe's parameters"] * 3
-    )
+    one_turn = ["rollout_steps=0, input_noise=0.05"] * 2 + ["the recipe's parameters"]
+    assert motion.network_kinds(settings) == one_turn * 2
     # The tanh RNN, the paper's contrast, stays one network of the recipe.
     tanh = motion.make_pipeline("tanh", settings)[-1]
     assert isinstance(tanh, TanhSequenceRegressor) and tanh.rollout_steps == 25
@@ -819,6 +819,28 @@ def test_the_reproduction_and_skgru_train_fit_the_library_s_motion_recipe():
     # A copy every call: changing one leaves the recipe as it is.
     motion_params()["hidden_size"] = 3
     assert motion_params()["hidden_size"] == 120
+
+
+@pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+def test_the_recipe_s_rollout_networks_feed_back_draws_and_its_teacher_forced_ones_fit_too():
+    """Every kind of the recipe's networks fits, and the ensemble samples at noise 1."""
+    from skgru.recipes import make_motion_pipeline
+
+    rng = np.random.default_rng(0)
+    walks = np.cumsum(rng.normal(scale=0.1, size=(4, 40, 3)), axis=1)
+    model = make_motion_pipeline(
+        n_estimators=3, hidden_size=4, max_iter=2, window_length=20, random_state=0
+    ).fit(walks)
+    members = model[-1].estimators_
+    # Members 0 and 1 are teacher-forced; member 2 trains on rollouts of its draws.
+    assert [m.rollout_steps for m in members] == [0, 0, 25]
+    assert [m.input_noise for m in members] == [0.05, 0.05, 0.0]
+    assert all(m.rollout_noise_scale == 1.0 and m.loss == "gaussian" for m in members)
+    seed = model[0].transform(walks[:, :20])
+    draws = model[-1].sample(seed, n_steps=10, noise_scale=1.0, random_state=0)
+    assert draws.shape == (4, 10, 3) and np.all(np.isfinite(draws))
+    means = model[-1].sample(seed, n_steps=10)
+    assert not np.allclose(draws, means)
 
 
 def test_the_generation_measures_of_a_known_sampler():

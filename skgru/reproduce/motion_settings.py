@@ -36,8 +36,8 @@ class MotionSettings:
     #: figures over seeds.
     ensemble_size: int = MOTION_ENSEMBLE_SIZE
     #: What the networks of the recipe change from ``recurrent_params``, in
-    #: turn (SeedEnsembleRegressor's ``member_params``): with 6 networks, 3
-    #: are trained with teacher forcing alone and 3 with rollouts. Empty:
+    #: turn (SeedEnsembleRegressor's ``member_params``): with 6 networks, 4
+    #: are trained with teacher forcing alone and 2 with rollouts. Empty:
     #: every network is ``recurrent_params``.
     member_params: tuple = tuple(motion_member_params())
     #: The long generation of the recurrent models draws each frame from the
