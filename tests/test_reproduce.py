@@ -189,11 +189,11 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert "lknee_ry" not in motion["data"]["train_channels_beyond"]
     assert f"The real training frames reach {frames.max():.2f} themselves" in text
     assert "| generation | median std ratio | gait period | blow-up | max |z| |" in text
-    # The recipe's networks over their seeds, each kind on its own (4 networks:
-    # 3 teacher-forced, 1 with rollouts), and the Gaussian output against the ridge AR's.
-    assert set(motion["seeds"]) == {"rollout_steps=0, input_noise=0.05", "the recipe's parameters"}
+    # The recipe's networks over their seeds, each kind with more than one
+    # network on its own (4 networks: 3 teacher-forced, 1 with rollouts, which
+    # has no spread), and the Gaussian output against the ridge AR's.
+    assert set(motion["seeds"]) == {"rollout_steps=0, input_noise=0.05"}
     assert len(motion["seeds"]["rollout_steps=0, input_noise=0.05"]["next_step_mse"]["values"]) == 3
-    assert len(motion["seeds"]["the recipe's parameters"]["next_step_mse"]["values"]) == 1
     assert "3 with rollout_steps=0, input_noise=0.05" in text
     likelihood = motion["likelihood"]["models"]
     assert set(likelihood) == {"gru_gaussian", "ridge_ar_gaussian"}
