@@ -522,6 +522,47 @@ def test_the_sampling_validation_samples_from_the_held_out_block_only(
     assert '| `{"input_noise": 0.2}` | own |' in text and "frames beyond the data" in text
 
 
+def test_the_sampling_check_on_the_test_part_trains_on_the_whole_training_part(
+    mit_path, tmp_path, monkeypatch
+):
+    from benchmarks.studies import defaults_validation, sampling_validation
+    from skgru.datasets import load_mit_walking
+    from skgru.forecasting import PipelineForecaster, protocol_data
+
+    data = protocol_data(load_mit_walking(mit_path))
+    trained, seeds = [], []
+    fit_pipeline, rollout = defaults_validation.fit_pipeline, PipelineForecaster.rollout
+
+    def recording_fit(train, params, seed):
+        trained.append([np.asarray(t).copy() for t in train])
+        return fit_pipeline(train, params, seed)
+
+    def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None, **kw):
+        if noise_scale:
+            seeds.append(np.asarray(seed_frames)[0].copy())
+        return rollout(self, seed_frames, n_steps, noise_scale, random_state, **kw)
+
+    monkeypatch.setattr(sampling_validation, "fit_pipeline", recording_fit)
+    monkeypatch.setattr(PipelineForecaster, "rollout", recording_rollout)
+    args = ["--mocap", str(mit_path), "--quick", "--seeds", "1", "--samples", "1"]
+    args += ["--frames", "320", "--jobs", "1", "--out", str(tmp_path), "--test-part"]
+    assert sampling_validation.main(args) == 0
+    # The whole training part, every frame of it, and the test part's first 50 as the seed.
+    (train,) = trained
+    assert len(train) == len(data.raw_train)
+    for got, real in zip(train, data.raw_train):
+        np.testing.assert_array_equal(got, real)
+    (seed,) = seeds
+    np.testing.assert_allclose(seed, data.test[:50])
+    results = json.loads((tmp_path / "sampling_test.json").read_text())
+    assert results["part"] == "test" and results["block"] is None
+    (fit,) = results["candidates"][0]["fits"]
+    assert np.isfinite(fit["next_step"]) and fit["next_step"] > 0
+    text = (tmp_path / "sampling_test.md").read_text()
+    assert text.startswith("# Sampling at noise_scale=1 from the test part")
+    assert not (tmp_path / "sampling_validation.json").exists()
+
+
 def test_the_sampling_validation_draws_an_ensemble_in_each_way_asked(
     mit_path, tmp_path, monkeypatch
 ):

@@ -4,8 +4,8 @@ Usage::
 
     python -m benchmarks.studies.sampling_validation [--mocap PATH] [--params JSON ...]
         [--seeds N] [--samples N] [--frames N] [--ensemble N] [--member-params JSON]
-        [--draw moments|members ...] [--base recipe|defaults] [--jobs N] [--quick]
-        [--out DIR]
+        [--draw moments|members ...] [--base recipe|defaults] [--test-part]
+        [--jobs N] [--quick] [--out DIR]
 
 For each parameter set of ``--params`` (a JSON dict of what changes from the
 motion recipe's network, :func:`skgru.recipes.motion_params`; ``{}`` is the
@@ -22,12 +22,17 @@ training part itself has values beyond 10 in a few channels (the collar and
 wrists), so the samples' frames beyond 10 are also counted in the channels
 that the training part keeps within 10 ("beyond the data"), and each sample's
 largest value is given relative to its channel's largest in the training
-part. Nothing of the test part is scored. With ``--ensemble N``, the model
+part. Nothing of the test part is scored (but see ``--test-part``). With ``--ensemble N``, the model
 is the recipe's :class:`~skgru.SeedEnsembleRegressor` of N networks with those
 parameters (its members alternating as the recipe's, or as
 ``--member-params`` says: ``'[{}]'`` trains them all alike), the seed being
 the ensemble's, and its samples are drawn in each way that ``--draw`` names
 (the ``draw`` of its ``sample``). It writes ``DIR/sampling_validation.md`` and ``.json``.
+
+``--test-part`` is the final check of a choice made on the block, never a
+way to choose: the models are trained on the whole training part and scored
+on the test part, their samples starting from its first 50 frames (the
+reproduction's test seed). It writes ``DIR/sampling_test.md`` and ``.json``.
 """
 
 import json
@@ -151,11 +156,15 @@ def run(
     member_params=None,
     draws=("moments",),
     base="recipe",
+    test_part=False,
     quick=False,
     n_jobs=2,
 ):
     data = protocol_data(load_mit_walking(mocap))
-    ((train, block),) = folds(data, (BLOCK,))
+    if test_part:
+        train, block = list(data.raw_train), data.test
+    else:
+        ((train, block),) = folds(data, (BLOCK,))
     base_params = BASES[base]()
     if quick:
         base_params.update(hidden_size=4, max_iter=2)
@@ -179,7 +188,8 @@ def run(
     for (key, _), fit in zip(jobs, fits):
         by_params.setdefault(key, []).append(fit)
     return {
-        "block": list(BLOCK),
+        "block": None if test_part else list(BLOCK),
+        "part": "test" if test_part else "block",
         "base": base,
         "seeds": list(seeds),
         "n_frames": n_frames,
@@ -201,9 +211,13 @@ def _span(values, digits):
 
 
 def markdown(results):
-    start, stop = results["block"]
+    if results.get("part") == "test":
+        title = "# Sampling at noise_scale=1 from the test part, trained on the training part"
+    else:
+        start, stop = results["block"]
+        title = f"# Sampling at noise_scale=1, block {start}-{stop} of the training part held out"
     lines = [
-        f"# Sampling at noise_scale=1, block {start}-{stop} of the training part held out",
+        title,
         "",
         f"Seeds {results['seeds']}; {results['n_frames']} frames per sample, measured from "
         f"frame {MEASURED_FROM}; parameters changed from "
@@ -260,6 +274,12 @@ def main(argv=None):
         help="what --params change: the recipe's network (default), or "
         "GRUSequenceRegressor(loss='gaussian') with its other defaults",
     )
+    parser.add_argument(
+        "--test-part",
+        action="store_true",
+        help="train on the whole training part and score on the test part: the final "
+        "check of a choice made on the block, not a way to choose",
+    )
     _ensemble_options.add_arguments(parser, ensemble="the ensemble", several_draws=True)
     args = _mit_study.parse(parser, argv)
     if args.base == "defaults" and args.ensemble != 1:
@@ -281,10 +301,12 @@ def main(argv=None):
         member_params=args.member_params,
         draws=list(dict.fromkeys(args.draw)),
         base=args.base,
+        test_part=args.test_part,
         quick=args.quick,
         n_jobs=args.jobs,
     )
-    return publish(args.out, "sampling_validation", results, markdown(results))
+    name = "sampling_test" if args.test_part else "sampling_validation"
+    return publish(args.out, name, results, markdown(results))
 
 
 if __name__ == "__main__":
