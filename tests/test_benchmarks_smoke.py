@@ -474,7 +474,7 @@ def test_the_sampling_validation_samples_from_the_held_out_block_only(
     def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None, **kw):
         assert not kw  # one network samples its own distribution, with no draw to choose
         frames = rollout(self, seed_frames, n_steps, noise_scale, random_state)
-        if noise_scale:
+        if noise_scale and n_steps > sampling_validation.COVERAGE_HORIZON:
             seeds.append(np.asarray(seed_frames).copy())
             frames = frames.copy()
             frames[0, 100, knee] = frames[0, 200, collar] = 12.0
@@ -497,6 +497,8 @@ def test_the_sampling_validation_samples_from_the_held_out_block_only(
         assert summary["frames_beyond"] == sum(
             s["frames_beyond"] for s in fit["samples"]["moments"]
         )
+        assert 0 <= fit["coverage_95"]["moments"] <= 1
+        assert summary["coverage_95"] == [fit["coverage_95"]["moments"]] * 2
     # Every sample starts from the held-out block's first 50 frames.
     start, stop = sampling_validation.BLOCK
     long = data.raw_train[2]
@@ -522,6 +524,30 @@ def test_the_sampling_validation_samples_from_the_held_out_block_only(
     assert '| `{"input_noise": 0.2}` | own |' in text and "frames beyond the data" in text
 
 
+def test_the_sampling_coverage_is_of_the_real_frame_25_ahead_by_the_central_95():
+    from benchmarks.studies import sampling_validation as sv
+
+    # Feature 0 counts the frames, so a seed's last value says where it ends.
+    block = np.stack([np.arange(200.0), np.zeros(200)], axis=1)
+    offsets = []
+
+    class Forecaster:
+        def rollout(self, seeds, n_steps, noise_scale, random_state, **kw):
+            assert noise_scale == 1.0 and n_steps == sv.COVERAGE_HORIZON and not kw
+            spread = np.linspace(-0.4, 0.4, sv.COVERAGE_SAMPLES)
+            spread = np.tile(spread, len(seeds) // sv.COVERAGE_SAMPLES)[:, None]
+            truth = seeds[:, -1] + [n_steps, 0.0]  # the real frame n_steps ahead
+            last = truth + spread + offsets[-1]
+            return np.repeat(last[:, None], n_steps, axis=1)
+
+    for offset, expected in (([0, 0], 1.0), ([0, 5.0], 0.5), ([1.0, 5.0], 0.0)):
+        offsets.append(np.asarray(offset))
+        assert sv.sample_coverage_ahead(Forecaster(), block) == pytest.approx(expected)
+    # A sample one frame off would miss the truth on feature 0.
+    offsets.append(np.asarray([1.0, 0.0]))
+    assert sv.sample_coverage_ahead(Forecaster(), block) == pytest.approx(0.5)
+
+
 def test_the_sampling_check_on_the_test_part_trains_on_the_whole_training_part(
     mit_path, tmp_path, monkeypatch
 ):
@@ -538,7 +564,7 @@ def test_the_sampling_check_on_the_test_part_trains_on_the_whole_training_part(
         return fit_pipeline(train, params, seed)
 
     def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None, **kw):
-        if noise_scale:
+        if noise_scale and n_steps > sampling_validation.COVERAGE_HORIZON:
             seeds.append(np.asarray(seed_frames)[0].copy())
         return rollout(self, seed_frames, n_steps, noise_scale, random_state, **kw)
 
@@ -583,7 +609,8 @@ def test_the_sampling_validation_draws_an_ensemble_in_each_way_asked(
     args += ["--frames", "320", "--jobs", "1", "--out", str(tmp_path), "--ensemble", "2"]
     args += ["--member-params", '[{"rollout_steps": 0}, {"rollout_steps": 3}]']
     assert sampling_validation.main([*args, "--draw", "moments", "members"]) == 0
-    assert draws == ["moments"] * 2 + ["members"] * 2
+    # Each way: the coverage's samples, then the two long samples.
+    assert draws == ["moments"] * 3 + ["members"] * 3
     assert all(m == [0, 3] for m in members)
     results = json.loads((tmp_path / "sampling_validation.json").read_text())
     assert results["ensemble"] == 2

@@ -17,7 +17,10 @@ of :mod:`benchmarks.studies.defaults_validation`) and scored on that block:
 the next-step error, the error 25 frames ahead, and ``--samples`` samples of
 ``--frames`` frames at ``noise_scale=1`` from the block's first 50 frames,
 measured from frame 300 on (median std ratio and gait against the training
-part, and the frames with a value beyond 10 standard deviations). The
+part, and the frames with a value beyond 10 standard deviations), and the
+share of the block's real values 25 frames ahead of every 25th frame inside
+the central 95% of 100 samples (the coverage, as the reproduction measures
+it on the test part). The
 training part itself has values beyond 10 in a few channels (the collar and
 wrists), so the samples' frames beyond 10 are also counted in the channels
 that the training part keeps within 10 ("beyond the data"), and each sample's
@@ -42,6 +45,7 @@ from joblib import Parallel, delayed
 
 from skgru.datasets import load_mit_walking
 from skgru.forecasting import PipelineForecaster, metrics, protocol_data
+from skgru.mocap import sample_coverage
 from skgru.recipes import make_motion_pipeline, motion_params
 
 from .._output import publish
@@ -52,8 +56,12 @@ from .defaults_validation import BLOCKS, fit_pipeline, fit_timed, folds
 BLOCK = BLOCKS[-1]
 #: Generated frames before this are not measured: the seed's pull has worn off.
 MEASURED_FROM = 300
+#: The samples' coverage: of the real frame this many frames ahead of each
+#: seed point (every COVERAGE_STRIDE frames of the block), by the central 95%
+#: of COVERAGE_SAMPLES samples, as the reproduction measures it on the test part.
+COVERAGE_HORIZON, COVERAGE_STRIDE, COVERAGE_SAMPLES = 25, 25, 100
 #: What ``--params`` changes: the recipe's network, or GRUSequenceRegressor's
-#: defaults with a Gaussian output (the issue's single default network).
+#: defaults with a Gaussian output (a single default network).
 BASES = {"recipe": motion_params, "defaults": lambda: {"loss": "gaussian"}}
 
 
@@ -68,6 +76,23 @@ def fit_model(train, params, seed, ensemble=1, member_params=None):
     if member_params is not None:
         pipeline.set_params(regressor__member_params=member_params)
     return fit_timed(pipeline, train)
+
+
+def sample_coverage_ahead(forecaster, block, **sample_params):
+    """Share of the block's real values 25 frames ahead inside the samples' central 95%."""
+    seeds, truth = metrics.rollout_windows(block, horizon=COVERAGE_HORIZON)
+    seeds, truth = seeds[::COVERAGE_STRIDE], truth[::COVERAGE_STRIDE, -1]
+    frames = forecaster.rollout(
+        np.repeat(seeds, COVERAGE_SAMPLES, axis=0),
+        COVERAGE_HORIZON,
+        noise_scale=1.0,
+        random_state=0,
+        **sample_params,
+    )[:, -1]
+    frames = frames.reshape(len(seeds), COVERAGE_SAMPLES, -1)
+    if not np.all(np.isfinite(frames)):
+        return float("nan")
+    return float(np.mean([sample_coverage(f, t) for f, t in zip(frames, truth)]))
 
 
 def score_seed(
@@ -92,8 +117,9 @@ def score_seed(
     train_max = np.abs(data.protocol.transform(np.concatenate(train))).max(axis=0)[moving]
     # A single network samples in one way: its own distribution.
     draw_params = {d: {"draw": d} if ensemble > 1 else {} for d in draws}
-    samples = {}
+    samples, coverage = {}, {}
     for draw, sample_params in draw_params.items():
+        coverage[draw] = sample_coverage_ahead(forecaster, block, **sample_params)
         samples[draw] = []
         for random_state in range(n_samples):
             frames = forecaster.rollout(
@@ -119,6 +145,7 @@ def score_seed(
         "h25": float(metrics.rollout_mse(forecaster.rollout, block)[-1]),
         "fit_seconds": seconds,
         "samples": samples,
+        "coverage_95": coverage,
     }
 
 
@@ -142,6 +169,7 @@ def summarise(fits, draw="moments"):
         "samples_beyond_data": sum(s["frames_beyond_data"] > 0 for s in samples),
         "frames_beyond_data": sum(s["frames_beyond_data"] for s in samples),
         "range_ratio": span([s["range_ratio"] for s in samples]),
+        "coverage_95": span([f["coverage_95"][draw] for f in fits]),
     }
 
 
@@ -238,8 +266,8 @@ def markdown(results):
         "",
         "| parameters | draw | next step | 25 frames | std ratio | gait | samples beyond 10 | "
         "frames beyond 10 | largest | samples beyond the data | frames beyond the data | "
-        "largest / training range |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "largest / training range | coverage 25 frames ahead |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for candidate in results["candidates"]:
         s = candidate["summary"]
@@ -249,7 +277,8 @@ def markdown(results):
             f"{_span(s['h25'], 3)} | {_span(s['std_ratio'], 2)} | {_span(s['gait'], 1)} | "
             f"{s['samples_beyond']} of {s['n_samples']} | {s['frames_beyond']} | "
             f"{s['largest']:.1f} | {s['samples_beyond_data']} of {s['n_samples']} | "
-            f"{s['frames_beyond_data']} | {_span(s['range_ratio'], 2)} |"
+            f"{s['frames_beyond_data']} | {_span(s['range_ratio'], 2)} | "
+            f"{_span(s['coverage_95'], 3)} |"
         )
     return "\n".join(lines) + "\n"
 
