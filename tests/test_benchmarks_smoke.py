@@ -21,6 +21,7 @@ if str(PROJECT_ROOT) not in sys.path:
 from benchmarks.speed import _bench_fit, _bench_memory, _bench_threads  # noqa: E402
 from benchmarks.speed._results import Case, Measured, Summary  # noqa: E402
 from benchmarks.speed._timing import interleaved  # noqa: E402
+from skgru.reproduce.generation_measures import COVERAGE_HORIZON, COVERAGE_SAMPLES  # noqa: E402
 
 # ------------------------------------------------------------ the benchmark
 
@@ -474,7 +475,7 @@ def test_the_sampling_validation_samples_from_the_held_out_block_only(
     def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None, **kw):
         assert not kw  # one network samples its own distribution, with no draw to choose
         frames = rollout(self, seed_frames, n_steps, noise_scale, random_state)
-        if noise_scale and n_steps > sampling_validation.COVERAGE_HORIZON:
+        if noise_scale and n_steps > COVERAGE_HORIZON:
             seeds.append(np.asarray(seed_frames).copy())
             frames = frames.copy()
             frames[0, 100, knee] = frames[0, 200, collar] = 12.0
@@ -533,9 +534,9 @@ def test_the_sampling_coverage_is_of_the_real_frame_25_ahead_by_the_central_95()
 
     class Forecaster:
         def rollout(self, seeds, n_steps, noise_scale, random_state, **kw):
-            assert noise_scale == 1.0 and n_steps == sv.COVERAGE_HORIZON and not kw
-            spread = np.linspace(-0.4, 0.4, sv.COVERAGE_SAMPLES)
-            spread = np.tile(spread, len(seeds) // sv.COVERAGE_SAMPLES)[:, None]
+            assert noise_scale == 1.0 and n_steps == COVERAGE_HORIZON and not kw
+            spread = np.linspace(-0.4, 0.4, COVERAGE_SAMPLES)
+            spread = np.tile(spread, len(seeds) // COVERAGE_SAMPLES)[:, None]
             truth = seeds[:, -1] + [n_steps, 0.0]  # the real frame n_steps ahead
             last = truth + spread + offsets[-1]
             return np.repeat(last[:, None], n_steps, axis=1)
@@ -564,7 +565,7 @@ def test_the_sampling_check_on_the_test_part_trains_on_the_whole_training_part(
         return fit_pipeline(train, params, seed)
 
     def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None, **kw):
-        if noise_scale and n_steps > sampling_validation.COVERAGE_HORIZON:
+        if noise_scale and n_steps > COVERAGE_HORIZON:
             seeds.append(np.asarray(seed_frames)[0].copy())
         return rollout(self, seed_frames, n_steps, noise_scale, random_state, **kw)
 

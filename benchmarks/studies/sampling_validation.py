@@ -45,8 +45,8 @@ from joblib import Parallel, delayed
 
 from skgru.datasets import load_mit_walking
 from skgru.forecasting import PipelineForecaster, metrics, protocol_data
-from skgru.mocap import sample_coverage
 from skgru.recipes import make_motion_pipeline, motion_params
+from skgru.reproduce.generation_measures import coverage_ahead
 
 from .._output import publish
 from . import _ensemble_options, _mit_study
@@ -56,10 +56,9 @@ from .defaults_validation import BLOCKS, fit_pipeline, fit_timed, folds
 BLOCK = BLOCKS[-1]
 #: Generated frames before this are not measured: the seed's pull has worn off.
 MEASURED_FROM = 300
-#: The samples' coverage: of the real frame this many frames ahead of each
-#: seed point (every COVERAGE_STRIDE frames of the block), by the central 95%
-#: of COVERAGE_SAMPLES samples, as the reproduction measures it on the test part.
-COVERAGE_HORIZON, COVERAGE_STRIDE, COVERAGE_SAMPLES = 25, 25, 100
+#: The samples' coverage is the reproduction's measure (``coverage_ahead``),
+#: from every this many frames of the block.
+COVERAGE_STRIDE = 25
 #: What ``--params`` changes: the recipe's network, or GRUSequenceRegressor's
 #: defaults with a Gaussian output (a single default network).
 BASES = {"recipe": motion_params, "defaults": lambda: {"loss": "gaussian"}}
@@ -80,19 +79,13 @@ def fit_model(train, params, seed, ensemble=1, member_params=None):
 
 def sample_coverage_ahead(forecaster, block, **sample_params):
     """Share of the block's real values 25 frames ahead inside the samples' central 95%."""
-    seeds, truth = metrics.rollout_windows(block, horizon=COVERAGE_HORIZON)
-    seeds, truth = seeds[::COVERAGE_STRIDE], truth[::COVERAGE_STRIDE, -1]
-    frames = forecaster.rollout(
-        np.repeat(seeds, COVERAGE_SAMPLES, axis=0),
-        COVERAGE_HORIZON,
-        noise_scale=1.0,
-        random_state=0,
-        **sample_params,
-    )[:, -1]
-    frames = frames.reshape(len(seeds), COVERAGE_SAMPLES, -1)
-    if not np.all(np.isfinite(frames)):
-        return float("nan")
-    return float(np.mean([sample_coverage(f, t) for f, t in zip(frames, truth)]))
+
+    def sample(seeds, n_steps, noise_scale, random_state):
+        return forecaster.rollout(
+            seeds, n_steps, noise_scale=noise_scale, random_state=random_state, **sample_params
+        )
+
+    return coverage_ahead(sample, block, metrics.CONTEXT, 1.0, 0, COVERAGE_STRIDE)
 
 
 def score_seed(

@@ -25,7 +25,12 @@ COVERAGE_SAMPLES = 100
 COVERAGE_HORIZON = 25
 
 
-def _coverage(sample, test, seed_length, noise_scale, random_state, stride):
+def coverage_ahead(sample, test, seed_length, noise_scale, random_state, stride):
+    """Share of ``test``'s real values 25 frames ahead inside the central 95% of 100 samples.
+
+    The seed points are every ``stride`` frames of ``test``; ``sample`` is as
+    :func:`measures` takes it. NaN when a sample is not finite.
+    """
     seeds, truth = metrics.rollout_windows(test, context=seed_length, horizon=COVERAGE_HORIZON)
     seeds, truth = seeds[::stride], truth[::stride, -1]
     repeated = np.repeat(seeds, COVERAGE_SAMPLES, axis=0)
@@ -52,7 +57,7 @@ def measures(sample, test, seed_length, noise_scale, random_state, coverage_stri
         )
         finite = np.all(np.isfinite(draws))
         out["diversity"] = sample_diversity(draws) if finite else float("nan")
-        out["coverage_95"] = _coverage(
+        out["coverage_95"] = coverage_ahead(
             sample, test, seed_length, noise_scale, random_state, coverage_stride
         )
     return out
