@@ -23,7 +23,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import skgru  # noqa: E402
-from skgru.forecasting.metrics import BLOW_UP, dominant_period  # noqa: E402
+from skgru.forecasting.metrics import (  # noqa: E402
+    BLOW_UP,
+    dominant_period,
+    long_generation_stats,
+)
 from skgru.mocap import generate_motion, plot_filmstrip, read_motions  # noqa: E402
 
 N_FRAMES, N_SHOWN, SEEDS, MEASURED_FROM = 2000, 8, (0, 1, 2), 300
@@ -38,17 +42,19 @@ def print_measures(model, motions):
     # Columns 0-5 are the root; a channel that never moves has no ratio.
     measured = (columns >= 6) & (std > 1e-8)
     knee = 6 * motions[0].skeleton.names.index("lknee")
-    gait = int(np.flatnonzero((columns >= knee) & (columns < knee + 3))[0])
+    gait = int(np.flatnonzero(measured & (columns >= knee) & (columns < knee + 3))[0])
     print(f"real gait: {dominant_period(real[-1][:, gait]):.1f} frames")
+    gait_measured = int(measured[:gait].sum())
     seed = normalizer.transform([motions[0].channels])[0][:50]
     for random_state in SEEDS:
         new = network.sample(seed[None], N_FRAMES, noise_scale=1.0, random_state=random_state)[0]
-        part = new[MEASURED_FROM:]
-        ratio = np.median(part[:, measured].std(axis=0) / std[measured])
+        stats = long_generation_stats(
+            new[:, measured], std[measured], gait_measured, window=(MEASURED_FROM, N_FRAMES)
+        )
         beyond = int((np.abs(new) > BLOW_UP).any(axis=1).sum())
         print(
-            f"random_state={random_state}: std ratio {ratio:.2f}, "
-            f"gait {dominant_period(part[:, gait]):.1f} frames, {beyond} frames beyond "
+            f"random_state={random_state}: std ratio {stats['std_ratio_median']:.2f}, "
+            f"gait {stats['gait_period']:.1f} frames, {beyond} frames beyond "
             f"{BLOW_UP:g}, largest {np.abs(new).max():.1f}"
         )
 
