@@ -658,9 +658,36 @@ def test_the_sampling_validation_can_start_from_the_estimators_defaults(
     )
 
 
+def test_the_sampling_validation_draws_every_sample_at_the_noise_scale_asked(
+    mit_path, tmp_path, monkeypatch
+):
+    from benchmarks.studies import sampling_validation
+    from skgru.forecasting import PipelineForecaster
+
+    scales = []
+    rollout = PipelineForecaster.rollout
+
+    def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None, **kw):
+        if noise_scale:
+            scales.append((n_steps > COVERAGE_HORIZON, noise_scale))
+        return rollout(self, seed_frames, n_steps, noise_scale, random_state, **kw)
+
+    monkeypatch.setattr(PipelineForecaster, "rollout", recording_rollout)
+    args = ["--mocap", str(mit_path), "--quick", "--seeds", "1", "--samples", "2"]
+    args += ["--frames", "320", "--jobs", "1", "--out", str(tmp_path), "--noise-scale", "1.5"]
+    assert sampling_validation.main(args) == 0
+    # The coverage's samples, then the two long ones: all at 1.5.
+    assert scales == [(False, 1.5), (True, 1.5), (True, 1.5)]
+    results = json.loads((tmp_path / "sampling_validation.json").read_text())
+    assert results["noise_scale"] == 1.5
+    text = (tmp_path / "sampling_validation.md").read_text()
+    assert text.startswith("# Sampling at noise_scale=1.5, block")
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [
+        (["--noise-scale", "0"], "above 0"),
         (["--draw", "members"], "apply to ensembles"),
         (["--ensemble", "2", "--member-params", '{"a": 1}'], "JSON list of objects"),
         (["--ensemble", "0"], "at least 1"),

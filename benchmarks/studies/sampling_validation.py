@@ -4,8 +4,8 @@ Usage::
 
     python -m benchmarks.studies.sampling_validation [--mocap PATH] [--params JSON ...]
         [--seeds N] [--samples N] [--frames N] [--ensemble N] [--member-params JSON]
-        [--draw moments|members ...] [--base recipe|defaults] [--test-part]
-        [--jobs N] [--quick] [--out DIR]
+        [--draw moments|members ...] [--base recipe|defaults] [--noise-scale S]
+        [--test-part] [--jobs N] [--quick] [--out DIR]
 
 For each parameter set of ``--params`` (a JSON dict of what changes from the
 motion recipe's network, :func:`skgru.recipes.motion_params`; ``{}`` is the
@@ -31,6 +31,11 @@ parameters (its members alternating as the recipe's, or as
 ``--member-params`` says: ``'[{}]'`` trains them all alike), the seed being
 the ensemble's, and its samples are drawn in each way that ``--draw`` names
 (the ``draw`` of its ``sample``). It writes ``DIR/sampling_validation.md`` and ``.json``.
+
+``--noise-scale S`` draws every sample (the long ones and those of the
+coverage) at ``noise_scale=S`` instead of 1: how much wider than the model's
+own distribution the samples must be drawn to cover the real motion, and
+what that costs in excursions.
 
 ``--test-part`` is the final check of a choice made on the block, never a
 way to choose: the models are trained on the whole training part and scored
@@ -77,7 +82,7 @@ def fit_model(train, params, seed, ensemble=1, member_params=None):
     return fit_timed(pipeline, train)
 
 
-def sample_coverage_ahead(forecaster, block, **sample_params):
+def sample_coverage_ahead(forecaster, block, noise_scale=1.0, **sample_params):
     """Share of the block's real values 25 frames ahead inside the samples' central 95%."""
 
     def sample(seeds, n_steps, noise_scale, random_state):
@@ -85,7 +90,7 @@ def sample_coverage_ahead(forecaster, block, **sample_params):
             seeds, n_steps, noise_scale=noise_scale, random_state=random_state, **sample_params
         )
 
-    return coverage_ahead(sample, block, metrics.CONTEXT, 1.0, 0, COVERAGE_STRIDE)
+    return coverage_ahead(sample, block, metrics.CONTEXT, noise_scale, 0, COVERAGE_STRIDE)
 
 
 def score_seed(
@@ -99,6 +104,7 @@ def score_seed(
     ensemble=1,
     member_params=None,
     draws=("moments",),
+    noise_scale=1.0,
 ):
     """One model's errors on ``block`` and the measures of its samples, per way of drawing."""
     pipeline, seconds = fit_model(train, params, seed, ensemble, member_params)
@@ -112,13 +118,13 @@ def score_seed(
     draw_params = {d: {"draw": d} if ensemble > 1 else {} for d in draws}
     samples, coverage = {}, {}
     for draw, sample_params in draw_params.items():
-        coverage[draw] = sample_coverage_ahead(forecaster, block, **sample_params)
+        coverage[draw] = sample_coverage_ahead(forecaster, block, noise_scale, **sample_params)
         samples[draw] = []
         for random_state in range(n_samples):
             frames = forecaster.rollout(
                 block[None, :50],
                 n_frames,
-                noise_scale=1.0,
+                noise_scale=noise_scale,
                 random_state=random_state,
                 **sample_params,
             )[0][:, moving]
@@ -177,6 +183,7 @@ def run(
     member_params=None,
     draws=("moments",),
     base="recipe",
+    noise_scale=1.0,
     test_part=False,
     quick=False,
     n_jobs=2,
@@ -202,6 +209,7 @@ def run(
             ensemble,
             member_params,
             tuple(draws),
+            noise_scale,
         )
         for key, seed in jobs
     )
@@ -212,6 +220,7 @@ def run(
         "block": None if test_part else list(BLOCK),
         "part": "test" if test_part else "block",
         "base": base,
+        "noise_scale": noise_scale,
         "seeds": list(seeds),
         "n_frames": n_frames,
         "ensemble": ensemble,
@@ -232,11 +241,12 @@ def _span(values, digits):
 
 
 def markdown(results):
+    scale = f"noise_scale={results.get('noise_scale', 1.0):g}"
     if results.get("part") == "test":
-        title = "# Sampling at noise_scale=1 from the test part, trained on the training part"
+        title = f"# Sampling at {scale} from the test part, trained on the training part"
     else:
         start, stop = results["block"]
-        title = f"# Sampling at noise_scale=1, block {start}-{stop} of the training part held out"
+        title = f"# Sampling at {scale}, block {start}-{stop} of the training part held out"
     lines = [
         title,
         "",
@@ -302,8 +312,16 @@ def main(argv=None):
         help="train on the whole training part and score on the test part: the final "
         "check of a choice made on the block, not a way to choose",
     )
+    parser.add_argument(
+        "--noise-scale",
+        type=float,
+        default=1.0,
+        help="the noise_scale of every sample (default: 1, the model's own distribution)",
+    )
     _ensemble_options.add_arguments(parser, ensemble="the ensemble", several_draws=True)
     args = _mit_study.parse(parser, argv)
+    if not args.noise_scale > 0:
+        parser.error("--noise-scale must be above 0: the study measures samples")
     if args.base == "defaults" and args.ensemble != 1:
         parser.error("--base defaults is one network: the ensembles are the recipe's")
     if args.frames <= MEASURED_FROM + 1:
@@ -323,6 +341,7 @@ def main(argv=None):
         member_params=args.member_params,
         draws=list(dict.fromkeys(args.draw)),
         base=args.base,
+        noise_scale=args.noise_scale,
         test_part=args.test_part,
         quick=args.quick,
         n_jobs=args.jobs,
