@@ -41,8 +41,10 @@ _MOTION_PARAMS = {
     "input_differences": True,
     "rollout_weight": 1.0,
     # Rollouts that go on from the network's own draws teach its means to
-    # recover from the frames that sampling feeds back.
-    "rollout_noise_scale": 1.0,
+    # recover from the frames that sampling feeds back. Draws a little
+    # narrower than sampling's pull the samples back less hard, so that they
+    # keep more of the real motion's spread and still stay within the data.
+    "rollout_noise_scale": 0.75,
     # An ensemble's mean already averages out its networks' noise.
     "ema_momentum": 0.0,
 }

@@ -835,7 +835,7 @@ def test_the_recipe_s_rollout_networks_feed_back_draws_and_its_teacher_forced_on
     # Members 0 and 1 are teacher-forced; member 2 trains on rollouts of its draws.
     assert [m.rollout_steps for m in members] == [0, 0, 25]
     assert [m.input_noise for m in members] == [0.05, 0.05, 0.0]
-    assert all(m.rollout_noise_scale == 1.0 and m.loss == "gaussian" for m in members)
+    assert all(m.rollout_noise_scale == 0.75 and m.loss == "gaussian" for m in members)
     seed = model[0].transform(walks[:, :20])
     draws = model[-1].sample(seed, n_steps=10, noise_scale=1.0, random_state=0)
     assert draws.shape == (4, 10, 3) and np.all(np.isfinite(draws))
