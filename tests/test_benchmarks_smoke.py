@@ -901,6 +901,7 @@ def test_the_cmu_generation_command_measures_both_actions_and_models(cmu_path, t
     assert cg.main([*args, "--samples", "2", "--frames", "320"]) == 0
     result = json.loads((tmp_path / "cmu_generation.json").read_text())
     assert result["mode"] == "quick" and result["seeds"] == [0]
+    assert result["setting"] == "per action"
     assert {(f["action"], f["model"]) for f in result["fits"]} == {
         (a, m) for a in ("walking", "running") for m in ("recipe", "single")
     }
@@ -959,3 +960,50 @@ def test_the_cmu_generation_recipe_takes_member_params_and_draw(monkeypatch):
         assert fit["shape"] == (1, 3, 2)
     # The draw asked for reaches sample; none asked leaves sample's default.
     assert draws == ["members", "not given"]
+
+
+def test_the_cmu_generation_all_actions_setting_fits_once_on_every_file(cmu_path, monkeypatch):
+    from benchmarks.studies import cmu_generation as cg
+    from skgru.datasets import load_cmu_motion_prediction
+
+    data = load_cmu_motion_prediction(cmu_path)
+    every, test = cg.setting_data(data, "all actions", "running")
+    assert len(every) == sum(len(takes) for takes in data.train.values())
+    own, own_test = cg.action_data(data, "running")
+    np.testing.assert_array_equal(test, own_test)
+    assert len(cg.setting_data(data, "per action", "running")[0]) == len(own)
+
+    fitted, measured = [], []
+
+    class Recorder:
+        def fit(self, train):
+            fitted.append(len(train))
+            return self
+
+        def sample(self, seeds, n_steps, **kwargs):
+            return np.zeros((len(seeds), n_steps, seeds.shape[-1]))
+
+    def spy(sample, train, test, windows, *rest):
+        measured.append((len(train), windows.shape))
+        return {"blow_ups": 0}
+
+    monkeypatch.setattr(cg, "make_model", lambda *args: Recorder())
+    monkeypatch.setattr(cg, "measure", spy)
+    rows = cg._fit_and_measure(
+        data, cg.ACTIONS, "single", 0, 1, 320, True, {}, setting="all actions"
+    )
+    # One fit on every file; each action measured against its own takes.
+    assert fitted == [len(every)]
+    assert [row["action"] for row in rows] == list(cg.ACTIONS)
+    assert measured == [(len(data.train[a]), (8, 75, 70)) for a in cg.ACTIONS]
+    row = cg._fit_and_measure(data, "walking", "single", 0, 1, 320, True, {})
+    assert row["action"] == "walking" and fitted[-1] == len(data.train["walking"])
+
+    # The command passes the setting on and names its files after it.
+    published = []
+    monkeypatch.setattr(cg, "run", lambda *args, **kwargs: {"setting": kwargs["setting"]})
+    monkeypatch.setattr(cg, "markdown", lambda result: result["setting"])
+    monkeypatch.setattr(cg, "publish", lambda out, stem, result, text: published.append(stem))
+    cg.main(["--setting", "all actions"])
+    cg.main([])
+    assert published == ["cmu_generation_all_actions", "cmu_generation"]
