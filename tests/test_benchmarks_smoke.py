@@ -879,6 +879,12 @@ def test_the_cmu_generation_measures_of_a_known_sampler():
     # Pairs of samples i < j of 10 are |i - j| * sqrt(d) apart: 165 / 45 on average.
     assert out["diversity"] == pytest.approx(165 / 45 * np.sqrt(d))
     assert out["coverage_95"] == 0.5
+    # The value beyond 10 leaves the data, unless the takes fitted reach beyond 10 there.
+    assert out["beyond_data"] == 1
+    wide = [take * np.array([12.0, 1.0, 1.0]) for take in train]
+    out = cg.measure(sample, train, test, windows, n_samples, n_frames, 50, fitted=wide)
+    assert out["blow_ups"] == 1 and out["beyond_data"] == 0
+    assert out["std_ratio"] == pytest.approx([2.0] * n_samples)  # still the action's own takes
 
 
 def test_the_cmu_generations_start_after_the_releases_first_frame(cmu_path):
@@ -907,7 +913,7 @@ def test_the_cmu_generation_command_measures_both_actions_and_models(cmu_path, t
     }
     for fit in result["fits"]:
         assert fit["n_samples"] == 2 and len(fit["std_ratio"]) == 2
-        assert 0 <= fit["blow_ups"] <= 2 and 0 <= fit["coverage_95"] <= 1
+        assert 0 <= fit["beyond_data"] <= fit["blow_ups"] <= 2 and 0 <= fit["coverage_95"] <= 1
         assert fit["blow_ups"] == 0 or fit["largest"] > 10
     assert set(result["targets"]) == {
         f"{a}, {m}: no blow-up at noise_scale=1"
@@ -952,7 +958,9 @@ def test_the_cmu_generation_recipe_takes_member_params_and_draw(monkeypatch):
     monkeypatch.setattr(cg, "action_data", lambda data, action: (train, train[0]))
     monkeypatch.setattr(cg, "cmu_to_model", lambda data, frames: frames)
     monkeypatch.setattr(
-        cg, "measure", lambda sample, *rest: {"shape": sample(train[0][None], 3, 1.0, 0).shape}
+        cg,
+        "measure",
+        lambda sample, *rest, **kwargs: {"shape": sample(train[0][None], 3, 1.0, 0).shape},
     )
     data = SimpleNamespace(test_windows={"walking": None}, seed_length=50)
     for draw in ("members", None):
@@ -983,8 +991,8 @@ def test_the_cmu_generation_all_actions_setting_fits_once_on_every_file(cmu_path
         def sample(self, seeds, n_steps, **kwargs):
             return np.zeros((len(seeds), n_steps, seeds.shape[-1]))
 
-    def spy(sample, train, test, windows, *rest):
-        measured.append((len(train), windows.shape))
+    def spy(sample, train, test, windows, *rest, fitted=None):
+        measured.append((len(train), len(fitted), windows.shape))
         return {"blow_ups": 0}
 
     monkeypatch.setattr(cg, "make_model", lambda *args: Recorder())
@@ -992,10 +1000,11 @@ def test_the_cmu_generation_all_actions_setting_fits_once_on_every_file(cmu_path
     rows = cg._fit_and_measure(
         data, cg.ACTIONS, "single", 0, 1, 320, True, {}, setting="all actions"
     )
-    # One fit on every file; each action measured against its own takes.
+    # One fit on every file; each action measured against its own takes, and
+    # its blow-ups against the files fitted.
     assert fitted == [len(every)]
     assert [row["action"] for row in rows] == list(cg.ACTIONS)
-    assert measured == [(len(data.train[a]), (8, 75, 70)) for a in cg.ACTIONS]
+    assert measured == [(len(data.train[a]), len(every), (8, 75, 70)) for a in cg.ACTIONS]
     row = cg._fit_and_measure(data, "walking", "single", 0, 1, 320, True, {})
     assert row["action"] == "walking" and fitted[-1] == len(data.train["walking"])
 

@@ -110,12 +110,17 @@ def action_data(data, action):
     return train, cmu_to_model(data, data.test[action][1:])
 
 
-def measure(sample, train, test, windows, n_samples, n_frames, seed_length):
+def measure(sample, train, test, windows, n_samples, n_frames, seed_length, fitted=None):
     """The measures of a sampler ``sample(seeds, n_steps, noise_scale, random_state)``.
 
     ``windows`` are the protocol's test windows in the models' units, (8,
-    seed_length + 25, d).
+    seed_length + 25, d). ``train`` are the action's takes, which the std
+    ratios compare with; ``fitted`` the takes the model was trained on
+    (``train`` if not given), whose channels within 10 (without each take's
+    first frame) tell the blow-ups that leave the data.
     """
+    fitted = train if fitted is None else fitted
+    within = np.abs(np.concatenate([take[1:] for take in fitted])).max(axis=0) <= metrics.BLOW_UP
     frames = np.concatenate(train)
     train_std = frames.std(axis=0)
     moving = train_std > 1e-6
@@ -126,6 +131,9 @@ def measure(sample, train, test, windows, n_samples, n_frames, seed_length):
     ratios = np.median(part.std(axis=1) / train_std[moving], axis=1)
     out = {
         "blow_ups": int(sum(~finite | (np.abs(long) > metrics.BLOW_UP).any(axis=(1, 2)))),
+        "beyond_data": int(
+            sum(~finite | (np.abs(long[..., within]) > metrics.BLOW_UP).any(axis=(1, 2)))
+        ),
         "n_samples": n_samples,
         "largest": float(np.abs(long).max()) if finite.all() else float("inf"),
         "std_ratio": [float(r) for r in ratios],
@@ -204,7 +212,9 @@ def _fit_and_measure(
         # The std ratios compare with the action's own takes in either setting.
         own, test = action_data(data, one)
         windows = cmu_to_model(data, data.test_windows[one])
-        result = measure(sample, own, test, windows, n_samples, n_frames, data.seed_length)
+        result = measure(
+            sample, own, test, windows, n_samples, n_frames, data.seed_length, fitted=train
+        )
         rows.append({"action": one, "model": name, "seed": seed, "fit_seconds": seconds, **result})
     return rows[0] if isinstance(action, str) else rows
 
@@ -224,7 +234,9 @@ def _baselines(data, action, n_samples, n_frames, quick, setting="per action"):
     def sample(seeds, n_steps, noise_scale, random_state):
         return ridge.rollout(seeds, n_steps, noise_scale * std, random_state)
 
-    ridge_row = measure(sample, own, test, windows, n_samples, n_frames, data.seed_length)
+    ridge_row = measure(
+        sample, own, test, windows, n_samples, n_frames, data.seed_length, fitted=train
+    )
     seed, real = test[None, : data.seed_length], test[data.seed_length :]
     zero = npss(real, zero_velocity(seed, real.shape[0])[0])
     largest = float(np.abs(np.concatenate([take[1:] for take in own])).max())
@@ -232,6 +244,7 @@ def _baselines(data, action, n_samples, n_frames, quick, setting="per action"):
         "ridge": {"order": order, "alpha": alpha, **ridge_row},
         "zero_velocity_npss": zero,
         "train_largest": largest,
+        "fitted_largest": float(np.abs(np.concatenate([take[1:] for take in train])).max()),
         "continuation_frames": int(real.shape[0]),
     }
 
@@ -340,9 +353,9 @@ def markdown(result):
         ),
         f'The recipe draws its frames with `draw="{result["draw"]}"`.',
         "",
-        "| action | model | blow-ups | largest | median std ratio | NPSS, mean rollout | "
-        "NPSS, sampled | diversity | coverage 95% |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| action | model | blow-ups | beyond the data | largest | median std ratio | "
+        "NPSS, mean rollout | NPSS, sampled | diversity | coverage 95% |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for action in ACTIONS:
         base = result["baselines"][action]
@@ -351,6 +364,7 @@ def markdown(result):
             lines.append(
                 f"| {action} | {label(name, result['params'])} | "
                 f"{sum(f['blow_ups'] for f in fits)} of {n} | "
+                f"{sum(f['beyond_data'] for f in fits)} of {n} | "
                 f"{_num(max(f['largest'] for f in fits), 1)} | "
                 f"{_span([r for f in fits for r in f['std_ratio']])} | "
                 f"{_span([f['npss_mean'] for f in fits])} | "
@@ -362,16 +376,20 @@ def markdown(result):
         lines.append(
             f"| {action} | ridge AR({ridge['order']}), lambda={ridge['alpha']:g}, Gaussian "
             f"residuals | {ridge['blow_ups']} of {ridge['n_samples']} | "
+            f"{ridge['beyond_data']} of {ridge['n_samples']} | "
             f"{_num(ridge['largest'], 1)} | "
             f"{_span(ridge['std_ratio'])} | {ridge['npss_mean']:.2f} | "
             f"{ridge['npss_sampled']:.2f} | {ridge['diversity']:.2f} | "
             f"{ridge['coverage_95']:.3f} |"
         )
-        lines.append(f"| {action} | zero velocity | | | | {base['zero_velocity_npss']:.2f} | | | |")
+        lines.append(
+            f"| {action} | zero velocity | | | | | {base['zero_velocity_npss']:.2f} | | | |"
+        )
     lines += [
         "",
-        "The training takes' own largest |z| (without their first frames), and the frames "
-        "NPSS compares:",
+        "A blow-up is a value beyond 10; beyond the data, one in a channel that the "
+        "models' training takes keep within 10. The action's training takes' own largest "
+        "|z| (without their first frames), and the frames NPSS compares:",
         "",
     ]
     for action in ACTIONS:
@@ -379,6 +397,9 @@ def markdown(result):
         lines.append(
             f"- {action}: {base['train_largest']:.2f}; {base['continuation_frames']} frames"
         )
+    if result.get("setting") == "all actions":
+        largest = result["baselines"][ACTIONS[0]]["fitted_largest"]
+        lines.append(f"- every training file: {largest:.2f}")
     lines += ["", "| target | met |", "|---|---|"]
     lines += [f"| {t} | {'met' if met else 'missed'} |" for t, met in result["targets"].items()]
     return "\n".join(lines) + "\n"
