@@ -962,9 +962,11 @@ def test_the_cmu_generation_recipe_takes_member_params_and_draw(monkeypatch):
         "measure",
         lambda sample, *rest, **kwargs: {"shape": sample(train[0][None], 3, 1.0, 0).shape},
     )
-    data = SimpleNamespace(test_windows={"walking": None}, seed_length=50)
+    data = SimpleNamespace(train={"walking": train}, test_windows={"walking": None}, seed_length=50)
     for draw in ("members", None):
-        fit = cg._fit_and_measure(data, "walking", "recipe", 0, 1, 320, True, {}, members, draw)
+        (fit,) = cg._fit_and_measure(
+            data, ("walking",), "recipe", 0, 1, 320, True, {}, members, draw
+        )
         assert fit["shape"] == (1, 3, 2)
     # The draw asked for reaches sample; none asked leaves sample's default.
     assert draws == ["members", "not given"]
@@ -975,11 +977,11 @@ def test_the_cmu_generation_all_actions_setting_fits_once_on_every_file(cmu_path
     from skgru.datasets import load_cmu_motion_prediction
 
     data = load_cmu_motion_prediction(cmu_path)
-    every, test = cg.setting_data(data, "all actions", "running")
+    every = cg.fitted_takes(data, "all actions", "running")
     assert len(every) == sum(len(takes) for takes in data.train.values())
-    own, own_test = cg.action_data(data, "running")
-    np.testing.assert_array_equal(test, own_test)
-    assert len(cg.setting_data(data, "per action", "running")[0]) == len(own)
+    own, _ = cg.action_data(data, "running")
+    mine = cg.fitted_takes(data, "per action", "running")
+    assert len(mine) == len(own) and all(np.array_equal(a, b) for a, b in zip(mine, own))
 
     fitted, measured = [], []
 
@@ -1005,7 +1007,7 @@ def test_the_cmu_generation_all_actions_setting_fits_once_on_every_file(cmu_path
     assert fitted == [len(every)]
     assert [row["action"] for row in rows] == list(cg.ACTIONS)
     assert measured == [(len(data.train[a]), len(every), (8, 75, 70)) for a in cg.ACTIONS]
-    row = cg._fit_and_measure(data, "walking", "single", 0, 1, 320, True, {})
+    (row,) = cg._fit_and_measure(data, ("walking",), "single", 0, 1, 320, True, {})
     assert row["action"] == "walking" and fitted[-1] == len(data.train["walking"])
 
     # The command passes the setting on and names its files after it.
