@@ -120,7 +120,7 @@ def measure(sample, train, test, windows, n_samples, n_frames, seed_length, fitt
     first frame) tell the blow-ups that leave the data.
     """
     fitted = train if fitted is None else fitted
-    within = np.abs(np.concatenate([take[1:] for take in fitted])).max(axis=0) <= metrics.BLOW_UP
+    within = _largest_per_channel(fitted) <= metrics.BLOW_UP
     frames = np.concatenate(train)
     train_std = frames.std(axis=0)
     moving = train_std > 1e-6
@@ -153,6 +153,11 @@ def measure(sample, train, test, windows, n_samples, n_frames, seed_length, fitt
         else float("nan")
     )
     return out
+
+
+def _largest_per_channel(takes):
+    """Each channel's largest |value| over ``takes``, without their first frames (the artifact)."""
+    return np.abs(np.concatenate([take[1:] for take in takes])).max(axis=0)
 
 
 def _finite_or_nan(measure_of, *arrays):
@@ -213,10 +218,20 @@ def _fit_and_measure(
     return rows
 
 
-def _baselines(data, action, n_samples, n_frames, quick, setting="per action"):
-    """The ridge AR of the setting with Gaussian residuals, and the NPSS of zero velocity."""
+def _ridge_choices(data, setting, quick):
+    """The ridge AR's order and penalty for each action: one choice serves all the files."""
     grid = {"orders": (1, 3), "alphas": (1.0,)} if quick else {}
-    order, alpha = select_ridge(data, setting, action, **grid)
+    if setting == "all actions":
+        return dict.fromkeys(ACTIONS, select_ridge(data, setting, ACTIONS[0], **grid))
+    return {action: select_ridge(data, setting, action, **grid) for action in ACTIONS}
+
+
+def _baselines(data, action, n_samples, n_frames, choice, setting="per action"):
+    """The ridge AR of the setting with Gaussian residuals, and the NPSS of zero velocity.
+
+    ``choice`` is the ridge AR's order and penalty (:func:`_ridge_choices`).
+    """
+    order, alpha = choice
     train = fitted_takes(data, setting, action)
     own, test = action_data(data, action)
     windows = cmu_to_model(data, data.test_windows[action])
@@ -233,12 +248,12 @@ def _baselines(data, action, n_samples, n_frames, quick, setting="per action"):
     )
     seed, real = test[None, : data.seed_length], test[data.seed_length :]
     zero = npss(real, zero_velocity(seed, real.shape[0])[0])
-    largest = float(np.abs(np.concatenate([take[1:] for take in own])).max())
+    largest = float(_largest_per_channel(own).max())
     return {
         "ridge": {"order": order, "alpha": alpha, **ridge_row},
         "zero_velocity_npss": zero,
         "train_largest": largest,
-        "fitted_largest": float(np.abs(np.concatenate([take[1:] for take in train])).max()),
+        "fitted_largest": float(_largest_per_channel(train).max()),
         "continuation_frames": int(real.shape[0]),
     }
 
@@ -273,7 +288,8 @@ def run(
     )
     fits = [row for rows in runs for row in rows]
     fits.sort(key=lambda f: (ACTIONS.index(f["action"]), MODELS.index(f["model"]), f["seed"]))
-    baselines = {a: _baselines(data, a, n_samples, n_frames, quick, setting) for a in ACTIONS}
+    choices = _ridge_choices(data, setting, quick)
+    baselines = {a: _baselines(data, a, n_samples, n_frames, choices[a], setting) for a in ACTIONS}
     targets = {
         f"{action}, {name}: no blow-up at noise_scale=1": not any(
             f["blow_ups"] for f in fits if f["action"] == action and f["model"] == name
