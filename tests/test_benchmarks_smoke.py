@@ -21,6 +21,8 @@ if str(PROJECT_ROOT) not in sys.path:
 from benchmarks.speed import _bench_fit, _bench_memory, _bench_threads  # noqa: E402
 from benchmarks.speed._results import Case, Measured, Summary  # noqa: E402
 from benchmarks.speed._timing import interleaved  # noqa: E402
+from skgru.datasets import load_cmu_motion_prediction  # noqa: E402
+from skgru.mocap import rotation_angle_error  # noqa: E402
 from skgru.reproduce.generation_measures import COVERAGE_HORIZON, COVERAGE_SAMPLES  # noqa: E402
 
 # ------------------------------------------------------------ the benchmark
@@ -756,6 +758,21 @@ def test_the_cmu_benchmark_command_writes_every_setting_and_target(cmu_path, tmp
     assert not any(t.startswith("defaults, all actions") for t in targets)
     text = (tmp_path / "cmu.md").read_text()
     assert "## per action" in text and "## all actions" in text and "## Targets" in text
+    # The rotation-angle error of the same forecasts, summarised alike.
+    rotation = result["rotation_summary"]
+    assert set(rotation) == set(result["summary"])
+    for setting, table in rotation.items():
+        assert set(table) == set(result["summary"][setting])
+        assert table["zero velocity"]["mean_ratio"] == [1.0] * 6
+    data = load_cmu_motion_prediction(cmu_path)
+    windows = data.test_windows["walking"]
+    still = np.repeat(windows[:, 49:50], 25, axis=1)
+    by_hand = rotation_angle_error(still, windows[:, 50:]).mean(axis=0)
+    frames = np.asarray(data.report_frames) - 1
+    np.testing.assert_allclose(
+        rotation["per action"]["zero velocity"]["actions"]["walking"]["error"], by_hand[frames]
+    )
+    assert "## Rotation-angle error" in text
 
 
 @pytest.mark.slow

@@ -46,7 +46,7 @@ from sklearn.exceptions import ConvergenceWarning
 from skgru import GRUSequenceRegressor, SeedEnsembleRegressor
 from skgru.datasets import cmu_from_model, cmu_to_model, load_cmu_motion_prediction
 from skgru.forecasting import RidgeAR
-from skgru.mocap import euler_angle_error
+from skgru.mocap import euler_angle_error, rotation_angle_error
 from skgru.reproduce.motion_settings import MotionSettings
 
 from .._output import publish
@@ -90,6 +90,21 @@ def window_errors(forecaster, windows, data):
     """The mean error over ``windows`` (n, seed + horizon, 117) at each predicted frame."""
     seeds, truth = windows[:, : data.seed_length], windows[:, data.seed_length :]
     return euler_angle_error(forecaster.predict_windows(seeds), truth).mean(axis=0)
+
+
+def window_measures(forecaster, windows, data):
+    """The protocol's Euler-angle error and the rotation-angle error of one forecast.
+
+    Each is the mean over ``windows`` at each predicted frame. The rotation
+    angle does not depend on how rotations are written as angles, which the
+    Euler angles do most near gimbal lock.
+    """
+    seeds, truth = windows[:, : data.seed_length], windows[:, data.seed_length :]
+    predicted = forecaster.predict_windows(seeds)
+    return {
+        "errors": euler_angle_error(predicted, truth).mean(axis=0),
+        "rotation_errors": rotation_angle_error(predicted, truth).mean(axis=0),
+    }
 
 
 def training_sequences(data, setting, action):
@@ -176,14 +191,15 @@ def _fit_and_score(data, setting, action, name, seed, quick):
     seconds = time.perf_counter() - start
     forecaster = Forecaster(data, model.sample)
     served = data.actions if setting == "all actions" else (action,)
-    errors = {a: window_errors(forecaster, data.test_windows[a], data) for a in served}
+    measures = {a: window_measures(forecaster, data.test_windows[a], data) for a in served}
     nets = networks(model)
     return {
         "setting": setting,
         "action": action,
         "model": name,
         "seed": seed,
-        "errors": errors,
+        "errors": {a: m["errors"] for a, m in measures.items()},
+        "rotation_errors": {a: m["rotation_errors"] for a, m in measures.items()},
         "fit_seconds": seconds,
         "best_epochs": [int(n.best_epoch_) for n in nets],
         "n_iter": [int(n.n_iter_) for n in nets],
@@ -217,9 +233,13 @@ def defaults_per_action(data, seeds, jobs=1, quick=False):
 
 
 def _baseline_errors(data, setting, quick=False):
-    """Zero velocity, constant velocity and the chosen ridge AR on every action."""
+    """Zero velocity, constant velocity and the chosen ridge AR on every action.
+
+    Returns the Euler-angle errors and the rotation-angle errors of each, by
+    name and action, and the ridge AR's order and penalty for each action.
+    """
     grid = {"orders": (1, 3), "alphas": (1.0,)} if quick else {}
-    rows = {}
+    rows, rotation_rows = {}, {}
     ridge_choice = {}
     for action in data.actions:
         if setting == "all actions" and ridge_choice:
@@ -234,13 +254,19 @@ def _baseline_errors(data, setting, quick=False):
             ("constant velocity", constant_velocity),
             ("ridge AR", ridge.rollout),
         ):
-            errors = window_errors(Forecaster(data, rollout), data.test_windows[action], data)
-            rows.setdefault(name, {})[action] = errors
-    return rows, ridge_choice
+            measures = window_measures(Forecaster(data, rollout), data.test_windows[action], data)
+            rows.setdefault(name, {})[action] = measures["errors"]
+            rotation_rows.setdefault(name, {})[action] = measures["rotation_errors"]
+    return rows, rotation_rows, ridge_choice
 
 
-def _summaries(data, fits, baselines):
-    """Per setting, model and action: errors at the report's frames, over seeds."""
+def _summaries(data, fits, baselines, key="errors"):
+    """Per setting, model and action: errors at the report's frames, over seeds.
+
+    ``key`` names the errors of each fit that are summarised (``"errors"``,
+    the protocol's, or ``"rotation_errors"``); ``baselines`` must hold the
+    same measure.
+    """
     frames = np.asarray(data.report_frames) - 1
     summary = {}
     for setting in baselines:
@@ -251,7 +277,7 @@ def _summaries(data, fits, baselines):
         for fit in fits:
             if fit["setting"] != setting:
                 continue
-            for action, errors in fit["errors"].items():
+            for action, errors in fit[key].items():
                 models.setdefault(fit["model"], {}).setdefault(action, []).append(errors)
         table = {}
         for name, per_action in models.items():
@@ -378,6 +404,7 @@ def markdown(result):
             cells = " | ".join(f"{v:.2f}" for v in entry["mean_ratio"])
             lines.append(f"| {name} | **mean ratio to zero velocity** | {cells} |")
         lines.append("")
+    lines += _rotation_markdown(result, head.replace("| action |", "| |"), rule)
     lines += [
         "## Fits",
         "",
@@ -400,15 +427,42 @@ def markdown(result):
     return "\n".join(lines) + "\n"
 
 
+def _rotation_markdown(result, head, rule):
+    """The rotation-angle error's ratios to zero velocity, and each action's worst."""
+    actions = next(iter(result["summary"].values()))["zero velocity"]["actions"]
+    lines = [
+        "## Rotation-angle error",
+        "",
+        "- the angle of the rotation between predicted and true joint rotations "
+        "(`skgru.mocap.rotation_angle_error`), which does not depend on Euler angles; "
+        "mean over the actions of the ratio to zero velocity's, then each action's "
+        "worst ratio over the 25 frames (recurrent rows the mean over seeds)",
+        "",
+    ]
+    for setting, table in result["rotation_summary"].items():
+        lines += [f"### {setting}", "", head, rule]
+        for name, entry in table.items():
+            cells = " | ".join(f"{v:.2f}" for v in entry["mean_ratio"])
+            lines.append(f"| {name} | mean ratio | {cells} |")
+        lines += ["", "| model | " + " | ".join(actions) + " |", "|---|" + "---|" * len(actions)]
+        for name, entry in table.items():
+            worst = (entry["actions"][a]["worst_ratio_over_horizons"] for a in actions)
+            lines.append(f"| {name} | " + " | ".join(f"{w:.2f}" for w in worst) + " |")
+        lines.append("")
+    return lines
+
+
 def run(
     data_path, *, seeds=3, jobs=2, quick=False, models=("defaults", "recipe"), settings=SETTINGS
 ):
     start = time.perf_counter()
     data = load_cmu_motion_prediction(data_path)
     settings = [s for s in SETTINGS if s in settings]
-    baselines, ridge_choice = {}, {}
+    baselines, rotation_baselines, ridge_choice = {}, {}, {}
     for setting in settings:
-        baselines[setting], ridge_choice[setting] = _baseline_errors(data, setting, quick)
+        baselines[setting], rotation_baselines[setting], ridge_choice[setting] = _baseline_errors(
+            data, setting, quick
+        )
     actions = {"per action": data.actions, "all actions": ("all",)}
     tasks = [
         (setting, action, name, seed)
@@ -424,6 +478,7 @@ def run(
         for setting, action, name, seed in tasks
     )
     summary = _summaries(data, fits, baselines)
+    rotation_summary = _summaries(data, fits, rotation_baselines, key="rotation_errors")
     facts = _fit_facts(fits)
     return {
         "mode": "quick" if quick else "full",
@@ -431,6 +486,7 @@ def run(
         "report_ms": list(data.report_ms),
         "ridge_choice": ridge_choice,
         "summary": summary,
+        "rotation_summary": rotation_summary,
         "fits": facts,
         "targets": _targets(data, summary, facts),
         "elapsed_s": time.perf_counter() - start,

@@ -10,7 +10,8 @@ ASF/AMC pair of the CMU database (:func:`read_asf`, :func:`read_amc`), both
 read into a :class:`Motion`; :func:`read_motion_file` reads any of them, or
 the MIT walking ``.mat`` (:func:`read_mit_walking_file`), by its extension, and
 :func:`resample` changes the frame rate.
-:func:`euler_angle_error` is the motion-prediction papers' error measure;
+:func:`euler_angle_error` is the motion-prediction papers' error measure and
+:func:`rotation_angle_error` one that does not depend on Euler angles;
 :func:`npss`, :func:`sample_diversity` and :func:`sample_coverage` measure
 generated motion.
 
@@ -37,7 +38,7 @@ from .generation import generate_motion
 from .generation_metrics import npss, sample_coverage, sample_diversity
 from .html import save_html
 from .kinematics import check_channels, forward_kinematics
-from .metrics import euler_angle_error, expmap_frames_to_euler
+from .metrics import euler_angle_error, expmap_frames_to_euler, rotation_angle_error
 from .mit import read_mit_walking_file
 from .motion import Motion
 from .plotting import plot_feature_means, plot_filmstrip, save_gif
@@ -78,6 +79,7 @@ __all__ = [
     "read_motion_file",
     "read_motions",
     "resample",
+    "rotation_angle_error",
     "sample_coverage",
     "sample_diversity",
     "save_gif",
