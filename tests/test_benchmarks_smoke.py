@@ -804,16 +804,16 @@ def test_the_cmu_ridge_ar_is_chosen_without_the_test_windows(cmu_path, monkeypat
         assert all(_is_stretch_of(w, held) for w in windows)
 
 
-def _record_scored_windows(module, monkeypatch):
-    """The windows that ``module.window_errors`` scores from now on, as a list that grows."""
+def _record_scored_windows(module, monkeypatch, name="window_errors"):
+    """The windows that ``module``'s scorer ``name`` scores from now on, as a list that grows."""
     scored = []
-    original = module.window_errors
+    original = getattr(module, name)
 
     def spy(forecaster, windows, data):
         scored.append(windows)
         return original(forecaster, windows, data)
 
-    monkeypatch.setattr(module, "window_errors", spy)
+    monkeypatch.setattr(module, name, spy)
     return scored
 
 
@@ -823,7 +823,7 @@ def test_the_cmu_validation_scores_held_out_training_takes_only(cmu_path, tmp_pa
     from skgru.datasets import load_cmu_motion_prediction
 
     data = load_cmu_motion_prediction(cmu_path)
-    scored = _record_scored_windows(cmu_validation, monkeypatch)
+    scored = _record_scored_windows(cmu_validation, monkeypatch, "window_measures")
     args = ["--quick", "--data", str(cmu_path), "--jobs", "1", "--out", str(tmp_path)]
     assert (
         cmu_validation.main([*args, "--params", "{}", '{"alpha": 0.001}', "--held-out", "1"]) == 0
@@ -836,9 +836,11 @@ def test_the_cmu_validation_scores_held_out_training_takes_only(cmu_path, tmp_pa
         assert all(f["held_out"] == 1 and len(f["ratio"]) == data.horizon for f in folds)
         summary = entry["summary"]
         assert summary["fits"] == len(data.actions)
-        assert summary["short"] == pytest.approx(
-            np.mean([a["short"] for a in summary["actions"].values()])
-        )
+        for key in ("short", "long", "rotation_short", "rotation_long"):
+            assert summary[key] == pytest.approx(
+                np.mean([a[key] for a in summary["actions"].values()])
+            )
+        assert all(len(f["rotation_ratio"]) == data.horizon for f in folds)
     # Every scored window is a stretch of the held-out training take, none a test window.
     for windows in scored:
         assert windows.shape[1:] == (

@@ -37,7 +37,7 @@ from .cmu import (
     SHORT_MS,
     Forecaster,
     validation_windows,
-    window_errors,
+    window_measures,
     zero_velocity,
 )
 
@@ -57,13 +57,14 @@ def score_fold(data, action, held_out, params, seed, quick=False):
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit(train)
     seconds = time.perf_counter() - start
-    errors = window_errors(Forecaster(data, model.sample), windows, data)
-    zero = window_errors(Forecaster(data, zero_velocity), windows, data)
+    errors = window_measures(Forecaster(data, model.sample), windows, data)
+    zero = window_measures(Forecaster(data, zero_velocity), windows, data)
     return {
         "action": action,
         "held_out": held_out,
         "seed": seed,
-        "ratio": (errors / zero).tolist(),
+        "ratio": (errors["errors"] / zero["errors"]).tolist(),
+        "rotation_ratio": (errors["rotation_errors"] / zero["rotation_errors"]).tolist(),
         "fit_seconds": seconds,
         "best_epoch": int(model.best_epoch_),
         "n_iter": int(model.n_iter_),
@@ -71,19 +72,27 @@ def score_fold(data, action, held_out, params, seed, quick=False):
 
 
 def summarise(data, folds):
-    """The mean ratio over actions and folds at 80-400 ms and at 1000 ms, and per action."""
+    """The mean ratio over actions and folds at 80-400 ms and at 1000 ms, and per action.
+
+    ``short`` and ``long`` are the protocol's Euler-angle error;
+    ``rotation_short`` and ``rotation_long`` the rotation-angle error.
+    """
     short = [data.report_frames[data.report_ms.index(ms)] - 1 for ms in SHORT_MS]
     long = data.report_frames[data.report_ms.index(1000)] - 1
     per_action = {}
     for fold in folds:
-        ratio = np.asarray(fold["ratio"])
-        entry = per_action.setdefault(fold["action"], {"short": [], "long": []})
-        entry["short"].append(float(ratio[short].mean()))
-        entry["long"].append(float(ratio[long]))
+        entry = per_action.setdefault(fold["action"], {})
+        for prefix, key in (("", "ratio"), ("rotation_", "rotation_ratio")):
+            ratio = np.asarray(fold[key])
+            entry.setdefault(f"{prefix}short", []).append(float(ratio[short].mean()))
+            entry.setdefault(f"{prefix}long", []).append(float(ratio[long]))
     actions = {a: {k: float(np.mean(v)) for k, v in e.items()} for a, e in per_action.items()}
+    means = {
+        key: float(np.mean([a[key] for a in actions.values()]))
+        for key in ("short", "long", "rotation_short", "rotation_long")
+    }
     return {
-        "short": float(np.mean([a["short"] for a in actions.values()])),
-        "long": float(np.mean([a["long"] for a in actions.values()])),
+        **means,
         "actions": actions,
         "kept_start": sum(int(f["best_epoch"] == 0) for f in folds),
         "fits": len(folds),
@@ -116,14 +125,16 @@ def markdown(result):
     lines = [
         "Mean over actions and held-out takes of (error / zero velocity's error)",
         "",
-        "| parameters | 80-400 ms | 1000 ms | " + " | ".join(actions) + " | kept start | fit s |",
-        "|---|---|---|" + "---|" * len(actions) + "---|---|",
+        "| parameters | 80-400 ms | 1000 ms | " + " | ".join(actions) + " | rotation angles, "
+        "80-400 ms | rotation angles, 1000 ms | kept start | fit s |",
+        "|---|---|---|" + "---|" * len(actions) + "---|---|---|---|",
     ]
     for key, entry in result.items():
         s = entry["summary"]
         cells = " | ".join(f"{s['actions'][a]['short']:.3f}" for a in actions)
         lines.append(
             f"| `{key}` | {s['short']:.3f} | {s['long']:.3f} | {cells} | "
+            f"{s['rotation_short']:.3f} | {s['rotation_long']:.3f} | "
             f"{s['kept_start']}/{s['fits']} | {s['fit_seconds']:.0f} |"
         )
     return "\n".join(lines) + "\n"
