@@ -86,10 +86,16 @@ def constant_velocity(seeds, n_steps):
     return last + change * np.arange(1, n_steps + 1)[None, :, None]
 
 
+def _forecast(forecaster, windows, data):
+    """The frames forecast from the seeds of ``windows`` (n, seed + horizon, 117), and the truth."""
+    seeds, truth = windows[:, : data.seed_length], windows[:, data.seed_length :]
+    return forecaster.predict_windows(seeds), truth
+
+
 def window_errors(forecaster, windows, data):
     """The mean error over ``windows`` (n, seed + horizon, 117) at each predicted frame."""
-    seeds, truth = windows[:, : data.seed_length], windows[:, data.seed_length :]
-    return euler_angle_error(forecaster.predict_windows(seeds), truth).mean(axis=0)
+    predicted, truth = _forecast(forecaster, windows, data)
+    return euler_angle_error(predicted, truth).mean(axis=0)
 
 
 def window_measures(forecaster, windows, data):
@@ -99,8 +105,7 @@ def window_measures(forecaster, windows, data):
     angle does not depend on how rotations are written as angles, which the
     Euler angles do most near gimbal lock.
     """
-    seeds, truth = windows[:, : data.seed_length], windows[:, data.seed_length :]
-    predicted = forecaster.predict_windows(seeds)
+    predicted, truth = _forecast(forecaster, windows, data)
     return {
         "errors": euler_angle_error(predicted, truth).mean(axis=0),
         "rotation_errors": rotation_angle_error(predicted, truth).mean(axis=0),
