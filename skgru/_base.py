@@ -26,7 +26,7 @@ from ._fit_input import validate_fit_input
 from ._nn import devices, inference
 from ._scoring import gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from
-from ._sequence_member import Generation
+from ._sequence_member import Generation, noise_correlations
 from ._sequences import (
     adopt_input_attributes,
     check_sequences,
@@ -43,6 +43,7 @@ SAMPLE_PARAMETERS = {
     "X": ["array-like"],
     "n_steps": [StrictInterval(Integral, 1, None, closed="left")],
     "noise_scale": [FiniteInterval(Real, 0, None, closed="left")],
+    "noise_correlation": [Interval(Real, -1, 1, closed="both"), StrOptions({"fitted"})],
     "random_state": ["random_state"],
 }
 
@@ -424,7 +425,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     # ---------------------------------------------------------------- sample
 
     @validate_params(SAMPLE_PARAMETERS, prefer_skip_nested_validation=True)
-    def sample(self, X, n_steps, *, noise_scale=0.0, random_state=None):
+    def sample(self, X, n_steps, *, noise_scale=0.0, noise_correlation=0.0, random_state=None):
         """Generate ``n_steps`` frames after each seed sequence in ``X``.
 
         The seed runs through the network; then each output is fed back as
@@ -447,6 +448,17 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             ``loss="squared_error"``. With ``loss="gaussian_mixture"`` each
             frame is ``mean + noise_scale * (draw - mean)``, ``draw`` a draw
             from the predicted mixture (1 samples the model's distribution).
+        noise_correlation : float in [-1, 1] or "fitted", default=0.0
+            How each frame's draw carries over to the next. The draw is the
+            mean plus ``noise_scale`` times the predicted deviation times a
+            standard normal ``e_t`` (a mixture's: of the component drawn);
+            0 draws every ``e_t`` on its own. Otherwise each output's ``e_t``
+            is ``rho * e_(t-1) + sqrt(1 - rho**2) * z_t``, ``z_t`` drawn on
+            its own, with ``rho`` this value, or with "fitted" each output's
+            :attr:`residual_autocorrelation_`: the real errors' correlation
+            from one step to the next. Each frame alone is drawn as before;
+            a run of frames strays further from the mean together, as the
+            real continuation does. Unused when ``noise_scale == 0``.
         random_state : int, RandomState instance or None, default=None
             Seeds the noise; unused when ``noise_scale == 0``.
 
@@ -456,6 +468,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self)
         generation = self._generation()
+        correlation = noise_correlations([generation], noise_correlation)
         seqs = check_sequences(self, X, reset=False)
         shape = dict(batch_size=generation.batch_size, chunk_length=generation.chunk_length)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
@@ -470,6 +483,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                     int(n_steps),
                     noise_scale=float(noise_scale),
                     generator=generator,
+                    noise_correlation=correlation,
                     **shape,
                 )
             else:
@@ -481,6 +495,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                     int(n_steps),
                     noise_std=noise_std,
                     generator=generator,
+                    noise_correlation=correlation,
                     **shape,
                 )
         return check_finite_outputs(frames, "generated frames")
@@ -502,6 +517,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         return Generation(
             network=devices.as_float64(self.module_),
             fixed_std=None if self._is_gaussian() else self.residual_std_,
+            residual_autocorrelation=self.residual_autocorrelation_,
             batch_size=auto_parameters.inference_batch_size(self.batch_size),
             chunk_length=self._chunk_length(),
             n_threads=self.n_threads,
@@ -534,6 +550,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             state["_target_type"] = state.pop("_target_kind")
         for name, value in self._parameters_added.items():
             state.setdefault(name, value)
+        if "residual_std_" in state:
+            # Fitted before it was measured: sampling draws as it did then.
+            state.setdefault("residual_autocorrelation_", np.zeros_like(state["residual_std_"]))
         super().__setstate__(state)
         module = getattr(self, "module_", None)
         if module is not None:

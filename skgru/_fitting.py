@@ -16,6 +16,7 @@ from sklearn.exceptions import ConvergenceWarning
 
 from . import _auto_parameters as auto_parameters
 from . import _targets as targets
+from ._error_correlation import lag_one_correlation
 from ._fit_input import check_training_options
 from ._monitor import LearningRateSchedule, StoppingMonitor, TrainingHistory
 from ._nn import devices, training
@@ -93,8 +94,13 @@ def train(estimator, seqs, target_type, y_values):
         )
     start.module.eval()
     # A forward pass only: the inference batch, larger, is faster.
-    residuals = _residual_std(
-        trainer, np.arange(len(samples)), auto_parameters.inference_batch_size(estimator.batch_size)
+    inference_batch = auto_parameters.inference_batch_size(estimator.batch_size)
+    residuals = _residual_std(trainer, np.arange(len(samples)), inference_batch)
+    # Held-out steps, where there are some: the training steps' errors are
+    # those the network was fitted to, and carry over less than new ones.
+    scored = trainer.real_steps if validation is None else validation
+    autocorrelation = lag_one_correlation(
+        scored.standardised_errors(np.arange(len(scored)), inference_batch)
     )
     return _fitted_attributes(
         estimator,
@@ -105,6 +111,7 @@ def train(estimator, seqs, target_type, y_values):
         target_type,
         n_outputs,
         residuals,
+        autocorrelation,
         best_epoch,
         resolved,
     )
@@ -119,6 +126,7 @@ def _fitted_attributes(
     target_type,
     n_outputs,
     residual_std,
+    residual_autocorrelation,
     best_epoch,
     resolved,
 ):
@@ -138,6 +146,7 @@ def _fitted_attributes(
             float(np.min(history.loss_curve)) if not validating and history.loss_curve else None
         ),
         "residual_std_": residual_std,
+        "residual_autocorrelation_": residual_autocorrelation,
         "best_epoch_": best_epoch,
     }
     fitted.update(resolved.fitted_attributes())

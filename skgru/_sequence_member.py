@@ -12,6 +12,8 @@ member's internals is read.
 from dataclasses import dataclass
 from typing import Protocol
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Generation:
@@ -24,6 +26,8 @@ class Generation:
     fixed_std : ndarray of shape (n_outputs,) or None
         The standard deviation of a network that outputs none (its training
         residuals'); None for a Gaussian network.
+    residual_autocorrelation : ndarray of shape (n_outputs,)
+        The member's ``residual_autocorrelation_``.
     batch_size : int
         Sequences per batch.
     chunk_length : int
@@ -34,9 +38,24 @@ class Generation:
 
     network: object
     fixed_std: object
+    residual_autocorrelation: object
     batch_size: int
     chunk_length: int
     n_threads: object
+
+
+def noise_correlations(generations, noise_correlation):
+    """The per-output ``noise_correlation`` that ``sample`` draws with, or None.
+
+    "fitted" is the members' mean ``residual_autocorrelation_``; a number
+    is every output's; 0 (or all zeros) is None, independent draws.
+    """
+    if isinstance(noise_correlation, str):
+        correlation = np.mean([g.residual_autocorrelation for g in generations], axis=0)
+    else:
+        width = len(generations[0].residual_autocorrelation)
+        correlation = np.full(width, float(noise_correlation))
+    return correlation if np.any(correlation != 0) else None
 
 
 class SequenceMember(Protocol):

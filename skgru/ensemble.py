@@ -33,6 +33,7 @@ from ._finite_outputs import check_finite_outputs
 from ._nn import devices, inference
 from ._scoring import gaussian_log_density, gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from, seeds_from
+from ._sequence_member import noise_correlations
 from ._sequences import check_sequences, is_sequence_input
 from .regressors import GRUSequenceRegressor
 
@@ -334,7 +335,16 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         {**SAMPLE_PARAMETERS, "draw": [StrOptions({"moments", "members"})]},
         prefer_skip_nested_validation=True,
     )
-    def sample(self, X, n_steps, *, noise_scale=0.0, draw="moments", random_state=None):
+    def sample(
+        self,
+        X,
+        n_steps,
+        *,
+        noise_scale=0.0,
+        draw="moments",
+        noise_correlation=0.0,
+        random_state=None,
+    ):
         """Generate ``n_steps`` frames after each seed, feeding back the members' mean.
 
         Every member runs the seed; then at each step the mean of the members'
@@ -360,6 +370,12 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
             its mixture for ``loss="gaussian_mixture"``), and the frame is
             ``mean + noise_scale * (draw - mean)``, so at ``noise_scale=1``
             exactly that member's draw. Unused when ``noise_scale == 0``.
+        noise_correlation : float in [-1, 1] or "fitted", default=0.0
+            How each frame's standard normal draw carries over to the next,
+            as in the members' ``sample`` (with ``draw="members"``, the draw
+            of the member chosen); "fitted" takes for each output the mean
+            of the members' ``residual_autocorrelation_``. 0 draws every
+            frame on its own.
         random_state : int, RandomState instance or None, default=None
             Seeds the noise; unused when ``noise_scale == 0``.
 
@@ -386,6 +402,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
                 batch_size=first.batch_size,
                 chunk_length=first.chunk_length,
                 draw=draw,
+                noise_correlation=noise_correlations(generations, noise_correlation),
             )
         return check_finite_outputs(frames, "generated frames")
 

@@ -105,6 +105,7 @@ def score_seed(
     member_params=None,
     draws=("moments",),
     noise_scale=1.0,
+    correlations=(0.0,),
 ):
     """One model's errors on ``block`` and the measures of its samples, per way of drawing."""
     pipeline, seconds = fit_model(train, params, seed, ensemble, member_params)
@@ -115,7 +116,14 @@ def score_seed(
     # Each channel's largest magnitude in the frames the network was fitted on.
     train_max = np.abs(data.protocol.transform(np.concatenate(train))).max(axis=0)[moving]
     # A single network samples in one way: its own distribution.
-    draw_params = {d: {"draw": d} if ensemble > 1 else {} for d in draws}
+    draw_params = {
+        way_name(d, c): {
+            **({"draw": d} if ensemble > 1 else {}),
+            **({"noise_correlation": c} if c != 0 else {}),
+        }
+        for d in draws
+        for c in correlations
+    }
     samples, coverage = {}, {}
     for draw, sample_params in draw_params.items():
         coverage[draw] = sample_coverage_ahead(forecaster, block, noise_scale, **sample_params)
@@ -146,6 +154,11 @@ def score_seed(
         "samples": samples,
         "coverage_95": coverage,
     }
+
+
+def way_name(draw, correlation):
+    """The key of one way of drawing: the ensemble's ``draw``, and the correlation if any."""
+    return draw if correlation == 0 else f"{draw}, noise_correlation={correlation}"
 
 
 def summarise(fits, draw="moments"):
@@ -184,6 +197,7 @@ def run(
     draws=("moments",),
     base="recipe",
     noise_scale=1.0,
+    correlations=(0.0,),
     test_part=False,
     quick=False,
     n_jobs=2,
@@ -210,6 +224,7 @@ def run(
             member_params,
             tuple(draws),
             noise_scale,
+            tuple(correlations),
         )
         for key, seed in jobs
     )
@@ -226,9 +241,15 @@ def run(
         "ensemble": ensemble,
         "member_params": member_params,
         "candidates": [
-            {"params": json.loads(key), "draw": draw, "summary": summarise(f, draw), "fits": f}
+            {
+                "params": json.loads(key),
+                "draw": way_name(draw, correlation),
+                "summary": summarise(f, way_name(draw, correlation)),
+                "fits": f,
+            }
             for key, f in by_params.items()
             for draw in draws
+            for correlation in correlations
         ],
     }
 
@@ -274,7 +295,7 @@ def markdown(results):
     ]
     for candidate in results["candidates"]:
         s = candidate["summary"]
-        draw = candidate["draw"] if ensemble > 1 else "own"
+        draw = candidate["draw"] if ensemble > 1 else candidate["draw"].replace("moments", "own")
         lines.append(
             f"| `{json.dumps(candidate['params'])}` | {draw} | {_span(s['next_step'], 4)} | "
             f"{_span(s['h25'], 3)} | {_span(s['std_ratio'], 2)} | {_span(s['gait'], 1)} | "
@@ -318,6 +339,14 @@ def main(argv=None):
         default=1.0,
         help="the noise_scale of every sample (default: 1, the model's own distribution)",
     )
+    parser.add_argument(
+        "--noise-correlation",
+        nargs="+",
+        type=_correlation,
+        default=[0.0],
+        help="the noise_correlation of the samples, a number in [-1, 1] or 'fitted'; "
+        "several sample the same fits in each way (default: 0, independent draws)",
+    )
     _ensemble_options.add_arguments(parser, ensemble="the ensemble", several_draws=True)
     args = _mit_study.parse(parser, argv)
     if not args.noise_scale > 0:
@@ -342,12 +371,22 @@ def main(argv=None):
         draws=list(dict.fromkeys(args.draw)),
         base=args.base,
         noise_scale=args.noise_scale,
+        correlations=list(dict.fromkeys(args.noise_correlation)),
         test_part=args.test_part,
         quick=args.quick,
         n_jobs=args.jobs,
     )
     name = "sampling_test" if args.test_part else "sampling_validation"
     return publish(args.out, name, results, markdown(results))
+
+
+def _correlation(text):
+    if text == "fitted":
+        return text
+    value = float(text)
+    if not -1.0 <= value <= 1.0:
+        raise ValueError(text)
+    return value
 
 
 if __name__ == "__main__":

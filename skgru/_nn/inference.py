@@ -7,6 +7,7 @@ batches, and time in chunks with the recurrent state carried over.
 import numpy as np
 import torch
 
+from .deviations import Deviations
 from .devices import module_device
 from .network import mixture_draw, mixture_mean
 from .stepper import Stepper
@@ -101,7 +102,18 @@ def _seed_groups(lengths, batch_size):
             yield int(length), members[start : start + batch_size]
 
 
-def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_size, chunk_length):
+def generate(
+    module,
+    seeds,
+    lengths,
+    n_steps,
+    *,
+    noise_std,
+    generator,
+    batch_size,
+    chunk_length,
+    noise_correlation=None,
+):
     """Run each seed, then feed each output back as the next input.
 
     The seeds run through ``module`` in chunks; the generated steps run in
@@ -116,6 +128,10 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
     noise_std : ndarray of shape (d,) or None
         Gaussian noise added to each generated frame before it is fed back.
     generator : torch.Generator or None
+    noise_correlation : ndarray of shape (d,) or None
+        Each output's correlation between the noise of one frame and the
+        next (see :class:`~skgru._nn.deviations.Deviations`); None draws
+        each frame's noise on its own.
 
     Returns
     -------
@@ -140,7 +156,8 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
                 h = h[0]
             noise = None
             if noise_scale is not None:
-                noise = _frame_noise(noise_scale, len(rows), generator, device)
+                deviations = Deviations(_as_tensor(noise_correlation, dtype), generator)
+                noise = _frame_noise(noise_scale, len(rows), deviations, device)
             contiguous = rows[-1] - rows[0] + 1 == len(rows)
             frames = stepper.run(
                 h,
@@ -158,7 +175,16 @@ def generate(module, seeds, lengths, n_steps, *, noise_std, generator, batch_siz
 
 
 def generate_sampled(
-    module, seeds, lengths, n_steps, *, noise_scale, generator, batch_size, chunk_length
+    module,
+    seeds,
+    lengths,
+    n_steps,
+    *,
+    noise_scale,
+    generator,
+    batch_size,
+    chunk_length,
+    noise_correlation=None,
 ):
     """Like :func:`generate`, drawing each frame from a Gaussian network's distribution.
 
@@ -168,27 +194,32 @@ def generate_sampled(
     A mixture's frame is ``mean + noise_scale * (draw - mean)``, ``draw`` a
     draw from the mixture and ``mean`` the mixture's mean (with
     ``noise_scale=0``, the deterministic rollout of the mixture's means).
+    ``noise_correlation`` is as in :func:`generate`: the ``eps`` of one
+    frame (a mixture's, of its chosen component) and the next are correlated.
     """
     device = module_device(module)
+    dtype = next(module.parameters()).dtype
     n, _, d = seeds.shape
     result = np.empty((n, n_steps, d), dtype=np.float64)
     module.eval()
     with torch.no_grad():
         for length, rows in _seed_groups(lengths, batch_size):
             h, standardised, x = _run_seed(module, seeds, rows, length, chunk_length)
+            deviations = Deviations(_as_tensor(noise_correlation, dtype), generator)
             for step in range(n_steps):
                 if module.is_mixture:
                     parts = module.mixture(standardised)
                     mean = module.to_target_units(mixture_mean(*parts[:2]), x)
                     if noise_scale:
-                        draw = mixture_draw(module, parts, x, generator)
+                        eps = _correlated_or_none(deviations, x)
+                        draw = mixture_draw(module, parts, x, generator, eps=eps)
                         mean = mean + noise_scale * (draw - mean)
                     x = mean
                 else:
                     mean = module.from_standardised(standardised, x)
                     std = module.standardised_std(standardised) * module.output_scale
-                    eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
-                    x = mean + noise_scale * std * eps.to(device)
+                    eps = deviations.draw(mean.shape, mean.dtype, device)
+                    x = mean + noise_scale * std * eps
                 result[rows, step] = x[:, 0].cpu().numpy()
                 if step + 1 < n_steps:
                     standardised, h = module.standardised(x, h)
@@ -202,37 +233,62 @@ def _std_in_target_units(module, standardised, fixed_std):
     return fixed_std
 
 
-def _draw_from_one_member(modules, outputs, fixed_stds, means, x, generator):
+def _draw_from_one_member(modules, outputs, fixed_stds, means, x, generator, deviations):
     """One draw per row from the equal mixture of the networks' distributions.
 
     Each network draws from its own distribution (its Gaussian, its mixture,
     or its mean with its fixed deviation); then a network chosen uniformly
     at random for each row gives that row's frame. ``means`` are the
     networks' mean frames, ``x`` the input frames they were predicted from.
+    Each network's standard normal deviation is a proposal of
+    ``deviations``; the chosen network's is committed.
     """
-    draws = []
+    correlated = deviations.correlation is not None
+    draws, proposals = [], []
     for module, out, mean, std in zip(modules, outputs, means, fixed_stds):
-        if module.is_mixture:
+        if module.is_mixture and not correlated:
+            # Drawn inside, after the component, as a mixture alone draws.
             draws.append(mixture_draw(module, module.mixture(out), x, generator))
             continue
-        eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype).to(mean.device)
-        draws.append(mean + _std_in_target_units(module, out, std) * eps)
+        eps = deviations.propose(mean.shape, mean.dtype, mean.device)
+        proposals.append(eps)
+        if module.is_mixture:
+            draws.append(mixture_draw(module, module.mixture(out), x, generator, eps=eps))
+        else:
+            draws.append(mean + _std_in_target_units(module, out, std) * eps)
     if len(draws) == 1:
         # No choice to draw: one network samples exactly as on its own.
+        if correlated:
+            deviations.commit(proposals[0])
         return draws[0]
     draws = torch.stack(draws)
     choice = torch.randint(len(modules), (x.shape[0],), generator=generator).to(x.device)
-    return draws[choice, torch.arange(x.shape[0], device=x.device)]
+    rows = torch.arange(x.shape[0], device=x.device)
+    if correlated:
+        deviations.commit(torch.stack(proposals)[choice, rows])
+    return draws[choice, rows]
 
 
-def _frame_noise(scale, batch, generator, device):
+def _frame_noise(scale, batch, deviations, device):
     """``noise(k)``: Gaussian noise of ``k`` frames, shape (k, batch, d), times ``scale``."""
 
     def noise(k):
-        eps = torch.randn((k, batch, scale.shape[0]), generator=generator, dtype=scale.dtype)
+        eps = deviations.draw_steps(k, batch, scale.shape[0], scale.dtype, "cpu")
         return (eps * scale).to(device)
 
     return noise
+
+
+def _as_tensor(correlation, dtype):
+    """A correlation of each output as a tensor, or None."""
+    return None if correlation is None else torch.as_tensor(correlation, dtype=dtype)
+
+
+def _correlated_or_none(deviations, x):
+    """A mixture's next correlated deviation (committed), or None to draw it on its own."""
+    if deviations.correlation is None:
+        return None
+    return deviations.draw(x.shape, x.dtype, x.device)
 
 
 def generate_stepwise(
@@ -247,6 +303,7 @@ def generate_stepwise(
     batch_size,
     chunk_length,
     draw="moments",
+    noise_correlation=None,
 ):
     """Generate from one network or several at once, feeding back the mean of their frames.
 
@@ -273,6 +330,10 @@ def generate_stepwise(
         As in :func:`generate_sampled`.
     draw : {"moments", "members"}, default="moments"
         How a frame is drawn when ``noise_scale`` is not 0.
+    noise_correlation : ndarray of shape (d,) or None
+        As in :func:`generate`: the standard normal deviation of one frame
+        (its mixture's, or the chosen network's) and the next are
+        correlated.
 
     Returns
     -------
@@ -294,6 +355,7 @@ def generate_stepwise(
             states = [run[0] for run in runs]
             outputs = [run[1] for run in runs]
             x = runs[0][2]
+            deviations = Deviations(_as_tensor(noise_correlation, dtype), generator)
             for step in range(n_steps):
                 means = torch.stack(
                     [module.from_standardised(out, x) for module, out in zip(modules, outputs)]
@@ -301,7 +363,7 @@ def generate_stepwise(
                 previous, x = x, means.mean(dim=0)
                 if noise_scale and draw == "members":
                     sample = _draw_from_one_member(
-                        modules, outputs, fixed, means, previous, generator
+                        modules, outputs, fixed, means, previous, generator, deviations
                     )
                     x = x + noise_scale * (sample - x)
                 elif noise_scale:
@@ -313,8 +375,8 @@ def generate_stepwise(
                     )
                     second = (stds**2 + means**2).mean(dim=0)
                     spread = torch.sqrt(torch.clamp(second - x**2, min=0.0))
-                    eps = torch.randn(x.shape, generator=generator, dtype=x.dtype)
-                    x = x + noise_scale * spread * eps.to(device)
+                    eps = deviations.draw(x.shape, x.dtype, device)
+                    x = x + noise_scale * spread * eps
                 result[rows, step] = x[:, 0].cpu().numpy()
                 if step + 1 < n_steps:
                     for k, module in enumerate(modules):

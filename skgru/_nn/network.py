@@ -294,12 +294,14 @@ def mixture_mean(log_weights, values):
     return (log_weights.exp().unsqueeze(-1) * values).sum(dim=-2)
 
 
-def mixture_draw(module, parts, x, generator):
+def mixture_draw(module, parts, x, generator, eps=None):
     """One draw from a mixture network's distribution at each row, in the targets' units.
 
     ``parts`` are the network's :meth:`~SequenceNetwork.mixture` at inputs
     ``x``. The component is chosen by its weight, then the frame drawn from
     its Gaussian; both from ``generator`` (on the CPU, whatever the device).
+    ``eps``, standard normal of the frame's shape, is the chosen
+    component's deviation instead of a draw from ``generator``.
     """
     log_weights, means, stds = parts
     device, dtype = means.device, means.dtype
@@ -309,7 +311,8 @@ def mixture_draw(module, parts, x, generator):
     index = choice[..., None, None].expand(*choice.shape, 1, means.shape[-1])
     mean = torch.gather(means, -2, index).squeeze(-2)
     std = torch.gather(stds, -2, index).squeeze(-2)
-    eps = torch.randn(mean.shape, generator=generator, dtype=dtype).to(device)
+    if eps is None:
+        eps = torch.randn(mean.shape, generator=generator, dtype=dtype).to(device)
     return module.to_target_units(mean + std * eps, x)
 
 
