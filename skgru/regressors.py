@@ -221,6 +221,12 @@ _ATTRIBUTES = """
         Standard deviation of each output's training residuals: the standard
         deviation of ``predict(X, return_std=True)`` and the noise scale of
         :meth:`sample` with ``loss="squared_error"``.
+    residual_autocorrelation_ : ndarray of shape (`n_outputs_`,)
+        Each output's correlation between the one-step errors of consecutive
+        steps (in units of the predicted standard deviation with a Gaussian
+        output), on the held-out steps when the fit held some out, else on
+        the training steps; 0 where no two consecutive steps are scored.
+        What ``sample(noise_correlation="fitted")`` draws with.
 """
 
 _DATA_CONVENTION = """

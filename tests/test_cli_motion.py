@@ -1,12 +1,15 @@
 """Tests of ``skgru train`` and ``skgru generate`` on files the tests write."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from skgru import load
+from skgru._commands._model_file import training_motion
 from skgru._commands._options import parse_param
 from skgru.cli import main
-from skgru.mocap import Skeleton, read_bvh, write_bvh
+from skgru.mocap import Skeleton, generate_motion, read_bvh, read_motions, write_bvh
 from skgru.persistence import read_metadata
 
 TINY = [
@@ -158,6 +161,27 @@ def test_generate_is_reproducible_with_noise(trained):
         ]
     )
     assert np.abs(np.load(quiet) - runs[0]).max() > 0
+
+
+def test_generate_draws_correlated_noise_as_generate_motion_does(trained, capsys):
+    folder, walk, model = trained
+    out = folder / "correlated.npy"
+    argv = ["generate", str(model), "--seed", str(walk), "--frames", "9", "--out", str(out)]
+    argv += ["--seed-frames", "20", "--noise-scale", "1", "--random-state", "3"]
+    assert main([*argv, "--noise-correlation", "fitted"]) == 0
+    fitted = load(model)
+    trained_motion = training_motion(read_metadata(model))
+    read = read_motions([walk], trained_motion.frame_rate)[0]
+    seed = dataclasses.replace(trained_motion, channels=read.channels)
+    expected = generate_motion(
+        fitted, seed, 9, seed_frames=20, noise_scale=1.0, noise_correlation="fitted", random_state=3
+    )
+    np.testing.assert_allclose(np.load(out), expected.channels, atol=1e-9)
+    assert main(argv) == 0
+    assert np.abs(np.load(out) - expected.channels).max() > 0
+    with pytest.raises(SystemExit):
+        main([*argv, "--noise-correlation", "1.5"])
+    assert "--noise-correlation: must be a number in [-1, 1] or 'fitted'" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("suffix, view", [(".gif", "3d"), (".png", "side"), (".png", "3d")])

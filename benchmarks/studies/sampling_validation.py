@@ -43,6 +43,7 @@ on the test part, their samples starting from its first 50 frames (the
 reproduction's test seed). It writes ``DIR/sampling_test.md`` and ``.json``.
 """
 
+import argparse
 import json
 
 import numpy as np
@@ -383,9 +384,12 @@ def main(argv=None):
 def _correlation(text):
     if text == "fitted":
         return text
-    value = float(text)
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
     if not -1.0 <= value <= 1.0:
-        raise ValueError(text)
+        raise argparse.ArgumentTypeError(f"a number in [-1, 1] or 'fitted', not {text}")
     return value
 
 

@@ -26,6 +26,19 @@ def non_negative_float(text):
     return value
 
 
+def correlation_or_fitted(text):
+    """A number in [-1, 1], or "fitted"."""
+    if text == "fitted":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not -1.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a number in [-1, 1] or 'fitted', got {text}")
+    return value
+
+
 def positive_int(text):
     value = int(text)
     if value < 1:

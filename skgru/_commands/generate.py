@@ -15,6 +15,7 @@ from ._model_file import training_motion
 from ._options import (
     CommandError,
     add_reading_options,
+    correlation_or_fitted,
     non_negative_float,
     positive_int,
     reading_options,
@@ -113,6 +114,7 @@ def generate(args, out=print):
         args.frames,
         seed_frames=args.seed_frames,
         noise_scale=args.noise_scale,
+        noise_correlation=args.noise_correlation,
         random_state=args.random_state,
     )
     compare = _real_continuation(seed, args, out) if args.compare else None
@@ -169,6 +171,15 @@ def add_parser(commands):
         help="noise of each generated frame: the predicted standard deviation "
         "(Gaussian models) or the residual one, times S; for a mixture model, S "
         "times a draw's distance from the mean (default: 0, deterministic)",
+    )
+    parser.add_argument(
+        "--noise-correlation",
+        metavar="R",
+        type=correlation_or_fitted,
+        default=0.0,
+        help="how each frame's noise carries over to the next: a number in [-1, 1], or "
+        "'fitted' for the correlation of the model's own errors from one step to "
+        "the next (default: 0, each frame's drawn on its own)",
     )
     parser.add_argument(
         "--random-state", metavar="R", type=int, default=None, help="seed of the noise"

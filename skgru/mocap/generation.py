@@ -53,7 +53,15 @@ def _start_at_seed(preprocessing, first_frame):
     prefer_skip_nested_validation=True,
 )
 def generate_motion(
-    model, seed, n_frames, *, seed_frames=50, noise_scale=0.0, random_state=None, include_seed=False
+    model,
+    seed,
+    n_frames,
+    *,
+    seed_frames=50,
+    noise_scale=0.0,
+    noise_correlation=0.0,
+    random_state=None,
+    include_seed=False,
 ):
     """Generate motion that continues the first frames of a seed motion.
 
@@ -80,6 +88,9 @@ def generate_motion(
     noise_scale : float, default=0.0
         Noise added to each generated frame, in units of the model's residual
         standard deviation; 0 generates deterministically.
+    noise_correlation : float in [-1, 1] or "fitted", default=0.0
+        How each frame's noise carries over to the next (the model's
+        ``sample(noise_correlation=...)``); 0 draws each frame's on its own.
     random_state : int, RandomState instance or None, default=None
         Seeds the noise.
     include_seed : bool, default=False
@@ -127,8 +138,10 @@ def generate_motion(
     # The whole seed is transformed, so its last used frame still sees the
     # step to the frame after it.
     features = preprocessing.transform([channels])[0][:seed_frames]
+    # Passed only when used, so that any model with sample() can generate.
+    correlated = {} if noise_correlation == 0 else {"noise_correlation": noise_correlation}
     new = regressor.sample(
-        features[None], n_frames, noise_scale=noise_scale, random_state=random_state
+        features[None], n_frames, noise_scale=noise_scale, random_state=random_state, **correlated
     )[0]
     frames = preprocessing.inverse_transform([np.concatenate([features, new])])[0]
     if not include_seed:
