@@ -686,6 +686,44 @@ def test_the_sampling_validation_draws_every_sample_at_the_noise_scale_asked(
     assert text.startswith("# Sampling at noise_scale=1.5, block")
 
 
+def test_the_sampling_validation_samples_one_fit_with_each_noise_correlation(
+    mit_path, tmp_path, monkeypatch
+):
+    from benchmarks.studies import sampling_validation
+    from skgru.forecasting import PipelineForecaster
+
+    asked = []
+    rollout = PipelineForecaster.rollout
+
+    def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None, **kw):
+        if noise_scale:
+            asked.append(kw.get("noise_correlation", 0.0))
+        return rollout(self, seed_frames, n_steps, noise_scale, random_state, **kw)
+
+    monkeypatch.setattr(PipelineForecaster, "rollout", recording_rollout)
+    args = ["--mocap", str(mit_path), "--quick", "--seeds", "1", "--samples", "1"]
+    args += ["--frames", "320", "--jobs", "1", "--out", str(tmp_path)]
+    assert sampling_validation.main([*args, "--noise-correlation", "0", "fitted", "0.5"]) == 0
+    # Each way: the coverage's samples, then the long sample.
+    assert asked == [0.0, 0.0, "fitted", "fitted", 0.5, 0.5]
+    results = json.loads((tmp_path / "sampling_validation.json").read_text())
+    draws = [c["draw"] for c in results["candidates"]]
+    assert draws == [
+        "moments",
+        "moments, noise_correlation=fitted",
+        "moments, noise_correlation=0.5",
+    ]
+    fits = [c["fits"] for c in results["candidates"]]
+    assert fits[0] == fits[1] == fits[2]  # one fit, sampled each way
+    rho = fits[0][0]["residual_autocorrelation"]
+    assert -1 <= rho["min"] <= rho["median"] <= rho["max"] <= 1
+    text = (tmp_path / "sampling_validation.md").read_text()
+    assert "| own, noise_correlation=fitted |" in text
+    assert f"median {rho['median']:.2f} over the fits" in text
+    with pytest.raises(SystemExit):
+        sampling_validation.main([*args, "--noise-correlation", "2"])
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [

@@ -149,12 +149,20 @@ def score_seed(
             samples[draw].append(stats)
     return {
         "seed": seed,
+        "residual_autocorrelation": _autocorrelation(pipeline[-1]),
         "next_step": metrics.teacher_forced_mse(forecaster.next_step, block),
         "h25": float(metrics.rollout_mse(forecaster.rollout, block)[-1]),
         "fit_seconds": seconds,
         "samples": samples,
         "coverage_95": coverage,
     }
+
+
+def _autocorrelation(model):
+    """Median and range over the outputs of what ``noise_correlation="fitted"`` draws with."""
+    members = getattr(model, "estimators_", [model])
+    rho = np.mean([m.residual_autocorrelation_ for m in members], axis=0)
+    return {"median": float(np.median(rho)), "min": float(rho.min()), "max": float(rho.max())}
 
 
 def way_name(draw, correlation):
@@ -305,6 +313,21 @@ def markdown(results):
             f"{s['frames_beyond_data']} | {_span(s['range_ratio'], 2)} | "
             f"{_span(s['coverage_95'], 3)} |"
         )
+    fitted = {
+        json.dumps(c["params"]): c
+        for c in results["candidates"]
+        if "noise_correlation=fitted" in c["draw"]
+    }
+    for candidate in fitted.values():
+        rho = [f["residual_autocorrelation"] for f in candidate["fits"]]
+        lines += [
+            "",
+            f'`noise_correlation="fitted"` with `{json.dumps(candidate["params"])}` draws '
+            "with each output's residual autocorrelation: median "
+            f"{_span([min(r['median'] for r in rho), max(r['median'] for r in rho)], 2)} "
+            f"over the fits, from {min(r['min'] for r in rho):.2f} to "
+            f"{max(r['max'] for r in rho):.2f}.",
+        ]
     return "\n".join(lines) + "\n"
 
 
