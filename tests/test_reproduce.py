@@ -205,7 +205,12 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
         "deterministic",
         "sampled, noise_scale=0.5",
         "sampled, noise_scale=1",
+        "sampled, noise_scale=1, correlated draws",
     }
+    assert set(motion["likelihood"]["generation"]) >= {
+        "GRU, Gaussian output, sampled, noise_scale=1, correlated draws"
+    }
+    assert '`noise_correlation="fitted"`' in text
     assert "### The next frame as a distribution" in text
     # Its Gaussian GRU is the recipe itself, its 4 networks, and the report says so.
     assert motion["likelihood"]["recipe_changes"] == {}

@@ -14,6 +14,7 @@ mean rollout. For a :class:`~skgru.SeedEnsembleRegressor` the density is the
 equal mixture of its networks' Gaussians.
 """
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -102,18 +103,30 @@ def _ridge_gaussian(ridge, std, data, context):
     return mean[None], np.broadcast_to(std, mean.shape)[None]
 
 
+#: The label of draws at noise_scale=1 whose deviations carry over from frame
+#: to frame (``noise_correlation="fitted"``).
+CORRELATED = "sampled, noise_scale=1, correlated draws"
+
+
+def _generations(settings):
+    """Each generation's label and its ``sample`` parameters: the mean rollout, then draws."""
+    noises = sorted({0.0, float(settings.generation_noise), 1.0})
+    ways = [
+        (f"sampled, noise_scale={n:g}" if n else "deterministic", {"noise_scale": n})
+        for n in noises
+    ]
+    return ways + [(CORRELATED, {"noise_scale": 1.0, "noise_correlation": "fitted"})]
+
+
 def _long_generations(pipeline, data, settings):
     normalizer, regressor = pipeline[0], pipeline[-1]
     seed = normalizer.transform(
         data.protocol.inverse_transform(data.test[None, : settings.seed_length])
     )
     out = {}
-    noises = sorted({0.0, float(settings.generation_noise), 1.0})
-    for name, noise in (
-        (f"sampled, noise_scale={n:g}" if n else "deterministic", n) for n in noises
-    ):
+    for name, params in _generations(settings):
         frames = regressor.sample(
-            seed, settings.n_generate, noise_scale=noise, random_state=settings.random_state
+            seed, settings.n_generate, random_state=settings.random_state, **params
         )
         frames = data.protocol.transform(normalizer.inverse_transform(frames))[0]
         out[name] = metrics.long_generation_stats(
@@ -125,12 +138,17 @@ def _long_generations(pipeline, data, settings):
 def _generation_measures(pipeline, ridge, ridge_std, data, settings):
     """NPSS, diversity and coverage of the Gaussian GRU's generations and the baselines'."""
     context, seed = settings.seed_length, settings.random_state
-    gru = PipelineForecaster(pipeline, data.protocol).rollout
+    forecaster = PipelineForecaster(pipeline, data.protocol)
     out = {}
-    for noise in sorted({0.0, float(settings.generation_noise), 1.0}):
-        name = f"sampled, noise_scale={noise:g}" if noise else "deterministic"
+    for name, params in _generations(settings):
+        correlation = {k: v for k, v in params.items() if k != "noise_scale"}
         out[f"GRU, Gaussian output, {name}"] = generation_measures.measures(
-            gru, data.test, context, noise, seed, settings.coverage_stride
+            functools.partial(forecaster.rollout, **correlation),
+            data.test,
+            context,
+            params["noise_scale"],
+            seed,
+            settings.coverage_stride,
         )
 
     def ridge_sampler(seeds, n_steps, noise_scale, random_state):

@@ -210,7 +210,9 @@ def _likelihood(motion, continuation_frames):
         "",
         f"Long generation of the Gaussian GRU (fitted in {result.fit_time_s:.0f} s), the "
         "mean rollout and frames drawn from the predicted Gaussian (its std times "
-        "`noise_scale`):",
+        "`noise_scale`); the correlated draws carry each frame's deviation, in predicted "
+        "standard deviations, over to the next by each feature's correlation of the "
+        'networks\' consecutive held-out errors (`noise_correlation="fitted"`):',
         "",
         *_table(["generation", "median std ratio", "gait period", "blow-up", "max |z|"], long_rows),
         "",
