@@ -19,7 +19,7 @@ import torch
 from conftest import MODELS
 from sklearn.model_selection import GridSearchCV
 
-from skgru import GRUSequenceRegressor, TanhSequenceRegressor
+from skgru import GRUSequenceRegressor, SeedEnsembleRegressor, TanhSequenceRegressor
 from skgru._nn import devices
 from skgru.persistence import load, save
 
@@ -74,6 +74,13 @@ def test_fit_predict_sample_on_cuda_match_the_cpu(cls, extra, seqs, cuda):
         rtol=1e-6,
         atol=1e-8,
     )
+    np.testing.assert_allclose(gpu.residual_autocorrelation_, cpu.residual_autocorrelation_)
+    np.testing.assert_allclose(
+        gpu.sample(seqs, 20, noise_scale=0.5, noise_correlation=0.7, random_state=1),
+        cpu.sample(seqs, 20, noise_scale=0.5, noise_correlation=0.7, random_state=1),
+        rtol=1e-6,
+        atol=1e-8,
+    )
     assert gpu.score(seqs) == pytest.approx(cpu.score(seqs), rel=1e-6)
 
 
@@ -116,6 +123,10 @@ def test_every_target_kind_and_option_runs_on_cuda(cls, extra, seqs, cuda):
             if y is None:
                 frames = model.sample(X, 3, noise_scale=1.0, random_state=0)
                 assert np.isfinite(frames).all(), params
+                correlated = model.sample(
+                    X, 3, noise_scale=1.0, noise_correlation=0.5, random_state=0
+                )
+                assert np.isfinite(correlated).all(), params
 
 
 @pytest.mark.parametrize("cls, extra", MODELS)
@@ -175,6 +186,22 @@ def test_a_grid_search_runs_on_cuda(seqs, cuda):
     ).fit(seqs)
     assert np.isfinite(search.cv_results_["mean_test_score"]).all()
     assert _on(search.best_estimator_, "cuda")
+
+
+@pytest.mark.parametrize("draw", ["moments", "members"])
+def test_an_ensemble_samples_correlated_draws_on_cuda_as_on_the_cpu(seqs, cuda, draw):
+    def ensemble(device):
+        member = GRUSequenceRegressor(
+            hidden_size=5, max_iter=4, loss="gaussian", dtype="float64", device=device
+        )
+        return SeedEnsembleRegressor(member, n_estimators=2, random_state=0).fit(seqs)
+
+    gpu, cpu = ensemble("cuda"), ensemble("cpu")
+    assert all(_on(m, "cuda") for m in gpu.estimators_)
+    params = dict(noise_scale=1.0, draw=draw, noise_correlation="fitted", random_state=2)
+    np.testing.assert_allclose(
+        gpu.sample(seqs, 15, **params), cpu.sample(seqs, 15, **params), rtol=1e-6, atol=1e-8
+    )
 
 
 # ------------------------------------------------ the CPU side, everywhere
