@@ -43,12 +43,12 @@ on the test part, their samples starting from its first 50 frames (the
 reproduction's test seed). It writes ``DIR/sampling_test.md`` and ``.json``.
 """
 
-import argparse
 import json
 
 import numpy as np
 from joblib import Parallel, delayed
 
+from skgru._commands._options import correlation_or_fitted
 from skgru.datasets import load_mit_walking
 from skgru.forecasting import PipelineForecaster, metrics, protocol_data
 from skgru.recipes import make_motion_pipeline, motion_params
@@ -366,7 +366,7 @@ def main(argv=None):
     parser.add_argument(
         "--noise-correlation",
         nargs="+",
-        type=_correlation,
+        type=correlation_or_fitted,
         default=[0.0],
         help="the noise_correlation of the samples, a number in [-1, 1] or 'fitted'; "
         "several sample the same fits in each way (default: 0, independent draws)",
@@ -402,18 +402,6 @@ def main(argv=None):
     )
     name = "sampling_test" if args.test_part else "sampling_validation"
     return publish(args.out, name, results, markdown(results))
-
-
-def _correlation(text):
-    if text == "fitted":
-        return text
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not -1.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"a number in [-1, 1] or 'fitted', not {text}")
-    return value
 
 
 if __name__ == "__main__":
