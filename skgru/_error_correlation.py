@@ -11,14 +11,16 @@ steps, for :meth:`sample` to draw with.
 import numpy as np
 
 
-def lag_one_correlation(errors):
+def lag_one_correlation(blocks):
     """Each output's correlation between the errors of consecutive steps.
 
     Parameters
     ----------
-    errors : ndarray of shape (n_samples, n_steps, d)
-        Errors at each step, NaN where a step has none. Only pairs of
-        consecutive steps that both have errors count.
+    blocks : iterable of ndarray of shape (n_samples, n_steps, d)
+        Errors at each step of some samples, NaN where a step has none.
+        Only pairs of consecutive steps of one sample that both have errors
+        count; the blocks are summed up one by one, so they need not be
+        held at once.
 
     Returns
     -------
@@ -26,19 +28,25 @@ def lag_one_correlation(errors):
         Pearson's correlation over the pairs, in [-1, 1]; 0 for an output
         with fewer than two pairs or whose errors do not vary.
     """
-    errors = np.asarray(errors, dtype=np.float64)
-    before, after = (
-        errors[:, :-1].reshape(-1, errors.shape[-1]),
-        errors[:, 1:].reshape(-1, errors.shape[-1]),
-    )
-    paired = np.isfinite(before) & np.isfinite(after)
-    correlation = np.zeros(errors.shape[-1])
-    for j in range(errors.shape[-1]):
-        a, b = before[paired[:, j], j], after[paired[:, j], j]
-        if len(a) < 2:
-            continue
-        a, b = a - a.mean(), b - b.mean()
-        denominator = np.sqrt(np.dot(a, a) * np.dot(b, b))
-        if denominator > 0:
-            correlation[j] = np.clip(np.dot(a, b) / denominator, -1.0, 1.0)
-    return correlation
+    sums = None
+    for errors in blocks:
+        errors = np.asarray(errors, dtype=np.float64)
+        before, after = errors[:, :-1], errors[:, 1:]
+        paired = np.isfinite(before) & np.isfinite(after)
+        a, b = np.where(paired, before, 0.0), np.where(paired, after, 0.0)
+        block = [paired.sum(axis=(0, 1)), a, b, a * a, b * b, a * b]
+        block = block[:1] + [v.sum(axis=(0, 1)) for v in block[1:]]
+        sums = block if sums is None else [s + v for s, v in zip(sums, block)]
+    if sums is None:
+        return np.zeros(0)
+    count, sum_a, sum_b, sum_aa, sum_bb, sum_ab = sums
+    correlation = np.zeros(len(count))
+    enough = count >= 2
+    n = np.where(enough, count, 1)
+    covariance = sum_ab - sum_a * sum_b / n
+    variance_a = sum_aa - sum_a**2 / n
+    variance_b = sum_bb - sum_b**2 / n
+    denominator = np.sqrt(np.clip(variance_a, 0, None) * np.clip(variance_b, 0, None))
+    varies = enough & (denominator > 1e-12 * np.maximum(sum_aa + sum_bb, 1e-300))
+    correlation[varies] = covariance[varies] / denominator[varies]
+    return np.clip(correlation, -1.0, 1.0)

@@ -56,7 +56,7 @@ def test_lag_one_correlation_by_hand():
     a, b = np.array([1.0, 2.0, 3.0]), np.array([2.0, 4.0, 1.0])
     a, b = a - a.mean(), b - b.mean()
     expected = np.dot(a, b) / np.sqrt(np.dot(a, a) * np.dot(b, b))
-    np.testing.assert_allclose(lag_one_correlation(errors), [expected, 0.0, 0.0])
+    np.testing.assert_allclose(lag_one_correlation([errors]), [expected, 0.0, 0.0])
 
 
 def test_lag_one_correlation_of_an_autoregression():
@@ -64,7 +64,11 @@ def test_lag_one_correlation_of_an_autoregression():
     e = np.zeros((4, 5000, 2))
     for t in range(1, 5000):
         e[:, t] = np.array([0.7, -0.4]) * e[:, t - 1] + rng.normal(size=(4, 2))
-    np.testing.assert_allclose(lag_one_correlation(e), [0.7, -0.4], atol=0.02)
+    np.testing.assert_allclose(lag_one_correlation([e]), [0.7, -0.4], atol=0.02)
+    # Summed block by block (samples apart), as a fit scores its batches.
+    np.testing.assert_allclose(
+        lag_one_correlation([e[:1], e[1:3], e[3:]]), lag_one_correlation([e])
+    )
 
 
 def test_the_autocorrelation_is_of_the_training_steps_without_early_stopping(walks):
@@ -72,7 +76,7 @@ def test_the_autocorrelation_is_of_the_training_steps_without_early_stopping(wal
     mean, std = model.predict(walks, return_std=True)
     errors = (walks[:, 1:] - mean[:, :-1]) / std[:, :-1]
     np.testing.assert_allclose(
-        model.residual_autocorrelation_, lag_one_correlation(errors), atol=1e-10
+        model.residual_autocorrelation_, lag_one_correlation([errors]), atol=1e-10
     )
     assert model.residual_autocorrelation_.shape == (3,)
 
@@ -82,16 +86,16 @@ def test_the_autocorrelation_is_of_the_held_out_steps_with_early_stopping(walks)
     model = _model(walks, loss="gaussian", early_stopping=True, validation_fraction=0.2)
     mean, std = model.predict(walks, return_std=True)
     errors = (walks[:, 1:] - mean[:, :-1]) / std[:, :-1]
-    held_out = lag_one_correlation(errors[:, -6:])
+    held_out = lag_one_correlation([errors[:, -6:]])
     np.testing.assert_allclose(model.residual_autocorrelation_, held_out, atol=1e-10)
-    assert not np.allclose(held_out, lag_one_correlation(errors[:, :-6]))
+    assert not np.allclose(held_out, lag_one_correlation([errors[:, :-6]]))
 
 
 def test_squared_error_errors_are_taken_as_they_are(walks):
     model = _model(walks, early_stopping=False)
     errors = walks[:, 1:] - model.predict(walks)[:, :-1]
     np.testing.assert_allclose(
-        model.residual_autocorrelation_, lag_one_correlation(errors), atol=1e-10
+        model.residual_autocorrelation_, lag_one_correlation([errors]), atol=1e-10
     )
 
 

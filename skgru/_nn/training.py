@@ -354,17 +354,14 @@ class RealSteps:
         return np.concatenate(predictions).astype(np.float64), self.targets[index][real]
 
     def standardised_errors(self, index, batch_size):
-        """Each real target less its predicted mean, for samples ``index``.
+        """Each real target less its predicted mean, for samples ``index``, batch by batch.
 
         In units of the predicted standard deviation for a Gaussian network
-        (a mixture's whole standard deviation), else as they are. Returns a
-        float64 array of shape (len(index), steps, d_out), NaN at every step
-        that is not a real target, so that consecutive steps stay in place.
+        (a mixture's whole standard deviation), else as they are. Yields
+        float64 arrays of shape (batch, steps, d_out), NaN at every step that
+        is not a real target, so that consecutive steps stay in place.
         """
         self.module.eval()
-        errors = np.full(
-            (len(index), self.real.shape[1], self.targets.shape[-1]), np.nan, dtype=np.float64
-        )
         with torch.no_grad():
             for start in range(0, len(index), batch_size):
                 rows = index[start : start + batch_size]
@@ -376,9 +373,7 @@ class RealSteps:
                 else:
                     mean, std = self.module(x)[0].cpu().numpy(), 1.0
                 error = (self.targets[rows, :length] - mean) / std
-                real = self.real[rows, :length, None]
-                errors[start : start + len(rows), :length] = np.where(real, error, np.nan)
-        return errors
+                yield np.where(self.real[rows, :length, None], error, np.nan)
 
     def predict_change(self, index, batch_size):
         """:meth:`predict` relative to the input, for a residual network.
