@@ -341,13 +341,9 @@ class RealSteps:
         of ``index`` and of the steps: the outputs of the current weights and
         the targets as given.
         """
-        self.module.eval()
         predictions = []
         with torch.no_grad():
-            for start in range(0, len(index), batch_size):
-                rows = index[start : start + batch_size]
-                length = int(self.ends[rows].max())
-                x = self.inputs[torch.as_tensor(rows, device=self.inputs.device), :length]
+            for rows, length, x in self._batches(index, batch_size):
                 out = self.module(x)[0].cpu().numpy()
                 predictions.append(out[self.real[rows, :length]])
         real = self.real[index]
@@ -361,19 +357,30 @@ class RealSteps:
         float64 arrays of shape (batch, steps, d_out), NaN at every step that
         is not a real target, so that consecutive steps stay in place.
         """
-        self.module.eval()
-        with torch.no_grad():
-            for start in range(0, len(index), batch_size):
-                rows = index[start : start + batch_size]
-                length = int(self.ends[rows].max())
-                x = self.inputs[torch.as_tensor(rows, device=self.inputs.device), :length]
+        for rows, length, x in self._batches(index, batch_size):
+            with torch.no_grad():
                 if self.module.gaussian:
                     mean, std, _ = self.module.forward_distribution(x)
                     mean, std = mean.cpu().numpy(), std.cpu().numpy()
                 else:
                     mean, std = self.module(x)[0].cpu().numpy(), 1.0
-                error = (self.targets[rows, :length] - mean) / std
-                yield np.where(self.real[rows, :length, None], error, np.nan)
+            error = (self.targets[rows, :length] - mean) / std
+            yield np.where(self.real[rows, :length, None], error, np.nan)
+
+    def _batches(self, index, batch_size):
+        """``(rows, length, inputs)`` of samples ``index`` in batches, cut after their last target.
+
+        Puts the network in eval mode; the caller runs it without gradients.
+        """
+        self.module.eval()
+        for start in range(0, len(index), batch_size):
+            rows = index[start : start + batch_size]
+            length = int(self.ends[rows].max())
+            yield (
+                rows,
+                length,
+                self.inputs[torch.as_tensor(rows, device=self.inputs.device), :length],
+            )
 
     def predict_change(self, index, batch_size):
         """:meth:`predict` relative to the input, for a residual network.

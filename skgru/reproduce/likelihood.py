@@ -109,13 +109,13 @@ CORRELATED = "sampled, noise_scale=1, correlated draws"
 
 
 def _generations(settings):
-    """Each generation's label and its ``sample`` parameters: the mean rollout, then draws."""
+    """Each generation's label, noise_scale and further ``sample`` parameters.
+
+    The mean rollout, the draws at each noise scale, then correlated draws.
+    """
     noises = sorted({0.0, float(settings.generation_noise), 1.0})
-    ways = [
-        (f"sampled, noise_scale={n:g}" if n else "deterministic", {"noise_scale": n})
-        for n in noises
-    ]
-    return ways + [(CORRELATED, {"noise_scale": 1.0, "noise_correlation": "fitted"})]
+    ways = [(f"sampled, noise_scale={n:g}" if n else "deterministic", n, {}) for n in noises]
+    return ways + [(CORRELATED, 1.0, {"noise_correlation": "fitted"})]
 
 
 def _long_generations(pipeline, data, settings):
@@ -124,9 +124,13 @@ def _long_generations(pipeline, data, settings):
         data.protocol.inverse_transform(data.test[None, : settings.seed_length])
     )
     out = {}
-    for name, params in _generations(settings):
+    for name, noise, params in _generations(settings):
         frames = regressor.sample(
-            seed, settings.n_generate, random_state=settings.random_state, **params
+            seed,
+            settings.n_generate,
+            noise_scale=noise,
+            random_state=settings.random_state,
+            **params,
         )
         frames = data.protocol.transform(normalizer.inverse_transform(frames))[0]
         out[name] = metrics.long_generation_stats(
@@ -140,13 +144,12 @@ def _generation_measures(pipeline, ridge, ridge_std, data, settings):
     context, seed = settings.seed_length, settings.random_state
     forecaster = PipelineForecaster(pipeline, data.protocol)
     out = {}
-    for name, params in _generations(settings):
-        correlation = {k: v for k, v in params.items() if k != "noise_scale"}
+    for name, noise, params in _generations(settings):
         out[f"GRU, Gaussian output, {name}"] = generation_measures.measures(
-            functools.partial(forecaster.rollout, **correlation),
+            functools.partial(forecaster.rollout, **params),
             data.test,
             context,
-            params["noise_scale"],
+            noise,
             seed,
             settings.coverage_stride,
         )
