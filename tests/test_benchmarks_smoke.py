@@ -929,6 +929,7 @@ def test_the_cmu_generation_measures_of_a_known_sampler():
         return np.tile(spread, n // cg.COVERAGE_SAMPLES)[:, None, None] * np.ones((n, n_steps, d))
 
     out = cg.measure(sample, train, test, windows, n_samples, n_frames, seed_length=50)
+    assert "in_action" not in out  # only asked for with a labeller
     assert out["blow_ups"] == 1 and out["n_samples"] == n_samples and out["largest"] == 11.0
     assert out["std_ratio"] == pytest.approx([2.0] * n_samples)
     assert out["npss_mean"] == pytest.approx(npss(test[50:], rollout[0]))
@@ -942,6 +943,19 @@ def test_the_cmu_generation_measures_of_a_known_sampler():
     out = cg.measure(sample, train, test, windows, n_samples, n_frames, 50, fitted=wide)
     assert out["blow_ups"] == 1 and out["beyond_data"] == 0
     assert out["std_ratio"] == pytest.approx([2.0] * n_samples)  # still the action's own takes
+    # Frames 300-399 of 5 samples: every second one is +2, and one -2 became 11.
+    positive = lambda frames: frames[:, 0] > 0  # noqa: E731
+    out = cg.measure(sample, train, test, windows, n_samples, n_frames, 50, in_action=positive)
+    assert out["in_action"] == pytest.approx(251 / 500)
+
+    def diverging(seeds, n_steps, noise_scale, random_state):
+        frames = sample(seeds, n_steps, noise_scale, random_state)
+        if n_steps == n_frames:
+            frames[0, -1, 0] = np.inf
+        return frames
+
+    out = cg.measure(diverging, train, test, windows, n_samples, n_frames, 50, in_action=positive)
+    assert np.isnan(out["in_action"]) and out["blow_ups"] == 2  # the inf, and the 11
 
 
 def test_the_cmu_generations_start_after_the_releases_first_frame(cmu_path):
@@ -954,6 +968,11 @@ def test_the_cmu_generations_start_after_the_releases_first_frame(cmu_path):
     # The first frame of each file is far off in two columns; the rest is not.
     assert np.abs(cmu_to_model(data, data.test["walking"][:1])).max() > 30
     assert np.abs(test).max() < 10 and all(np.abs(t[1:]).max() < 10 for t in train)
+    # Every training frame is its own nearest frame, so it is its action's.
+    running = cmu_to_model(data, data.train["running"][0])[1:]
+    is_walking = cg.nearest_action(data, "walking")
+    assert is_walking(np.concatenate([t[1:] for t in train])).all()
+    assert not is_walking(running).any()
 
 
 @pytest.mark.slow
@@ -972,6 +991,7 @@ def test_the_cmu_generation_command_measures_both_actions_and_models(cmu_path, t
         assert fit["n_samples"] == 2 and len(fit["std_ratio"]) == 2
         assert 0 <= fit["beyond_data"] <= fit["blow_ups"] <= 2 and 0 <= fit["coverage_95"] <= 1
         assert fit["blow_ups"] == 0 or fit["largest"] > 10
+        assert np.isnan(fit["in_action"]) or 0 <= fit["in_action"] <= 1
     assert set(result["targets"]) == {
         f"{a}, {m}: no blow-up at noise_scale=1"
         for a in ("walking", "running")
@@ -982,6 +1002,7 @@ def test_the_cmu_generation_command_measures_both_actions_and_models(cmu_path, t
         assert base["continuation_frames"] == {"walking": 129, "running": 31}[action]
     text = (tmp_path / "cmu_generation.md").read_text()
     assert "| walking | recipe (6 networks) |" in text and "| running | zero velocity |" in text
+    assert "| coverage 95% | in the action |" in text
     with pytest.raises(SystemExit):
         cg.main([*args, "--frames", "300"])
     assert "--frames must be above 301" in capsys.readouterr().err
@@ -1050,8 +1071,9 @@ def test_the_cmu_generation_all_actions_setting_fits_once_on_every_file(cmu_path
         def sample(self, seeds, n_steps, **kwargs):
             return np.zeros((len(seeds), n_steps, seeds.shape[-1]))
 
-    def spy(sample, train, test, windows, *rest, fitted=None):
-        measured.append((len(train), len(fitted), windows.shape))
+    def spy(sample, train, test, windows, *rest, fitted=None, in_action=None):
+        # Each action is told apart by its own labeller: its takes are in it.
+        measured.append((len(train), len(fitted), windows.shape, in_action(train[0][1:]).all()))
         return {"blow_ups": 0}
 
     monkeypatch.setattr(cg, "make_model", lambda *args: Recorder())
@@ -1063,7 +1085,7 @@ def test_the_cmu_generation_all_actions_setting_fits_once_on_every_file(cmu_path
     # its blow-ups against the files fitted.
     assert fitted == [len(every)]
     assert [row["action"] for row in rows] == list(cg.ACTIONS)
-    assert measured == [(len(data.train[a]), len(every), (8, 75, 70)) for a in cg.ACTIONS]
+    assert measured == [(len(data.train[a]), len(every), (8, 75, 70), True) for a in cg.ACTIONS]
     (row,) = cg._fit_and_measure(data, ("walking",), "single", 0, 1, 320, True, {})
     assert row["action"] == "walking" and fitted[-1] == len(data.train["walking"])
 

@@ -33,7 +33,10 @@ artifact of the release, 32 standard deviations away):
   (:func:`skgru.mocap.sample_diversity`);
 * **coverage**: for each of the protocol's 8 test windows, 100 samples of
   25 frames from its 50 seed frames; the share of the real values 25 frames
-  ahead inside the samples' central 95% (:func:`skgru.mocap.sample_coverage`).
+  ahead inside the samples' central 95% (:func:`skgru.mocap.sample_coverage`);
+* **in the action**: the share of the long samples' frames from frame 300
+  on whose nearest frame among every training file of the benchmark (all
+  actions, without their first frames) belongs to the action generated.
 
 The same measures for a ridge AR (order and penalty chosen on the training
 takes, as in :mod:`benchmarks.studies.cmu`) with Gaussian residuals, and the
@@ -53,6 +56,7 @@ from pathlib import Path
 import numpy as np
 from joblib import Parallel, delayed
 from sklearn.exceptions import ConvergenceWarning
+from sklearn.neighbors import KNeighborsClassifier
 
 from skgru import GRUSequenceRegressor
 from skgru.datasets import cmu_to_model, load_cmu_motion_prediction
@@ -110,14 +114,19 @@ def action_data(data, action):
     return train, cmu_to_model(data, data.test[action][1:])
 
 
-def measure(sample, train, test, windows, n_samples, n_frames, seed_length, fitted=None):
+def measure(
+    sample, train, test, windows, n_samples, n_frames, seed_length, fitted=None, in_action=None
+):
     """The measures of a sampler ``sample(seeds, n_steps, noise_scale, random_state)``.
 
     ``windows`` are the protocol's test windows in the models' units, (8,
     seed_length + 25, d). ``train`` are the action's takes, which the std
     ratios compare with; ``fitted`` the takes the model was trained on
     (``train`` if not given), whose channels within 10 (without each take's
-    first frame) tell the blow-ups that leave the data.
+    first frame) tell the blow-ups that leave the data. ``in_action``, if
+    given, says of frames (m, d) which look like the action (a boolean
+    array, :func:`nearest_action`): ``"in_action"`` is the share of the
+    long samples' measured frames that do, NaN where a sample is not finite.
     """
     fitted = train if fitted is None else fitted
     within = _largest_per_channel(fitted) <= metrics.BLOW_UP
@@ -140,6 +149,12 @@ def measure(sample, train, test, windows, n_samples, n_frames, seed_length, fitt
         "npss_mean": npss(real, sample(seed, real.shape[0], 0.0, 0)[0]),
         "npss_sampled": _finite_or_nan(npss, real, sample(seed, real.shape[0], 1.0, 0)[0]),
     }
+    if in_action is not None:
+        measured = long[:, MEASURED_FROM:].reshape(-1, long.shape[-1])
+        # Distances from values far beyond the data overflow; such a sample
+        # is not the action either way, and is counted as a blow-up above.
+        sane = np.isfinite(measured).all() and np.abs(measured).max() < 1e100
+        out["in_action"] = float(np.mean(in_action(measured))) if sane else float("nan")
     draws = sample(np.repeat(seed, DIVERSITY_SAMPLES, axis=0), DIVERSITY_FRAMES, 1.0, 0)
     out["diversity"] = _finite_or_nan(sample_diversity, draws)
     seeds, truth = windows[:, :seed_length], windows[:, -1]
@@ -153,6 +168,23 @@ def measure(sample, train, test, windows, n_samples, n_frames, seed_length, fitt
         else float("nan")
     )
     return out
+
+
+def nearest_action(data, action):
+    """Whether each of frames (m, d), in the models' units, is nearest to a frame of ``action``.
+
+    The frames compared with are those of every training file of the
+    benchmark, without each file's first frame (the release's artifact),
+    each labelled with its file's action.
+    """
+    frames, labels = [], []
+    for name, takes in data.train.items():
+        for take in takes:
+            part = cmu_to_model(data, take)[1:]
+            frames.append(part)
+            labels += [name] * len(part)
+    labeller = KNeighborsClassifier(n_neighbors=1).fit(np.concatenate(frames), labels)
+    return lambda x: labeller.predict(x) == action
 
 
 def _largest_per_channel(takes):
@@ -212,7 +244,15 @@ def _fit_and_measure(
         own, test = action_data(data, one)
         windows = cmu_to_model(data, data.test_windows[one])
         result = measure(
-            sample, own, test, windows, n_samples, n_frames, data.seed_length, fitted=train
+            sample,
+            own,
+            test,
+            windows,
+            n_samples,
+            n_frames,
+            data.seed_length,
+            fitted=train,
+            in_action=nearest_action(data, one),
         )
         rows.append({"action": one, "model": name, "seed": seed, "fit_seconds": seconds, **result})
     return rows
@@ -244,7 +284,15 @@ def _baselines(data, action, n_samples, n_frames, choice, setting="per action"):
         return ridge.rollout(seeds, n_steps, noise_scale * std, random_state)
 
     ridge_row = measure(
-        sample, own, test, windows, n_samples, n_frames, data.seed_length, fitted=train
+        sample,
+        own,
+        test,
+        windows,
+        n_samples,
+        n_frames,
+        data.seed_length,
+        fitted=train,
+        in_action=nearest_action(data, action),
     )
     seed, real = test[None, : data.seed_length], test[data.seed_length :]
     zero = npss(real, zero_velocity(seed, real.shape[0])[0])
@@ -364,8 +412,8 @@ def markdown(result):
         f'The recipe draws its frames with `draw="{result["draw"]}"`.',
         "",
         "| action | model | blow-ups | beyond the data | largest | median std ratio | "
-        "NPSS, mean rollout | NPSS, sampled | diversity | coverage 95% |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "NPSS, mean rollout | NPSS, sampled | diversity | coverage 95% | in the action |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for action in ACTIONS:
         base = result["baselines"][action]
@@ -380,7 +428,8 @@ def markdown(result):
                 f"{_span([f['npss_mean'] for f in fits])} | "
                 f"{_span([f['npss_sampled'] for f in fits])} | "
                 f"{_span([f['diversity'] for f in fits])} | "
-                f"{_span([f['coverage_95'] for f in fits], 3)} |"
+                f"{_span([f['coverage_95'] for f in fits], 3)} | "
+                f"{_span([f['in_action'] for f in fits])} |"
             )
         ridge = base["ridge"]
         lines.append(
@@ -390,15 +439,17 @@ def markdown(result):
             f"{_num(ridge['largest'], 1)} | "
             f"{_span(ridge['std_ratio'])} | {ridge['npss_mean']:.2f} | "
             f"{ridge['npss_sampled']:.2f} | {ridge['diversity']:.2f} | "
-            f"{ridge['coverage_95']:.3f} |"
+            f"{ridge['coverage_95']:.3f} | {_span([ridge['in_action']])} |"
         )
         lines.append(
-            f"| {action} | zero velocity | | | | | {base['zero_velocity_npss']:.2f} | | | |"
+            f"| {action} | zero velocity | | | | | {base['zero_velocity_npss']:.2f} | | | | |"
         )
     lines += [
         "",
         "A blow-up is a value beyond 10; beyond the data, one in a channel that the "
-        "models' training takes keep within 10. The action's training takes' own largest "
+        "models' training takes keep within 10. In the action: the share of the samples' "
+        f"frames from frame {MEASURED_FROM} on whose nearest frame of every training file "
+        "is the action's. The action's training takes' own largest "
         "|z| (without their first frames), and the frames NPSS compares:",
         "",
     ]
