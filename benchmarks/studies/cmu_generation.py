@@ -170,6 +170,29 @@ def measure(
     return out
 
 
+def measure_action(sample, data, action, fitted, n_samples, n_frames):
+    """:func:`measure` of a sampler generating ``action``, trained on the takes ``fitted``.
+
+    The std ratios compare with the action's own takes in either setting,
+    the seeds and the coverage windows are its test take's, and "in the
+    action" is told by :func:`nearest_action`.
+    """
+    own, test = action_data(data, action)
+    windows = cmu_to_model(data, data.test_windows[action])
+    in_action = nearest_action(data, action)
+    return measure(
+        sample,
+        own,
+        test,
+        windows,
+        n_samples,
+        n_frames,
+        data.seed_length,
+        fitted=fitted,
+        in_action=in_action,
+    )
+
+
 def nearest_action(data, action):
     """Whether each of frames (m, d), in the models' units, is nearest to a frame of ``action``.
 
@@ -240,20 +263,7 @@ def _fit_and_measure(
 
     rows = []
     for one in actions:
-        # The std ratios compare with the action's own takes in either setting.
-        own, test = action_data(data, one)
-        windows = cmu_to_model(data, data.test_windows[one])
-        result = measure(
-            sample,
-            own,
-            test,
-            windows,
-            n_samples,
-            n_frames,
-            data.seed_length,
-            fitted=train,
-            in_action=nearest_action(data, one),
-        )
+        result = measure_action(sample, data, one, train, n_samples, n_frames)
         rows.append({"action": one, "model": name, "seed": seed, "fit_seconds": seconds, **result})
     return rows
 
@@ -274,7 +284,6 @@ def _baselines(data, action, n_samples, n_frames, choice, setting="per action"):
     order, alpha = choice
     train = fitted_takes(data, setting, action)
     own, test = action_data(data, action)
-    windows = cmu_to_model(data, data.test_windows[action])
     ridge = RidgeAR(order, alpha).fit(train)
     # Residuals of the steps with a full history behind them.
     residuals = np.concatenate([ridge.next_step(s)[order - 1 : -1] - s[order:] for s in train])
@@ -283,17 +292,7 @@ def _baselines(data, action, n_samples, n_frames, choice, setting="per action"):
     def sample(seeds, n_steps, noise_scale, random_state):
         return ridge.rollout(seeds, n_steps, noise_scale * std, random_state)
 
-    ridge_row = measure(
-        sample,
-        own,
-        test,
-        windows,
-        n_samples,
-        n_frames,
-        data.seed_length,
-        fitted=train,
-        in_action=nearest_action(data, action),
-    )
+    ridge_row = measure_action(sample, data, action, train, n_samples, n_frames)
     seed, real = test[None, : data.seed_length], test[data.seed_length :]
     zero = npss(real, zero_velocity(seed, real.shape[0])[0])
     largest = float(_largest_per_channel(own).max())
