@@ -660,25 +660,33 @@ def test_the_sampling_validation_can_start_from_the_estimators_defaults(
     )
 
 
-def test_the_sampling_validation_draws_every_sample_at_the_noise_scale_asked(
-    mit_path, tmp_path, monkeypatch
-):
-    from benchmarks.studies import sampling_validation
+def _record_sampled_rollouts(monkeypatch):
+    """The ``(n_steps, noise_scale, keywords)`` of every rollout drawn with noise, in order."""
     from skgru.forecasting import PipelineForecaster
 
-    scales = []
+    calls = []
     rollout = PipelineForecaster.rollout
 
     def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None, **kw):
         if noise_scale:
-            scales.append((n_steps > COVERAGE_HORIZON, noise_scale))
+            calls.append((n_steps, noise_scale, kw))
         return rollout(self, seed_frames, n_steps, noise_scale, random_state, **kw)
 
     monkeypatch.setattr(PipelineForecaster, "rollout", recording_rollout)
+    return calls
+
+
+def test_the_sampling_validation_draws_every_sample_at_the_noise_scale_asked(
+    mit_path, tmp_path, monkeypatch
+):
+    from benchmarks.studies import sampling_validation
+
+    calls = _record_sampled_rollouts(monkeypatch)
     args = ["--mocap", str(mit_path), "--quick", "--seeds", "1", "--samples", "2"]
     args += ["--frames", "320", "--jobs", "1", "--out", str(tmp_path), "--noise-scale", "1.5"]
     assert sampling_validation.main(args) == 0
     # The coverage's samples, then the two long ones: all at 1.5.
+    scales = [(n_steps > COVERAGE_HORIZON, scale) for n_steps, scale, _ in calls]
     assert scales == [(False, 1.5), (True, 1.5), (True, 1.5)]
     results = json.loads((tmp_path / "sampling_validation.json").read_text())
     assert results["noise_scale"] == 1.5
@@ -690,21 +698,13 @@ def test_the_sampling_validation_samples_one_fit_with_each_noise_correlation(
     mit_path, tmp_path, monkeypatch
 ):
     from benchmarks.studies import sampling_validation
-    from skgru.forecasting import PipelineForecaster
 
-    asked = []
-    rollout = PipelineForecaster.rollout
-
-    def recording_rollout(self, seed_frames, n_steps, noise_scale=0.0, random_state=None, **kw):
-        if noise_scale:
-            asked.append(kw.get("noise_correlation", 0.0))
-        return rollout(self, seed_frames, n_steps, noise_scale, random_state, **kw)
-
-    monkeypatch.setattr(PipelineForecaster, "rollout", recording_rollout)
+    calls = _record_sampled_rollouts(monkeypatch)
     args = ["--mocap", str(mit_path), "--quick", "--seeds", "1", "--samples", "1"]
     args += ["--frames", "320", "--jobs", "1", "--out", str(tmp_path)]
     assert sampling_validation.main([*args, "--noise-correlation", "0", "fitted", "0.5"]) == 0
     # Each way: the coverage's samples, then the long sample.
+    asked = [kw.get("noise_correlation", 0.0) for _, _, kw in calls]
     assert asked == [0.0, 0.0, "fitted", "fitted", 0.5, 0.5]
     results = json.loads((tmp_path / "sampling_validation.json").read_text())
     draws = [c["draw"] for c in results["candidates"]]
