@@ -24,9 +24,10 @@ from . import _targets as targets
 from ._finite_outputs import check_finite_outputs, check_finite_steps
 from ._fit_input import validate_fit_input
 from ._nn import devices, inference
+from ._nn.error_model import correct_steps
 from ._scoring import gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from
-from ._sequence_member import Generation, noise_correlations
+from ._sequence_member import Generation, check_no_noise_correlation, noise_correlations
 from ._sequences import (
     adopt_input_attributes,
     check_sequences,
@@ -70,6 +71,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "ema_momentum": 0.0,
         "n_components": 5,
         "rollout_noise_scale": 0.0,
+        "error_model": "independent",
     }
 
     _parameter_constraints = {
@@ -98,6 +100,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "rollout_noise_scale": [Interval(Real, 0, None, closed="left")],
         "loss": [StrOptions({"squared_error", "gaussian", "gaussian_mixture"})],
         "n_components": [Interval(Integral, 1, None, closed="left")],
+        "error_model": [StrOptions({"independent", "ar1"})],
         "dtype": [StrOptions({"float32", "float64"})],
         "device": [str],
         "n_threads": [
@@ -138,6 +141,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         rollout_noise_scale=0.0,
         loss="squared_error",
         n_components=5,
+        error_model="independent",
         dtype="float32",
         device="cpu",
         n_threads=1,
@@ -170,6 +174,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.rollout_noise_scale = rollout_noise_scale
         self.loss = loss
         self.n_components = n_components
+        self.error_model = error_model
         self.dtype = dtype
         self.device = device
         self.n_threads = n_threads
@@ -213,6 +218,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             The fitted estimator.
         """
         (seqs, target_type, y_values), recorder = validate_on_copy(self, validate_fit_input, X, y)
+        self._check_error_model(target_type)
         with devices.torch_threads(self.n_threads):
             self._fit(seqs, target_type, y_values)
         adopt_input_attributes(self, recorder)
@@ -242,12 +248,50 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     def _is_mixture(self):
         return self.module_.is_mixture
 
+    def _check_error_model(self, target_type):
+        """Raise if ``error_model="ar1"`` cannot apply to a fit of ``target_type``.
+
+        The error model needs each step's previous target, which only
+        next-step training (``y=None``) has in X, and one Gaussian (or a
+        fixed deviation) to standardise the errors by.
+        """
+        if self.error_model != "ar1":
+            return
+        if target_type != targets.NEXT_STEP:
+            raise ValueError(
+                "error_model='ar1' corrects each prediction by the error of the one "
+                "before, which only next-step training (fit with y=None) knows from X; "
+                "fit without y, or use error_model='independent'."
+            )
+        if self.loss == "gaussian_mixture":
+            raise ValueError(
+                "error_model='ar1' is for loss='squared_error' or loss='gaussian'; "
+                "a mixture's errors have no one deviation to carry over."
+            )
+
+    def _error_correlation(self):
+        """The fitted ``rho`` of ``error_model="ar1"``, or None for independent errors."""
+        if self.error_model != "ar1":
+            return None
+        self._check_error_model(self._target_type)
+        return self.residual_autocorrelation_
+
     def _forward(self, seqs, with_std=False):
         """Outputs at every step (n, max_length, n_outputs), and with ``with_std`` their stds.
 
         A model trained with the squared error has one standard deviation per
-        output, that of its training residuals.
+        output, that of its training residuals. With ``error_model="ar1"``
+        both are the error model's (:mod:`~skgru._nn.error_model`).
         """
+        correlation = self._error_correlation()
+        if correlation is not None:
+            mean, std = self._network_forward(seqs, with_std=True)
+            mean, std = correct_steps(seqs.padded, mean, std, correlation)
+            return (mean, std) if with_std else mean
+        return self._network_forward(seqs, with_std)
+
+    def _network_forward(self, seqs, with_std=False):
+        """The network's own outputs (and stds) at every step, as :meth:`_forward` gives them."""
         gaussian = with_std and self._is_gaussian()
         with devices.torch_threads(self.n_threads):
             out = inference.forward_chunked(
@@ -458,13 +502,26 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             :attr:`residual_autocorrelation_`: the real errors' correlation
             from one step to the next. Each frame alone is drawn as before;
             a run of frames strays further from the mean together, as the
-            real continuation does. Unused when ``noise_scale == 0``.
+            real continuation does. Unused when ``noise_scale == 0``. With
+            ``error_model="ar1"`` the errors' correlation is the model's
+            own, and this must stay 0.
         random_state : int, RandomState instance or None, default=None
             Seeds the noise; unused when ``noise_scale == 0``.
 
         Returns
         -------
         frames : ndarray of shape (n_sequences, n_steps, n_features), float64
+
+        Notes
+        -----
+        With ``error_model="ar1"`` each frame's mean and deviation are those
+        of the error model, as :meth:`predict` gives them: the first
+        generated frame takes in the error of the network's prediction of
+        the seed's last frame, and each later one the error of its
+        prediction of the frame fed back before it (0 for the mean, a draw's
+        deviation when sampling). ``noise_scale`` scales the draws around
+        that mean, so ``noise_scale=1`` samples the model's distribution and
+        0 gives its mean path, along which the seed's error dies away.
         """
         check_is_fitted(self)
         generation = self._generation()
@@ -472,6 +529,21 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         seqs = check_sequences(self, X, reset=False)
         shape = dict(batch_size=generation.batch_size, chunk_length=generation.chunk_length)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
+        if generation.error_correlation is not None:
+            check_no_noise_correlation(correlation)
+            with devices.torch_threads(generation.n_threads):
+                frames = inference.generate_stepwise(
+                    [generation.network],
+                    [generation.fixed_std],
+                    seqs.padded,
+                    seqs.lengths,
+                    int(n_steps),
+                    noise_scale=float(noise_scale),
+                    generator=generator,
+                    error_correlations=[generation.error_correlation],
+                    **shape,
+                )
+            return check_finite_outputs(frames, "generated frames")
         with devices.torch_threads(generation.n_threads):
             # A mixture's mean is not linear in the readout, which the
             # deterministic loop folds into the next step's input projection.
@@ -518,6 +590,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             network=devices.as_float64(self.module_),
             fixed_std=None if self._is_gaussian() else self.residual_std_,
             residual_autocorrelation=self.residual_autocorrelation_,
+            error_correlation=self._error_correlation(),
             batch_size=auto_parameters.inference_batch_size(self.batch_size),
             chunk_length=self._chunk_length(),
             n_threads=self.n_threads,

@@ -28,6 +28,9 @@ class Generation:
         residuals'); None for a Gaussian network.
     residual_autocorrelation : ndarray of shape (n_outputs,)
         The member's ``residual_autocorrelation_``.
+    error_correlation : ndarray of shape (n_outputs,) or None
+        The ``rho`` of the member's first-order autoregressive error model
+        (``error_model="ar1"``), None for independent errors.
     batch_size : int
         Sequences per batch.
     chunk_length : int
@@ -39,6 +42,7 @@ class Generation:
     network: object
     fixed_std: object
     residual_autocorrelation: object
+    error_correlation: object
     batch_size: int
     chunk_length: int
     n_threads: object
@@ -56,6 +60,20 @@ def noise_correlations(generations, noise_correlation):
         width = len(generations[0].residual_autocorrelation)
         correlation = np.full(width, float(noise_correlation))
     return correlation if np.any(correlation != 0) else None
+
+
+def check_no_noise_correlation(correlation):
+    """Raise if ``sample`` was given a noise correlation for a model with an error model.
+
+    ``correlation`` is what :func:`noise_correlations` returned. A model with
+    ``error_model="ar1"`` carries its errors over in its own distribution;
+    correlated draws around it would count the correlation twice.
+    """
+    if correlation is not None:
+        raise ValueError(
+            "noise_correlation must be 0 for a model with error_model='ar1': its "
+            "distribution already carries each error over to the next frame."
+        )
 
 
 class SequenceMember(Protocol):

@@ -33,7 +33,7 @@ from ._finite_outputs import check_finite_outputs
 from ._nn import devices, inference
 from ._scoring import gaussian_log_density, gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from, seeds_from
-from ._sequence_member import noise_correlations
+from ._sequence_member import check_no_noise_correlation, noise_correlations
 from ._sequences import check_sequences, is_sequence_input
 from .regressors import GRUSequenceRegressor
 
@@ -389,6 +389,9 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         generations = [m._generation() for m in self.estimators_]
         first = generations[0]
         seqs = check_sequences(self.estimators_[0], X, reset=False)
+        correlation = noise_correlations(generations, noise_correlation)
+        if any(g.error_correlation is not None for g in generations):
+            check_no_noise_correlation(correlation)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
         with devices.torch_threads(first.n_threads):
             frames = inference.generate_stepwise(
@@ -402,7 +405,8 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
                 batch_size=first.batch_size,
                 chunk_length=first.chunk_length,
                 draw=draw,
-                noise_correlation=noise_correlations(generations, noise_correlation),
+                noise_correlation=correlation,
+                error_correlations=[g.error_correlation for g in generations],
             )
         return check_finite_outputs(frames, "generated frames")
 

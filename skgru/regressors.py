@@ -145,6 +145,23 @@ _SHARED_PARAMETERS = """
     n_components : int, default=5
         The number of Gaussians of ``loss="gaussian_mixture"``; unused with
         the other losses.
+    error_model : {"independent", "ar1"}, default="independent"
+        How a next-step model's one-step errors relate from step to step.
+        "independent": each step's distribution is the network's own mean
+        and deviation. "ar1": each output's error, in units of its deviation,
+        follows a first-order autoregression with the fitted
+        :attr:`residual_autocorrelation_` ``rho``, so each prediction after
+        the first of a sequence is moved by ``rho`` times its deviation times
+        the standardised error of the prediction before it (known from X),
+        and its deviation is ``sqrt(1 - rho**2)`` times the network's (``rho``
+        clipped to +-0.99). It changes what ``predict``, ``score``,
+        ``score_samples`` and ``sample`` give, not the training, so it can be
+        set after a fit. On new data a network's errors often persist for a
+        few frames, where the training steps, which it fits, show little of
+        it; ``rho`` is measured on the held-out steps, so "ar1" needs
+        ``early_stopping`` to hold some out to matter (see the user guide's
+        "probabilistic outputs" page). Only for next-step training
+        (``y=None``), with ``loss="squared_error"`` or ``"gaussian"``.
     dtype : {"float32", "float64"}, default="float32"
         Precision of the weights during training. Predictions are computed and
         returned in float64 whatever this is.
@@ -311,6 +328,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         rollout_noise_scale=0.0,
         loss="squared_error",
         n_components=5,
+        error_model="independent",
         dtype="float32",
         device="cpu",
         n_threads=1,
@@ -345,6 +363,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
             rollout_noise_scale=rollout_noise_scale,
             loss=loss,
             n_components=n_components,
+            error_model=error_model,
             dtype=dtype,
             device=device,
             n_threads=n_threads,

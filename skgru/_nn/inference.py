@@ -9,6 +9,7 @@ import torch
 
 from .deviations import Deviations
 from .devices import module_device
+from .error_model import ErrorTracker
 from .network import mixture_draw, mixture_mean
 from .stepper import Stepper
 
@@ -82,16 +83,26 @@ def _chunked(module, X, batch_size, chunk_length, step):
     return tuple(outputs)
 
 
-def _run_seed(module, seeds, rows, length, chunk_length):
-    """The state after seeds ``rows`` (all ``length`` steps long), their last output and input."""
+def _run_seed(module, seeds, rows, length, chunk_length, with_previous=False):
+    """The state after seeds ``rows`` (all ``length`` steps long), their last output and input.
+
+    ``with_previous`` also returns the output and input of the step before
+    the last, ``(output, input)``, or None for seeds of one step.
+    """
     device = module_device(module)
     dtype = next(module.parameters()).dtype
     h = None
+    last = previous = None
     for t0 in range(0, int(length), chunk_length):
         t1 = min(t0 + chunk_length, int(length))
         x = torch.tensor(seeds[rows, t0:t1], dtype=dtype, device=device)
         standardised, h = module.standardised(x, h)
-    return h, standardised[:, -1:], x[:, -1:]
+        # A chunk of one step leaves the step before it at the end of the last.
+        previous = (standardised[:, -2:-1], x[:, -2:-1]) if x.shape[1] >= 2 else last
+        last = (standardised[:, -1:], x[:, -1:])
+    if with_previous:
+        return (h, *last, previous)
+    return (h, *last)
 
 
 def _seed_groups(lengths, batch_size):
@@ -233,19 +244,20 @@ def _std_in_target_units(module, standardised, fixed_std):
     return fixed_std
 
 
-def _draw_from_one_member(modules, outputs, fixed_stds, means, x, generator, deviations):
+def _draw_from_one_member(modules, outputs, stds, means, x, generator, deviations):
     """One draw per row from the equal mixture of the networks' distributions.
 
     Each network draws from its own distribution (its Gaussian, its mixture,
     or its mean with its fixed deviation); then a network chosen uniformly
-    at random for each row gives that row's frame. ``means`` are the
-    networks' mean frames, ``x`` the input frames they were predicted from.
+    at random for each row gives that row's frame. ``means`` and ``stds``
+    are the networks' mean frames and deviations (a mixture network's are
+    unused), ``x`` the input frames they were predicted from.
     Each network's standard normal deviation is a proposal of
     ``deviations``; the chosen network's is committed.
     """
     correlated = deviations.correlation is not None
     draws, proposals = [], []
-    for module, out, mean, std in zip(modules, outputs, means, fixed_stds):
+    for module, out, mean, std in zip(modules, outputs, means, stds):
         if module.is_mixture and not correlated:
             # Drawn inside, after the component, as a mixture alone draws.
             draws.append(mixture_draw(module, module.mixture(out), x, generator))
@@ -255,7 +267,7 @@ def _draw_from_one_member(modules, outputs, fixed_stds, means, x, generator, dev
         if module.is_mixture:
             draws.append(mixture_draw(module, module.mixture(out), x, generator, eps=eps))
         else:
-            draws.append(mean + _std_in_target_units(module, out, std) * eps)
+            draws.append(mean + std * eps)
     if len(draws) == 1:
         # No choice to draw: one network samples exactly as on its own.
         if correlated:
@@ -267,6 +279,45 @@ def _draw_from_one_member(modules, outputs, fixed_stds, means, x, generator, dev
     if correlated:
         deviations.commit(torch.stack(proposals)[choice, rows])
     return draws[choice, rows]
+
+
+def _error_trackers(modules, runs, fixed_stds, correlations, dtype, device):
+    """An :class:`~skgru._nn.error_model.ErrorTracker` per network (None where it has none).
+
+    Each starts from the network's prediction of the seed's last frame,
+    which ``runs`` (of :func:`_run_seed` ``with_previous``) hold.
+    """
+    if correlations is None:
+        return [None] * len(modules)
+    trackers = []
+    for module, run, std, correlation in zip(modules, runs, fixed_stds, correlations):
+        if correlation is None:
+            trackers.append(None)
+            continue
+        tracker = ErrorTracker(correlation, dtype, device)
+        before_last = run[3]
+        if before_last is not None:
+            out, x = before_last
+            tracker.start(module.from_standardised(out, x), _std_in_target_units(module, out, std))
+        trackers.append(tracker)
+    return trackers
+
+
+def _step_distributions(modules, outputs, fixed_stds, trackers, x):
+    """Every network's mean frame and deviation at this step, stacked: (k, batch, 1, d) each.
+
+    ``x`` is the frame just fed in; a network with an error tracker gives
+    its error model's. A mixture network's deviation is its mixture's.
+    """
+    means, stds = [], []
+    for module, out, std, tracker in zip(modules, outputs, fixed_stds, trackers):
+        mean = module.from_standardised(out, x)
+        std = _std_in_target_units(module, out, std).expand_as(mean)
+        if tracker is not None:
+            mean, std = tracker.correct(x, mean, std)
+        means.append(mean)
+        stds.append(std)
+    return torch.stack(means), torch.stack(stds)
 
 
 def _frame_noise(scale, batch, deviations, device):
@@ -304,6 +355,7 @@ def generate_stepwise(
     chunk_length,
     draw="moments",
     noise_correlation=None,
+    error_correlations=None,
 ):
     """Generate from one network or several at once, feeding back the mean of their frames.
 
@@ -334,6 +386,13 @@ def generate_stepwise(
         As in :func:`generate`: the standard normal deviation of one frame
         (its mixture's, or the chosen network's) and the next are
         correlated.
+    error_correlations : list of (ndarray of shape (d,) or None), optional
+        For each network, the ``rho`` of its first-order autoregressive
+        error model (:mod:`~skgru._nn.error_model`), or None for a network
+        whose errors are independent: its mean and deviation at each step
+        are those of the error model, given the error of its prediction of
+        the frame fed in (the seed's last frame, then each generated one).
+        Not for mixture networks.
 
     Returns
     -------
@@ -351,28 +410,24 @@ def generate_stepwise(
         module.eval()
     with torch.no_grad():
         for length, rows in _seed_groups(lengths, batch_size):
-            runs = [_run_seed(module, seeds, rows, length, chunk_length) for module in modules]
+            runs = [
+                _run_seed(module, seeds, rows, length, chunk_length, with_previous=True)
+                for module in modules
+            ]
             states = [run[0] for run in runs]
             outputs = [run[1] for run in runs]
             x = runs[0][2]
+            trackers = _error_trackers(modules, runs, fixed, error_correlations, dtype, device)
             deviations = Deviations(_as_tensor(noise_correlation, dtype), generator)
             for step in range(n_steps):
-                means = torch.stack(
-                    [module.from_standardised(out, x) for module, out in zip(modules, outputs)]
-                )
+                means, stds = _step_distributions(modules, outputs, fixed, trackers, x)
                 previous, x = x, means.mean(dim=0)
                 if noise_scale and draw == "members":
                     sample = _draw_from_one_member(
-                        modules, outputs, fixed, means, previous, generator, deviations
+                        modules, outputs, stds, means, previous, generator, deviations
                     )
                     x = x + noise_scale * (sample - x)
                 elif noise_scale:
-                    stds = torch.stack(
-                        [
-                            _std_in_target_units(module, out, std).expand_as(x)
-                            for module, out, std in zip(modules, outputs, fixed)
-                        ]
-                    )
                     second = (stds**2 + means**2).mean(dim=0)
                     spread = torch.sqrt(torch.clamp(second - x**2, min=0.0))
                     eps = deviations.draw(x.shape, x.dtype, device)

@@ -55,6 +55,7 @@ _ESTIMATOR_PARAMS = {
     "ema_momentum": 0.0,
     "loss": "squared_error",
     "n_components": 5,
+    "error_model": "independent",
     **RUN_PARAMS,
 }
 

@@ -37,6 +37,7 @@ _TRAINING_PARAMS = {
     "learning_rate": "constant",
     "loss": "squared_error",
     "n_components": 5,
+    "error_model": "independent",
     "tol": 1e-4,
     "n_iter_no_change": 10,
     "early_stopping": False,
