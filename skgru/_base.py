@@ -72,6 +72,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "n_components": 5,
         "rollout_noise_scale": 0.0,
         "error_model": "independent",
+        "rollout_noise_correlation": 0.0,
     }
 
     _parameter_constraints = {
@@ -98,6 +99,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "rollout_steps": [Interval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
         "rollout_weight": [Interval(Real, 0, None, closed="left")],
         "rollout_noise_scale": [Interval(Real, 0, None, closed="left")],
+        "rollout_noise_correlation": [Interval(Real, -1, 1, closed="both")],
         "loss": [StrOptions({"squared_error", "gaussian", "gaussian_mixture"})],
         "n_components": [Interval(Integral, 1, None, closed="left")],
         "error_model": [StrOptions({"independent", "ar1"})],
@@ -139,6 +141,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         rollout_steps="auto",
         rollout_weight=1.0,
         rollout_noise_scale=0.0,
+        rollout_noise_correlation=0.0,
         loss="squared_error",
         n_components=5,
         error_model="independent",
@@ -172,6 +175,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.rollout_steps = rollout_steps
         self.rollout_weight = rollout_weight
         self.rollout_noise_scale = rollout_noise_scale
+        self.rollout_noise_correlation = rollout_noise_correlation
         self.loss = loss
         self.n_components = n_components
         self.error_model = error_model

@@ -285,6 +285,7 @@ def _make_trainer(estimator, start, samples, generator, resolved):
         rollout_steps=resolved.rollout_steps,
         rollout_weight=estimator.rollout_weight,
         rollout_noise_scale=estimator.rollout_noise_scale,
+        rollout_noise_correlation=estimator.rollout_noise_correlation,
         ema_momentum=estimator.ema_momentum,
     )
 

@@ -125,6 +125,14 @@ _SHARED_PARAMETERS = """
         no gradient: the means learn to recover from them, and the
         deviations still learn from the real frames only (see the user
         guide's "probabilistic outputs" page).
+    rollout_noise_correlation : float in [-1, 1], default=0.0
+        With ``rollout_noise_scale``: how each draw of a training rollout
+        carries over to the next, as ``sample``'s ``noise_correlation``:
+        each standard normal deviation is ``rho * e_(t-1) + sqrt(1 -
+        rho**2) * z_t`` along the rollout, ``rho`` this value, so that the
+        network learns to go on from runs of draws that stray from its means
+        together, as those of ``error_model="ar1"`` and of correlated
+        sampling do. 0 draws each frame on its own.
     loss : {"squared_error", "gaussian", "gaussian_mixture"}, \
             default="squared_error"
         "squared_error" trains point predictions by their mean squared error.
@@ -326,6 +334,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         rollout_steps="auto",
         rollout_weight=1.0,
         rollout_noise_scale=0.0,
+        rollout_noise_correlation=0.0,
         loss="squared_error",
         n_components=5,
         error_model="independent",
@@ -361,6 +370,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
             rollout_steps=rollout_steps,
             rollout_weight=rollout_weight,
             rollout_noise_scale=rollout_noise_scale,
+            rollout_noise_correlation=rollout_noise_correlation,
             loss=loss,
             n_components=n_components,
             error_model=error_model,

@@ -242,29 +242,44 @@ def test_gaussian_rollouts_train_the_means_and_leave_the_deviations_to_real_step
     [{"loss": "gaussian"}, {"loss": "gaussian_mixture", "n_components": 3}],
     ids=["gaussian", "mixture"],
 )
-def test_rollout_noise_feeds_back_draws_of_the_network_distribution(params):
+@pytest.mark.parametrize("rho", [0.0, 0.8, -1.0])
+def test_rollout_noise_feeds_back_draws_of_the_network_distribution(params, rho):
     """With rollout_noise_scale, each fed-back frame is its mean plus scale x (a draw - mean).
 
     Recomputed step by step, the draws taken from a generator in the order the
     trainer takes them: the rollout's start, then one draw per fed-back frame.
+    With rollout_noise_correlation ``rho``, each draw's standard normal
+    deviation is ``rho`` times the one before plus ``sqrt(1 - rho**2)`` times
+    a fresh one, drawn before a mixture draws its component.
     """
     X = _walks()
     module = one_epoch_network(X, residual=True, **params)
     inputs, targets = X[:, :-1], X[:, 1:]
     k, seed, scale = 5, 3, 0.7
-    loss, _ = _rollout_batch_loss(module, X, k, seed, rollout_noise_scale=scale)
+    loss, _ = _rollout_batch_loss(
+        module, X, k, seed, rollout_noise_scale=scale, rollout_noise_correlation=rho
+    )
 
     generator = devices.make_generator(seed)
     length = inputs.shape[1]
     p = int(torch.randint(1, length - k + 1, (1,), generator=generator))
     output_scale = module.output_scale
+    previous = []
+
+    def deviation(shape, dtype):
+        z = torch.randn(shape, generator=generator, dtype=dtype)
+        if previous:
+            z = rho * previous[-1] + np.sqrt(1 - rho**2) * z
+        previous.append(z)
+        return z
 
     def draw(out, x):
         mean = module.from_standardised(out, x)
         if module.is_mixture:
-            offset = mixture_draw(module, module.mixture(out), x, generator) - mean
+            eps = deviation(mean.shape, mean.dtype) if rho else None
+            offset = mixture_draw(module, module.mixture(out), x, generator, eps=eps) - mean
         else:
-            eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
+            eps = deviation(mean.shape, mean.dtype)
             offset = module.standardised_std(out) * output_scale * eps
         return mean + scale * offset
 

@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from . import devices
+from .deviations import Deviations
 from .network import mixture_draw
 
 _HALF_LOG_TWO_PI = 0.5 * math.log(2.0 * math.pi)
@@ -80,6 +81,10 @@ class Trainer:
         from the mean times this scale (as ``sample``'s ``noise_scale``); 0
         feeds back the means. The offset is drawn without gradient: the
         means learn to recover from draws of the network's own spread.
+    rollout_noise_correlation : float, default=0.0
+        The correlation of each draw's standard normal deviation with the
+        one before it along a rollout (see
+        :class:`~skgru._nn.deviations.Deviations`); 0 draws each on its own.
     ema_momentum : float, default=0.0
         Momentum of an exponential moving average of the weights, updated
         after every optimiser step; 0 keeps no average. Between epochs the
@@ -103,6 +108,7 @@ class Trainer:
         rollout_steps=0,
         rollout_weight=1.0,
         rollout_noise_scale=0.0,
+        rollout_noise_correlation=0.0,
         ema_momentum=0.0,
     ):
         self.module = module
@@ -115,6 +121,7 @@ class Trainer:
         self.rollout_noise_scale = float(rollout_noise_scale)
         if self.rollout_noise_scale and not module.gaussian:
             raise ValueError("rollout_noise_scale above 0 needs a Gaussian network")
+        self.rollout_noise_correlation = float(rollout_noise_correlation)
         self.ema_momentum = float(ema_momentum)
         # The moving average, and the raw weights while the module holds it.
         self._average = None
@@ -199,13 +206,14 @@ class Trainer:
         tail, _ = network.standardised(x[:, p:], h)
         outputs = [head, tail]
         targets = [self._relative_to(target, x)]
-        frame = self._fed_back(self._means_only(head[:, -1:]), x[:, p - 1 : p])
+        deviations = self._rollout_deviations()
+        frame = self._fed_back(self._means_only(head[:, -1:]), x[:, p - 1 : p], deviations)
         for step in range(p, p + k):
             output, h = network.standardised(frame, h)
             output = self._means_only(output)
             outputs.append(output)
             targets.append(self._relative_to(target[:, step : step + 1], frame))
-            frame = self._fed_back(output, frame)
+            frame = self._fed_back(output, frame, deviations)
         if mask is None and self.rollout_weight != 1.0:
             mask = torch.ones(x.shape[:2], dtype=x.dtype, device=x.device)
         if mask is not None:
@@ -213,25 +221,40 @@ class Trainer:
             mask = torch.cat([mask, self.rollout_weight * mask[:, p : p + k]], dim=1)
         return torch.cat(outputs, dim=1), torch.cat(targets, dim=1), mask
 
-    def _fed_back(self, output, x):
+    def _rollout_deviations(self):
+        """The stream of a rollout's correlated deviations, or None to draw each on its own."""
+        if not (self.rollout_noise_scale and self.rollout_noise_correlation):
+            return None
+        d = self.module.output_size
+        param = next(self.module.parameters())
+        correlation = torch.full((d,), self.rollout_noise_correlation, dtype=param.dtype)
+        return Deviations(correlation, self.generator)
+
+    def _fed_back(self, output, x, deviations=None):
         """The frame that a rollout feeds back after ``output``, predicted at input ``x``.
 
         The mean, or with ``rollout_noise_scale`` a draw around it: the
         network then learns to go on from frames like those that ``sample``
         feeds back, its own draws, and not only from its means. The draw's
         offset carries no gradient, so the deviations still learn from the
-        teacher-forced steps alone.
+        teacher-forced steps alone. ``deviations`` (of
+        :meth:`_rollout_deviations`) correlates the draws along the rollout.
         """
         network = self.module
         mean = network.from_standardised(output, x)
         if not self.rollout_noise_scale:
             return mean
         with torch.no_grad():
+            eps = None
+            if deviations is not None:
+                eps = deviations.draw(mean.shape, mean.dtype, mean.device)
             if network.is_mixture:
-                offset = mixture_draw(network, network.mixture(output), x, self.generator) - mean
+                draw = mixture_draw(network, network.mixture(output), x, self.generator, eps=eps)
+                offset = draw - mean
             else:
                 std = network.standardised_std(output) * network.output_scale
-                eps = torch.randn(mean.shape, generator=self.generator, dtype=mean.dtype)
+                if eps is None:
+                    eps = torch.randn(mean.shape, generator=self.generator, dtype=mean.dtype)
                 offset = std * eps.to(mean.device)
         return mean + self.rollout_noise_scale * offset
 

@@ -52,6 +52,7 @@ _ESTIMATOR_PARAMS = {
     "rollout_steps": 0,
     "rollout_weight": 1.0,
     "rollout_noise_scale": 0.0,
+    "rollout_noise_correlation": 0.0,
     "ema_momentum": 0.0,
     "loss": "squared_error",
     "n_components": 5,
