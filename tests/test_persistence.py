@@ -1059,11 +1059,14 @@ def test_a_pickle_saved_before_ema_momentum_loads_as_it_was_trained(cls, seqs):
     state = model.__getstate__()
     # What a model pickled before the parameters existed holds.
     del state["ema_momentum"], state["rollout_weight"], state["rollout_noise_scale"]
+    del state["rollout_noise_correlation"], state["error_model"]
     old = cls.__new__(cls)
     old.__setstate__(state)
     assert old.get_params()["ema_momentum"] == 0.0
     assert old.get_params()["rollout_weight"] == 1.0
     assert old.get_params()["rollout_noise_scale"] == 0.0
+    assert old.get_params()["rollout_noise_correlation"] == 0.0
+    assert old.get_params()["error_model"] == "independent"
     np.testing.assert_array_equal(old.predict(seqs), model.predict(seqs))
     assert cls().ema_momentum == 0.995  # a new model has the new default
 
@@ -1073,9 +1076,12 @@ def test_a_safe_file_written_before_ema_momentum_loads_as_it_was_trained(seqs, t
     path = save(model, tmp_path / "m.skgru")
 
     def drop(document, arrays):
-        del document["root"]["params"]["ema_momentum"]
+        for name in ("ema_momentum", "error_model", "rollout_noise_correlation"):
+            del document["root"]["params"][name]
 
     loaded = load(_rewrite(path, drop, tmp_path / "old.skgru"))
     assert loaded.ema_momentum == 0.0
+    assert loaded.error_model == "independent"
+    assert loaded.rollout_noise_correlation == 0.0
     assert load(path).ema_momentum == 0.995
     np.testing.assert_array_equal(loaded.predict(seqs), model.predict(seqs))

@@ -333,6 +333,8 @@ def test_rollout_noise_needs_a_distribution():
         GRUSequenceRegressor(hidden_size=2, max_iter=1, rollout_noise_scale=0.5).fit(_walks())
     with pytest.raises(ValueError, match="rollout_noise_scale"):
         GRUSequenceRegressor(loss="gaussian", rollout_noise_scale=-1.0).fit(_walks())
+    with pytest.raises(ValueError, match="rollout_noise_correlation"):
+        GRUSequenceRegressor(loss="gaussian", rollout_noise_correlation=1.5).fit(_walks())
     module = one_epoch_network(_walks())
     with pytest.raises(ValueError, match="needs a Gaussian network"):
         next_step_trainer(
