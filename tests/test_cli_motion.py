@@ -184,6 +184,24 @@ def test_generate_draws_correlated_noise_as_generate_motion_does(trained, capsys
     assert "--noise-correlation: must be a number in [-1, 1] or 'fitted'" in capsys.readouterr().err
 
 
+def test_a_model_with_an_error_model_trains_and_generates_from_the_command(trained, capsys):
+    folder, walk, _ = trained
+    model = folder / "ar1.skgru"
+    argv = ["train", str(walk), "--out", str(model), *TINY, "--param", "error_model='ar1'"]
+    assert main(argv) == 0
+    assert load(model)[-1].error_model == "ar1"
+    out = folder / "ar1.npy"
+    argv = ["generate", str(model), "--seed", str(walk), "--frames", "9", "--out", str(out)]
+    argv += ["--seed-frames", "20", "--noise-scale", "1", "--random-state", "3"]
+    assert main(argv) == 0
+    assert np.load(out).shape == (9, 54)
+    # Its distribution carries the errors over already: one line, no traceback.
+    assert main([*argv, "--noise-correlation", "fitted"]) == 1
+    assert "noise_correlation must be 0 for a model with error_model='ar1'" in (
+        capsys.readouterr().err
+    )
+
+
 @pytest.mark.parametrize("suffix, view", [(".gif", "3d"), (".png", "side"), (".png", "3d")])
 def test_generate_drawings(trained, suffix, view):
     Image = pytest.importorskip("PIL.Image")
