@@ -84,6 +84,25 @@ def test_fit_predict_sample_on_cuda_match_the_cpu(cls, extra, seqs, cuda):
     assert gpu.score(seqs) == pytest.approx(cpu.score(seqs), rel=1e-6)
 
 
+@pytest.mark.parametrize("loss", ["gaussian", "squared_error"])
+def test_the_error_model_and_correlated_rollouts_on_cuda_match_the_cpu(loss, seqs, cuda):
+    params = dict(dtype="float64", loss=loss, error_model="ar1", rollout_steps=3)
+    if loss == "gaussian":
+        params.update(rollout_noise_scale=0.5, rollout_noise_correlation=0.6)
+    cpu = _make(GRUSequenceRegressor, {}, **params).fit(seqs)
+    gpu = _make(GRUSequenceRegressor, {}, device="cuda", **params).fit(seqs)
+    np.testing.assert_allclose(gpu.loss_curve_, cpu.loss_curve_, rtol=1e-6)
+    for a, b in zip(gpu.predict(seqs, return_std=True), cpu.predict(seqs, return_std=True)):
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-8)
+    for noise_scale in (0.0, 1.0):
+        np.testing.assert_allclose(
+            gpu.sample(seqs, 20, noise_scale=noise_scale, random_state=1),
+            cpu.sample(seqs, 20, noise_scale=noise_scale, random_state=1),
+            rtol=1e-6,
+            atol=1e-8,
+        )
+
+
 @pytest.mark.parametrize("cls, extra", MODELS)
 def test_float32_training_on_cuda_stays_close_to_the_cpu(cls, extra, seqs, cuda):
     # cuDNN may compute in TF32, so float32 results agree less closely.
