@@ -303,21 +303,23 @@ def _error_trackers(modules, runs, fixed_stds, correlations, dtype, device):
     return trackers
 
 
-def _step_distributions(modules, outputs, fixed_stds, trackers, x):
+def _step_distributions(modules, outputs, fixed_stds, trackers, x, with_std):
     """Every network's mean frame and deviation at this step, stacked: (k, batch, 1, d) each.
 
     ``x`` is the frame just fed in; a network with an error tracker gives
-    its error model's. A mixture network's deviation is its mixture's.
+    its error model's. A mixture network's deviation is its mixture's. The
+    deviations are None without ``with_std`` and trackers, which need none.
     """
     means, stds = [], []
     for module, out, std, tracker in zip(modules, outputs, fixed_stds, trackers):
         mean = module.from_standardised(out, x)
-        std = _std_in_target_units(module, out, std).expand_as(mean)
+        if with_std or tracker is not None:
+            std = _std_in_target_units(module, out, std).expand_as(mean)
         if tracker is not None:
             mean, std = tracker.correct(x, mean, std)
         means.append(mean)
         stds.append(std)
-    return torch.stack(means), torch.stack(stds)
+    return torch.stack(means), (torch.stack(stds) if with_std else None)
 
 
 def _frame_noise(scale, batch, deviations, device):
@@ -420,7 +422,9 @@ def generate_stepwise(
             trackers = _error_trackers(modules, runs, fixed, error_correlations, dtype, device)
             deviations = Deviations(_as_tensor(noise_correlation, dtype), generator)
             for step in range(n_steps):
-                means, stds = _step_distributions(modules, outputs, fixed, trackers, x)
+                means, stds = _step_distributions(
+                    modules, outputs, fixed, trackers, x, with_std=bool(noise_scale)
+                )
                 previous, x = x, means.mean(dim=0)
                 if noise_scale and draw == "members":
                     sample = _draw_from_one_member(
