@@ -533,8 +533,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         seqs = check_sequences(self, X, reset=False)
         shape = dict(batch_size=generation.batch_size, chunk_length=generation.chunk_length)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
+        check_no_noise_correlation([generation], correlation)
         if generation.error_correlation is not None:
-            check_no_noise_correlation(correlation)
             with devices.torch_threads(generation.n_threads):
                 frames = inference.generate_stepwise(
                     [generation.network],

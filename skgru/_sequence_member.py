@@ -62,14 +62,15 @@ def noise_correlations(generations, noise_correlation):
     return correlation if np.any(correlation != 0) else None
 
 
-def check_no_noise_correlation(correlation):
-    """Raise if ``sample`` was given a noise correlation for a model with an error model.
+def check_no_noise_correlation(generations, correlation):
+    """Raise if ``sample`` was given a noise correlation for members with an error model.
 
-    ``correlation`` is what :func:`noise_correlations` returned. A model with
-    ``error_model="ar1"`` carries its errors over in its own distribution;
-    correlated draws around it would count the correlation twice.
+    ``correlation`` is what :func:`noise_correlations` returned for
+    ``generations``. A member with ``error_model="ar1"`` carries its errors
+    over in its own distribution; correlated draws around it would count the
+    correlation twice.
     """
-    if correlation is not None:
+    if correlation is not None and any(g.error_correlation is not None for g in generations):
         raise ValueError(
             "noise_correlation must be 0 for a model with error_model='ar1': its "
             "distribution already carries each error over to the next frame."

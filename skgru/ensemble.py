@@ -390,8 +390,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         first = generations[0]
         seqs = check_sequences(self.estimators_[0], X, reset=False)
         correlation = noise_correlations(generations, noise_correlation)
-        if any(g.error_correlation is not None for g in generations):
-            check_no_noise_correlation(correlation)
+        check_no_noise_correlation(generations, correlation)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
         with devices.torch_threads(first.n_threads):
             frames = inference.generate_stepwise(

@@ -121,7 +121,12 @@ class Trainer:
         self.rollout_noise_scale = float(rollout_noise_scale)
         if self.rollout_noise_scale and not module.gaussian:
             raise ValueError("rollout_noise_scale above 0 needs a Gaussian network")
-        self.rollout_noise_correlation = float(rollout_noise_correlation)
+        # Each rollout's draws carry over along it: a fresh Deviations per rollout.
+        self._rollout_correlation = None
+        if self.rollout_noise_scale and rollout_noise_correlation:
+            rho = float(rollout_noise_correlation)
+            dtype = next(module.parameters()).dtype
+            self._rollout_correlation = torch.full((module.output_size,), rho, dtype=dtype)
         self.ema_momentum = float(ema_momentum)
         # The moving average, and the raw weights while the module holds it.
         self._average = None
@@ -223,12 +228,9 @@ class Trainer:
 
     def _rollout_deviations(self):
         """The stream of a rollout's correlated deviations, or None to draw each on its own."""
-        if not (self.rollout_noise_scale and self.rollout_noise_correlation):
+        if self._rollout_correlation is None:
             return None
-        d = self.module.output_size
-        param = next(self.module.parameters())
-        correlation = torch.full((d,), self.rollout_noise_correlation, dtype=param.dtype)
-        return Deviations(correlation, self.generator)
+        return Deviations(self._rollout_correlation, self.generator)
 
     def _fed_back(self, output, x, deviations=None):
         """The frame that a rollout feeds back after ``output``, predicted at input ``x``.
