@@ -47,7 +47,16 @@ _MOTION_PARAMS = {
     "rollout_noise_scale": 0.75,
     # An ensemble's mean already averages out its networks' noise.
     "ema_momentum": 0.0,
+    # Samples that draw every frame on its own stay within the data over
+    # thousands of frames; the forecasting recipe below carries errors over.
+    "error_model": "independent",
 }
+
+# On motion a network has not seen, its one-step errors run on from frame to
+# frame. Taking the last known error into the next frames' means sharpens the
+# forecasts of the next few hundred milliseconds, but samples then carry
+# their errors over too, and stray further. The networks are fitted the same.
+_FORECASTING = {"error_model": "ar1"}
 
 # Teacher-forced networks are the sharpest one step ahead, rollout-trained
 # ones the steadiest when they generate; the mean of both kinds is both.
@@ -60,8 +69,20 @@ _MOTION_MEMBER_PARAMS = (_TEACHER_FORCED, _TEACHER_FORCED, {})
 MOTION_ENSEMBLE_SIZE = 6
 
 
-def motion_params():
+@validate_params({"forecasting": ["boolean"]}, prefer_skip_nested_validation=True)
+def motion_params(*, forecasting=False):
     """The parameters of one network of the motion recipe.
+
+    Parameters
+    ----------
+    forecasting : bool, default=False
+        False gives the recipe for generating motion: its samples draw every
+        frame on its own. True gives the recipe for forecasting: the same
+        networks, fitted the same way, whose predictions take in each
+        one-step error they have seen (``error_model="ar1"``), which
+        sharpens the forecasts of the next frames and their distribution
+        but lets samples stray further. A fitted model changes from one to
+        the other with ``set_params(error_model=...)`` on its networks.
 
     Returns
     -------
@@ -73,10 +94,12 @@ def motion_params():
     --------
     >>> from skgru.recipes import motion_params
     >>> params = motion_params()
-    >>> params["hidden_size"], params["loss"]
-    (120, 'gaussian')
+    >>> params["hidden_size"], params["loss"], params["error_model"]
+    (120, 'gaussian', 'independent')
+    >>> motion_params(forecasting=True)["error_model"]
+    'ar1'
     """
-    return dict(_MOTION_PARAMS)
+    return {**_MOTION_PARAMS, **(_FORECASTING if forecasting else {})}
 
 
 def motion_member_params():

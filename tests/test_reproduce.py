@@ -826,6 +826,19 @@ def test_the_reproduction_and_skgru_train_fit_the_library_s_motion_recipe():
     assert motion_params()["hidden_size"] == 120
 
 
+def test_the_forecasting_recipe_is_the_same_networks_with_errors_that_carry_over():
+    from sklearn.utils._param_validation import InvalidParameterError
+
+    from skgru.recipes import motion_params
+
+    generating, forecasting = motion_params(), motion_params(forecasting=True)
+    assert generating["error_model"] == "independent"
+    assert forecasting == {**generating, "error_model": "ar1"}
+    assert motion_params(forecasting=False) == generating
+    with pytest.raises(InvalidParameterError, match="forecasting"):
+        motion_params(forecasting="yes")
+
+
 @pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 def test_the_recipe_s_rollout_networks_feed_back_draws_and_its_teacher_forced_ones_fit_too():
     """Every kind of the recipe's networks fits, and the ensemble samples at noise 1."""
