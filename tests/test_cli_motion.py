@@ -1,9 +1,11 @@
 """Tests of ``skgru train`` and ``skgru generate`` on files the tests write."""
 
 import dataclasses
+import warnings
 
 import numpy as np
 import pytest
+from sklearn.exceptions import ConvergenceWarning
 
 from skgru import load
 from skgru._commands._model_file import training_motion
@@ -200,6 +202,34 @@ def test_a_model_with_an_error_model_trains_and_generates_from_the_command(train
     assert "noise_correlation must be 0 for a model with error_model='ar1'" in (
         capsys.readouterr().err
     )
+    # --error-model replaces the model's own for this generation only.
+    fitted = load(model)
+    trained_motion = training_motion(read_metadata(model))
+    read = read_motions([walk], trained_motion.frame_rate)[0]
+    seed = dataclasses.replace(trained_motion, channels=read.channels)
+    generated = {}
+    for error_model in ("independent", "ar1"):
+        assert main([*argv, "--error-model", error_model]) == 0
+        fitted[-1].set_params(error_model=error_model)
+        expected = generate_motion(fitted, seed, 9, seed_frames=20, noise_scale=1.0, random_state=3)
+        np.testing.assert_allclose(np.load(out), expected.channels, atol=1e-9)
+        generated[error_model] = expected.channels
+    assert np.abs(generated["ar1"] - generated["independent"]).max() > 0
+    assert load(model)[-1].error_model == "ar1"
+
+
+def test_generate_sets_the_error_model_of_every_network_of_an_ensemble():
+    from skgru._commands.generate import _set_error_model
+    from skgru.recipes import make_motion_pipeline
+
+    walks = np.random.default_rng(0).normal(size=(3, 30, 4)).cumsum(axis=1)
+    model = make_motion_pipeline(n_estimators=2, hidden_size=4, max_iter=2, random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(walks)
+    assert [n.error_model for n in model[-1].estimators_] == ["independent", "independent"]
+    _set_error_model(model, "ar1")
+    assert [n.error_model for n in model[-1].estimators_] == ["ar1", "ar1"]
 
 
 @pytest.mark.parametrize("suffix, view", [(".gif", "3d"), (".png", "side"), (".png", "3d")])

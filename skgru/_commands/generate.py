@@ -102,11 +102,23 @@ def _real_continuation(seed, args, out):
     return dataclasses.replace(seed, channels=real)
 
 
+def _set_error_model(model, error_model):
+    """Set ``error_model`` on every fitted network of a loaded model, in place.
+
+    Its training does not depend on it, so a fitted model can change it.
+    """
+    regressor = model[-1] if hasattr(model, "steps") else model
+    for network in getattr(regressor, "estimators_", [regressor]):
+        network.set_params(error_model=error_model)
+
+
 def generate(args, out=print):
     """Run ``skgru generate`` on parsed arguments; returns the generated Motion."""
     _check_output(args)
     trained = training_motion(persistence.read_metadata(args.model))
     model = persistence.load(args.model)
+    if args.error_model is not None:
+        _set_error_model(model, args.error_model)
     seed = _seed_motion(args, trained)
     motion = generate_motion(
         model,
@@ -180,6 +192,14 @@ def add_parser(commands):
         help="how each frame's noise carries over to the next: a number in [-1, 1], or "
         "'fitted' for the correlation of the model's own errors from one step to "
         "the next (default: 0, each frame's drawn on its own)",
+    )
+    parser.add_argument(
+        "--error-model",
+        choices=("independent", "ar1"),
+        default=None,
+        help="how the model's one-step errors carry over to the next frames: 'ar1' takes "
+        "each frame's error into the next one's distribution, 'independent' draws every "
+        "frame on its own (default: the model's own; skgru train's recipe is 'ar1')",
     )
     parser.add_argument(
         "--random-state", metavar="R", type=int, default=None, help="seed of the noise"
