@@ -827,6 +827,30 @@ def test_the_cmu_benchmark_command_runs_one_setting_and_model(cmu_path, tmp_path
 
 
 @pytest.mark.slow
+def test_the_cmu_recipe_is_the_forecasting_one(cmu_path, tmp_path, monkeypatch):
+    from benchmarks.studies import cmu
+    from skgru.recipes import motion_params
+    from skgru.reproduce.motion_settings import MotionSettings
+
+    quick = MotionSettings.quick()
+    changed = cmu.forecasting(quick)
+    assert changed.recurrent_params == {**quick.recurrent_params, "error_model": "ar1"}
+    assert {**motion_params(), "error_model": "ar1"} == motion_params(forecasting=True)
+    fitted = []
+    make_recipe = cmu.make_recipe
+
+    def recording(seed, settings=None):
+        model = make_recipe(seed, settings)
+        fitted.append(model)
+        return model
+
+    monkeypatch.setattr(cmu, "make_recipe", recording)
+    argv = ["--quick", "--data", str(cmu_path), "--jobs", "1", "--out", str(tmp_path)]
+    assert cmu.main([*argv, "--settings", "per action", "--models", "recipe"]) == 0
+    assert fitted and all(n.error_model == "ar1" for model in fitted for n in model.estimators_)
+
+
+@pytest.mark.slow
 def test_the_cmu_ridge_ar_is_chosen_without_the_test_windows(cmu_path, monkeypatch):
     from benchmarks.studies import cmu
     from skgru.datasets import load_cmu_motion_prediction
@@ -892,6 +916,32 @@ def test_the_cmu_validation_scores_held_out_training_takes_only(cmu_path, tmp_pa
                 np.array_equal(window, w) for ws in data.test_windows.values() for w in ws
             )
     assert "| `{}` |" in (tmp_path / "cmu_validation.md").read_text()
+
+
+@pytest.mark.slow
+def test_the_cmu_validation_can_change_the_recipes_network(cmu_path, tmp_path):
+    from benchmarks.studies import cmu_validation
+    from skgru.reproduce.motion_settings import MotionSettings
+
+    args = ["--quick", "--data", str(cmu_path), "--jobs", "1", "--out", str(tmp_path)]
+    params = ['{"error_model": "independent"}', '{"error_model": "ar1"}']
+    assert (
+        cmu_validation.main([*args, "--base", "recipe", "--params", *params, "--held-out", "1"])
+        == 0
+    )
+    result = json.loads((tmp_path / "cmu_validation.json").read_text())
+    independent, ar1 = (result[key] for key in params)
+    size = MotionSettings.quick().ensemble_size
+    for entry in (independent, ar1):
+        assert all(len(f["best_epochs"]) == size for f in entry["folds"])
+        assert entry["summary"]["networks"] == size * len(entry["folds"])
+    # The error model leaves the fits as they were and changes their forecasts.
+    for a, b in zip(independent["folds"], ar1["folds"]):
+        assert a["best_epochs"] == b["best_epochs"] and a["n_iter"] == b["n_iter"]
+        assert not np.allclose(a["ratio"], b["ratio"])
+    assert (
+        f"/{independent['summary']['networks']} |" in (tmp_path / "cmu_validation.md").read_text()
+    )
 
 
 def _is_stretch_of(window, take):

@@ -22,7 +22,10 @@ Rows, in each setting: zero velocity (the last seed frame repeated),
 constant velocity (the last change repeated), a ridge AR whose order and
 penalty are chosen on the training takes (each action's last take held out),
 ``GRUSequenceRegressor()`` with every default, and the motion recipe of
-``skgru reproduce`` (its parameters and its 6 networks). ``--settings`` and
+``skgru reproduce`` (its parameters and its 6 networks) in its forecasting
+form (``skgru.recipes.motion_params(forecasting=True)``: the same fits,
+whose forecasts take in the networks' error on the seed's last frame).
+``--settings`` and
 ``--models`` run a part of the table: the recipe on all the files is the
 longest part, about a quarter of an hour per seed on one core. The recurrent
 rows are the mean over seeds with the spread (min to max), with the fit time
@@ -34,6 +37,7 @@ It writes ``DIR/cmu.md`` and ``DIR/cmu.json``.
 """
 
 import argparse
+import dataclasses
 import itertools
 import time
 import warnings
@@ -47,6 +51,7 @@ from skgru import GRUSequenceRegressor, SeedEnsembleRegressor
 from skgru.datasets import cmu_from_model, cmu_to_model, load_cmu_motion_prediction
 from skgru.forecasting import RidgeAR
 from skgru.mocap import euler_angle_error, rotation_angle_error
+from skgru.recipes import motion_params
 from skgru.reproduce.motion_settings import MotionSettings
 
 from .._output import publish
@@ -162,6 +167,16 @@ def make_defaults(seed):
     return GRUSequenceRegressor(random_state=seed)
 
 
+def forecasting(settings):
+    """``settings`` whose networks take the forecasting recipe's changes."""
+    changes = {
+        key: value
+        for key, value in motion_params(forecasting=True).items()
+        if motion_params()[key] != value
+    }
+    return dataclasses.replace(settings, recurrent_params={**settings.recurrent_params, **changes})
+
+
 def make_recipe(seed, settings=None):
     settings = MotionSettings() if settings is None else settings
     member = GRUSequenceRegressor(**settings.recurrent_params)
@@ -185,7 +200,7 @@ def _fit_and_score(data, setting, action, name, seed, quick):
             model.set_params(hidden_size=8, max_iter=2)
     else:
         settings = MotionSettings.quick() if quick else MotionSettings()
-        model = make_recipe(seed, settings)
+        model = make_recipe(seed, forecasting(settings))
     X = [cmu_to_model(data, t) for t in training_sequences(data, setting, action)]
     start = time.perf_counter()
     with warnings.catch_warnings():

@@ -3,10 +3,13 @@
 Usage::
 
     python -m benchmarks.studies.cmu_validation [--data PATH] [--params JSON ...]
-        [--held-out K ...] [--seeds N] [--jobs N] [--quick] [--out DIR]
+        [--base {defaults,recipe}] [--held-out K ...] [--seeds N] [--jobs N]
+        [--quick] [--out DIR]
 
 For each parameter set of ``--params`` (a JSON dict of what changes from
-``GRUSequenceRegressor()``'s defaults; ``{}`` is the defaults), each action
+``GRUSequenceRegressor()``'s defaults, or with ``--base recipe`` from the
+network of the motion recipe, whose 6 networks are then fitted; ``{}`` is
+the defaults or the recipe), each action
 and each held-out take (``--held-out``, takes 1 and 2 of each action by
 default), one model is trained on the action's other training takes and
 scored on 8 windows of the held-out take (50 seed frames, 25 to predict,
@@ -18,6 +21,7 @@ over 80-400 ms and at 1000 ms. The test windows are never read. It writes
 """
 
 import argparse
+import dataclasses
 import json
 import time
 import warnings
@@ -29,6 +33,7 @@ from sklearn.exceptions import ConvergenceWarning
 
 from skgru import GRUSequenceRegressor
 from skgru.datasets import cmu_to_model, load_cmu_motion_prediction
+from skgru.reproduce.motion_settings import MotionSettings
 
 from .._output import publish
 from .cmu import (
@@ -36,6 +41,8 @@ from .cmu import (
     DEFAULT_OUT,
     SHORT_MS,
     Forecaster,
+    make_recipe,
+    networks,
     validation_windows,
     window_measures,
     zero_velocity,
@@ -44,14 +51,24 @@ from .cmu import (
 HELD_OUT_TAKES = (1, 2)
 
 
-def score_fold(data, action, held_out, params, seed, quick=False):
+def make_model(params, seed, base="defaults", quick=False):
+    """The defaults or the recipe, with ``params`` changed in (each of) its network(s)."""
+    if base == "recipe":
+        settings = MotionSettings.quick() if quick else MotionSettings()
+        recurrent = {**settings.recurrent_params, **params}
+        return make_recipe(seed, dataclasses.replace(settings, recurrent_params=recurrent))
+    model = GRUSequenceRegressor(random_state=seed, **params)
+    if quick:
+        model.set_params(hidden_size=8, max_iter=2)
+    return model
+
+
+def score_fold(data, action, held_out, params, seed, quick=False, base="defaults"):
     """Ratios to zero velocity of one model trained without take ``held_out``."""
     takes = data.train[action]
     train = [cmu_to_model(data, t) for k, t in enumerate(takes) if k != held_out]
     windows = validation_windows(takes[held_out], data)
-    model = GRUSequenceRegressor(random_state=seed, **params)
-    if quick:
-        model.set_params(hidden_size=8, max_iter=2)
+    model = make_model(params, seed, base, quick)
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -66,8 +83,8 @@ def score_fold(data, action, held_out, params, seed, quick=False):
         "ratio": (errors["errors"] / zero["errors"]).tolist(),
         "rotation_ratio": (errors["rotation_errors"] / zero["rotation_errors"]).tolist(),
         "fit_seconds": seconds,
-        "best_epoch": int(model.best_epoch_),
-        "n_iter": int(model.n_iter_),
+        "best_epochs": [int(n.best_epoch_) for n in networks(model)],
+        "n_iter": [int(n.n_iter_) for n in networks(model)],
     }
 
 
@@ -94,13 +111,23 @@ def summarise(data, folds):
     return {
         **means,
         "actions": actions,
-        "kept_start": sum(int(f["best_epoch"] == 0) for f in folds),
+        "kept_start": sum(epoch == 0 for f in folds for epoch in f["best_epochs"]),
+        "networks": sum(len(f["best_epochs"]) for f in folds),
         "fits": len(folds),
         "fit_seconds": float(np.mean([f["fit_seconds"] for f in folds])),
     }
 
 
-def run(data_path, params_list, *, held_out=HELD_OUT_TAKES, seeds=1, jobs=2, quick=False):
+def run(
+    data_path,
+    params_list,
+    *,
+    held_out=HELD_OUT_TAKES,
+    seeds=1,
+    jobs=2,
+    quick=False,
+    base="defaults",
+):
     data = load_cmu_motion_prediction(data_path)
     jobs_list = [
         (json.dumps(params, sort_keys=True), action, k, seed)
@@ -111,7 +138,7 @@ def run(data_path, params_list, *, held_out=HELD_OUT_TAKES, seeds=1, jobs=2, qui
         for seed in range(seeds)
     ]
     folds = Parallel(n_jobs=jobs)(
-        delayed(score_fold)(data, action, k, json.loads(key), seed, quick)
+        delayed(score_fold)(data, action, k, json.loads(key), seed, quick, base)
         for key, action, k, seed in jobs_list
     )
     results = {}
@@ -135,7 +162,7 @@ def markdown(result):
         lines.append(
             f"| `{key}` | {s['short']:.3f} | {s['long']:.3f} | {cells} | "
             f"{s['rotation_short']:.3f} | {s['rotation_long']:.3f} | "
-            f"{s['kept_start']}/{s['fits']} | {s['fit_seconds']:.0f} |"
+            f"{s['kept_start']}/{s['networks']} | {s['fit_seconds']:.0f} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -144,6 +171,13 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA)
     parser.add_argument("--params", type=json.loads, nargs="*", default=[{}])
+    parser.add_argument(
+        "--base",
+        choices=("defaults", "recipe"),
+        default="defaults",
+        help="what --params change: GRUSequenceRegressor()'s defaults, or the network of "
+        "the motion recipe (6 networks per fit)",
+    )
     parser.add_argument("--held-out", type=int, nargs="*", default=list(HELD_OUT_TAKES))
     parser.add_argument("--seeds", type=int, default=1)
     parser.add_argument("--jobs", type=int, default=2)
@@ -157,6 +191,7 @@ def main(argv=None):
         seeds=args.seeds,
         jobs=args.jobs,
         quick=args.quick,
+        base=args.base,
     )
     return publish(args.out, "cmu_validation", result, markdown(result))
 
