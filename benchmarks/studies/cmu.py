@@ -167,14 +167,20 @@ def make_defaults(seed):
     return GRUSequenceRegressor(random_state=seed)
 
 
+def with_network_params(settings, changes):
+    """``settings`` whose networks' parameters take ``changes``."""
+    return dataclasses.replace(settings, recurrent_params={**settings.recurrent_params, **changes})
+
+
 def forecasting(settings):
     """``settings`` whose networks take the forecasting recipe's changes."""
+    generating = motion_params()
     changes = {
         key: value
         for key, value in motion_params(forecasting=True).items()
-        if motion_params()[key] != value
+        if generating[key] != value
     }
-    return dataclasses.replace(settings, recurrent_params={**settings.recurrent_params, **changes})
+    return with_network_params(settings, changes)
 
 
 def make_recipe(seed, settings=None):

@@ -21,7 +21,6 @@ over 80-400 ms and at 1000 ms. The test windows are never read. It writes
 """
 
 import argparse
-import dataclasses
 import json
 import time
 import warnings
@@ -45,6 +44,7 @@ from .cmu import (
     networks,
     validation_windows,
     window_measures,
+    with_network_params,
     zero_velocity,
 )
 
@@ -55,8 +55,7 @@ def make_model(params, seed, base="defaults", quick=False):
     """The defaults or the recipe, with ``params`` changed in (each of) its network(s)."""
     if base == "recipe":
         settings = MotionSettings.quick() if quick else MotionSettings()
-        recurrent = {**settings.recurrent_params, **params}
-        return make_recipe(seed, dataclasses.replace(settings, recurrent_params=recurrent))
+        return make_recipe(seed, with_network_params(settings, params))
     model = GRUSequenceRegressor(random_state=seed, **params)
     if quick:
         model.set_params(hidden_size=8, max_iter=2)
