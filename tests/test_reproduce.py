@@ -224,6 +224,33 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     )
     # The recipe's parameters are the template's, not its first network's.
     assert motion["models"]["gru"]["params"]["rollout_steps"] == 25
+    # The recipe for forecasting, scored on the recipe's fits beside it.
+    forecasting = motion["forecasting"]
+    assert forecasting["changes"] == {"error_model": "ar1"}
+    assert forecasting["model"]["params"] == {
+        **motion["models"]["gru"]["params"],
+        "error_model": "ar1",
+    }
+    assert forecasting["model"]["label"] == motion["models"]["gru"]["label"] + ", error_model='ar1'"
+    assert forecasting["model"]["fit_time_s"] == motion["models"]["gru"]["fit_time_s"]
+    assert forecasting["model"]["next_step_mse"] != motion["models"]["gru"]["next_step_mse"]
+    # Its recipe row is scored apart from the likelihood section, and agrees with it.
+    recipe = forecasting["recipe"]
+    for key in ("log_likelihood_per_frame", "coverage_95", "mse"):
+        assert recipe["gaussian"][key] == pytest.approx(likelihood["gru_gaussian"][key], rel=1e-9)
+    assert recipe["sampled_long"] == pytest.approx(
+        motion["likelihood"]["long"]["sampled, noise_scale=1"]
+    )
+    sampled = motion["likelihood"]["generation"]["GRU, Gaussian output, sampled, noise_scale=1"]
+    assert recipe["sampled"] == pytest.approx(sampled)
+    ahead = forecasting["forecasting"]
+    assert (
+        ahead["gaussian"]["log_likelihood_per_frame"]
+        != recipe["gaussian"]["log_likelihood_per_frame"]
+    )
+    assert set(ahead["sampled"]) == {"npss", "diversity", "coverage_95"}
+    assert "### The recipe for forecasting" in text
+    assert "| the recipe for forecasting | " in text
 
 
 @pytest.mark.slow
@@ -837,6 +864,34 @@ def test_the_forecasting_recipe_is_the_same_networks_with_errors_that_carry_over
     assert motion_params(forecasting=False) == generating
     with pytest.raises(InvalidParameterError, match="forecasting"):
         motion_params(forecasting="yes")
+
+
+@pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+def test_the_report_scores_the_forecasting_recipe_on_a_copy_of_the_recipe_s_fits():
+    from skgru.recipes import make_motion_pipeline
+    from skgru.reproduce import forecasting_recipe
+    from skgru.reproduce.motion_settings import MotionSettings
+
+    # The settings' changes are those of the recipe for forecasting.
+    assert MotionSettings().forecasting_changes == {"error_model": "ar1"}
+    assert MotionSettings.quick().forecasting_changes == {"error_model": "ar1"}
+    rng = np.random.default_rng(0)
+    walks = np.cumsum(rng.normal(scale=0.1, size=(4, 40, 3)), axis=1)
+    model = make_motion_pipeline(
+        n_estimators=3, hidden_size=4, max_iter=2, window_length=20, random_state=0
+    ).fit(walks)
+    before = model.predict(walks)
+    changed = forecasting_recipe.with_changes(model, {"error_model": "ar1"})
+    assert [m.error_model for m in changed[-1].estimators_] == ["ar1"] * 3
+    assert changed[-1].estimator.error_model == "ar1"
+    # The fitted recipe is untouched, and the copy forecasts with its errors.
+    assert [m.error_model for m in model[-1].estimators_] == ["independent"] * 3
+    assert model[-1].estimator.error_model == "independent"
+    np.testing.assert_array_equal(model.predict(walks), before)
+    assert not np.allclose(changed.predict(walks), before)
+    for network in model[-1].estimators_:
+        network.set_params(error_model="ar1")
+    np.testing.assert_allclose(changed.predict(walks), model.predict(walks), rtol=1e-12)
 
 
 @pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")

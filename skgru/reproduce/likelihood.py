@@ -54,7 +54,7 @@ class LikelihoodResult:
     generation: dict = field(default=None, metadata=OMIT_IF_NONE)
 
 
-def _score(label, truth, means, stds):
+def score_gaussian(label, truth, means, stds):
     """Scores of an equal mixture of Gaussians, one per row of ``means`` and ``stds``.
 
     ``means`` and ``stds`` are (n_members, n_frames, d); one member is one
@@ -72,7 +72,7 @@ def _score(label, truth, means, stds):
     ), per_frame
 
 
-def _pipeline_gaussian(pipeline, data, context):
+def pipeline_gaussian(pipeline, data, context):
     """Means and stds of the next frames of the test part, in protocol units.
 
     One row per network: (n_networks, n_frames, d), a single network or the
@@ -194,14 +194,14 @@ def run(data, settings, ridge_params, pipeline, fit_time_s):
     size = len(networks_of(pipeline[-1]))
     gru_label = "GRU, Gaussian output" + (f", mixture of {size} networks" if size > 1 else "")
     for key, label, (mean, std) in (
-        ("gru_gaussian", gru_label, _pipeline_gaussian(pipeline, data, context)),
+        ("gru_gaussian", gru_label, pipeline_gaussian(pipeline, data, context)),
         (
             "ridge_ar_gaussian",
             f"{ridge.name}, Gaussian residuals",
             _ridge_gaussian(ridge, ridge_std, data, context),
         ),
     ):
-        scores[key], per_frame[key] = _score(label, truth, mean, std)
+        scores[key], per_frame[key] = score_gaussian(label, truth, mean, std)
     return LikelihoodResult(
         models=scores,
         long=_long_generations(pipeline, data, settings),

@@ -14,7 +14,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 
 from ..forecasting import RidgeAR, ZeroVelocity, protocol_data, select_ridge_ar
-from . import likelihood
+from . import forecasting_recipe, likelihood
 from .fitting import run_tasks
 from .motion_models import (
     ensemble_size,
@@ -135,7 +135,8 @@ def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
         The split, the baselines' choices, every model's metrics (the GRU
         recipe, the mean of its networks, as ``models["gru"]``; its networks
         each on their own summarised in ``seeds``),
-        the log-likelihoods and, for the figures, the generations and the data.
+        the log-likelihoods, the recipe for forecasting scored on the
+        recipe's fits and, for the figures, the generations and the data.
     """
     say = stage or (lambda text: None)
     data = protocol_data(walking)
@@ -144,7 +145,7 @@ def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
     say("baselines: ridge AR(k) and nearest neighbours chosen on the validation tail")
     validation = _baselines(data, settings, models, generated)
 
-    likelihood_result, networks, train_generated = None, [], None
+    likelihood_result, forecasting, networks, train_generated = None, None, [], None
     tasks = _recurrent_tasks(data, settings, validation["ridge_ar"], verbose and n_jobs == 1)
     with ThreadPoolExecutor(max_workers=1) as background:
         # With several processes, the other fits run here beside the recipe's
@@ -168,6 +169,9 @@ def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
                     pipeline=pipeline,
                     fit_time_s=models["gru"].fit_time_s,
                 )
+            if settings.forecasting_changes:
+                say("the recipe for forecasting: the same networks with their errors carried over")
+                forecasting = forecasting_recipe.run(data, settings, pipeline, models["gru"])
         outputs = others.result() if others is not None else run_tasks(_call, tasks, 1)
     if not _reuses_the_recipe(settings):
         likelihood_result = outputs.pop()
@@ -190,6 +194,7 @@ def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
         arrays=arrays,
         seeds=seeds_by_kind(networks, settings),
         likelihood=likelihood_result,
+        forecasting=forecasting,
     )
 
 

@@ -116,6 +116,8 @@ class MotionResult:
     seeds: dict = field(default=None, metadata=OMIT_IF_NONE)
     #: The Gaussian output's log-likelihoods (a LikelihoodResult).
     likelihood: object = field(default=None, metadata=OMIT_IF_NONE)
+    #: The recipe for forecasting beside the recipe (a ForecastingResult).
+    forecasting: object = field(default=None, metadata=OMIT_IF_NONE)
 
 
 def seed_summary(results):

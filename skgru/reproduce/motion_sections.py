@@ -249,6 +249,90 @@ def _generation_measures(result, continuation_frames):
     ]
 
 
+def _forecasting(motion, settings):
+    """The recipe for forecasting beside the recipe, on the recipe's fits."""
+    result = motion.forecasting
+    if result is None:
+        return []
+    recipe = motion.models["gru"]
+    changes = ", ".join(f"`{k}={v!r}`" for k, v in result.changes.items())
+    error_rows = [
+        [
+            name,
+            _f(m.next_step_mse, 4),
+            *(_f(m.rollout_mse[k]) for k in ("h1", "h5", "h10", "h25", "mean_1_25")),
+            _f(d.gaussian.log_likelihood_per_frame, 2),
+            _f(d.gaussian.coverage_95),
+        ]
+        for name, m, d in (
+            ("the recipe", recipe, result.recipe),
+            ("the recipe for forecasting", result.model, result.forecasting),
+        )
+    ]
+    sample_rows = [
+        [
+            name,
+            _f(d.sampled_long["std_ratio_median"]),
+            _f(d.sampled_long["gait_period"], 1),
+            _f(d.sampled_long["blow_up"]),
+            _f(d.sampled_long.get("max_abs"), 2),
+            _f(d.sampled["npss"]),
+            _f(d.sampled.get("diversity")),
+            _f(d.sampled.get("coverage_95")),
+        ]
+        for name, d in (
+            ("the recipe", result.recipe),
+            ("the recipe for forecasting", result.forecasting),
+        )
+    ]
+    horizon = gm.COVERAGE_HORIZON
+    return [
+        "### The recipe for forecasting",
+        "",
+        "`skgru.recipes.motion_params(forecasting=True)` is the recipe's networks, fitted "
+        f"the same way, with {changes}: each forecast takes in the network's error on the "
+        "frames it has seen, and its samples carry their errors over. Scored here on the "
+        "recipe's own fits, beside the recipe (test part, z-units; the log-likelihood per "
+        "frame and the share of values inside the 95% intervals are of the next frame):",
+        "",
+        *_table(
+            [
+                "model",
+                "next-step (teacher-forced)",
+                "h=1",
+                "h=5",
+                "h=10",
+                "h=25",
+                "mean h=1..25",
+                "log-likelihood per frame",
+                "95% coverage",
+            ],
+            error_rows,
+        ),
+        "",
+        f"Their samples at `noise_scale=1`: the statistics of {settings.n_generate} frames "
+        f"drawn from the test seed (over frames {settings.long_window[0]}-"
+        f"{settings.long_window[1]}), and the generation measures above (NPSS against "
+        "the real continuation, the diversity of the samples, and the real values "
+        f"{horizon} frames ahead inside their central 95%):",
+        "",
+        *_table(
+            [
+                "samples at noise_scale=1",
+                "median std ratio",
+                "gait period",
+                "blow-up",
+                "max |z|",
+                "NPSS",
+                "diversity",
+                f"coverage {horizon} frames ahead",
+            ],
+            sample_rows,
+        ),
+        "",
+    ]
+
+
 def motion(report):
     out = ["## Motion: MIT walking, next-frame prediction and generation", ""]
     if report.motion is None:
@@ -292,6 +376,7 @@ def motion(report):
         _motion_fits(result, settings),
         "",
         *_likelihood(result, data.test_frames - settings.seed_length),
+        *_forecasting(result, settings),
         "![figure 6](figure6_train_seed.png)",
         "",
         "![figure 7](figure7_test_seed.png)",

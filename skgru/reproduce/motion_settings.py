@@ -18,6 +18,12 @@ RECURRENT = {
 }
 
 
+def _forecasting_changes():
+    """What the recipe for forecasting changes from the recipe's parameters."""
+    generating, forecasting = motion_params(), motion_params(forecasting=True)
+    return {k: v for k, v in forecasting.items() if generating.get(k) != v}
+
+
 @dataclass(frozen=True)
 class MotionSettings:
     """What the motion experiment trains and generates.
@@ -49,6 +55,10 @@ class MotionSettings:
     #: (``recurrent_params``), as many networks as the recipe; empty scores the
     #: recipe itself.
     likelihood_params: dict = field(default_factory=dict)
+    #: What the recipe for forecasting changes on the fitted recipe's networks
+    #: (``motion_params(forecasting=True)`` against ``motion_params()``); it
+    #: is scored beside the recipe on the same fits. Empty leaves it out.
+    forecasting_changes: dict = field(default_factory=_forecasting_changes)
     neighbour_windows: tuple = (5, 10, 20)
     neighbour_counts: tuple = (1, 5, 20, 50)
     seed_length: int = metrics.CONTEXT
