@@ -944,6 +944,66 @@ def test_the_cmu_validation_can_change_the_recipes_network(cmu_path, tmp_path):
     )
 
 
+@pytest.mark.slow
+def test_the_cmu_validation_holds_out_a_take_of_every_action_from_one_fit_to_all_files(
+    cmu_path, tmp_path
+):
+    from benchmarks.studies import cmu_validation
+    from skgru.datasets import load_cmu_motion_prediction
+    from skgru.reproduce.motion_settings import MotionSettings
+
+    data = load_cmu_motion_prediction(cmu_path)
+    train, scored = cmu_validation.fold_takes(data, "all actions", None, 1)
+    assert scored == list(data.actions)
+    every = [t for takes in data.train.values() for t in takes]
+    assert len(train) == len(every) - len(data.actions)
+    for action, takes in data.train.items():
+        for k, take in enumerate(takes):
+            kept = any(t is take for t in train)
+            assert kept is not (action in data.actions and k == 1), (action, k)
+    args = ["--quick", "--data", str(cmu_path), "--jobs", "1", "--out", str(tmp_path)]
+    after = ["{}", '{"error_model": "ar1"}']
+    assert (
+        cmu_validation.main(
+            [*args, "--base", "recipe", "--setting", "all actions", "--held-out", "1"]
+            + ["--after-fit", *after]
+        )
+        == 0
+    )
+    result = json.loads((tmp_path / "cmu_validation.json").read_text())
+    independent, ar1 = result["{}"], result['{} then {"error_model": "ar1"}']
+    size = MotionSettings.quick().ensemble_size
+    for entry in (independent, ar1):
+        # One fit, scored on the held-out take of each action.
+        assert sorted(f["action"] for f in entry["folds"]) == sorted(data.actions)
+        assert {f["fit_action"] for f in entry["folds"]} == {"all"}
+        assert entry["summary"]["fits"] == 1 and entry["summary"]["networks"] == size
+    assert [f["after_fit"] for f in ar1["folds"]] == [{"error_model": "ar1"}] * len(data.actions)
+    # The same fit, with its forecasts changed after it.
+    for a, b in zip(independent["folds"], ar1["folds"]):
+        assert a["best_epochs"] == b["best_epochs"] and a["fit_seconds"] == b["fit_seconds"]
+        assert not np.allclose(a["ratio"], b["ratio"])
+
+
+@pytest.mark.slow
+def test_the_cmu_validation_scores_each_after_fit_change_on_the_network_as_fitted(cmu_path):
+    from benchmarks.studies import cmu_validation
+    from skgru.datasets import load_cmu_motion_prediction
+
+    data = load_cmu_motion_prediction(cmu_path)
+    ar1, nothing = {"error_model": "ar1"}, {}
+
+    def by_change(order):
+        entries = cmu_validation.score_fold(data, "walking", 1, {}, 0, True, after_fit=order)
+        return {json.dumps(e["after_fit"]): e["ratio"] for e in entries}
+
+    forward, backward = by_change((nothing, ar1)), by_change((ar1, nothing))
+    assert set(forward) == {"{}", '{"error_model": "ar1"}'}
+    for key in forward:
+        np.testing.assert_allclose(forward[key], backward[key], rtol=1e-12)
+    assert not np.allclose(forward["{}"], forward['{"error_model": "ar1"}'])
+
+
 def _is_stretch_of(window, take):
     n = len(window)
     starts = np.flatnonzero((take[: len(take) - n + 1] == window[0]).all(axis=1))

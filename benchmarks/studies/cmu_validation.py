@@ -3,7 +3,8 @@
 Usage::
 
     python -m benchmarks.studies.cmu_validation [--data PATH] [--params JSON ...]
-        [--base {defaults,recipe}] [--held-out K ...] [--seeds N] [--jobs N]
+        [--base {defaults,recipe}] [--setting {per action,all actions}]
+        [--after-fit JSON ...] [--held-out K ...] [--seeds N] [--jobs N]
         [--quick] [--out DIR]
 
 For each parameter set of ``--params`` (a JSON dict of what changes from
@@ -18,6 +19,13 @@ the benchmark's Euler-angle error relative to zero velocity's. The figure of
 a parameter set is the mean over actions and folds of that ratio, averaged
 over 80-400 ms and at 1000 ms. The test windows are never read. It writes
 ``DIR/cmu_validation.md`` and ``.json``.
+
+With ``--setting "all actions"`` each fold trains one model on every
+training file of the benchmark but the held-out take of each scored action,
+and scores it on each of those takes, as the benchmark's second setting
+trains. ``--after-fit`` gives parameters set on each fitted network before it
+is scored (``error_model``, which changes the forecasts and not the fit):
+each fit is then scored once for each, under the key ``PARAMS then AFTER``.
 """
 
 import argparse
@@ -49,6 +57,7 @@ from .cmu import (
 )
 
 HELD_OUT_TAKES = (1, 2)
+SETTINGS = ("per action", "all actions")
 
 
 def make_model(params, seed, base="defaults", quick=False):
@@ -62,29 +71,72 @@ def make_model(params, seed, base="defaults", quick=False):
     return model
 
 
-def score_fold(data, action, held_out, params, seed, quick=False, base="defaults"):
-    """Ratios to zero velocity of one model trained without take ``held_out``."""
-    takes = data.train[action]
-    train = [cmu_to_model(data, t) for k, t in enumerate(takes) if k != held_out]
-    windows = validation_windows(takes[held_out], data)
+def fold_takes(data, setting, action, held_out):
+    """The raw takes a fold trains on, and the actions whose take ``held_out`` it scores."""
+    if setting == "all actions":
+        scored = [a for a in data.actions if held_out < len(data.train[a])]
+        train = [
+            take
+            for a, takes in data.train.items()
+            for k, take in enumerate(takes)
+            if not (a in scored and k == held_out)
+        ]
+        return train, scored
+    return [t for k, t in enumerate(data.train[action]) if k != held_out], [action]
+
+
+def score_fold(
+    data,
+    action,
+    held_out,
+    params,
+    seed,
+    quick=False,
+    base="defaults",
+    *,
+    setting="per action",
+    after_fit=({},),
+):
+    """Ratios to zero velocity of one model trained without take ``held_out``.
+
+    One entry per scored action and per dict of ``after_fit`` (set on each
+    network after the fit, in turn), in that order.
+    """
+    train, scored = fold_takes(data, setting, action, held_out)
     model = make_model(params, seed, base, quick)
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        model.fit(train)
+        model.fit([cmu_to_model(data, t) for t in train])
     seconds = time.perf_counter() - start
-    errors = window_measures(Forecaster(data, model.sample), windows, data)
-    zero = window_measures(Forecaster(data, zero_velocity), windows, data)
-    return {
-        "action": action,
-        "held_out": held_out,
-        "seed": seed,
-        "ratio": (errors["errors"] / zero["errors"]).tolist(),
-        "rotation_ratio": (errors["rotation_errors"] / zero["rotation_errors"]).tolist(),
-        "fit_seconds": seconds,
-        "best_epochs": [int(n.best_epoch_) for n in networks(model)],
-        "n_iter": [int(n.n_iter_) for n in networks(model)],
-    }
+    # Each entry of after_fit changes the fitted networks as they were, not as
+    # the entry before it left them.
+    touched = {name for changes in after_fit for name in changes}
+    fitted = [(n, {name: n.get_params()[name] for name in touched}) for n in networks(model)]
+    out = []
+    for changes in after_fit:
+        for network, as_fitted in fitted:
+            network.set_params(**{**as_fitted, **changes})
+        for a in scored:
+            windows = validation_windows(data.train[a][held_out], data)
+            errors = window_measures(Forecaster(data, model.sample), windows, data)
+            zero = window_measures(Forecaster(data, zero_velocity), windows, data)
+            out.append(
+                {
+                    "action": a,
+                    "held_out": held_out,
+                    "seed": seed,
+                    "after_fit": dict(changes),
+                    "ratio": (errors["errors"] / zero["errors"]).tolist(),
+                    "rotation_ratio": (
+                        errors["rotation_errors"] / zero["rotation_errors"]
+                    ).tolist(),
+                    "fit_seconds": seconds,
+                    "best_epochs": [int(n.best_epoch_) for n in networks(model)],
+                    "n_iter": [int(n.n_iter_) for n in networks(model)],
+                }
+            )
+    return out
 
 
 def summarise(data, folds):
@@ -107,14 +159,21 @@ def summarise(data, folds):
         key: float(np.mean([a[key] for a in actions.values()]))
         for key in ("short", "long", "rotation_short", "rotation_long")
     }
+    # A fit scored on several actions counts once.
+    fits = list({(f["held_out"], f["seed"], f["fit_action"]): f for f in folds}.values())
     return {
         **means,
         "actions": actions,
-        "kept_start": sum(epoch == 0 for f in folds for epoch in f["best_epochs"]),
-        "networks": sum(len(f["best_epochs"]) for f in folds),
-        "fits": len(folds),
-        "fit_seconds": float(np.mean([f["fit_seconds"] for f in folds])),
+        "kept_start": sum(epoch == 0 for f in fits for epoch in f["best_epochs"]),
+        "networks": sum(len(f["best_epochs"]) for f in fits),
+        "fits": len(fits),
+        "fit_seconds": float(np.mean([f["fit_seconds"] for f in fits])),
     }
+
+
+def _key(params, changes):
+    key = json.dumps(params, sort_keys=True)
+    return key if not changes else f"{key} then {json.dumps(changes, sort_keys=True)}"
 
 
 def run(
@@ -126,23 +185,30 @@ def run(
     jobs=2,
     quick=False,
     base="defaults",
+    setting="per action",
+    after_fit=({},),
 ):
     data = load_cmu_motion_prediction(data_path)
+    fitted_for = data.actions if setting == "per action" else ("all",)
     jobs_list = [
-        (json.dumps(params, sort_keys=True), action, k, seed)
+        (params, action, k, seed)
         for params in params_list
-        for action in data.actions
+        for action in fitted_for
         for k in held_out
-        if k < len(data.train[action])
+        if action == "all" or k < len(data.train[action])
         for seed in range(seeds)
     ]
-    folds = Parallel(n_jobs=jobs)(
-        delayed(score_fold)(data, action, k, json.loads(key), seed, quick, base)
-        for key, action, k, seed in jobs_list
+    fits = Parallel(n_jobs=jobs)(
+        delayed(score_fold)(
+            data, action, k, params, seed, quick, base, setting=setting, after_fit=after_fit
+        )
+        for params, action, k, seed in jobs_list
     )
     results = {}
-    for (key, *_), fold in zip(jobs_list, folds):
-        results.setdefault(key, []).append(fold)
+    for (params, action, *_), entries in zip(jobs_list, fits):
+        for entry in entries:
+            entry["fit_action"] = action
+            results.setdefault(_key(params, entry["after_fit"]), []).append(entry)
     return {key: {"summary": summarise(data, f), "folds": f} for key, f in results.items()}
 
 
@@ -177,6 +243,20 @@ def main(argv=None):
         help="what --params change: GRUSequenceRegressor()'s defaults, or the network of "
         "the motion recipe (6 networks per fit)",
     )
+    parser.add_argument(
+        "--setting",
+        choices=SETTINGS,
+        default="per action",
+        help="one model per action, or one for every training file (each fold holding "
+        "out that take of each scored action)",
+    )
+    parser.add_argument(
+        "--after-fit",
+        type=json.loads,
+        nargs="*",
+        default=[{}],
+        help="parameters set on each fitted network before it is scored, in turn",
+    )
     parser.add_argument("--held-out", type=int, nargs="*", default=list(HELD_OUT_TAKES))
     parser.add_argument("--seeds", type=int, default=1)
     parser.add_argument("--jobs", type=int, default=2)
@@ -191,6 +271,8 @@ def main(argv=None):
         jobs=args.jobs,
         quick=args.quick,
         base=args.base,
+        setting=args.setting,
+        after_fit=tuple(args.after_fit),
     )
     return publish(args.out, "cmu_validation", result, markdown(result))
 
