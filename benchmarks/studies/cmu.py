@@ -51,7 +51,6 @@ from skgru import GRUSequenceRegressor, SeedEnsembleRegressor
 from skgru.datasets import cmu_from_model, cmu_to_model, load_cmu_motion_prediction
 from skgru.forecasting import RidgeAR
 from skgru.mocap import euler_angle_error, rotation_angle_error
-from skgru.recipes import motion_params
 from skgru.reproduce.motion_settings import MotionSettings
 
 from .._output import publish
@@ -174,13 +173,7 @@ def with_network_params(settings, changes):
 
 def forecasting(settings):
     """``settings`` whose networks take the forecasting recipe's changes."""
-    generating = motion_params()
-    changes = {
-        key: value
-        for key, value in motion_params(forecasting=True).items()
-        if generating[key] != value
-    }
-    return with_network_params(settings, changes)
+    return with_network_params(settings, settings.forecasting_changes)
 
 
 def make_recipe(seed, settings=None):
