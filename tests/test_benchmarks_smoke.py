@@ -962,7 +962,7 @@ def test_the_cmu_validation_holds_out_a_take_of_every_action_from_one_fit_to_all
             kept = any(t is take for t in train)
             assert kept is not (action in data.actions and k == 1), (action, k)
     args = ["--quick", "--data", str(cmu_path), "--jobs", "1", "--out", str(tmp_path)]
-    after = ["{}", '{"error_model": "ar1"}']
+    after = ["{}", '{"error_model": "ar1"}', "{}"]  # a repeated change is scored once
     assert (
         cmu_validation.main(
             [*args, "--base", "recipe", "--setting", "all actions", "--held-out", "1"]
@@ -976,6 +976,7 @@ def test_the_cmu_validation_holds_out_a_take_of_every_action_from_one_fit_to_all
     for entry in (independent, ar1):
         # One fit, scored on the held-out take of each action.
         assert sorted(f["action"] for f in entry["folds"]) == sorted(data.actions)
+        assert set(result) == {"{}", '{} then {"error_model": "ar1"}'}
         assert {f["fit_action"] for f in entry["folds"]} == {"all"}
         assert entry["summary"]["fits"] == 1 and entry["summary"]["networks"] == size
     assert [f["after_fit"] for f in ar1["folds"]] == [{"error_model": "ar1"}] * len(data.actions)

@@ -189,6 +189,8 @@ def run(
     after_fit=({},),
 ):
     data = load_cmu_motion_prediction(data_path)
+    # One scoring of each change: a repeated one would count its folds twice.
+    after_fit = tuple({json.dumps(c, sort_keys=True): c for c in after_fit}.values())
     fitted_for = data.actions if setting == "per action" else ("all",)
     jobs_list = [
         (params, action, k, seed)
