@@ -892,6 +892,9 @@ def test_the_report_scores_the_forecasting_recipe_on_a_copy_of_the_recipe_s_fits
     for network in model[-1].estimators_:
         network.set_params(error_model="ar1")
     np.testing.assert_allclose(changed.predict(walks), model.predict(walks), rtol=1e-12)
+    # A change that would refit the networks cannot be scored on these fits.
+    with pytest.raises(ValueError, match="hidden_size would change how the networks are fitted"):
+        forecasting_recipe.with_changes(model, {"error_model": "ar1", "hidden_size": 5})
 
 
 @pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")

@@ -21,6 +21,9 @@ from .motion_results import ModelResult
 
 #: The noise_scale of the samples that are scored: the model's own distribution.
 SAMPLE_NOISE = 1.0
+#: The parameters that change what a fitted network answers and not its fit,
+#: so that setting them on the recipe's fitted networks is the other recipe.
+AFTER_FIT_PARAMS = frozenset({"error_model"})
 
 
 @dataclass
@@ -53,8 +56,16 @@ def with_changes(pipeline, changes):
     """A copy of a fitted pipeline whose networks have ``changes`` set; the original is untouched.
 
     An ensemble's template ``estimator`` takes them too, so that its
-    parameters say what its networks are.
+    parameters say what its networks are. Only :data:`AFTER_FIT_PARAMS` can
+    change: any other would need the networks fitted again (ValueError).
     """
+    refitted = sorted(set(changes) - AFTER_FIT_PARAMS)
+    if refitted:
+        raise ValueError(
+            f"{', '.join(refitted)} would change how the networks are fitted, so the "
+            "recipe's fitted networks cannot be scored with it; only "
+            f"{', '.join(sorted(AFTER_FIT_PARAMS))} can change after a fit."
+        )
     changed = copy.deepcopy(pipeline)
     regressor = changed[-1]
     for network in networks_of(regressor):
