@@ -199,7 +199,7 @@ def add_parser(commands):
         default=None,
         help="how the model's one-step errors carry over to the next frames: 'ar1' takes "
         "each frame's error into the next one's distribution, 'independent' draws every "
-        "frame on its own (default: the model's own; skgru train's recipe is 'ar1')",
+        "frame on its own (default: the model's own; skgru train's recipe is 'independent')",
     )
     parser.add_argument(
         "--random-state", metavar="R", type=int, default=None, help="seed of the noise"
