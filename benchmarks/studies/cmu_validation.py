@@ -113,14 +113,17 @@ def score_fold(
     # the entry before it left them.
     touched = {name for changes in after_fit for name in changes}
     fitted = [(n, {name: n.get_params()[name] for name in touched}) for n in networks(model)]
+    # The windows and zero velocity's errors do not depend on the change.
+    baselines = {}
+    for a in scored:
+        windows = validation_windows(data.train[a][held_out], data)
+        baselines[a] = windows, window_measures(Forecaster(data, zero_velocity), windows, data)
     out = []
     for changes in after_fit:
         for network, as_fitted in fitted:
             network.set_params(**{**as_fitted, **changes})
-        for a in scored:
-            windows = validation_windows(data.train[a][held_out], data)
+        for a, (windows, zero) in baselines.items():
             errors = window_measures(Forecaster(data, model.sample), windows, data)
-            zero = window_measures(Forecaster(data, zero_velocity), windows, data)
             out.append(
                 {
                     "action": a,
