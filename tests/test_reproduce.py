@@ -898,6 +898,28 @@ def test_the_report_scores_the_forecasting_recipe_on_a_copy_of_the_recipe_s_fits
 
 
 @pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+def test_the_forecasting_section_scores_a_recipe_as_the_likelihood_experiment_does(mit_path):
+    """Scored on its own, the recipe's distribution is what the likelihood experiment reads."""
+    from skgru.recipes import make_motion_pipeline
+    from skgru.reproduce import forecasting_recipe, likelihood
+    from skgru.reproduce.motion_settings import MotionSettings
+
+    data = protocol_data(load_mit_walking(mit_path))
+    settings = MotionSettings.quick()
+    pipeline = make_motion_pipeline(n_estimators=2, hidden_size=4, max_iter=1, random_state=0).fit(
+        data.raw_train
+    )
+    scored = likelihood.run(data, settings, {"order": 1, "alpha": 1.0}, pipeline, 0.0)
+    gaussian, sampled_long, sampled = likelihood.gru_draws(scored, forecasting_recipe.SAMPLE_NOISE)
+    alone = forecasting_recipe._distribution(pipeline, "the recipe", data, settings)
+    for key in ("log_likelihood_per_frame", "coverage_95", "mse"):
+        assert getattr(alone.gaussian, key) == pytest.approx(getattr(gaussian, key), rel=1e-9)
+    # A one-epoch network has no gait yet: its period is NaN both ways.
+    assert alone.sampled_long == pytest.approx(sampled_long, nan_ok=True)
+    assert alone.sampled == pytest.approx(sampled, nan_ok=True)
+
+
+@pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 def test_the_recipe_s_rollout_networks_feed_back_draws_and_its_teacher_forced_ones_fit_too():
     """Every kind of the recipe's networks fits, and the ensemble samples at noise 1."""
     from skgru.recipes import make_motion_pipeline

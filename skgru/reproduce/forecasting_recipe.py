@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from ..forecasting import PipelineForecaster, metrics
 from . import generation_measures
 from .fitting import networks_of
-from .likelihood import pipeline_gaussian, score_gaussian
+from .likelihood import gru_draws, pipeline_gaussian, score_gaussian
 from .motion_models import evaluate
 from .motion_results import ModelResult
 
@@ -95,7 +95,7 @@ def _distribution(pipeline, label, data, settings):
     )
 
 
-def run(data, settings, pipeline, recipe):
+def run(data, settings, pipeline, recipe, likelihood=None):
     """Score the fitted recipe with and without ``settings.forecasting_changes`` on the test part.
 
     Parameters
@@ -107,6 +107,10 @@ def run(data, settings, pipeline, recipe):
     recipe : ModelResult
         The recipe's result: the recipe for forecasting's label adds what
         changed to its label, and its fit is the recipe's.
+    likelihood : LikelihoodResult, default=None
+        The likelihood experiment's result where it scored this recipe
+        itself: the recipe's distribution is then read from it rather than
+        scored again.
 
     Returns
     -------
@@ -129,6 +133,10 @@ def run(data, settings, pipeline, recipe):
     return ForecastingResult(
         changes=changes,
         model=model,
-        recipe=_distribution(pipeline, recipe.label, data, settings),
+        recipe=(
+            _distribution(pipeline, recipe.label, data, settings)
+            if likelihood is None
+            else Distribution(*gru_draws(likelihood, SAMPLE_NOISE))
+        ),
         forecasting=_distribution(changed, model.label, data, settings),
     )

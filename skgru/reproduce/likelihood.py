@@ -108,14 +108,38 @@ def _ridge_gaussian(ridge, std, data, context):
 CORRELATED = "sampled, noise_scale=1, correlated draws"
 
 
+#: What the Gaussian GRU's entries of ``LikelihoodResult.generation`` start with.
+GRU_GENERATION = "GRU, Gaussian output, "
+
+
+def _sampled(noise_scale):
+    """The label of independent draws at ``noise_scale``."""
+    return f"sampled, noise_scale={noise_scale:g}"
+
+
 def _generations(settings):
     """Each generation's label, noise_scale and further ``sample`` parameters.
 
     The mean rollout, the draws at each noise scale, then correlated draws.
     """
     noises = sorted({0.0, float(settings.generation_noise), 1.0})
-    ways = [(f"sampled, noise_scale={n:g}" if n else "deterministic", n, {}) for n in noises]
+    ways = [(_sampled(n) if n else "deterministic", n, {}) for n in noises]
     return ways + [(CORRELATED, 1.0, {"noise_correlation": "fitted"})]
+
+
+def gru_draws(result, noise_scale):
+    """The Gaussian GRU's next-frame score and its independent draws at ``noise_scale``.
+
+    Returns its :class:`GaussianScore`, the statistics of its long
+    generation and its generation measures, from a :class:`LikelihoodResult`
+    that drew at that scale.
+    """
+    name = _sampled(noise_scale)
+    return (
+        result.models["gru_gaussian"],
+        result.long[name],
+        result.generation[GRU_GENERATION + name],
+    )
 
 
 def _long_generations(pipeline, data, settings):
@@ -145,7 +169,7 @@ def _generation_measures(pipeline, ridge, ridge_std, data, settings):
     forecaster = PipelineForecaster(pipeline, data.protocol)
     out = {}
     for name, noise, params in _generations(settings):
-        out[f"GRU, Gaussian output, {name}"] = generation_measures.measures(
+        out[GRU_GENERATION + name] = generation_measures.measures(
             functools.partial(forecaster.rollout, **params),
             data.test,
             context,

@@ -171,7 +171,9 @@ def run(walking, settings, *, stage=None, verbose=False, n_jobs=1):
                 )
             if settings.forecasting_changes:
                 say("the recipe for forecasting: the same networks with their errors carried over")
-                forecasting = forecasting_recipe.run(data, settings, pipeline, models["gru"])
+                forecasting = forecasting_recipe.run(
+                    data, settings, pipeline, models["gru"], likelihood=likelihood_result
+                )
         outputs = others.result() if others is not None else run_tasks(_call, tasks, 1)
     if not _reuses_the_recipe(settings):
         likelihood_result = outputs.pop()
