@@ -360,7 +360,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             seqs,
             name=type(self).__name__,
             method=method,
+            n_outputs=self.n_outputs_,
             outputs_match_inputs=self.n_outputs_ == self.n_features_in_,
+            target_type=self._target_type,
         )
 
     def _scored_rows(self, seqs, y, method, with_std=False):

@@ -188,6 +188,41 @@ def _warn_kept_start(estimator, continued, n_epochs, target_type, residual):
     )
 
 
+def _check_same_network(estimator, fitted, resolved):
+    """Refuse a warm start whose parameters ask for another network than ``fitted``.
+
+    The fitted network is trained on as it is, so a change of its shape,
+    precision or device would leave the parameters (and ``clone``)
+    describing a model that was never fitted.
+    """
+    asked = {
+        "hidden_size": estimator.hidden_size,
+        "num_layers": estimator.num_layers,
+        "residual": resolved.residual,
+        "input_differences": resolved.input_differences,
+        **estimator._cell_options(),
+    }
+    config = fitted.config
+    changed = [
+        f"{name}={value!r} (fitted: {config[name]!r})"
+        for name, value in asked.items()
+        if value != config[name]
+    ]
+    parameter = next(fitted.parameters())
+    if devices.TORCH_DTYPES[estimator.dtype] != parameter.dtype:
+        fitted_dtype = str(parameter.dtype).removeprefix("torch.")
+        changed.append(f"dtype={estimator.dtype!r} (fitted: {fitted_dtype!r})")
+    device = devices.resolve_device(estimator.device)
+    if not devices.same_device(device, parameter.device):
+        changed.append(f"device={estimator.device!r} (fitted on {str(parameter.device)!r})")
+    if changed:
+        raise ValueError(
+            "warm_start=True continues the previous fit on its network, which these "
+            f"parameters would change: {', '.join(changed)}. Set them back, or refit "
+            "with warm_start=False."
+        )
+
+
 def _start_training(estimator, seqs, samples, target_type, n_outputs, generator, resolved):
     """The network, optimiser state and history a fit starts from: new or continued."""
     if not (estimator.warm_start and hasattr(estimator, "module_")):
@@ -220,6 +255,7 @@ def _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
             f"output(s), the model has {estimator._target_type} with "
             f"{estimator.n_outputs_}."
         )
+    _check_same_network(estimator, fitted, resolved)
     # Moments of another optimiser do not carry over to this one. A copy:
     # the optimiser updates its state in place, and a fit that diverges
     # must leave the fitted model's state as it was.

@@ -130,6 +130,24 @@ def ndim(X):
     return 0
 
 
+def _check_dimensions(X, name):
+    """Refuse input that no reading of skgru's data convention fits, saying why."""
+    if isinstance(X, (list, tuple)) and len(X) == 0:
+        raise ValueError(f"X is empty; {name} needs at least one sequence.")
+    if isinstance(X, (list, tuple)):
+        dims = ndim(X[0])
+        where = "a list of arrays with"
+    else:
+        dims = ndim(X)
+        where = "an array with"
+    if (where.startswith("a list") and dims > 2) or dims > 3:
+        raise ValueError(
+            f"X is {where} {dims} dimensions; {name} takes a 2D array (n_samples, "
+            "n_features), a 3D array (n_sequences, n_timesteps, n_features) or a "
+            "list of 2D arrays (n_timesteps, n_features)."
+        )
+
+
 def _check_width(estimator, n_features, reset):
     if reset:
         estimator.n_features_in_ = n_features
@@ -259,6 +277,7 @@ def check_sequences(
     Sequences
     """
     name = type(estimator).__name__
+    _check_dimensions(X, name)
     if is_sequence_list(X):
         arrays = check_sequence_list(X, name=name, dtype=dtype, ensure_all_finite=ensure_all_finite)
         # Mixed float32/float64 sequences: keep the widest.

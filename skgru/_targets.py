@@ -38,6 +38,11 @@ PER_STEP_MODEL = (
     "matching X, or None for next-step scoring."
 )
 
+ONE_PER_SEQUENCE_MODEL = (
+    "This model predicts one target per sequence (from its last step); y must be 1D "
+    "or 2D, one row per sequence, not per-step targets."
+)
+
 
 @dataclass
 class TrainingSamples:
@@ -166,17 +171,23 @@ def _overlapping_windows(samples, window_length, stride):
     return windows.take(np.flatnonzero(windows.mask.any(axis=1)))
 
 
-def scored_targets(y, X_seqs, *, name, method, outputs_match_inputs):
+def scored_targets(y, X_seqs, *, name, method, n_outputs, outputs_match_inputs, target_type):
     """The targets that ``method`` scores a model of sequences on, as rows.
 
     ``y`` is None (next-step scoring: the output at step t against X at step
     t + 1, which needs a model whose outputs have X's width) or per-step
-    targets; ``name`` is the estimator's, for the messages. Returns the rows
+    targets; ``name`` is the estimator's, for the messages; ``n_outputs`` and
+    ``target_type`` are the fitted model's. Returns the rows
     (n_rows, n_outputs), the type of target whose real steps
     :func:`flatten_real_steps` takes from the outputs, and the number of rows
     of each sequence.
     """
     if y is None:
+        if target_type in ONE_PER_SEQUENCE:
+            raise ValueError(
+                f"{method}(X) with y=None scores next-step prediction, but this model "
+                "predicts one target per sequence; pass y."
+            )
         if not outputs_match_inputs:
             raise ValueError(
                 f"{method}(X) with y=None scores next-step prediction, which needs a "
@@ -190,7 +201,14 @@ def scored_targets(y, X_seqs, *, name, method, outputs_match_inputs):
         true = np.concatenate([s[1:] for s in X_seqs.unpad()], axis=0)
         return true, NEXT_STEP, X_seqs.lengths - 1
     if is_sequence_input(y):
+        if target_type in ONE_PER_SEQUENCE:
+            raise ValueError(ONE_PER_SEQUENCE_MODEL)
         true_padded = check_step_targets(y, X_seqs, name)
+        if true_padded.shape[2] != n_outputs:
+            raise ValueError(
+                f"y has {true_padded.shape[2]} output(s) per step, but {name} was "
+                f"fitted with {n_outputs}."
+            )
         return flatten_real_steps(true_padded, X_seqs, PER_STEP), PER_STEP, X_seqs.lengths
     raise ValueError(PER_STEP_MODEL)
 
@@ -209,6 +227,7 @@ __all__ = [
     "PER_STEP",
     "ONE_PER_SEQUENCE",
     "PER_STEP_MODEL",
+    "ONE_PER_SEQUENCE_MODEL",
     "Sequences",
     "TrainingSamples",
     "build_samples",

@@ -64,6 +64,10 @@ _HEADER_FIELDS = {
 
 
 def _folder_of(path):
+    if not path:
+        raise ValueError("Cannot save to '': the path names no file.")
+    if path.endswith((os.sep, "/")) or os.path.isdir(path):
+        raise ValueError(f"Cannot save to {path!r}: it names a folder, not a file.")
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise ValueError(f"Cannot save to {path!r}: the folder {folder!r} does not exist.")

@@ -216,3 +216,67 @@ def test_the_finite_check_of_predictions_reads_real_steps_only(monkeypatch, bloc
         bad[row, step, 1] = np.inf
         with pytest.raises(ValueError, match="predictions are not finite"):
             _finite_outputs.check_finite_steps(bad, lengths, "predictions")
+
+
+@pytest.mark.parametrize("cls, extra", MODELS)
+def test_numpy_integers_and_bools_are_parameters_like_any_other(cls, extra, X):
+    # GridSearchCV hands over the values of numpy arrays.
+    numpy_extra = {key: np.bool_(value) for key, value in extra.items()}
+    model = cls(hidden_size=np.int64(3), num_layers=np.int32(2), max_iter=2, random_state=0)
+    model.set_params(**numpy_extra).fit(X)
+    plain = cls(hidden_size=3, num_layers=2, max_iter=2, random_state=0, **extra).fit(X)
+    np.testing.assert_array_equal(model.predict(X), plain.predict(X))
+    assert all(type(v) in (int, bool, str) for v in model.module_.config.values())
+
+
+@pytest.mark.parametrize("loss", ["squared_error", "gaussian", "gaussian_mixture"])
+def test_scores_refuse_per_step_targets_of_another_width(loss, X):
+    one = GRUSequenceRegressor(hidden_size=3, max_iter=2, random_state=0, loss=loss)
+    one.fit(X, X[..., :1])
+    two = GRUSequenceRegressor(hidden_size=3, max_iter=2, random_state=0, loss=loss).fit(X)
+    for model, y, width, fitted_width in [(one, X, 2, 1), (two, X[..., :1], 1, 2)]:
+        message = f"y has {width} output\\(s\\) per step, but GRUSequenceRegressor was fitted with "
+        methods = [model.score] + ([model.score_samples] if loss != "squared_error" else [])
+        for method in methods:
+            with pytest.raises(ValueError, match=message + str(fitted_width)):
+                method(X, y)
+            with pytest.raises(ValueError, match=message + str(fitted_width)):
+                method(list(X), list(y))
+
+
+def test_a_model_of_one_target_per_sequence_refuses_per_step_targets(X):
+    y = X[:, :, 0].sum(axis=1)
+    model = GRUSequenceRegressor(hidden_size=3, max_iter=2, random_state=0).fit(X, y)
+    with pytest.raises(ValueError, match="predicts one target per sequence .*not per-step"):
+        model.score(X, np.repeat(y[:, None, None], X.shape[1], axis=1))
+    with pytest.raises(ValueError, match="with y=None scores next-step .* one target per sequence"):
+        model.score(X[..., :1].repeat(2, axis=-1))
+    assert np.isfinite(model.score(X, y))
+
+
+@pytest.mark.parametrize(
+    "make, words",
+    [
+        (lambda X: X[None], "an array with 4 dimensions"),
+        (lambda X: [X], "a list of arrays with 3 dimensions"),
+    ],
+)
+def test_input_with_too_many_dimensions_names_the_convention(make, words, X, fitted):
+    for call in (GRUSequenceRegressor().fit, fitted.predict):
+        with pytest.raises(ValueError, match=f"X is {words}; .* takes a 2D array .* a 3D array"):
+            call(make(X))
+
+
+def test_an_empty_list_is_refused_as_empty(fitted):
+    for call in (GRUSequenceRegressor().fit, fitted.predict):
+        with pytest.raises(ValueError, match="X is empty; GRUSequenceRegressor needs at least one"):
+            call([])
+
+
+@pytest.mark.parametrize("noise", [np.nan, np.inf, -0.1, "a", None, True])
+def test_the_memory_task_refuses_a_noise_that_is_no_standard_deviation(noise):
+    from skgru.datasets import make_memory_task
+
+    with pytest.raises(ValueError, match="noise must be a finite number >= 0"):
+        make_memory_task(5, 10, noise=noise)
+    assert np.isfinite(make_memory_task(5, 10, noise=np.float64(0.5), random_state=0)[1]).all()

@@ -126,7 +126,8 @@ def test_deviations_follow_the_autoregression_over_the_same_draws():
 
 def test_deviations_in_chunks_go_on_from_the_last_chunk():
     rho = torch.tensor([0.8, 0.3], dtype=torch.float64)
-    z = torch.randn((7, 3, 2), generator=torch.Generator().manual_seed(5), dtype=torch.float64)
+    steps = torch.Generator().manual_seed(5)
+    z = [torch.randn((3, 2), generator=steps, dtype=torch.float64) for _ in range(7)]
     deviations = Deviations(rho, torch.Generator().manual_seed(5))
     drawn = deviations.draw_steps(7, 3, 2, torch.float64, "cpu")
     expected = [z[0]]
@@ -136,6 +137,16 @@ def test_deviations_in_chunks_go_on_from_the_last_chunk():
     following = deviations.draw_steps(1, 3, 2, torch.float64, "cpu")[0]
     fresh = torch.randn((1, 3, 2), generator=torch.Generator().manual_seed(5), dtype=torch.float64)
     assert not torch.equal(following, fresh[0])
+
+
+@pytest.mark.parametrize("correlation", [None, torch.tensor([0.0, 0.6], dtype=torch.float64)])
+def test_deviations_drawn_in_chunks_are_those_drawn_one_step_at_a_time(correlation):
+    one_by_one = Deviations(correlation, torch.Generator().manual_seed(1))
+    expected = torch.stack([one_by_one.draw((3, 2), torch.float64, "cpu") for _ in range(40)])
+    for chunks in ([40], [1, 39], [7, 16, 17]):
+        deviations = Deviations(correlation, torch.Generator().manual_seed(1))
+        drawn = torch.cat([deviations.draw_steps(k, 3, 2, torch.float64, "cpu") for k in chunks])
+        torch.testing.assert_close(drawn, expected)
 
 
 def test_uncorrelated_deviations_are_plain_draws():

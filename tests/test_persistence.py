@@ -828,6 +828,34 @@ def test_files_that_are_not_skgru_model_files_are_refused(saved, tmp_path):
         save(model, tmp_path / "nowhere" / "model.skgru")
 
 
+def test_a_path_that_names_no_file_is_refused_before_anything_is_written(saved, tmp_path):
+    model, path = saved
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    for where in (folder, f"{folder}/", str(tmp_path) + "/new/"):
+        with pytest.raises(ValueError, match="it names a folder, not a file"):
+            save(model, where)
+    with pytest.raises(ValueError, match="the path names no file"):
+        save(model, "")
+    assert list(folder.iterdir()) == [] and sorted(p.name for p in tmp_path.iterdir()) == [
+        "folder",
+        "model.skgru",
+    ]
+
+
+def test_a_model_with_numpy_integer_parameters_loads_from_its_file(seqs, tmp_path):
+    # As GridSearchCV leaves them on its best estimator.
+    model = _small(
+        GRUSequenceRegressor,
+        {},
+        hidden_size=np.int64(4),
+        num_layers=np.int64(2),
+        reset_after=np.bool_(False),
+    ).fit(seqs)
+    same = load(save(model, tmp_path / "numpy.skgru"))
+    np.testing.assert_array_equal(same.predict(seqs), model.predict(seqs))
+
+
 def test_a_file_from_a_newer_format_asks_for_an_upgrade(saved, tmp_path):
     _, path = saved
     data = open(path, "rb").read()

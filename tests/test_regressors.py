@@ -179,6 +179,21 @@ def test_sample_noise_is_seeded_and_scaled_by_the_residual_std(seqs):
     assert 0.3 < diff.std() < 3.0
 
 
+@pytest.mark.parametrize("loss", ["squared_error", "gaussian"])
+def test_sampled_frames_do_not_depend_on_how_many_are_drawn(loss, seqs):
+    # The first frames of a longer generation are those of a shorter one,
+    # whatever the chunks (window_length) that generation runs in.
+    model = GRUSequenceRegressor(**{**FAST, "loss": loss}).fit(seqs)
+    short = model.sample(seqs, 7, noise_scale=1.0, random_state=0)
+    np.testing.assert_allclose(
+        model.sample(seqs, 40, noise_scale=1.0, random_state=0)[:, :7], short, rtol=1e-10
+    )
+    model.set_params(window_length=3)
+    np.testing.assert_allclose(
+        model.sample(seqs, 7, noise_scale=1.0, random_state=0), short, rtol=1e-10
+    )
+
+
 def test_sample_needs_outputs_as_wide_as_the_inputs(seqs):
     model = GRUSequenceRegressor(**FAST).fit(seqs, np.ones((6, 9, 2)))
     with pytest.raises(ValueError, match="fed back|feeds each output back"):

@@ -134,6 +134,47 @@ def test_warm_start_may_switch_solver():
     assert np.all(np.isfinite(model.predict(X)))
 
 
+@pytest.mark.parametrize(
+    "Estimator, change, words",
+    [
+        (GRUSequenceRegressor, {"hidden_size": 5}, "hidden_size=5 \\(fitted: 3\\)"),
+        (TanhSequenceRegressor, {"num_layers": 2}, "num_layers=2 \\(fitted: 1\\)"),
+        (GRUSequenceRegressor, {"reset_after": False}, "reset_after=False \\(fitted: True\\)"),
+        (GRUSequenceRegressor, {"residual": False}, "residual=False \\(fitted: True\\)"),
+        (
+            GRUSequenceRegressor,
+            {"input_differences": "only"},
+            "input_differences='only' \\(fitted: True\\)",
+        ),
+        (GRUSequenceRegressor, {"dtype": "float64"}, "dtype='float64' \\(fitted: 'float32'\\)"),
+    ],
+)
+def test_warm_start_refuses_parameters_that_ask_for_another_network(Estimator, change, words):
+    # The fitted network is trained on as it is: a changed shape would leave
+    # get_params (and clone) describing a model that was never fitted.
+    walks = np.cumsum(np.random.default_rng(0).normal(size=(4, 12, 2)), axis=1)
+    model = Estimator(hidden_size=3, max_iter=2, random_state=0, warm_start=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(walks)
+        before = model.predict(walks)
+        original = {name: model.get_params()[name] for name in change}
+        with pytest.raises(ValueError, match=f"warm_start=True continues .*{words}"):
+            model.set_params(**change).fit(walks)
+        np.testing.assert_array_equal(model.predict(walks), before)
+        assert model.n_iter_ == 2
+        model.set_params(**original).fit(walks)
+    assert model.n_iter_ == 4
+
+
+def test_devices_are_the_same_device_whatever_their_spelling():
+    cpu = torch.device("cpu")
+    assert devices.same_device(cpu, torch.device("cpu", 0)) and devices.same_device(cpu, cpu)
+    assert not devices.same_device(cpu, torch.device("meta"))
+    assert devices.same_device(torch.device("cuda", 1), torch.device("cuda:1"))
+    assert not devices.same_device(torch.device("cuda", 0), torch.device("cuda", 1))
+
+
 # ------------------------------------------------------------ rollout_steps
 
 

@@ -56,8 +56,15 @@ class Deviations:
         return deviation
 
     def draw_steps(self, k, batch, d, dtype, device):
-        """The deviations of the next ``k`` steps at once, shape (k, batch, d)."""
-        z = torch.randn((k, batch, d), generator=self.generator, dtype=dtype).to(device)
+        """The deviations of the next ``k`` steps at once, shape (k, batch, d).
+
+        The same as ``k`` calls of :meth:`draw`: each step is drawn on its own
+        (torch fills one large tensor in another order than several small
+        ones), so a generation's frames do not depend on how many are drawn
+        at once, nor on how long the whole generation is.
+        """
+        steps = [torch.randn((batch, d), generator=self.generator, dtype=dtype) for _ in range(k)]
+        z = (torch.stack(steps) if steps else torch.empty((0, batch, d), dtype=dtype)).to(device)
         if self.correlation is None:
             return z
         previous = self.last

@@ -59,6 +59,17 @@ def resolve_device(device):
     return resolved
 
 
+def same_device(a, b):
+    """Whether torch devices ``a`` and ``b`` are one device ("cuda" is the current one)."""
+
+    def index(device):
+        if device.type == "cuda" and device.index is None:
+            return torch.cuda.current_device()
+        return device.index
+
+    return a.type == b.type and (a.type == "cpu" or index(a) == index(b))
+
+
 def make_generator(seed, device=None):
     """A torch generator seeded with ``seed``, independent of global state."""
     gen = torch.Generator(device="cpu" if device is None else device)

@@ -72,12 +72,17 @@ class SequenceNetwork(nn.Module):
         n_components=1,
     ):
         super().__init__()
+        # Plain Python values: torch's layers refuse numpy integers, and
+        # ``config`` must hold what a model file can store.
+        input_size, hidden_size, output_size = int(input_size), int(hidden_size), int(output_size)
+        num_layers, n_components = int(num_layers), int(n_components)
+        reset_after, residual, gaussian = bool(reset_after), bool(residual), bool(gaussian)
         if n_components < 1 or (n_components > 1 and not gaussian):
             raise ValueError("n_components above 1 needs gaussian=True")
-        self.n_components = int(n_components)
-        self.input_differences = bool(input_differences)
+        self.n_components = n_components
         # With changes only, the recurrent layers never see a frame itself.
-        self.changes_only = input_differences == "only"
+        self.changes_only = isinstance(input_differences, str) and input_differences == "only"
+        self.input_differences = bool(input_differences)
         rnn_input = 2 * input_size if self._frames_and_changes else input_size
         if cell not in CELLS:
             raise ValueError(f"cell must be one of {CELLS}, got {cell!r}")
@@ -150,17 +155,19 @@ class SequenceNetwork(nn.Module):
         and the weights as plain data; an argument added to ``__init__``
         is added here too.
         """
+        # Cast again: networks pickled before their arguments were cast may
+        # hold numpy scalars.
         return {
-            "cell": self.cell,
-            "input_size": self.rnn.input_size // (2 if self._frames_and_changes else 1),
-            "hidden_size": self.hidden_size,
-            "output_size": self.output_size,
-            "num_layers": self.num_layers,
-            "reset_after": self.reset_after,
-            "residual": self.residual,
-            "gaussian": self.gaussian,
-            "input_differences": "only" if self.changes_only else self.input_differences,
-            "n_components": self.n_components,
+            "cell": str(self.cell),
+            "input_size": int(self.rnn.input_size) // (2 if self._frames_and_changes else 1),
+            "hidden_size": int(self.hidden_size),
+            "output_size": int(self.output_size),
+            "num_layers": int(self.num_layers),
+            "reset_after": bool(self.reset_after),
+            "residual": bool(self.residual),
+            "gaussian": bool(self.gaussian),
+            "input_differences": "only" if self.changes_only else bool(self.input_differences),
+            "n_components": int(self.n_components),
         }
 
     def forward(self, x, h0=None):

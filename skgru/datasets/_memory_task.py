@@ -1,6 +1,6 @@
 """The paper's memory task: remember two inputs seen some steps ago."""
 
-from numbers import Integral
+from numbers import Integral, Real
 
 import numpy as np
 from sklearn.utils import check_random_state
@@ -50,6 +50,8 @@ def make_memory_task(n_sequences=100, n_timesteps=20, *, lags=(3, 5), noise=0.0,
         raise ValueError(f"lags must be two non-negative integers, got {lags!r}.")
     if max(lags) >= n_timesteps:
         raise ValueError(f"n_timesteps={n_timesteps} must exceed the longest lag ({max(lags)}).")
+    if not (isinstance(noise, Real) and not isinstance(noise, bool) and 0 <= noise < np.inf):
+        raise ValueError(f"noise must be a finite number >= 0, got {noise!r}.")
     rng = check_random_state(random_state)
     X = rng.uniform(-1.0, 1.0, size=(n_sequences, n_timesteps, 2))
     y = np.zeros((n_sequences, n_timesteps, 1))
