@@ -598,3 +598,38 @@ def test_generate_compare_needs_a_page(trained, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("skgru generate: --compare") and ".html" in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("suffix", [".npy", ".png", ".bvh"])
+def test_a_failed_output_keeps_the_file_that_was_there(suffix, tmp_path, monkeypatch):
+    from skgru._commands import generate
+
+    skeleton, channels = _walk(12, 30.0)
+    (tmp_path / "in").mkdir()
+    write_bvh(tmp_path / "in" / "walk.bvh", skeleton, channels, 30.0, ground_invariant=False)
+    motion = read_bvh(tmp_path / "in" / "walk.bvh")
+    tmp_path = tmp_path / "out"
+    tmp_path.mkdir()
+    path = tmp_path / f"out{suffix}"
+    generate.write_output(motion, path)
+    before = path.read_bytes()
+
+    def half_written(target, *args, **kwargs):
+        with open(target, "wb") as f:
+            f.write(b"half")
+        raise OSError("No space left on device")
+
+    if suffix == ".bvh":
+        # The text is written as it is encoded: a lone surrogate stops it.
+        from skgru.mocap import _bvh_writer
+
+        monkeypatch.setattr(_bvh_writer, "_emit_joint", lambda out, *a: out.append("\ud800"))
+        error = UnicodeEncodeError
+    else:
+        monkeypatch.setattr(generate.np, "save", half_written)
+        monkeypatch.setattr(generate, "plot_filmstrip", lambda *a, **k: half_written(a[3]))
+        error = OSError
+    with pytest.raises(error):
+        generate.write_output(motion, path)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]

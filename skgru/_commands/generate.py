@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import persistence
+from .._replacing import replacing
 from ..mocap import generate_motion, plot_filmstrip, read_motions, save_gif, save_html
 from ._model_file import training_motion
 from ._options import (
@@ -31,6 +32,15 @@ def write_output(motion, path, *, view="side", step=1, compare=None):
     ``compare``, a Motion of the same skeleton, is shown beside it in a page.
     """
     suffix = Path(path).suffix.lower()
+    if suffix in (".html", ".bvh"):
+        # Their writers replace a file that is there only once the new one is whole.
+        _write(motion, path, suffix, view, step, compare)
+        return
+    with replacing(path) as partial:
+        _write(motion, partial, suffix, view, step, compare)
+
+
+def _write(motion, path, suffix, view, step, compare):
     if suffix == ".html":
         shown = [motion] if compare is None else [compare, motion]
         labels = (

@@ -15,6 +15,7 @@ from numbers import Integral, Real
 import numpy as np
 from sklearn.utils._param_validation import Interval, StrOptions, validate_params
 
+from .._replacing import replacing
 from ._root import ground_invariant_to_absolute
 from ._rotations import EULER_ORDERS, expmap_to_matrix, matrix_to_euler
 from .kinematics import check_channels
@@ -98,7 +99,8 @@ def write_bvh(
     Parameters
     ----------
     path : str or os.PathLike
-        Destination file (overwritten).
+        Destination file. A file already there is replaced once the new one
+        is written whole.
     skeleton : Skeleton
         Joint names (no whitespace) and tree.
     channels : array-like of shape (n_frames, 6 * n_joints)
@@ -185,7 +187,7 @@ def write_bvh(
     out.append(f"Frame Time: {1.0 / frame_rate:.15g}")
     row_fmt = " ".join([f"%.{int(decimals)}f"] * values.shape[1])
     out.extend(row_fmt % tuple(row) for row in values)
-    with open(os.fspath(path), "w", encoding="utf-8", newline="\n") as f:
+    with replacing(path) as partial, open(partial, "w", encoding="utf-8", newline="\n") as f:
         f.write("\n".join(out) + "\n")
 
 

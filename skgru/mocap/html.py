@@ -11,13 +11,13 @@ import base64
 import html
 import json
 import os
-import tempfile
 from importlib import resources
 from numbers import Real
 
 import numpy as np
 from sklearn.utils._param_validation import Interval, validate_params
 
+from .._replacing import replacing
 from .._version import __version__
 from .motion import Motion
 from .plotting import _FLOOR, _SIDE_COLOURS, _check_positions, _floor_gap, _headings, _units_of
@@ -320,20 +320,8 @@ def save_html(path, motions, *, labels=None, frame_rate=None, units=None, title=
     text = _page(data, title)
 
     path = os.fspath(path)
-    # Written beside the target and moved over it in one step, so that a
-    # failed write (a full disk, an interrupt) leaves neither a half-written
-    # page nor the loss of a page that was there.
-    handle, partial = tempfile.mkstemp(
-        prefix=".skgru-", suffix=".html.part", dir=os.path.dirname(os.path.abspath(path))
-    )
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-        # mkstemp makes the file private; a page is read by a browser.
-        os.chmod(partial, os.stat(path).st_mode & 0o777 if os.path.exists(path) else 0o644)
-        os.replace(partial, path)
-    except BaseException:
-        if os.path.exists(partial):
-            os.remove(partial)
-        raise
+    # A failed write leaves neither a half-written page nor the loss of a
+    # page that was there.
+    with replacing(path) as partial, open(partial, "w", encoding="utf-8", newline="\n") as f:
+        f.write(text)
     return path

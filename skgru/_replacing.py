@@ -1,0 +1,35 @@
+"""Files written beside their destination and moved over it in one step.
+
+A write that fails (a full disk, an interrupt, an error while a figure is
+drawn) then leaves the file that was there, rather than a half-written one.
+"""
+
+import os
+import secrets
+import stat
+from contextlib import contextmanager
+
+
+@contextmanager
+def replacing(path):
+    """Yield a temporary path beside ``path``; once the block succeeds it replaces ``path``.
+
+    The temporary name keeps ``path``'s extension, which writers such as
+    ``np.save`` and matplotlib read the format from. A file that is replaced
+    keeps its permissions.
+    """
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(f"Cannot write {path!r}: the folder {folder!r} does not exist.")
+    root, suffix = os.path.splitext(os.path.basename(path))
+    temporary = os.path.join(folder, f".{root}.{secrets.token_hex(8)}.part{suffix}")
+    try:
+        yield temporary
+        if os.path.exists(path):
+            os.chmod(temporary, stat.S_IMODE(os.stat(path).st_mode))
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.remove(temporary)
+        raise
