@@ -8,6 +8,7 @@ import argparse
 import sys
 
 from ._commands import generate, reproduce, train
+from ._version import __version__
 
 #: Command name -> its module, in the order ``skgru --help`` lists them.
 COMMANDS = {"reproduce": reproduce, "train": train, "generate": generate}
@@ -19,6 +20,7 @@ def build_parser():
         prog="skgru",
         description="skgru: scikit-learn estimators for gated recurrent sequence models.",
     )
+    parser.add_argument("--version", action="version", version=f"skgru {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
     commands.required = True
     for module in COMMANDS.values():

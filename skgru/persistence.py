@@ -446,6 +446,15 @@ def load(path, *, allow_pickle=False):
 
 
 @validate_params({"path": [str, os.PathLike]}, prefer_skip_nested_validation=True)
+def is_model_file(path):
+    """Whether the file at ``path`` begins as a file of :func:`save` does (its header unread)."""
+    try:
+        with open(path, "rb") as stream:
+            return stream.read(len(MAGIC)) == MAGIC
+    except OSError:
+        return False
+
+
 def read_metadata(path):
     """Read the metadata saved with a model, verifying the file first.
 

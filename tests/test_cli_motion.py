@@ -1,6 +1,7 @@
 """Tests of ``skgru train`` and ``skgru generate`` on files the tests write."""
 
 import dataclasses
+import re
 import warnings
 
 import numpy as np
@@ -169,6 +170,7 @@ def test_generate_draws_correlated_noise_as_generate_motion_does(trained, capsys
     folder, walk, model = trained
     out = folder / "correlated.npy"
     argv = ["generate", str(model), "--seed", str(walk), "--frames", "9", "--out", str(out)]
+    argv.append("--overwrite")  # each run replaces the last
     argv += ["--seed-frames", "20", "--noise-scale", "1", "--random-state", "3"]
     assert main([*argv, "--noise-correlation", "fitted"]) == 0
     fitted = load(model)
@@ -194,6 +196,7 @@ def test_a_model_with_an_error_model_trains_and_generates_from_the_command(train
     assert load(model)[-1].error_model == "ar1"
     out = folder / "ar1.npy"
     argv = ["generate", str(model), "--seed", str(walk), "--frames", "9", "--out", str(out)]
+    argv.append("--overwrite")  # each run replaces the last
     argv += ["--seed-frames", "20", "--noise-scale", "1", "--random-state", "3"]
     assert main(argv) == 0
     assert np.load(out).shape == (9, 54)
@@ -329,7 +332,15 @@ def test_errors_are_one_line_messages(trained, tmp_path, capsys):
     folder, walk, model = trained
     cases = [
         (["train", str(walk), "--out", str(tmp_path / "m"), "--param", "max_iter"], "NAME=VALUE"),
-        (["train", str(walk), "--out", str(tmp_path / "m"), "--param", "wings=2"], "wings"),
+        (
+            ["train", str(walk), "--out", str(tmp_path / "m"), "--param", "wings=2"],
+            "--param wings: GRUSequenceRegressor has no such parameter (it has alpha, ",
+        ),
+        (
+            ["train", str(walk), "--out", str(tmp_path / "m"), "--param", "normalizer__wings=2"],
+            "--param normalizer__wings: not a parameter of the pipeline's steps",
+        ),
+        (["train", str(tmp_path), "--out", str(tmp_path / "m")], "a folder, not a motion file"),
         (["train", str(tmp_path / "walk.txt"), "--out", str(tmp_path / "m")], "extension"),
         (["train", str(tmp_path / "none.bvh"), "--out", str(tmp_path / "m")], "no such file"),
         (
@@ -567,6 +578,7 @@ def test_generate_compare_with_a_short_or_used_up_seed_file(trained, capsys):
                 "--seed-frames",
                 "61",
                 "--compare",
+                "--overwrite",
             ]
         )
         == 0
@@ -615,8 +627,11 @@ def test_a_failed_output_keeps_the_file_that_was_there(suffix, tmp_path, monkeyp
     before = path.read_bytes()
 
     def half_written(target, *args, **kwargs):
-        with open(target, "wb") as f:
-            f.write(b"half")
+        if hasattr(target, "write"):
+            target.write(b"half")
+        else:
+            with open(target, "wb") as f:
+                f.write(b"half")
         raise OSError("No space left on device")
 
     if suffix == ".bvh":
@@ -633,3 +648,39 @@ def test_a_failed_output_keeps_the_file_that_was_there(suffix, tmp_path, monkeyp
         generate.write_output(motion, path)
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == [path.name]
+
+
+def test_outputs_never_replace_what_the_command_reads_nor_an_unasked_file(trained, capsys):
+    folder, walk, model = trained
+    seed = folder / "seed_copy.bvh"
+    seed.write_bytes(walk.read_bytes())
+    generate = ["generate", str(model), "--seed", str(seed), "--frames", "4"]
+    a_folder = folder / "frames.npy"
+    a_folder.mkdir()
+    for argv, message in [
+        ([*generate, "--out", str(seed), "--overwrite"], "is a file this command reads"),
+        ([*generate, "--out", str(a_folder)], "is a folder"),
+        ([*generate, "--out", str(folder / "no" / "x.npy")], "the folder .* does not exist"),
+        (["train", str(seed), "--out", str(seed), "--overwrite", *TINY], "this command reads"),
+        (["train", str(seed), "--out", str(model), *TINY], "exists; pass --overwrite"),
+        (["train", str(walk), "--out", str(seed), "--overwrite", *TINY], "is not one this"),
+    ]:
+        assert main(argv) == 1
+        assert re.search(message, capsys.readouterr().err)
+        assert seed.read_bytes() == walk.read_bytes()
+    out = folder / "UPPER.NPY"
+    assert main([*generate, "--out", str(out)]) == 0
+    first = np.load(out)
+    assert first.shape == (4, 54) and sorted(folder.glob("*UPPER*")) == [out]
+    assert main([*generate, "--out", str(out)]) == 1
+    assert "the file exists; pass --overwrite to replace it" in capsys.readouterr().err
+    assert main([*generate, "--out", str(out), "--overwrite", "--noise-scale", "1"]) == 0
+    assert not np.array_equal(np.load(out), first)
+
+
+def test_the_version_is_one_line(capsys):
+    from skgru import __version__
+
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out == f"skgru {__version__}\n"

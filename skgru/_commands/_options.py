@@ -3,6 +3,7 @@
 import argparse
 import ast
 import json
+import os
 import re
 import sys
 from pathlib import Path
@@ -66,6 +67,41 @@ def parse_param(text):
         except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
             continue
     return name, raw
+
+
+def add_overwrite_option(command):
+    """``--overwrite``: without it, an --out that exists is refused."""
+    command.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace --out if it exists (never a file the command reads)",
+    )
+
+
+def check_output(out, *, reads, overwrite, replaceable=None):
+    """Refuse an --out that would lose a file, before any work is done.
+
+    ``reads`` are the files the command reads, which it never replaces; an
+    existing --out needs ``overwrite``, and, where ``replaceable`` is given,
+    ``replaceable(out)`` to hold (a file of the kind the command writes).
+    """
+    out = Path(out)
+    if out.is_dir():
+        raise CommandError(f"--out {out}: is a folder; give the name of a file")
+    folder = out.absolute().parent
+    if not folder.is_dir():
+        raise CommandError(f"--out {out}: the folder {folder} does not exist")
+    if not out.exists():
+        return
+    if any(Path(p).exists() and os.path.samefile(out, p) for p in reads if p is not None):
+        raise CommandError(f"--out {out}: is a file this command reads; write to another file")
+    if not overwrite:
+        raise CommandError(f"--out {out}: the file exists; pass --overwrite to replace it")
+    if replaceable is not None and not replaceable(out):
+        raise CommandError(
+            f"--out {out}: the file exists and is not one this command writes; "
+            "it is not replaced, even with --overwrite"
+        )
 
 
 def add_reading_options(command):

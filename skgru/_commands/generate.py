@@ -15,7 +15,9 @@ from ..mocap import generate_motion, plot_filmstrip, read_motions, save_gif, sav
 from ._model_file import training_motion
 from ._options import (
     CommandError,
+    add_overwrite_option,
     add_reading_options,
+    check_output,
     correlation_or_fitted,
     non_negative_float,
     positive_int,
@@ -50,7 +52,10 @@ def _write(motion, path, suffix, view, step, compare):
     elif suffix == ".bvh":
         motion.write(path)
     elif suffix == ".npy":
-        np.save(path, motion.channels)
+        # Through a handle: np.save adds ".npy" to a name that does not end
+        # with it in lower case.
+        with open(path, "wb") as f:
+            np.save(f, motion.channels)
     elif suffix == ".gif":
         save_gif(motion.positions(), motion.skeleton, path, motion.frame_rate, step=step, view=view)
     else:
@@ -125,6 +130,7 @@ def _set_error_model(model, error_model):
 def generate(args, out=print):
     """Run ``skgru generate`` on parsed arguments; returns the generated Motion."""
     _check_output(args)
+    check_output(args.out, reads=[args.model, args.seed, args.asf], overwrite=args.overwrite)
     trained = training_motion(persistence.read_metadata(args.model))
     model = persistence.load(args.model)
     if args.error_model is not None:
@@ -233,6 +239,7 @@ def add_parser(commands):
         help="in an .html page, show the seed file's own frames after the seed "
         "beside the generated ones (as many as it has)",
     )
+    add_overwrite_option(parser)
     add_reading_options(parser)
     return parser
 

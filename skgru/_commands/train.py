@@ -22,7 +22,9 @@ from ..regressors import GRUSequenceRegressor
 from ._model_file import model_metadata
 from ._options import (
     CommandError,
+    add_overwrite_option,
     add_reading_options,
+    check_output,
     parse_param,
     positive_float,
     reading_options,
@@ -39,24 +41,43 @@ def make_model(params, *, random_state, verbose):
     model = Pipeline([("normalizer", MocapNormalizer(root_transform=True)), ("gru", gru)])
     nested = {k: v for k, v in params.items() if "__" in k}
     plain = {k: v for k, v in params.items() if "__" not in k}
+    for name in plain:
+        if name not in gru.get_params():
+            raise CommandError(
+                f"--param {name}: GRUSequenceRegressor has no such parameter (it has "
+                f"{', '.join(sorted(gru.get_params()))}; normalizer__NAME sets one of the "
+                "normaliser)"
+            )
     try:
-        gru.set_params(**plain)
         model.set_params(**nested)
-    except ValueError as exc:
-        raise CommandError(f"--param: {exc}") from None
+    except ValueError:
+        names = sorted(f"normalizer__{k}" for k in model.named_steps["normalizer"].get_params())
+        unknown = sorted(set(nested) - set(model.get_params()))
+        raise CommandError(
+            f"--param {', '.join(unknown) or ', '.join(nested)}: not a parameter of the "
+            f"pipeline's steps (the normaliser's are {', '.join(names)})"
+        ) from None
+    gru.set_params(**plain)
     return model
 
 
 def train(args, out=print):
     """Run ``skgru train`` on parsed arguments; returns the fitted model."""
+    check_output(
+        args.out,
+        reads=[*args.files, args.asf],
+        overwrite=args.overwrite,
+        replaceable=persistence.is_model_file,
+    )
     params = dict(parse_param(p) for p in args.param)
+    # Before the files are read: a mistyped --param is found at once.
+    model = make_model(params, random_state=args.random_state, verbose=not args.quiet)
     motions = read_motions(args.files, args.frame_rate, units=args.units, **reading_options(args))
     n_frames = sum(m.n_frames for m in motions)
     out(
         f"{len(motions)} motion(s), {n_frames} frames at {args.frame_rate:g} fps, "
         f"{motions[0].skeleton.n_joints} joints"
     )
-    model = make_model(params, random_state=args.random_state, verbose=not args.quiet)
     with warnings.catch_warnings():
         # The recipe trains for a fixed number of epochs, never to convergence.
         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -113,6 +134,7 @@ def add_parser(commands):
         "--random-state", metavar="R", type=int, default=0, help="seed of the training (default: 0)"
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_overwrite_option(parser)
     add_reading_options(parser)
     return parser
 

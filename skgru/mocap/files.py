@@ -157,16 +157,16 @@ def read_motion_file(path, *, asf=None, up_axis="y", amc_frame_rate=120.0, units
     (4, 30.0, 'cm')
     """
     path = Path(path)
+    # Said here, before a reader opens the file, so that every format gives
+    # the same one-line message.
+    if path.is_dir():
+        raise IsADirectoryError(f"{path}: a folder, not a motion file")
     suffix = path.suffix.lower()
     if suffix not in _SUFFIXES:
         raise MotionFileError(
             f"{path}: cannot tell the format from the extension {path.suffix!r} "
             f"(expected one of {', '.join(_SUFFIXES)})"
         )
-    # Said here, before a reader opens the file, so that every format gives
-    # the same one-line message.
-    if path.is_dir():
-        raise IsADirectoryError(f"{path}: a folder, not a motion file")
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such file")
     if suffix == ".bvh":
