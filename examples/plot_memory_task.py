@@ -115,8 +115,9 @@ fig.tight_layout()
 # What this shows
 # ---------------
 # Trained with Adam, as skgru does by default, the tanh RNN learns this
-# short-lag version of the task too, only a little less exactly than the
-# GRUs: the contrast the paper reports does not appear with this optimiser at
+# short-lag version of the task too, as exactly as the GRUs (the held-out
+# R^2 of the three models agree to two decimals):
+# the contrast the paper reports does not appear with this optimiser at
 # lags of 3 and 5 steps. Whether it comes from the paper's plain stochastic
 # gradient descent or shows at longer lags is what ``skgru reproduce``
 # measures (both optimisers, lags up to 40 steps, several seeds); the data

@@ -15,7 +15,7 @@ from numbers import Integral, Real
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
 from sklearn.utils._available_if import available_if
-from sklearn.utils._param_validation import Interval, Options, StrOptions, validate_params
+from sklearn.utils._param_validation import Interval, Options, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from . import _auto_parameters as auto_parameters
@@ -35,7 +35,7 @@ from ._sequences import (
     ndim,
     validate_on_copy,
 )
-from ._validation import FiniteInterval, StrictInterval
+from ._validation import FiniteInterval, StrictInterval, validate_method_params
 from ._version import __version__
 from .exceptions import VersionMismatchWarning
 
@@ -474,7 +474,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
 
     # ---------------------------------------------------------------- sample
 
-    @validate_params(SAMPLE_PARAMETERS, prefer_skip_nested_validation=True)
+    @validate_method_params(SAMPLE_PARAMETERS)
     def sample(self, X, n_steps, *, noise_scale=0.0, noise_correlation=0.0, random_state=None):
         """Generate ``n_steps`` frames after each seed sequence in ``X``.
 

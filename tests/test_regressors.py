@@ -204,6 +204,11 @@ def test_sample_argument_errors(seqs):
     model = GRUSequenceRegressor(**FAST).fit(seqs)
     with pytest.raises(ValueError, match=r"n_steps.*an int in the range \[1, inf\)"):
         model.sample(seqs, 0)
+    # Named after the estimator used, not the base class that defines sample.
+    for fitted in (model, TanhSequenceRegressor(**FAST).fit(seqs)):
+        name = type(fitted).__name__
+        with pytest.raises(ValueError, match=f"'n_steps' parameter of {name}.sample must"):
+            fitted.sample(seqs, 0)
     with pytest.raises(TypeError, match=r"n_steps.*an int .*Got 2.5"):
         model.sample(seqs, 2.5)
     with pytest.raises(TypeError, match=r"n_steps.*Got True"):
