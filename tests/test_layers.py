@@ -346,8 +346,15 @@ def test_importing_mocap_does_not_import_torch():
 
 
 #: The skgru modules outside skgru.mocap that it may load: the exceptions
-#: module, which imports nothing.
-MOCAP_MAY_IMPORT = ("skgru.exceptions",)
+#: module, and the writing of files beside their destination, which import
+#: nothing of skgru (test_what_mocap_may_import_imports_nothing_of_skgru).
+MOCAP_MAY_IMPORT = ("skgru.exceptions", "skgru._replacing")
+
+
+def test_what_mocap_may_import_imports_nothing_of_skgru():
+    modules, edges, _ = _import_graph()
+    for module in MOCAP_MAY_IMPORT:
+        assert module in modules and set(edges[module]) <= {"skgru"}, (module, edges[module])
 
 
 @pytest.mark.slow
