@@ -612,7 +612,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         if module is not None and devices.module_device(module).type != "cpu":
             # Pickles always hold CPU tensors, so they load without CUDA.
             state["module_"] = devices.to_cpu_copy(module)
-            state["_optimizer_state"] = None
+            if state.get("_optimizer_state") is not None:
+                state["_optimizer_state"] = devices.to_cpu_state(state["_optimizer_state"])
         state["_skgru_version"] = __version__
         return state
 

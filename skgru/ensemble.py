@@ -386,6 +386,13 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         # members share their width, and the first's loop settings serve all.
         generations = [m._generation() for m in self.estimators_]
         first = generations[0]
+        places = {str(devices.module_device(g.network)) for g in generations}
+        if len(places) > 1:
+            raise ValueError(
+                f"The members are on different devices ({', '.join(sorted(places))}); "
+                "sample feeds every member the same frames step by step, so they must "
+                "share one: give them all the same device and refit."
+            )
         seqs = check_sequences(self.estimators_[0], X, reset=False)
         correlation = noise_correlations(generations, noise_correlation)
         check_no_noise_correlation(generations, correlation)

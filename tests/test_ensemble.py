@@ -484,6 +484,22 @@ def test_bad_member_params_are_refused_before_any_fit(X, member_params, message)
     assert not hasattr(ensemble, "estimators_")
 
 
+def test_members_on_different_devices_are_refused_by_sample(X, monkeypatch):
+    # member_params may give the members different devices; sampling feeds
+    # them one frame, so it needs one device. Without CUDA, one member is
+    # made to report a GPU.
+    from skgru._nn import devices
+
+    ensemble = _ensemble(n_estimators=2, random_state=0).fit(X)
+    # The members' generation networks are asked in order: the second is "on a GPU".
+    answers = iter([torch.device("cpu"), torch.device("cuda", 0)])
+    monkeypatch.setattr(devices, "module_device", lambda m: next(answers))
+    with pytest.raises(ValueError, match=r"different devices \(cpu, cuda:0\); sample"):
+        ensemble.sample(X, 3)
+    monkeypatch.undo()
+    assert ensemble.sample(X, 3).shape == (X.shape[0], 3, X.shape[2])
+
+
 def test_member_params_survive_safe_save_and_load(X, tmp_path):
     ensemble = SeedEnsembleRegressor(
         _member(), n_estimators=2, random_state=0, member_params=[{"rollout_steps": 0}, {}]

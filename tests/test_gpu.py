@@ -170,6 +170,8 @@ def test_a_cuda_model_pickles_to_a_cpu_only_machine(cls, extra, seqs, cuda, monk
     for name, m in loaded.items():
         assert _on(m, "cpu"), name
         assert all(p.device.type == "cpu" for p in m.module_.state_dict().values()), name
+        moments = [v for s in m._optimizer_state["state"].values() for v in s.values()]
+        assert moments and all(v.device.type == "cpu" for v in moments), name
     for p in on_cpu[1:]:
         np.testing.assert_array_equal(p, on_cpu[0])
     np.testing.assert_allclose(on_cpu[0], pred, rtol=1e-9, atol=1e-12)
@@ -230,8 +232,8 @@ def test_the_pickled_state_of_a_gpu_model_holds_cpu_tensors(seqs, monkeypatch):
     """__getstate__ of a model on another device copies it to the CPU.
 
     Without CUDA, the model is made to report a CUDA device; what matters is
-    that the state gets a CPU copy without Adam's moments (tensors of that
-    device) and that the original keeps both.
+    that the state gets CPU copies of the network and of Adam's moments
+    (tensors of that device), and that the original keeps both.
     """
     model = GRUSequenceRegressor(hidden_size=4, max_iter=2, random_state=0).fit(seqs)
     module, moments = model.module_, model._optimizer_state
@@ -248,15 +250,23 @@ def test_the_pickled_state_of_a_gpu_model_holds_cpu_tensors(seqs, monkeypatch):
     monkeypatch.undo()
 
     assert copies == [module]
-    assert state["module_"] is not module and state["_optimizer_state"] is None
+    assert state["module_"] is not module
     assert all(t.device.type == "cpu" for t in state["module_"].state_dict().values())
     assert model.module_ is module and model._optimizer_state is moments
+    saved = state["_optimizer_state"]["state"]
+    assert saved.keys() == moments["state"].keys() and saved is not moments["state"]
+    for key, values in moments["state"].items():
+        for name, value in values.items():
+            assert saved[key][name] is not value
+            torch.testing.assert_close(saved[key][name], value, rtol=0, atol=0)
     fresh = GRUSequenceRegressor.__new__(GRUSequenceRegressor)
     fresh.__setstate__(state)
     np.testing.assert_array_equal(fresh.predict(seqs), model.predict(seqs))
-    # Warm-starting a model that lost its moments starts a fresh optimiser.
+    # Warm-started, the copy goes on with the moments, as the original does.
     fresh.set_params(warm_start=True).fit(seqs)
-    assert fresh.n_iter_ == model.n_iter_ + 2
+    model.set_params(warm_start=True).fit(seqs)
+    assert fresh.n_iter_ == model.n_iter_ == 4
+    np.testing.assert_array_equal(fresh.predict(seqs), model.predict(seqs))
 
 
 @pytest.mark.parametrize(

@@ -994,7 +994,7 @@ def test_loading_a_file_saved_by_another_version_warns(format, seqs, tmp_path, m
 
 
 def test_a_model_saved_from_a_gpu_loads_on_the_cpu(seqs, tmp_path, monkeypatch):
-    """The safe format stores what pickling stores: CPU tensors, no moments.
+    """The safe format stores what pickling stores: CPU tensors, moments included.
 
     Without CUDA, the model is made to report a CUDA device, as in test_gpu.
     """
@@ -1007,7 +1007,12 @@ def test_a_model_saved_from_a_gpu_loads_on_the_cpu(seqs, tmp_path, monkeypatch):
         warnings.simplefilter("error")
         loaded = load(path)
     assert devices.module_device(loaded.module_).type == "cpu" and loaded.device == "cuda"
-    assert loaded._optimizer_state is None and model._optimizer_state is not None
+    moments = [v for s in loaded._optimizer_state["state"].values() for v in s.values()]
+    assert moments and all(v.device.type == "cpu" for v in moments)
+    np.testing.assert_array_equal(loaded.predict(seqs), model.predict(seqs))
+    # It goes on from its moments as the model it was saved from does.
+    loaded.set_params(device="cpu", warm_start=True).fit(seqs)
+    model.set_params(device="cpu", warm_start=True).fit(seqs)
     np.testing.assert_array_equal(loaded.predict(seqs), model.predict(seqs))
 
 

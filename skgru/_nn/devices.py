@@ -98,6 +98,21 @@ def to_cpu_copy(module):
     return copy.deepcopy(module).cpu()
 
 
+def to_cpu_state(value):
+    """A copy of ``value`` (an optimiser's state dict) with every tensor on the CPU.
+
+    ``Optimizer.load_state_dict`` moves the tensors back to its parameters'
+    device, so the moments survive a pickle without CUDA at load time.
+    """
+    if torch.is_tensor(value):
+        return value.detach().cpu().clone()
+    if isinstance(value, dict):
+        return {key: to_cpu_state(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(to_cpu_state(item) for item in value)
+    return value
+
+
 def device_after_load(device):
     """Where a loaded model goes: the asked-for device if present, else the CPU."""
     if device == "cpu":
