@@ -25,6 +25,7 @@ from ._finite_outputs import check_finite_outputs, check_finite_steps
 from ._fit_input import validate_fit_input
 from ._nn import devices, inference
 from ._nn.error_model import correct_steps
+from ._nn.network import SequenceNetwork
 from ._scoring import gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from
 from ._sequence_member import Generation, check_no_noise_correlation, noise_correlations
@@ -603,6 +604,45 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         )
 
     # ----------------------------------------------------------- persistence
+
+    def _check_fitted_state(self):
+        """Raise ValueError where fitted attributes do not fit together.
+
+        A model file cannot prove its weights right, but a damaged or hostile
+        one must not make predictions of the wrong shape or negative
+        deviations: the safe format calls this on every model it loads.
+        """
+        module = getattr(self, "module_", None)
+        if module is None:
+            return
+        problems = []
+        if not isinstance(module, SequenceNetwork):
+            raise ValueError(f"module_ is a {type(module).__name__}, not a network")
+        config = module.config
+        n_in, n_out = getattr(self, "n_features_in_", None), getattr(self, "n_outputs_", None)
+        if n_in != config["input_size"]:
+            problems.append(f"n_features_in_={n_in!r} for a network of {config['input_size']}")
+        if n_out != config["output_size"]:
+            problems.append(f"n_outputs_={n_out!r} for a network of {config['output_size']}")
+        target_type = getattr(self, "_target_type", None)
+        if target_type not in targets.TARGET_TYPES:
+            problems.append(f"an unknown type of target {target_type!r}")
+        for name, low in (("residual_std_", 0.0), ("residual_autocorrelation_", -1.0)):
+            value = getattr(self, name, None)
+            if value is None:
+                continue
+            ok = (
+                isinstance(value, np.ndarray)
+                and value.shape == (config["output_size"],)
+                and value.dtype.kind == "f"
+                and bool(np.all(np.isfinite(value)))
+                and bool(np.all(value >= low))
+                and (name != "residual_autocorrelation_" or bool(np.all(value <= 1.0)))
+            )
+            if not ok:
+                problems.append(f"a {name} that is not {config['output_size']} values >= {low:g}")
+        if problems:
+            raise ValueError("its fitted attributes do not fit together: " + "; ".join(problems))
 
     def __getstate__(self):
         # A copy: BaseEstimator hands back the instance's own __dict__, and the

@@ -31,6 +31,7 @@ import io
 import json
 import math
 import re
+import struct
 import zipfile
 
 import numpy as np
@@ -59,6 +60,8 @@ _NAMES = {cls: name for name, cls in ESTIMATORS.items()}
 _DOCUMENT = "model"
 _MEMBER = re.compile(r"(model|a(0|[1-9][0-9]*))\.npy")
 _ZIP_MAGIC = b"PK\x03\x04"
+# A zip member's local header before its name and extra field.
+_LOCAL_HEADER_BYTES = 30
 
 _NETWORK_DTYPES = {"float32": torch.float32, "float64": torch.float64}
 _SCALAR_DTYPES = {
@@ -224,6 +227,8 @@ class _Encoder:
         }
 
     def _estimator(self, value, where):
+        if type(value) is Pipeline and value.memory is not None:
+            _refuse(where, "its memory caches pickles in a folder; set memory=None to save it")
         state = value.__getstate__()
         if type(state) is not dict:
             _refuse(where, f"its pickled state is a {_type_name(state)}, not a dict")
@@ -418,18 +423,33 @@ class _Decoder:
             )
             tensors[name] = self.decode(sub, f"{where}.{name}")
             _expect(
-                not tensors[name].is_floating_point() or tensors[name].dtype == dtype,
+                tensors[name].dtype == dtype,
                 f"{where}.{name}",
                 f"is {tensors[name].dtype}, not {dtype}",
             )
+        # Every layer has weights of its own, so a file claims no more layers
+        # than it holds tensors: building the layers below costs time and
+        # memory per layer even with no storage.
+        layers = config.get("num_layers", 1)
+        _expect(
+            type(layers) is int and 1 <= layers <= len(tensors),
+            f"{where}.config",
+            f"has num_layers={layers!r} for {len(tensors)} weight tensors",
+        )
         # Built first with no storage: sizes a damaged file claims cannot
         # claim memory, and every weight is checked against them.
         with torch.random.fork_rng(devices=[]), torch.device("meta"):
             shapes = {k: tuple(v.shape) for k, v in SequenceNetwork(**config).state_dict().items()}
         found = {k: tuple(v.shape) for k, v in tensors.items()}
-        _expect(
-            found == shapes, where, f"has weights {found} where its configuration needs {shapes}"
-        )
+        if found != shapes:
+            wrong = sorted(set(found) ^ set(shapes)) or sorted(
+                k for k in found if found[k] != shapes[k]
+            )
+            raise InvalidModelData(
+                f"{where} has weights that do not fit its configuration "
+                f"(first of {len(wrong)}: {wrong[0]!r}, {found.get(wrong[0])} where the "
+                f"configuration needs {shapes.get(wrong[0])})"
+            )
         # Layers draw initial weights from the global generator, which a load
         # must leave as it was; the weights are replaced at once anyway.
         with torch.random.fork_rng(devices=[]):
@@ -469,8 +489,26 @@ class _Decoder:
         for key, sub in attributes.items():
             _check_attribute(cls, key, where)
             state[key] = self.decode(sub, f"{where}.{key}")
+        _expect(
+            cls is not Pipeline or state.get("memory") is None,
+            where,
+            "sets a Pipeline's memory, a folder to cache pickles in, which a safe "
+            "file may not name",
+        )
         model = cls.__new__(cls)
         model.__setstate__(state)
+        try:
+            # What fit checks, checked before the parameters are used (a
+            # thread count, say) by predict.
+            model._validate_params()
+        except (TypeError, ValueError) as exc:
+            raise InvalidModelData(f"{where} has an invalid parameter: {exc}") from None
+        check = getattr(model, "_check_fitted_state", None)
+        if check is not None:
+            try:
+                check()
+            except ValueError as exc:
+                raise InvalidModelData(f"{where}: {exc}") from None
         return model
 
 
@@ -519,6 +557,7 @@ class _Archive:
                 f"holds a compressed member {member.filename!r}",
             )
         _expect(f"{_DOCUMENT}.npy" in self.names, "its .npz archive", "has no model document")
+        _expect(_disjoint(members, payload), "its .npz archive", "has members that overlap")
         try:
             self.npz = np.load(io.BytesIO(payload), allow_pickle=False)
         except Exception as exc:
@@ -537,6 +576,23 @@ class _Archive:
             raise
         except Exception as exc:
             raise InvalidModelData(f"its model document cannot be read: {exc}") from None
+
+
+def _disjoint(members, payload):
+    """Whether no two members share a byte: each ends before the next begins.
+
+    Members that overlap would let a small file unpack into many times its
+    size (some versions of ``zipfile`` do not look).
+    """
+    end = 0
+    for member in sorted(members, key=lambda m: m.header_offset):
+        start = member.header_offset
+        local = payload[start : start + _LOCAL_HEADER_BYTES]
+        if start < end or len(local) < _LOCAL_HEADER_BYTES:
+            return False
+        name_length, extra_length = struct.unpack("<HH", local[26:30])
+        end = start + _LOCAL_HEADER_BYTES + name_length + extra_length + member.compress_size
+    return end <= len(payload)
 
 
 def _refuse_constant(name):

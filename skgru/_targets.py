@@ -32,6 +32,8 @@ LAST_2D = "last_2d"
 PER_STEP = "per_step"
 # The types whose target is read from the last step of each sequence.
 ONE_PER_SEQUENCE = (LAST_1D, LAST_2D)
+#: Every type of target a fit can have.
+TARGET_TYPES = (NEXT_STEP, LAST_1D, LAST_2D, PER_STEP)
 
 PER_STEP_MODEL = (
     "This model predicts one output per step; y must be 3D or a list of 2D arrays "
@@ -226,6 +228,7 @@ __all__ = [
     "LAST_2D",
     "PER_STEP",
     "ONE_PER_SEQUENCE",
+    "TARGET_TYPES",
     "PER_STEP_MODEL",
     "ONE_PER_SEQUENCE_MODEL",
     "Sequences",

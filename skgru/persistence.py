@@ -277,11 +277,17 @@ def _read_header(stream, path):
         raise ValueError(f"{path!r} is corrupt: its header length ({length} bytes) is invalid.")
     raw = _read_exactly(stream, length, path, "header")
     try:
-        header = json.loads(raw.decode("utf-8"))
+        header = json.loads(raw.decode("utf-8"), object_pairs_hook=_unique_keys)
         file_format = header["format"]
-    except (UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as exc:
+    except (ValueError, KeyError, TypeError, RecursionError) as exc:
+        # ValueError holds bad UTF-8, bad JSON, a repeated key and a number
+        # too long to convert; RecursionError a nesting too deep to parse.
         raise ValueError(f"{path!r} is corrupt: its skgru header cannot be read.") from exc
-    if not isinstance(file_format, int) or file_format < _PICKLE_ONLY_FORMAT:
+    if (
+        type(file_format) is not int
+        or file_format < _PICKLE_ONLY_FORMAT
+        or (file_format == _PICKLE_ONLY_FORMAT and header.get("encoding", "pickle") != "pickle")
+    ):
         raise ValueError(f"{path!r} is corrupt: its skgru header is invalid.")
     if file_format > _PICKLE_ONLY_FORMAT:
         # Every format from 2 on follows its header with the header's SHA-256.
@@ -289,6 +295,13 @@ def _read_header(stream, path):
         if hashlib.sha256(raw).digest() != digest:
             raise ValueError(f"{path!r} is corrupt: its header does not match the header checksum.")
     _check_header(header, path)
+    return header
+
+
+def _unique_keys(pairs):
+    header = dict(pairs)
+    if len(header) != len(pairs):
+        raise ValueError("a JSON object of the header repeats a key")
     return header
 
 

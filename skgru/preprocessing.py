@@ -358,6 +358,52 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
         adopt_input_attributes(self, recorder)
         return self
 
+    def _check_fitted_state(self):
+        """Raise ValueError where fitted attributes do not fit together.
+
+        The safe model format calls this on every normaliser it loads, so
+        that a damaged file cannot pick wrong channels or divide by zero.
+        """
+        if not hasattr(self, "feature_columns_"):
+            return
+        n_in = getattr(self, "n_features_in_", None)
+        kept, dropped = self.feature_columns_, self.constant_columns_
+        columns_ok = (
+            type(n_in) is int
+            and all(
+                isinstance(c, np.ndarray) and c.ndim == 1 and c.dtype.kind == "i"
+                for c in (kept, dropped)
+            )
+            and np.array_equal(np.sort(np.concatenate([kept, dropped])), np.arange(n_in))
+            and np.all(np.diff(kept) > 0)
+        )
+        if not columns_ok:
+            raise ValueError(
+                "its fitted attributes do not fit together: feature_columns_ and "
+                f"constant_columns_ are not a split of the {n_in!r} input columns"
+            )
+        n_out = kept.size
+        for name, positive in (("mean_", False), ("scale_", True), ("constant_values_", False)):
+            value = getattr(self, name)
+            size = dropped.size if name == "constant_values_" else n_out
+            ok = (
+                isinstance(value, np.ndarray)
+                and value.shape == (size,)
+                and value.dtype.kind == "f"
+                and bool(np.all(np.isfinite(value)))
+                and (not positive or bool(np.all(value > 0)))
+            )
+            if not ok:
+                raise ValueError(
+                    f"its fitted attributes do not fit together: {name} is not "
+                    f"{size} finite values{' above 0' if positive else ''}"
+                )
+        if getattr(self, "n_features_out_", None) != n_out:
+            raise ValueError(
+                "its fitted attributes do not fit together: n_features_out_ is not the "
+                f"{n_out} feature columns"
+            )
+
     def _transform(self, X):
         check_is_fitted(self)
         data = check_sequences(self, X, reset=False)

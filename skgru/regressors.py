@@ -178,7 +178,8 @@ _SHARED_PARAMETERS = """
         always holds CPU tensors and loads on machines without CUDA.
     n_threads : int or None, default=1
         torch intra-op threads used during fit, predict and sample, restored
-        afterwards; -1 uses one per CPU core and None leaves torch's setting.
+        afterwards; -1 uses one per CPU core (as does any count above it) and
+        None leaves torch's setting.
         One thread is fastest for small models and never oversubscribes the
         machine when several fits run in parallel.
     random_state : int, RandomState instance or None, default=None

@@ -280,3 +280,18 @@ def test_the_memory_task_refuses_a_noise_that_is_no_standard_deviation(noise):
     with pytest.raises(ValueError, match="noise must be a finite number >= 0"):
         make_memory_task(5, 10, noise=noise)
     assert np.isfinite(make_memory_task(5, 10, noise=np.float64(0.5), random_state=0)[1]).all()
+
+
+def test_a_thread_count_above_the_cores_uses_the_cores():
+    # Far more threads than cores kill the process inside the thread pool
+    # (a model file could carry any count).
+    import os
+
+    import torch
+
+    from skgru._nn import devices
+
+    before = torch.get_num_threads()
+    with devices.torch_threads(10**6):
+        assert torch.get_num_threads() == (os.cpu_count() or 1)
+    assert torch.get_num_threads() == before

@@ -13,6 +13,7 @@ import json
 import os
 import pathlib
 import pickle
+import struct
 import subprocess
 import sys
 import textwrap
@@ -482,6 +483,13 @@ NETWORK = ATTRS + ["module_"]
         (NETWORK + ["dtype"], "float16", "dtype"),
         (NETWORK + ["config", "os_system"], 1, "lacks"),
         (NETWORK + ["config", "hidden_size"], 10**7, "configuration needs"),
+        # Layers cost time and memory to build even without storage.
+        (NETWORK + ["config", "num_layers"], 10**9, "num_layers=1000000000 for 8 weight"),
+        (NETWORK + ["config", "num_layers"], True, "num_layers=True for"),
+        (["root", "params", "max_iter"], -1, "invalid parameter: The 'max_iter' parameter"),
+        (ATTRS + ["n_features_in_"], 2, "do not fit together: n_features_in_=2 for a network"),
+        (ATTRS + ["n_outputs_"], 7, "n_outputs_=7 for a network of 3"),
+        (ATTRS + ["_target_type"], "nonsense", "an unknown type of target 'nonsense'"),
         (NETWORK + ["state", "readout.bias"], 1.0, "not a tensor"),
         (["root"], [1, 2], "holds a None"),
     ],
@@ -494,6 +502,177 @@ def test_a_document_outside_the_format_is_a_value_error_naming_the_problem(
     with pytest.raises(ValueError, match=message) as info:
         load(crafted)
     assert str(crafted) in str(info.value) and "intact" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "attribute, change, message",
+    [
+        ("residual_std_", lambda a: -a, "a residual_std_ that is not 3 values >= 0"),
+        ("residual_std_", lambda a: np.concatenate([a, a]), "residual_std_ that is not 3"),
+        ("residual_autocorrelation_", lambda a: a + 2.0, "residual_autocorrelation_ that is"),
+        ("module_.readout.bias", lambda a: a.astype(np.int64), "is torch.int64, not torch"),
+    ],
+)
+def test_fitted_arrays_that_do_not_fit_the_model_are_refused(
+    attribute, change, message, seqs, tmp_path
+):
+    # Such a file would give deviations of the wrong sign or shape, not an error.
+    path = save(_small(GRUSequenceRegressor, {}).fit(seqs), tmp_path / "m.skgru")
+
+    def edit(document, arrays):
+        node = document["root"]["attributes"]
+        for part in attribute.split(".", 1):
+            node = node[part] if part in node else node["state"][part]
+        arrays[node["key"]] = change(arrays[node["key"]])
+
+    crafted = _rewrite(path, edit, tmp_path / "bad.skgru")
+    with pytest.raises(ValueError, match=message) as info:
+        load(crafted)
+    assert "intact" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "attribute, value, message",
+    [
+        ("feature_columns_", np.array([2, 2, 2]), "not a split of the 5 input columns"),
+        ("scale_", np.zeros(3), "scale_ is not 3 finite values above 0"),
+        ("mean_", np.zeros(2), "mean_ is not 3 finite values"),
+    ],
+)
+def test_a_normaliser_whose_columns_or_scales_do_not_fit_is_refused(
+    attribute, value, message, tmp_path
+):
+    X = np.random.RandomState(0).normal(size=(3, 8, 5))
+    X[..., [1, 3]] = 1.0  # constant: dropped
+    path = save(MocapNormalizer().fit(X), tmp_path / "n.skgru")
+
+    def edit(document, arrays):
+        key = document["root"]["attributes"][attribute]["key"]
+        arrays[key] = value.astype(arrays[key].dtype)
+
+    with pytest.raises(ValueError, match=message):
+        load(_rewrite(path, edit, tmp_path / "bad.skgru"))
+    assert load(path).transform(X).shape == (3, 8, 3)
+
+
+def test_a_pipeline_that_caches_in_a_folder_is_not_a_safe_file(seqs, tmp_path):
+    # Its memory names a folder whose pickles joblib would read back.
+    pipeline = Pipeline([("gru", _small(GRUSequenceRegressor, {}))], memory=str(tmp_path))
+    pipeline.fit(seqs)
+    with pytest.raises(TypeError, match="memory caches pickles in a folder; set memory=None"):
+        save(pipeline, tmp_path / "p.skgru")
+    path = save(pipeline.set_params(memory=None), tmp_path / "p.skgru")
+    crafted = _rewrite(
+        path, lambda d, a: _set_in(d, ["root", "params", "memory"], "/tmp"), tmp_path / "m.skgru"
+    )
+    with pytest.raises(ValueError, match="sets a Pipeline's memory"):
+        load(crafted)
+
+
+def _npy(array):
+    buffer = io.BytesIO()
+    np.lib.format.write_array(buffer, array, allow_pickle=False)
+    return buffer.getvalue()
+
+
+def _local_header(name, data):
+    crc = zipfile.crc32(data)
+    return (
+        struct.pack(
+            "<IHHHHHIIIHH", 0x04034B50, 20, 0, 0, 0, 0x21, crc, len(data), len(data), len(name), 0
+        )
+        + name
+    )
+
+
+def _directory_record(name, data, offset):
+    crc = zipfile.crc32(data)
+    return (
+        struct.pack(
+            "<IHHHHHHIIIHHHHHII",
+            0x02014B50,
+            20,
+            20,
+            0,
+            0,
+            0,
+            0x21,
+            crc,
+            len(data),
+            len(data),
+            len(name),
+            0,
+            0,
+            0,
+            0,
+            0,
+            offset,
+        )
+        + name
+    )
+
+
+def test_archive_members_that_share_bytes_are_refused(seqs, tmp_path):
+    # Each extra member's data holds the next member whole, local header and
+    # all: every member reads back on its own, so a file of K bytes would
+    # unpack into N * K bytes of arrays.
+    path = save(_small(GRUSequenceRegressor, {}).fit(seqs), tmp_path / "m.skgru")
+    header, payload = _split(Path(path).read_bytes())
+    document, arrays = _members(payload)
+    chain = [f"a{len(arrays) + i}" for i in range(3)]
+    document["root"]["attributes"]["junk_"] = [{"type": "ndarray", "key": k} for k in chain]
+    text = json.dumps(document).encode("utf-8")
+    members = [(b"model.npy", _npy(np.frombuffer(text, dtype=np.uint8)))]
+    members += [(f"{k}.npy".encode(), _npy(v)) for k, v in arrays.items()]
+    datas, inner = [], np.full(1000, 7, dtype=np.uint8)
+    nested = b""
+    for key in reversed(chain):
+        data = _npy(np.frombuffer(nested, dtype=np.uint8)) if nested else _npy(inner)
+        datas.insert(0, data)
+        nested = _local_header(f"{key}.npy".encode(), data) + data
+    archive, directory = bytearray(), bytearray()
+    for name, data in members:
+        directory += _directory_record(name, data, len(archive))
+        archive += _local_header(name, data) + data
+    names = [f"{key}.npy".encode() for key in chain]
+    blocks = [len(_local_header(n, d)) + len(d) for n, d in zip(names, datas)]
+    offsets = [len(archive)]
+    for i in range(len(chain) - 1):
+        # The next member's local header starts inside this member's data,
+        # right after its .npy header.
+        offsets.append(offsets[-1] + blocks[i] - blocks[i + 1])
+    archive += nested
+    for name, data, offset in zip(names, datas, offsets):
+        directory += _directory_record(name, data, offset)
+    count = len(members) + len(chain)
+    archive_start = len(archive)
+    archive += directory + struct.pack(
+        "<IHHHHIIH", 0x06054B50, 0, 0, count, count, len(directory), archive_start, 0
+    )
+    crafted = tmp_path / "overlap.skgru"
+    crafted.write_bytes(_assemble(header, bytes(archive)))
+    with pytest.raises(ValueError, match="its .npz archive has members that overlap"):
+        load(crafted)
+
+
+@pytest.mark.parametrize(
+    "raw",
+    [
+        b'{"format": 2, "format": 2}',
+        b'{"format": true}',
+        b"[" * 5000 + b"]" * 5000,
+        b'{"format": ' + b"9" * 5000 + b"}",
+        b'{"format": 1, "encoding": "npz"}',
+    ],
+    ids=["repeated-key", "bool-format", "deep", "long-number", "npz-in-format-1"],
+)
+def test_a_header_outside_the_format_is_corrupt_naming_the_file(raw, seqs, tmp_path):
+    path = tmp_path / "bad.skgru"
+    path.write_bytes(MAGIC + len(raw).to_bytes(4, "big") + raw + hashlib.sha256(raw).digest())
+    for read in (load, read_metadata):
+        with pytest.raises(ValueError, match="is corrupt: its skgru header") as info:
+            read(path)
+        assert str(path) in str(info.value)
 
 
 @pytest.mark.parametrize(

@@ -17,13 +17,17 @@ TORCH_DTYPES = {"float32": torch.float32, "float64": torch.float64}
 def torch_threads(n_threads):
     """Run the block with ``n_threads`` intra-op torch threads, then restore.
 
-    ``None`` leaves torch's setting alone; ``-1`` means one per CPU core.
+    ``None`` leaves torch's setting alone; ``-1`` means one per CPU core,
+    and no count goes above that.
     """
     if n_threads is None:
         yield
         return
     previous = torch.get_num_threads()
-    wanted = (os.cpu_count() or 1) if n_threads == -1 else int(n_threads)
+    cores = os.cpu_count() or 1
+    # More threads than cores only compete for them, and an absurd count (a
+    # hostile model file's, say) kills the process inside the thread pool.
+    wanted = cores if n_threads == -1 else min(int(n_threads), cores)
     if wanted != previous:
         torch.set_num_threads(wanted)
     try:
