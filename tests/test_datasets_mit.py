@@ -152,3 +152,17 @@ def test_checksum_mismatch(tmp_path, mit_contents, mit_raw):
     walking = load_mit_walking(path, check_sha256=False)
     for seq, raw in zip(walking.data, mit_raw):
         np.testing.assert_array_equal(seq, raw)
+
+
+@pytest.mark.parametrize("damage", ["header", "compressed"])
+def test_a_damaged_file_is_a_value_error_naming_it(damage, mit_path, tmp_path):
+    # scipy raises IndexError on a header cut short, zlib.error inside the data.
+    data = bytearray(mit_path.read_bytes())
+    if damage == "header":
+        data = data[:100]
+    else:
+        data[len(data) // 2] ^= 0xFF
+    bad = tmp_path / "motion.mat"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match=str(bad)):
+        load_mit_walking(bad, check_sha256=False)

@@ -196,3 +196,14 @@ def test_failed_redownload_keeps_the_old_file(tmp_path, fresh):
 def test_no_checksum_accepts_the_file(tmp_path, fresh):
     walking = fetch_mit_walking(tmp_path, url=fresh.url, sha256=None, timeout=10)
     assert [seq.shape[0] for seq in walking.data] == [438, 260, 3128]
+
+
+def test_a_data_home_that_is_a_file_is_refused_naming_it(tmp_path):
+    from skgru.datasets import fetch_cmu_motion_prediction
+
+    not_a_folder = tmp_path / "data.txt"
+    not_a_folder.write_text("mine")
+    for fetch in (fetch_mit_walking, fetch_cmu_motion_prediction):
+        with pytest.raises(ValueError, match=f"data_home '{not_a_folder}' is a file, not a folder"):
+            fetch(data_home=not_a_folder, download_if_missing=False)
+    assert not_a_folder.read_text() == "mine"

@@ -84,13 +84,39 @@ def test_npss_of_a_constant_against_a_sine_is_the_sine_bin(k, constant):
 
 
 def test_npss_counts_the_mean_in_the_dc_bin():
-    # Real 1 + 2 sin(bin 4): power 1**2 * 64**2 = 4096 at DC and
-    # 2**2 * 1024 = 4096 at bin 4, half the mass at each. Generated: a
-    # constant, all its mass at DC. The cumulative sums are 1/2 and 1 at bins
-    # 0 .. 3, and both 1 from bin 4 on: distance 4 * 1/2 = 2.
+    # Real 1 + 2 sin(bin 4): its power is 64**2 = 4096 at DC (the mean 1 over
+    # 64 frames) and 2 * 4096 at bin 4 (|rfft|**2 = 4096, twice: the bin holds
+    # the frequencies +4 and -4), a third of the mass at DC and two thirds at
+    # bin 4; in all 64 * (1 + 2**2 / 2) * 64, as Parseval says. Generated: a
+    # constant, all its mass at DC. The cumulative sums are 1/3 and 1 at bins
+    # 0 .. 3, and both 1 from bin 4 on: distance 4 * 2/3.
     real = one_feature(1.0 + sine(4, amplitude=2.0))
     generated = one_feature(np.full(N_FRAMES, 3.0))
-    assert npss(real, generated) == pytest.approx(2.0)
+    assert npss(real, generated) == pytest.approx(8 / 3)
+
+
+@pytest.mark.parametrize("n_frames", [64, 65])
+def test_npss_weighs_by_the_total_power_and_folds_the_two_sided_spectrum(n_frames):
+    # The weight of each feature is its total power, n_frames times its sum of
+    # squares (Parseval); the spectrum is numpy's two-sided one with each
+    # negative frequency added to its positive one.
+    rng = np.random.default_rng(3)
+    real = rng.normal(size=(n_frames, 3)) + [0.0, 2.0, -5.0]
+    generated = rng.normal(size=(n_frames, 3)) * 2.0 + 1.0
+
+    def folded(x):
+        two_sided = np.abs(np.fft.fft(x, axis=0)) ** 2
+        half = n_frames // 2 + 1
+        power = two_sided[:half].copy()
+        for k in range(1, (n_frames + 1) // 2):
+            power[k] += two_sided[n_frames - k]
+        return power
+
+    p, q = folded(real), folded(generated)
+    np.testing.assert_allclose(p.sum(axis=0), n_frames * (real**2).sum(axis=0))
+    emd = np.abs(np.cumsum(p / p.sum(0), 0) - np.cumsum(q / q.sum(0), 0)).sum(0)
+    expected = (p.sum(0) * emd).sum() / p.sum()
+    assert npss(real, generated) == pytest.approx(expected, rel=1e-12)
 
 
 def test_npss_gives_a_real_feature_without_power_no_weight():

@@ -4,6 +4,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -74,6 +75,7 @@ def _check_report(out, with_motion):
     assert memory["finding"]
     _check_adding(data)
     text = (out / "report.md").read_text()
+    _check_tables(text)
     sections = [line for line in text.splitlines() if line.startswith("## ")]
     assert sections[:6] == [
         "## The paper's claims and our numbers",
@@ -117,6 +119,52 @@ def _check_adding(data):
 
 
 @pytest.mark.slow
+def _cells(line):
+    # Markdown splits a table row on every pipe not escaped by a backslash.
+    return len(re.split(r"(?<!\\)\|", line.strip().strip("|")))
+
+
+def _check_tables(text):
+    """Every table's rows have as many cells as its header, or it does not render."""
+    lines = text.splitlines()
+    for i, line in enumerate(lines[1:], start=1):
+        if re.fullmatch(r"\|(\s*:?-+:?\s*\|)+", line.strip()):
+            width = _cells(line)
+            assert _cells(lines[i - 1]) == width, lines[i - 1]
+            for row in lines[i + 1 :]:
+                if not row.startswith("|"):
+                    break
+                assert _cells(row) == width, row
+
+
+def test_the_table_check_counts_escaped_pipes_as_text():
+    good = "| a | max \\|z\\| |\n|---|---|\n| 1 | 2 |\n"
+    _check_tables(good)
+    with pytest.raises(AssertionError):
+        _check_tables(good.replace("\\|", "|"))
+
+
+def test_a_damaged_mit_file_stops_the_run_before_any_fit(mit_path, tmp_path, capsys):
+    damaged = tmp_path / "motion.mat"
+    data = bytearray(mit_path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    damaged.write_bytes(bytes(data))
+    out = tmp_path / "report"
+    assert main(["reproduce", "--quick", "--mocap", str(damaged), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert str(damaged) in err and "Traceback" not in err and "memory task" not in err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_an_unwritable_report_stops_the_run_before_any_fit(tmp_path, capsys):
+    out = tmp_path / "report"
+    (out / "report.md").mkdir(parents=True)
+    assert main(["reproduce", "--quick", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert f"{out / 'report.md'} is a folder" in err and "memory task" not in err
+    assert sorted(p.name for p in out.iterdir()) == ["report.md"]
+
+
 def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     out = tmp_path / "report"
     status = main(
@@ -188,7 +236,7 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert "lcollar_ry" in motion["data"]["train_channels_beyond"]
     assert "lknee_ry" not in motion["data"]["train_channels_beyond"]
     assert f"The real training frames reach {frames.max():.2f} themselves" in text
-    assert "| generation | median std ratio | gait period | blow-up | max |z| |" in text
+    assert "| generation | median std ratio | gait period | blow-up | max \\|z\\| |" in text
     # The recipe's networks over their seeds, each kind with more than one
     # network on its own (4 networks: 3 teacher-forced, 1 with rollouts, which
     # has no spread), and the Gaussian output against the ridge AR's.

@@ -13,4 +13,7 @@ def data_home_path(data_home=None):
     """
     if data_home is None:
         data_home = os.environ.get("SCIKIT_LEARN_DATA", os.path.join("~", "scikit_learn_data"))
-    return Path(os.fspath(data_home)).expanduser()
+    path = Path(os.fspath(data_home)).expanduser()
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"data_home {str(path)!r} is a file, not a folder to keep data sets in.")
+    return path

@@ -47,6 +47,17 @@ def _normalised_cumulative_power(power, total):
     {"real": ["array-like"], "generated": ["array-like"]},
     prefer_skip_nested_validation=True,
 )
+def _one_sided_power(values):
+    """The power spectrum over frequencies 0 to Nyquist along axis 1, by Parseval.
+
+    A bin strictly between DC and Nyquist holds the power of a positive and
+    a negative frequency of the two-sided spectrum, so it counts twice.
+    """
+    power = np.abs(np.fft.rfft(values, axis=1)) ** 2
+    power[:, 1 : (values.shape[1] + 1) // 2] *= 2.0
+    return power
+
+
 def npss(real, generated):
     """Normalised power spectrum similarity (NPSS) of generated to real motion.
 
@@ -93,14 +104,17 @@ def npss(real, generated):
     For sequence ``s`` and feature ``d`` with real values ``x`` and generated
     values ``y`` over the ``T`` frames:
 
-    1. the power spectra ``P = |rfft(x)|**2`` and ``Q = |rfft(y)|**2`` over
-       the ``T // 2 + 1`` frequency bins from 0 (DC) to the Nyquist
-       frequency, the mean of the feature included in bin 0;
+    1. the power spectra ``P`` and ``Q``: ``|rfft(x)|**2`` and
+       ``|rfft(y)|**2`` over the ``T // 2 + 1`` frequency bins from 0 (DC) to
+       the Nyquist frequency, every bin strictly between the two doubled, as
+       it holds the power of two frequencies of the two-sided spectrum (one of
+       either sign); the mean of the feature is in bin 0;
     2. the normalised spectra ``p = P / sum(P)`` and ``q = Q / sum(Q)``;
     3. their earth mover's distance, which on a line of equally spaced bins is
        the L1 norm of the difference of the cumulative sums:
        ``emd[s, d] = sum(abs(cumsum(p) - cumsum(q)))``;
-    4. the weight ``w[s, d] = sum(P)``, the real feature's total power.
+    4. the weight ``w[s, d] = sum(P)``, the real feature's total power
+       (``T`` times its sum of squares, by Parseval's theorem).
 
     The result is ``sum(w * emd) / sum(w)``, over all (sequence, feature)
     pairs together: a sequence or feature that moves more counts more.
@@ -114,12 +128,13 @@ def npss(real, generated):
     has all its power at DC and keeps its weight.
 
     This follows the definition in the paper. The spectrum here is the
-    one-sided one of :func:`numpy.fft.rfft`, so frequencies stay in order from
-    0 to Nyquist; the code released with the paper takes the two-sided
-    spectrum of :func:`numpy.fft.fft`. The two give the same value when no
-    feature, real or generated, has power in the DC or the Nyquist bin (for
-    instance sums of sines at whole bins strictly between them); otherwise
-    they differ.
+    two-sided one folded onto the frequencies from 0 to Nyquist, so that they
+    stay in order; the code released with the paper takes the two-sided
+    spectrum of :func:`numpy.fft.fft` in its own order, where the negative
+    frequencies follow the positive ones. The two give the same value when
+    no feature, real or generated, has power in the DC or the Nyquist bin
+    (for instance sums of sines at whole bins strictly between them);
+    otherwise they differ.
 
     References
     ----------
@@ -163,8 +178,8 @@ def npss(real, generated):
     if n_sequences == 0 or n_features == 0:
         raise ValueError(f"real and generated have no sequence or no feature (shape {real.shape})")
 
-    real_power = np.abs(np.fft.rfft(real, axis=1)) ** 2
-    generated_power = np.abs(np.fft.rfft(generated, axis=1)) ** 2
+    real_power = _one_sided_power(real)
+    generated_power = _one_sided_power(generated)
     weight = real_power.sum(axis=1)
     if not np.any(weight > 0):
         raise ValueError(

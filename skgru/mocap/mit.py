@@ -9,6 +9,7 @@ and the download (:func:`skgru.datasets.fetch_mit_walking`).
 """
 
 import os
+import zlib
 
 import numpy as np
 from scipy.io import loadmat
@@ -161,7 +162,18 @@ def read_mit_walking_file(path):
     with open(os.fspath(path), "rb") as f:
         try:
             contents = loadmat(f, squeeze_me=False, struct_as_record=False)
-        except (MatReadError, ValueError, TypeError, OSError, NotImplementedError) as exc:
+        except (
+            MatReadError,
+            ValueError,
+            TypeError,
+            OSError,
+            NotImplementedError,
+            # A damaged file fails inside scipy's readers: its compressed
+            # data (zlib.error) or a header too short for them (IndexError).
+            zlib.error,
+            IndexError,
+            EOFError,
+        ) as exc:
             raise _not_this_data(
                 path, f"scipy.io.loadmat cannot read it as a MATLAB file ({exc})"
             ) from exc

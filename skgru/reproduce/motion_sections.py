@@ -76,7 +76,7 @@ def _motion_long(motion):
             "median std ratio",
             f"gait period ({motion.data.gait_feature})",
             "blow-up",
-            "max |z|",
+            "max \\|z\\|",
         ],
         rows,
     )
@@ -214,7 +214,9 @@ def _likelihood(motion, continuation_frames):
         "standard deviations, over to the next by each feature's correlation of the "
         'networks\' consecutive held-out errors (`noise_correlation="fitted"`):',
         "",
-        *_table(["generation", "median std ratio", "gait period", "blow-up", "max |z|"], long_rows),
+        *_table(
+            ["generation", "median std ratio", "gait period", "blow-up", "max \\|z\\|"], long_rows
+        ),
         "",
         *_generation_measures(result, continuation_frames),
     ]
@@ -322,7 +324,7 @@ def _forecasting(motion, settings):
                 "median std ratio",
                 "gait period",
                 "blow-up",
-                "max |z|",
+                "max \\|z\\|",
                 "NPSS",
                 "diversity",
                 f"coverage {horizon} frames ahead",

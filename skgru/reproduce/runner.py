@@ -186,14 +186,12 @@ def _motion_figures(arrays, settings, out_dir, progress):
     return paths
 
 
-def _motion_stage(mocap, searched, settings, out_dir, progress, n_jobs):
+def _motion_stage(mocap, walking, searched, settings, out_dir, progress, n_jobs):
     """The motion experiment and its figures, or how to get the file without one."""
     if mocap is None:
         motion_data = report.MotionData(found=False, how_to_get=how_to_get_the_file(searched))
         progress.stage(motion_data.how_to_get)
         return motion_data, None, {}
-    progress.stage(f"motion: loading {mocap}")
-    walking = load_mit_walking(mocap)
     result = motion.run(
         walking,
         settings,
@@ -256,9 +254,19 @@ def reproduce(mocap=None, out_dir="skgru-report", *, quick=False, n_jobs=1, prog
     say = Progress(progress)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    for name in ("report.md", "report.json"):
+        # Found now, not after every experiment has run.
+        if (out_dir / name).is_dir():
+            raise ValueError(f"{out_dir / name} is a folder; the report is written there")
     settings = _settings(quick)
     searched = candidate_paths() if mocap is None else [Path(mocap)]
     mocap = find_mit_walking() if mocap is None else mocap
+    walking = None
+    if mocap is not None:
+        # Read before anything is fitted: a damaged or wrong file stops the
+        # run at once, not after the other experiments.
+        say.stage(f"motion: loading {mocap}")
+        walking = load_mit_walking(mocap)
     previous_threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -266,7 +274,7 @@ def reproduce(mocap=None, out_dir="skgru-report", *, quick=False, n_jobs=1, prog
         adding_result, paths = _adding_stage(settings["adding"], out_dir, n_jobs, say)
         figure_paths.update(paths)
         motion_data, motion_result, paths = _motion_stage(
-            mocap, searched, settings["motion"], out_dir, say, n_jobs
+            mocap, walking, searched, settings["motion"], out_dir, say, n_jobs
         )
         figure_paths.update(paths)
     finally:
