@@ -175,6 +175,9 @@ def test_quick_run_with_the_mit_file(mit_path, tmp_path, capsys):
     assert "Report:" in captured.out
     assert "memory task" in captured.err and "motion" in captured.err  # stage lines
     data, text = _check_report(out, with_motion=True)
+    # The targets name the quick run's own generation, not the full run's.
+    description = data["targets"]["motion_long_std_ratio"]["description"]
+    assert description == "motion, 150 generated frames: median std ratio of frames 50-150"
     assert set(data["figures"]) == {
         "figure4",
         "lag_sweep",
@@ -1020,3 +1023,14 @@ def test_the_generation_measures_of_a_known_sampler():
     np.testing.assert_array_equal(drawn, ridge.rollout(seeds, 40, np.full(2, 0.1), 0))
     assert 0 < np.abs(drawn - ridge.rollout(seeds, 40)).max() < 2
     assert gm.deterministic_npss(ridge.rollout, test, 50) < 0.05
+
+
+def test_a_mean_over_seeds_says_how_many_seeds_gave_no_value():
+    from skgru.reproduce.results import SeedSummary
+    from skgru.reproduce.sections import _pm
+
+    assert _pm(SeedSummary.of([1.0, 3.0])) == "2.000 ± 1.000"
+    assert _pm(SeedSummary.of([float("nan"), float("nan"), 70.3]), 1) == (
+        "70.3 ± 0.0 (2 of 3 seeds give none)"
+    )
+    assert _pm(SeedSummary.of([float("nan")])) == "n/a"

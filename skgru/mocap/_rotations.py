@@ -334,7 +334,8 @@ def matrix_to_euler(R, order="ZXY", *, degrees=False):
     The middle angle is taken with ``atan2`` against ``cos`` recovered as a
     hypotenuse, which keeps it accurate close to +-pi/2. The last angle is then
     read off the residual rotation ``(R_i(a) R_j(b))^T R``, so the three angles
-    always rebuild ``R`` to rounding error, even near gimbal lock.
+    rebuild ``R`` to rounding error, and within about 1e-11 where the middle
+    angle is within 1e-12 of +-pi/2 (there the first angle is set to 0).
 
     Examples
     --------

@@ -291,7 +291,12 @@ def reproduce(mocap=None, out_dir="skgru-report", *, quick=False, n_jobs=1, prog
         adding=adding_result,
         motion_data=motion_data,
         motion=motion_result,
-        targets=evaluate_targets(memory_result.paper_task, motion_result),
+        targets=evaluate_targets(
+            memory_result.paper_task,
+            motion_result,
+            n_generate=settings["motion"].n_generate,
+            long_window=settings["motion"].long_window,
+        ),
         figures={key: os.path.basename(path) for key, path in figure_paths.items()},
     )
     md_path, json_path = report.write(result, out_dir)

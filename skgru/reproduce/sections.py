@@ -22,7 +22,14 @@ def _f(value, digits=3):
 
 
 def _pm(summary, digits=3):
-    return f"{summary.mean:.{digits}f} ± {summary.std:.{digits}f}"
+    """Mean ± std over seeds, saying how many seeds gave no value (a gait-less sample)."""
+    if not math.isfinite(summary.mean):
+        return "n/a"
+    text = f"{summary.mean:.{digits}f} ± {summary.std:.{digits}f}"
+    missing = sum(not math.isfinite(v) for v in summary.values)
+    if missing:
+        text += f" ({missing} of {len(summary.values)} seeds give none)"
+    return text
 
 
 def _table(header, rows):

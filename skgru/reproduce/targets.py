@@ -8,7 +8,8 @@ GAIT_PERIOD = 33.5
 GAIT_TOLERANCE = 0.10
 STD_RATIO_RANGE = (0.7, 1.3)
 
-#: Quality targets: key -> (description, threshold as text).
+#: Quality targets: key -> (description, threshold as text). The long
+#: generation's descriptions name its length and window, from the settings.
 TARGETS = {
     "memory_gru_reset_after_heldout_r2": (
         "memory task, GRU (reset after), 7 units: held-out R²",
@@ -24,15 +25,15 @@ TARGETS = {
         "<= 0.58",
     ),
     "motion_long_std_ratio": (
-        "motion, 1,000 generated frames: median std ratio of frames 300-1,000",
+        "motion, {n_generate:,} generated frames: median std ratio of frames {start:,}-{end:,}",
         "in [0.7, 1.3]",
     ),
     "motion_long_gait_period": (
-        "motion, 1,000 generated frames: gait period (frames)",
+        "motion, {n_generate:,} generated frames: gait period (frames)",
         "33.5 ± 10% (30.15-36.85)",
     ),
     "motion_long_no_blow_up": (
-        "motion, 1,000 generated frames: no value outside [-10, 10]",
+        "motion, {n_generate:,} generated frames: no value outside [-10, 10]",
         "no blow-up",
     ),
     "motion_gaussian_log_likelihood": (
@@ -120,7 +121,7 @@ def _motion_checks(motion):
     return values, met
 
 
-def evaluate_targets(paper_task, motion):
+def evaluate_targets(paper_task, motion, *, n_generate=1000, long_window=(300, 1000)):
     """Each quality target's value and status.
 
     Parameters
@@ -130,6 +131,10 @@ def evaluate_targets(paper_task, motion):
         :class:`~skgru.reproduce.memory.MemoryResult`.
     motion : MotionResult or None
         None when the MIT file was not found: the motion targets are "not run".
+    n_generate, long_window : int and tuple of 2 int
+        The long generation's length and the frames its statistics are of
+        (:class:`~skgru.reproduce.motion_settings.MotionSettings`), for the
+        descriptions.
 
     Returns
     -------
@@ -148,7 +153,9 @@ def evaluate_targets(paper_task, motion):
         met.update(motion_met)
     return {
         key: Target(
-            description=description,
+            description=description.format(
+                n_generate=n_generate, start=long_window[0], end=long_window[1]
+            ),
             threshold=threshold,
             value=values.get(key),
             status=_status(met.get(key)),
