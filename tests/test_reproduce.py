@@ -520,6 +520,14 @@ def test_gait_period_of_a_sine(period):
     )
 
 
+@pytest.mark.parametrize("period", [8.5, 9.5, 12.5, 14.5, 33.5])
+def test_a_period_between_two_frames_is_not_read_as_its_double(period):
+    # At whole frames the peak of the double (on a whole frame) is the higher.
+    assert metrics.dominant_period(np.sin(2 * np.pi * np.arange(700) / period)) == (
+        pytest.approx(period, abs=0.05)
+    )
+
+
 def test_gait_period_of_a_still_signal_is_undefined():
     assert math.isnan(metrics.dominant_period(np.full(700, 0.3)))
     assert math.isnan(metrics.dominant_period(np.random.default_rng(0).normal(size=700)))

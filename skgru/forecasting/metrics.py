@@ -145,9 +145,11 @@ def rollout_mse(rollout, frames, *, context=CONTEXT, horizon=25):
 def dominant_period(signal, *, min_lag=8, max_lag=120):
     """The dominant period of a signal, in frames, from its autocorrelation.
 
-    The period is the lag of the highest local maximum of the autocorrelation
-    between ``min_lag`` and ``max_lag``, refined to a fraction of a frame by a
-    parabola through the peak and its two neighbours.
+    Each local maximum of the autocorrelation between ``min_lag`` and
+    ``max_lag`` is refined to a fraction of a frame by a parabola through it
+    and its two neighbours, and the period is that of the highest refined
+    peak. (Compared at whole frames, a period between two frames loses to
+    its double, which falls on a whole frame: 9.5 would read as 19.)
 
     Parameters
     ----------
@@ -178,11 +180,16 @@ def dominant_period(signal, *, min_lag=8, max_lag=120):
     peaks = peaks[acf[peaks] > 0.1]
     if peaks.size == 0:
         return float("nan")
-    k = int(peaks[np.argmax(acf[peaks])])
-    left, mid, right = acf[k - 1], acf[k], acf[k + 1]
+    left, mid, right = acf[peaks - 1], acf[peaks], acf[peaks + 1]
     curvature = left - 2.0 * mid + right
-    shift = 0.5 * (left - right) / curvature if curvature < 0 else 0.0
-    return float(k + shift)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shift = np.where(curvature < 0, 0.5 * (left - right) / curvature, 0.0)
+    # The vertex of a parabola through a local maximum and its neighbours
+    # lies within half a frame of it; noise can put it further out.
+    shift = np.clip(shift, -0.5, 0.5)
+    height = mid - 0.25 * (left - right) * shift
+    best = int(np.argmax(height))
+    return float(peaks[best] + shift[best])
 
 
 def long_generation_stats(
