@@ -570,7 +570,7 @@ class _Archive:
             return json.loads(
                 raw.tobytes().decode("utf-8"),
                 parse_constant=_refuse_constant,
-                object_pairs_hook=_unique_keys,
+                object_pairs_hook=unique_keys,
             )
         except InvalidModelData:
             raise
@@ -599,7 +599,8 @@ def _refuse_constant(name):
     raise ValueError(f"{name} is not JSON")
 
 
-def _unique_keys(pairs):
+def unique_keys(pairs):
+    """A JSON object's pairs as a dict; ValueError if a key repeats (``object_pairs_hook``)."""
     result = dict(pairs)
     if len(result) != len(pairs):
         raise ValueError("a JSON object repeats a key")

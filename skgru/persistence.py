@@ -277,7 +277,7 @@ def _read_header(stream, path):
         raise ValueError(f"{path!r} is corrupt: its header length ({length} bytes) is invalid.")
     raw = _read_exactly(stream, length, path, "header")
     try:
-        header = json.loads(raw.decode("utf-8"), object_pairs_hook=_unique_keys)
+        header = json.loads(raw.decode("utf-8"), object_pairs_hook=_safe_format.unique_keys)
         file_format = header["format"]
     except (ValueError, KeyError, TypeError, RecursionError) as exc:
         # ValueError holds bad UTF-8, bad JSON, a repeated key and a number
@@ -295,13 +295,6 @@ def _read_header(stream, path):
         if hashlib.sha256(raw).digest() != digest:
             raise ValueError(f"{path!r} is corrupt: its header does not match the header checksum.")
     _check_header(header, path)
-    return header
-
-
-def _unique_keys(pairs):
-    header = dict(pairs)
-    if len(header) != len(pairs):
-        raise ValueError("a JSON object of the header repeats a key")
     return header
 
 
@@ -458,7 +451,6 @@ def load(path, *, allow_pickle=False):
         raise _cannot_rebuild(path, header, exc) from exc
 
 
-@validate_params({"path": [str, os.PathLike]}, prefer_skip_nested_validation=True)
 def is_model_file(path):
     """Whether the file at ``path`` begins as a file of :func:`save` does (its header unread)."""
     try:
@@ -468,6 +460,7 @@ def is_model_file(path):
         return False
 
 
+@validate_params({"path": [str, os.PathLike]}, prefer_skip_nested_validation=True)
 def read_metadata(path):
     """Read the metadata saved with a model, verifying the file first.
 

@@ -311,3 +311,8 @@ def test_sample_coverage_rejects_a_level_outside_0_1(level):
 def test_sample_coverage_rejects_bad_shapes(samples, real, match):
     with pytest.raises(ValueError, match=match):
         sample_coverage(samples, real)
+
+
+def test_npss_validates_its_arguments_by_name():
+    with pytest.raises(TypeError, match="'real' parameter of npss must be an array-like"):
+        npss(object(), np.zeros((4, 1)))

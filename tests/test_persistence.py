@@ -1001,8 +1001,11 @@ def test_files_that_are_not_skgru_model_files_are_refused(saved, tmp_path):
             load(path)
     with pytest.raises(ValueError, match="no such file"):
         load(tmp_path / "missing.skgru")
-    with pytest.raises(TypeError, match="'path' parameter of load must be .*'str'.*PathLike"):
-        load(3)
+    for read in (load, read_metadata):
+        with pytest.raises(
+            TypeError, match=f"'path' parameter of {read.__name__} must be .*'str'.*PathLike"
+        ):
+            read(3)
     with pytest.raises(ValueError, match="folder .* does not exist"):
         save(model, tmp_path / "nowhere" / "model.skgru")
 

@@ -43,10 +43,6 @@ def _normalised_cumulative_power(power, total):
     return np.where(moving[:, None, :], cumulative, 1.0)
 
 
-@validate_params(
-    {"real": ["array-like"], "generated": ["array-like"]},
-    prefer_skip_nested_validation=True,
-)
 def _one_sided_power(values):
     """The power spectrum over frequencies 0 to Nyquist along axis 1, by Parseval.
 
@@ -58,6 +54,10 @@ def _one_sided_power(values):
     return power
 
 
+@validate_params(
+    {"real": ["array-like"], "generated": ["array-like"]},
+    prefer_skip_nested_validation=True,
+)
 def npss(real, generated):
     """Normalised power spectrum similarity (NPSS) of generated to real motion.
 
