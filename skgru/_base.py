@@ -627,7 +627,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         target_type = getattr(self, "_target_type", None)
         if target_type not in targets.TARGET_TYPES:
             problems.append(f"an unknown type of target {target_type!r}")
-        for name, low in (("residual_std_", 0.0), ("residual_autocorrelation_", -1.0)):
+        for name, low, high, within in (
+            ("residual_std_", 0.0, np.inf, ">= 0"),
+            ("residual_autocorrelation_", -1.0, 1.0, "in [-1, 1]"),
+        ):
             value = getattr(self, name, None)
             if value is None:
                 continue
@@ -635,12 +638,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 isinstance(value, np.ndarray)
                 and value.shape == (config["output_size"],)
                 and value.dtype.kind == "f"
-                and bool(np.all(np.isfinite(value)))
-                and bool(np.all(value >= low))
-                and (name != "residual_autocorrelation_" or bool(np.all(value <= 1.0)))
+                and bool(np.all(np.isfinite(value) & (value >= low) & (value <= high)))
             )
             if not ok:
-                problems.append(f"a {name} that is not {config['output_size']} values >= {low:g}")
+                problems.append(f"a {name} that is not {config['output_size']} values {within}")
         if problems:
             raise ValueError("its fitted attributes do not fit together: " + "; ".join(problems))
 

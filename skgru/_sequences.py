@@ -132,15 +132,13 @@ def ndim(X):
 
 def _check_dimensions(X, name):
     """Refuse input that no reading of skgru's data convention fits, saying why."""
-    if isinstance(X, (list, tuple)) and len(X) == 0:
-        raise ValueError(f"X is empty; {name} needs at least one sequence.")
     if isinstance(X, (list, tuple)):
-        dims = ndim(X[0])
-        where = "a list of arrays with"
+        if len(X) == 0:
+            raise ValueError(f"X is empty; {name} needs at least one sequence.")
+        dims, where, most = ndim(X[0]), "a list of arrays with", 2
     else:
-        dims = ndim(X)
-        where = "an array with"
-    if (where.startswith("a list") and dims > 2) or dims > 3:
+        dims, where, most = ndim(X), "an array with", 3
+    if dims > most:
         raise ValueError(
             f"X is {where} {dims} dimensions; {name} takes a 2D array (n_samples, "
             "n_features), a 3D array (n_sequences, n_timesteps, n_features) or a "

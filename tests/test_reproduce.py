@@ -1042,3 +1042,16 @@ def test_a_mean_over_seeds_says_how_many_seeds_gave_no_value():
         "70.3 ± 0.0 (2 of 3 seeds give none)"
     )
     assert _pm(SeedSummary.of([float("nan")])) == "n/a"
+
+
+def test_an_adding_cell_says_once_that_a_seed_diverged():
+    from types import SimpleNamespace
+
+    from skgru.reproduce.results import SeedSummary
+    from skgru.reproduce.sections import _adding_cell
+
+    adding = SimpleNamespace(
+        heldout_r2={"gru": {100: SeedSummary.of([0.9, float("nan"), 0.7])}},
+        diverged={"gru": {100: 1}},
+    )
+    assert _adding_cell(adding, "gru", 100, "heldout_r2") == "0.800 ± 0.100 (1 of 3 diverged)"

@@ -182,11 +182,10 @@ def dominant_period(signal, *, min_lag=8, max_lag=120):
         return float("nan")
     left, mid, right = acf[peaks - 1], acf[peaks], acf[peaks + 1]
     curvature = left - 2.0 * mid + right
+    # The vertex of a parabola through a local maximum and its neighbours
+    # lies within half a frame of it.
     with np.errstate(divide="ignore", invalid="ignore"):
         shift = np.where(curvature < 0, 0.5 * (left - right) / curvature, 0.0)
-    # The vertex of a parabola through a local maximum and its neighbours
-    # lies within half a frame of it; noise can put it further out.
-    shift = np.clip(shift, -0.5, 0.5)
     height = mid - 0.25 * (left - right) * shift
     best = int(np.argmax(height))
     return float(peaks[best] + shift[best])

@@ -21,13 +21,16 @@ def _f(value, digits=3):
     return f"{value:.{digits}f}"
 
 
-def _pm(summary, digits=3):
-    """Mean ± std over seeds, saying how many seeds gave no value (a gait-less sample)."""
+def _pm(summary, digits=3, *, say_missing=True):
+    """Mean ± std over seeds, saying how many seeds gave no value (a gait-less sample).
+
+    ``say_missing=False`` leaves that to the caller, which knows why.
+    """
     if not math.isfinite(summary.mean):
         return "n/a"
     text = f"{summary.mean:.{digits}f} ± {summary.std:.{digits}f}"
     missing = sum(not math.isfinite(v) for v in summary.values)
-    if missing:
+    if missing and say_missing:
         text += f" ({missing} of {len(summary.values)} seeds give none)"
     return text
 
@@ -244,7 +247,7 @@ def lag_sweep(report):
 def _adding_cell(adding, model, length, name):
     summary = getattr(adding, name)[model][length]
     n = adding.diverged[model][length]
-    text = _pm(summary) if math.isfinite(summary.mean) else "n/a"
+    text = _pm(summary, say_missing=False)
     return text + (f" ({n} of {len(summary.values)} diverged)" if n else "")
 
 

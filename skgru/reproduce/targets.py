@@ -4,6 +4,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .motion_settings import MotionSettings
+
 GAIT_PERIOD = 33.5
 GAIT_TOLERANCE = 0.10
 STD_RATIO_RANGE = (0.7, 1.3)
@@ -121,7 +123,13 @@ def _motion_checks(motion):
     return values, met
 
 
-def evaluate_targets(paper_task, motion, *, n_generate=1000, long_window=(300, 1000)):
+def evaluate_targets(
+    paper_task,
+    motion,
+    *,
+    n_generate=MotionSettings.n_generate,
+    long_window=MotionSettings.long_window,
+):
     """Each quality target's value and status.
 
     Parameters
