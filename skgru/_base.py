@@ -253,12 +253,15 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     def _is_mixture(self):
         return self.module_.is_mixture
 
-    def _check_error_model(self, target_type):
+    def _check_error_model(self, target_type, mixture=None):
         """Raise if ``error_model="ar1"`` cannot apply to a fit of ``target_type``.
 
         The error model needs each step's previous target, which only
         next-step training (``y=None``) has in X, and one Gaussian (or a
-        fixed deviation) to standardise the errors by.
+        fixed deviation) to standardise the errors by. ``mixture`` says
+        whether the network outputs a mixture: a fitted model's network
+        decides, since ``error_model`` may be set after a fit and ``loss``
+        may have changed since; before a fit, ``loss`` does.
         """
         if self.error_model != "ar1":
             return
@@ -268,17 +271,20 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 "before, which only next-step training (fit with y=None) knows from X; "
                 "fit without y, or use error_model='independent'."
             )
-        if self.loss == "gaussian_mixture":
+        if mixture is None:
+            mixture = self.loss == "gaussian_mixture"
+        if mixture:
             raise ValueError(
-                "error_model='ar1' is for loss='squared_error' or loss='gaussian'; "
-                "a mixture's errors have no one deviation to carry over."
+                "error_model='ar1' is for loss='squared_error' or loss='gaussian'; this "
+                "model's network is a mixture (loss='gaussian_mixture'), whose errors "
+                "have no one deviation to carry over."
             )
 
     def _error_correlation(self):
         """The fitted ``rho`` of ``error_model="ar1"``, or None for independent errors."""
         if self.error_model != "ar1":
             return None
-        self._check_error_model(self._target_type)
+        self._check_error_model(self._target_type, mixture=self._is_mixture())
         return self.residual_autocorrelation_
 
     def _forward(self, seqs, with_std=False):
@@ -586,6 +592,13 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         for ensembles. Raises if the outputs cannot be fed back as inputs:
         they must be as wide as X.
         """
+        if self._target_type in targets.ONE_PER_SEQUENCE:
+            raise ValueError(
+                "sample() feeds each output back as the next input, but this model "
+                "was fitted with one target per sequence, so only its last step was "
+                "trained; fit with y=None (next-step training) or with per-step "
+                "targets as wide as X."
+            )
         if self.n_outputs_ != self.n_features_in_:
             raise ValueError(
                 "sample() feeds each output back as the next input, but this model "

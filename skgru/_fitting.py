@@ -248,6 +248,12 @@ def _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
             f"{asked} cannot change the network's output; the model was fitted with "
             f"loss={fitted_loss!r}{had}. Refit with warm_start=False."
         )
+    if seqs.n_features != estimator.n_features_in_:
+        raise ValueError(
+            "warm_start=True continues the previous fit, so X must have the same "
+            f"number of features; X has {seqs.n_features}, the model was fitted on "
+            f"{estimator.n_features_in_}. Refit with warm_start=False."
+        )
     if target_type != estimator._target_type or n_outputs != estimator.n_outputs_:
         raise ValueError(
             "warm_start=True continues the previous fit, so the targets must "

@@ -190,6 +190,14 @@ def scored_targets(y, X_seqs, *, name, method, n_outputs, outputs_match_inputs, 
                 f"{method}(X) with y=None scores next-step prediction, but this model "
                 "predicts one target per sequence; pass y."
             )
+        if target_type == PER_STEP:
+            # Its outputs were trained against the y it was given, which
+            # need not be the next step of X: scoring them so would be a
+            # number about a task the model never learnt.
+            raise ValueError(
+                f"{method}(X) with y=None scores next-step prediction, but this model "
+                "was fitted with per-step targets y; pass y."
+            )
         if not outputs_match_inputs:
             raise ValueError(
                 f"{method}(X) with y=None scores next-step prediction, which needs a "

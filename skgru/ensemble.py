@@ -230,6 +230,9 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         self.n_features_in_ = self.estimators_[0].n_features_in_
         if hasattr(self.estimators_[0], "feature_names_in_"):
             self.feature_names_in_ = self.estimators_[0].feature_names_in_
+        elif hasattr(self, "feature_names_in_"):
+            # A refit on data without column names drops the old fit's names.
+            del self.feature_names_in_
         return self
 
     # ------------------------------------------------------------ prediction
@@ -254,6 +257,8 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
             Only returned when ``return_std`` is True.
         """
         check_is_fitted(self)
+        # Checked here first, so that bad input is named as the ensemble's.
+        check_sequences(self, X, reset=False)
         if not return_std:
             return _mean_of([m.predict(X) for m in self.estimators_])
         pairs = [m.predict(X, return_std=True) for m in self.estimators_]
@@ -263,8 +268,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
 
     def _stacked_rows(self, X, y, method, with_std=False):
         """The members' rows at the scored steps: (true, outputs, [stds,] owner, seqs)."""
-        first = self.estimators_[0]
-        seqs = check_sequences(first, X, reset=False)
+        seqs = check_sequences(self, X, reset=False)
         rows = [m._scored_rows(seqs, y, method, with_std=with_std) for m in self.estimators_]
         true, owner = rows[0][0], rows[0][-1]
         outputs = np.stack([r[1] for r in rows])
@@ -323,7 +327,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         log_likelihood : ndarray of shape (n_sequences,)
         """
         check_is_fitted(self)
-        seqs = check_sequences(self.estimators_[0], X, reset=False)
+        seqs = check_sequences(self, X, reset=False)
         mixtures = [m._scored_mixture(seqs, y, "score_samples") for m in self.estimators_]
         true, owner = mixtures[0][0], mixtures[0][-1]
         per_member = [gaussian_mixture_log_density(true, *m[1:4]) for m in mixtures]
@@ -393,7 +397,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
                 "sample feeds every member the same frames step by step, so they must "
                 "share one: give them all the same device and refit."
             )
-        seqs = check_sequences(self.estimators_[0], X, reset=False)
+        seqs = check_sequences(self, X, reset=False)
         correlation = noise_correlations(generations, noise_correlation)
         check_no_noise_correlation(generations, correlation)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None

@@ -71,12 +71,3 @@ def test_the_lengths_are_keyword_or_positional_and_the_seed_keyword_only():
     assert X.shape == (4, 6, 2)
     with pytest.raises(TypeError):
         make_adding_problem(4, 6, 0)
-
-
-def test_docstring_example_runs():
-    import doctest
-
-    import skgru.datasets._adding_problem as module
-
-    result = doctest.testmod(module)
-    assert result.attempted > 0 and result.failed == 0

@@ -295,3 +295,28 @@ def test_a_thread_count_above_the_cores_uses_the_cores():
     with devices.torch_threads(10**6):
         assert torch.get_num_threads() == (os.cpu_count() or 1)
     assert torch.get_num_threads() == before
+
+
+def test_scoring_a_model_of_per_step_targets_without_y(X):
+    # Without y, score measures next-step prediction, which a model fitted
+    # on other per-step targets never learnt, even when they are as wide as X.
+    model = GRUSequenceRegressor(hidden_size=3, max_iter=2, random_state=0).fit(X, np.tanh(X))
+    for method in (model.score, model.score_samples):
+        with pytest.raises(ValueError, match="fitted with per-step targets y; pass y"):
+            method(X)
+    assert np.isfinite(model.score(X, np.tanh(X)))
+
+
+@pytest.mark.parametrize("target", ["1d", "2d"])
+def test_sampling_a_model_of_one_target_per_sequence(X, target):
+    y = X[:, :, 0].mean(axis=1) if target == "1d" else X.mean(axis=1)
+    model = GRUSequenceRegressor(hidden_size=3, max_iter=2, random_state=0).fit(X, y)
+    with pytest.raises(ValueError, match="one target per sequence, so only its last step"):
+        model.sample(X, 3)
+
+
+def test_a_warm_start_on_wider_x_names_the_features(fitted, X):
+    wider = np.concatenate([X, X[..., :1]], axis=-1)
+    with pytest.raises(ValueError, match="X has 3, the model was fitted on 2"):
+        fitted.set_params(warm_start=True).fit(wider)
+    assert fitted.n_features_in_ == 2

@@ -622,3 +622,30 @@ def test_a_parallel_fit_keeps_the_callers_warning_filters():
     assert result.returncode == 0, result.stderr
     assert "fitted" in result.stdout
     assert "ConvergenceWarning" not in result.stderr, result.stderr
+
+
+def test_a_refit_without_column_names_drops_the_old_ones():
+    pd = pytest.importorskip("pandas")
+    rng = np.random.default_rng(0)
+    frame = pd.DataFrame(rng.normal(size=(6, 2)), columns=["a", "b"])
+    ensemble = _ensemble(n_estimators=2, max_iter=2).fit(frame, rng.normal(size=6))
+    assert list(ensemble.feature_names_in_) == ["a", "b"]
+    ensemble.fit(_sines())
+    assert not hasattr(ensemble, "feature_names_in_")
+
+
+def test_bad_input_is_named_as_the_ensembles():
+    X = _sines()
+    ensemble = _ensemble(n_estimators=2, max_iter=2).fit(X)
+    calls = (
+        lambda: ensemble.predict(X[..., :1]),
+        lambda: ensemble.predict(X[..., :1], return_std=True),
+        lambda: ensemble.sample(X[..., :1], 2),
+        lambda: ensemble.score(X[..., :1]),
+        lambda: ensemble.score_samples(X[..., :1]),
+    )
+    for call in calls:
+        with pytest.raises(ValueError, match="SeedEnsembleRegressor is expecting 2 features"):
+            call()
+    with pytest.raises(ValueError, match="SeedEnsembleRegressor needs sequences"):
+        ensemble.predict([X[0], X[1, :0]])

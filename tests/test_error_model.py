@@ -329,3 +329,20 @@ def test_the_error_model_is_saved_and_older_models_have_independent_errors(walks
     older.__setstate__(state)
     assert older.error_model == "independent"
     np.testing.assert_array_equal(older.predict(walks), _as(ar1, "independent").predict(walks))
+
+
+def test_a_fitted_models_network_decides_whether_it_can_carry_errors(walks):
+    # error_model may be set after a fit, while loss is read only by fit:
+    # changing loss afterwards must neither let a mixture carry errors nor
+    # stop a single Gaussian from carrying them.
+    mixture = _quiet_fit(
+        GRUSequenceRegressor(hidden_size=4, max_iter=2, loss="gaussian_mixture", n_components=2),
+        walks,
+    )
+    mixture.set_params(error_model="ar1", loss="squared_error")
+    with pytest.raises(ValueError, match="network is a mixture"):
+        mixture.predict(walks)
+    single = _model(walks, loss="gaussian")
+    expected = _as(single, "ar1").predict(walks)
+    changed = _as(single, "ar1").set_params(loss="gaussian_mixture")
+    np.testing.assert_array_equal(changed.predict(walks), expected)

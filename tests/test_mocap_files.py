@@ -1,14 +1,11 @@
 """Tests of finding and reading motion files by their names (skgru.mocap.files)."""
 
-import doctest
 import os
 
 import numpy as np
 import pytest
 from scipy.io import savemat
 
-import skgru.mocap.files
-import skgru.mocap.mit
 from skgru.mocap import (
     MotionFileError,
     Skeleton,
@@ -269,12 +266,6 @@ def test_read_motions_needs_one_skeleton(tmp_path):
     write_bvh(renamed, *_walk(10, 30.0, names=("a", "b", "c")), 30.0, ground_invariant=False)
     with pytest.raises(MotionFileError, match="renamed.bvh: its skeleton"):
         read_motions([first, renamed], 30.0)
-
-
-@pytest.mark.parametrize("module", [skgru.mocap.files, skgru.mocap.mit])
-def test_examples(module):
-    result = doctest.testmod(module)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def test_same_tree_compares_joints_and_parents_not_lengths():

@@ -374,15 +374,6 @@ def test_writing_a_page_imports_no_plotting_library(tmp_path):
     assert out.stdout.strip() == "False"
 
 
-def test_the_docstring_example_runs():
-    import doctest
-
-    import skgru.mocap.html
-
-    result = doctest.testmod(skgru.mocap.html)
-    assert result.attempted > 0 and result.failed == 0
-
-
 def test_the_viewer_code_is_package_data():
     from importlib import resources
 

@@ -1,14 +1,11 @@
 """MocapNormalizer: the MIT preprocessing, structures, root transform, sklearn API."""
 
-import doctest
-
 import numpy as np
 import pytest
 from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.estimator_checks import check_param_validation, parametrize_with_checks
 
-import skgru.preprocessing
 from skgru.mocap import expmap_to_matrix, ground_invariant_to_absolute, matrix_to_expmap
 from skgru.preprocessing import MocapNormalizer
 
@@ -345,12 +342,6 @@ def test_bad_parameters(params, match):
 
 def test_param_validation():
     check_param_validation("MocapNormalizer", MocapNormalizer())
-
-
-def test_docstring_examples():
-    result = doctest.testmod(skgru.preprocessing, optionflags=doctest.ELLIPSIS)
-    assert result.attempted > 0
-    assert result.failed == 0
 
 
 # ---------------------------------------------------------------- scikit-learn

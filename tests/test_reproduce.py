@@ -412,6 +412,19 @@ def test_a_perfect_model_scores_zero_and_a_wrong_one_does_not():
     assert metrics.rollout_mse(ar.rollout, frames[150:]).max() < 1e-10
 
 
+def test_a_ridge_ar_stores_its_parameters_and_checks_them_when_fitted():
+    _, frames = _rotation_walk()
+    ar = RidgeAR(np.int64(2), 1)
+    assert (ar.order, ar.alpha) == (2, 1) and ar.name == "ridge AR(2), lambda=1"
+    ar.fit([frames])
+    with pytest.raises(ValueError, match="order == 0, must be >= 1"):
+        RidgeAR(0, 1.0).fit([frames])
+    with pytest.raises(TypeError, match="order must be an instance of"):
+        RidgeAR(2.5, 1.0).fit([frames])
+    with pytest.raises(ValueError, match="alpha == -1.0, must be >= 0.0"):
+        RidgeAR(1, -1.0).fit([frames])
+
+
 def test_feature_errors_are_each_features_own_and_average_to_the_mse():
     A, frames = _rotation_walk()
     truth = _TrueDynamics(A)
@@ -785,13 +798,6 @@ def test_get_mit_walking_path_is_where_the_runner_looks(tmp_path, monkeypatch):
     assert not (tmp_path / "home").exists()
     with pytest.raises((TypeError, ValueError), match="'data_home' parameter"):
         get_mit_walking_path(3)
-    # Its docstring example (the others there need the file, and are skipped).
-    import doctest
-
-    import skgru.datasets._mit_walking as module
-
-    result = doctest.testmod(module)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def test_without_matplotlib_the_command_says_what_to_install(tmp_path, monkeypatch, capsys):

@@ -5,9 +5,11 @@ Both expose the forecaster interface of :mod:`skgru.forecasting.metrics`:
 """
 
 import itertools
+from numbers import Integral, Real
 
 import numpy as np
 from sklearn.linear_model import Ridge
+from sklearn.utils import check_scalar
 
 from .metrics import rollout_mse, teacher_forced_mse
 
@@ -74,8 +76,8 @@ class RidgeAR:
     """
 
     def __init__(self, order, alpha):
-        self.order = int(order)
-        self.alpha = float(alpha)
+        self.order = order
+        self.alpha = alpha
 
     @property
     def name(self):
@@ -100,6 +102,8 @@ class RidgeAR:
         -------
         self : RidgeAR
         """
+        check_scalar(self.order, "order", Integral, min_val=1)
+        check_scalar(self.alpha, "alpha", Real, min_val=0.0)
         inputs, targets = [], []
         for frames in sequences:
             frames = np.asarray(frames, dtype=np.float64)

@@ -155,7 +155,8 @@ def dominant_period(signal, *, min_lag=8, max_lag=120):
     ----------
     signal : array-like of shape (n_frames,)
     min_lag, max_lag : int, default=8 and 120
-        The lags searched (30 fps walking strides are 32-34 frames).
+        The lags searched, in frames: at 30 frames per second, periods of
+        about a quarter of a second to four seconds.
 
     Returns
     -------

@@ -40,7 +40,7 @@ class ProtocolData:
     real_std : ndarray of shape (49,)
         Each feature's standard deviation over all real frames.
     gait_feature : int
-        The column of the gait feature (:data:`GAIT_CHANNEL`) among the 49.
+        The column of the gait feature (``GAIT_CHANNEL``) among the 49.
     feature_names : list of str
         The 49 features' channel names.
     skeleton : Skeleton

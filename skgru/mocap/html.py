@@ -274,9 +274,8 @@ def save_html(path, motions, *, labels=None, frame_rate=None, units=None, title=
     -----
     The positions are stored as little-endian float32, base64-encoded: 16
     bytes per joint and frame (4 bytes for each of 3 coordinates, by 4/3 for
-    the encoding), so the file grows linearly with the frames, about 0.6 MB
-    per motion for 1,000 frames of a 38-joint CMU skeleton, on top of about
-    25 kB of code and style.
+    the encoding), so the file grows linearly with the frames and the joints,
+    on top of the page's code and style.
 
     The page records what it draws for programs that check it:
     ``window.skgruViewer`` has ``frame()``, ``setFrame(k)``, ``play()``,

@@ -234,10 +234,10 @@ def lag_sweep(report):
         "",
         "This sweep measures capacity, not reach. A target is due at every step, so at lag L "
         "the network has to hold the last L values of the second input and the last "
-        f"round(3L/5) of the first: a delay line of about 1.6 L values, which "
-        f"{s.hidden_size} units cannot store exactly from lag 10 on (R² near 0.5 means about "
-        "one of the two inputs is recalled). How far back a dependency can reach is what the "
-        "adding problem below measures.",
+        f"round(3L/5) of the first: a delay line of about 1.6 L values, more than "
+        f"{s.hidden_size} units can store exactly once L passes {s.hidden_size / 1.6:.1f} "
+        "(an R² near 0.5 means about one of the two inputs is recalled). How far back a "
+        "dependency can reach is what the adding problem below measures.",
         "",
         f"**The optimiser question.** {report.memory.finding}",
         "",
