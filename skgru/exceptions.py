@@ -42,4 +42,15 @@ class MotionFileError(ValueError):
     is needed. The message is one line and starts with the file's path.
     Malformed files raise the readers' own :class:`ValueError`, which names
     the line.
+
+    Examples
+    --------
+    >>> from skgru.mocap import MotionFileError, read_motion_file
+    >>> try:
+    ...     read_motion_file("walk.txt")
+    ... except MotionFileError as exc:
+    ...     print(exc)
+    walk.txt: cannot tell the format from the extension '.txt' (expected one of .bvh, .amc, .mat)
+    >>> issubclass(MotionFileError, ValueError)
+    True
     """

@@ -14,7 +14,7 @@ import pytest
 
 from skgru.cli import main
 from skgru.datasets import load_mit_walking
-from skgru.forecasting import RidgeAR, ZeroVelocity, metrics, protocol_data
+from skgru.forecasting import RidgeAR, ZeroVelocity, metrics, protocol_data, select_ridge_ar
 from skgru.reproduce import report, targets
 from skgru.reproduce.runner import candidate_paths, find_mit_walking
 
@@ -1061,3 +1061,13 @@ def test_an_adding_cell_says_once_that_a_seed_diverged():
         diverged={"gru": {100: 1}},
     )
     assert _adding_cell(adding, "gru", 100, "heldout_r2") == "0.800 ± 0.100 (1 of 3 diverged)"
+
+
+def test_a_ridge_ar_of_one_feature_keeps_the_feature_axis():
+    frames = np.sin(np.arange(120) * 0.2)[:, None]
+    ar = RidgeAR(2, 1e-6).fit([frames[:100]])
+    assert ar.next_step(frames[100:]).shape == (20, 1)
+    assert ar.rollout(frames[None, :100], 5).shape == (1, 5, 1)
+    np.testing.assert_allclose(ar.rollout(frames[None, :100], 5)[0], frames[100:105], atol=1e-3)
+    (order, _), _ = select_ridge_ar([frames[:100]], np.sin(np.arange(100) * 0.2 + 1)[:, None])
+    assert order >= 2

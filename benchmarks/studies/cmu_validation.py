@@ -10,9 +10,10 @@ Usage::
 For each parameter set of ``--params`` (a JSON dict of what changes from
 ``GRUSequenceRegressor()``'s defaults, or with ``--base recipe`` from the
 network of the motion recipe, whose 6 networks are then fitted; ``{}`` is
-the defaults or the recipe), each action
-and each held-out take (``--held-out``: positions among the action's training takes,
-counted from 0; by default 1 and 2, its second and third takes), one model is trained on the action's other training takes and
+the defaults or the recipe), each action and each held-out take
+(``--held-out``: positions among the action's training takes, counted from
+0; by default 1 and 2, its second and third takes), one model is trained on
+the action's other training takes and
 scored on 8 windows of the held-out take (50 seed frames, 25 to predict,
 drawn as :func:`benchmarks.studies.cmu.validation_windows` draws them), by
 the benchmark's Euler-angle error relative to zero velocity's. The figure of

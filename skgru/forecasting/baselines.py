@@ -15,7 +15,18 @@ from .metrics import rollout_mse, teacher_forced_mse
 
 
 class ZeroVelocity:
-    """Predict that the next frame repeats the last one."""
+    """Predict that the next frame repeats the last one.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from skgru.forecasting import ZeroVelocity
+    >>> frames = np.array([[0.0, 1.0], [0.5, 1.5], [1.0, 2.0]])
+    >>> model = ZeroVelocity().fit([frames])
+    >>> model.rollout(frames[None], n_steps=2)
+    array([[[1., 2.],
+            [1., 2.]]])
+    """
 
     name = "zero velocity"
 
@@ -73,6 +84,21 @@ class RidgeAR:
         Number of past frames the next frame is regressed on.
     alpha : float
         Ridge penalty.
+
+    Examples
+    --------
+    Two sines, each of which follows a linear recurrence of order 2:
+
+    >>> import numpy as np
+    >>> from skgru.forecasting import RidgeAR
+    >>> t = np.arange(200.0)
+    >>> frames = np.stack([np.sin(0.3 * t), np.sin(0.7 * t)], axis=1)
+    >>> model = RidgeAR(order=2, alpha=1e-6).fit([frames[:150]])
+    >>> model.name
+    'ridge AR(2), lambda=1e-06'
+    >>> generated = model.rollout(frames[None, :150], n_steps=5)
+    >>> generated.shape, bool(np.allclose(generated[0], frames[150:155], atol=1e-3))
+    ((1, 5, 2), True)
     """
 
     def __init__(self, order, alpha):
@@ -116,6 +142,11 @@ class RidgeAR:
         self.model_ = Ridge(alpha=self.alpha).fit(np.concatenate(inputs), np.concatenate(targets))
         return self
 
+    def _predict(self, lagged):
+        # Ridge gives one column of targets back as a 1-D array: frames keep
+        # their feature axis whatever their width.
+        return self.model_.predict(lagged).reshape(lagged.shape[0], -1)
+
     def next_step(self, frames):
         """Predict each next frame from the real frames before it.
 
@@ -132,7 +163,7 @@ class RidgeAR:
         # Steps with fewer than ``order`` frames behind them see the first
         # frame repeated; the protocol never scores them (50 frames of context).
         padded = np.concatenate([np.repeat(frames[:1], self.order - 1, axis=0), frames])
-        return self.model_.predict(self._lagged(padded))
+        return self._predict(self._lagged(padded))
 
     def rollout(self, seeds, n_steps, noise_std=None, random_state=None):
         """Generate from each seed, feeding back the predictions.
@@ -159,7 +190,7 @@ class RidgeAR:
         out = np.empty((n, n_steps, d))
         rng = None if noise_std is None else np.random.default_rng(random_state)
         for t in range(n_steps):
-            frame = self.model_.predict(history)
+            frame = self._predict(history)
             if rng is not None:
                 frame = frame + np.asarray(noise_std) * rng.standard_normal(frame.shape)
             out[:, t] = frame
@@ -197,6 +228,21 @@ def select_ridge_ar(
     scores : list of dict
         One entry per candidate: ``order``, ``alpha``, ``next_step`` and
         ``rollout_mean`` (validation errors).
+
+    Examples
+    --------
+    The validation sequence needs at least 75 frames: 50 of context and 25
+    generated.
+
+    >>> import numpy as np
+    >>> from skgru.forecasting import select_ridge_ar
+    >>> t = np.arange(300.0)
+    >>> frames = np.stack([np.sin(0.3 * t), np.sin(0.7 * t)], axis=1)
+    >>> best, scores = select_ridge_ar(
+    ...     [frames[:200]], frames[200:], orders=(1, 2), alphas=(0.01, 1.0)
+    ... )
+    >>> best, len(scores)
+    ((2, 0.01), 4)
     """
     scores = []
     for order, alpha in itertools.product(orders, alphas):

@@ -18,6 +18,20 @@ class PipelineForecaster:
         last a regressor with ``predict`` and ``sample``.
     protocol : MocapNormalizer
         Fitted; the transform that defines the units being scored.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn.pipeline import make_pipeline
+    >>> from skgru import MocapNormalizer, TanhSequenceRegressor
+    >>> from skgru.forecasting import PipelineForecaster
+    >>> X = np.sin(np.arange(180.0) / 4).reshape(3, 30, 2)
+    >>> regressor = TanhSequenceRegressor(hidden_size=8, max_iter=30, random_state=0)
+    >>> pipe = make_pipeline(MocapNormalizer(), regressor).fit(X)
+    >>> forecaster = PipelineForecaster(pipe, protocol=MocapNormalizer().fit(X))
+    >>> Z = forecaster.protocol.transform(X)  # the frames in protocol units
+    >>> forecaster.next_step(Z[0]).shape, forecaster.rollout(Z[:, :10], n_steps=5).shape
+    ((30, 2), (3, 5, 2))
     """
 
     def __init__(self, pipeline, protocol):

@@ -46,6 +46,18 @@ def teacher_forced_feature_mse(next_step, frames, *, context=CONTEXT):
     Returns
     -------
     mse : ndarray of shape (n_features,)
+
+    Examples
+    --------
+    Holding the last frame is off by one on a ramp of one unit per frame,
+    and exact on a constant:
+
+    >>> import numpy as np
+    >>> from skgru.forecasting import ZeroVelocity
+    >>> from skgru.forecasting.metrics import teacher_forced_feature_mse
+    >>> frames = np.stack([np.arange(60.0), np.zeros(60)], axis=1)
+    >>> teacher_forced_feature_mse(ZeroVelocity().next_step, frames, context=10)
+    array([1., 0.])
     """
     frames = _check_frames(frames)
     if frames.shape[0] <= context:
@@ -76,6 +88,19 @@ def teacher_forced_mse(next_step, frames, *, context=CONTEXT):
     Returns
     -------
     mse : float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from skgru.forecasting import RidgeAR, ZeroVelocity
+    >>> from skgru.forecasting.metrics import teacher_forced_mse
+    >>> t = np.arange(200.0)
+    >>> frames = np.stack([np.sin(0.3 * t), np.cos(0.3 * t)], axis=1)
+    >>> round(teacher_forced_mse(ZeroVelocity().next_step, frames[100:]), 3)
+    0.045
+    >>> model = RidgeAR(order=2, alpha=1e-6).fit([frames[:100]])
+    >>> teacher_forced_mse(model.next_step, frames[100:]) < 1e-6
+    True
     """
     return float(np.mean(teacher_forced_feature_mse(next_step, frames, context=context)))
 
@@ -96,6 +121,17 @@ def rollout_windows(frames, *, context=CONTEXT, horizon=25):
     -------
     seeds : ndarray of shape (n_points, context, n_features)
     truth : ndarray of shape (n_points, horizon, n_features)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from skgru.forecasting.metrics import rollout_windows
+    >>> frames = np.arange(10.0).reshape(-1, 1)
+    >>> seeds, truth = rollout_windows(frames, context=3, horizon=2)
+    >>> seeds.shape, truth.shape
+    ((6, 3, 1), (6, 2, 1))
+    >>> seeds[0].ravel(), truth[0].ravel()
+    (array([0., 1., 2.]), array([3., 4.]))
     """
     frames = _check_frames(frames)
     n_points = frames.shape[0] - context - horizon + 1
@@ -134,6 +170,18 @@ def rollout_mse(rollout, frames, *, context=CONTEXT, horizon=25):
     mse : ndarray of shape (horizon,)
         ``mse[h - 1]`` is the mean squared error of the h-th generated frame,
         over seed points and features.
+
+    Examples
+    --------
+    Holding the last frame of a ramp of one unit per frame is off by ``h``
+    units at horizon ``h``:
+
+    >>> import numpy as np
+    >>> from skgru.forecasting import ZeroVelocity
+    >>> from skgru.forecasting.metrics import rollout_mse
+    >>> frames = np.arange(60.0).reshape(-1, 1)
+    >>> rollout_mse(ZeroVelocity().rollout, frames, context=10, horizon=3)
+    array([1., 4., 9.])
     """
     seeds, truth = rollout_windows(frames, context=context, horizon=horizon)
     generated = np.asarray(rollout(seeds, horizon), dtype=np.float64)
@@ -154,6 +202,9 @@ def dominant_period(signal, *, min_lag=8, max_lag=120):
     Parameters
     ----------
     signal : array-like of shape (n_frames,)
+        One value per frame, such as a knee's flexion angle; other shapes
+        are flattened. Its mean is removed before the autocorrelation is
+        taken.
     min_lag, max_lag : int, default=8 and 120
         The lags searched, in frames: at 30 frames per second, periods of
         about a quarter of a second to four seconds.
@@ -163,6 +214,18 @@ def dominant_period(signal, *, min_lag=8, max_lag=120):
     period : float
         NaN when the signal is (nearly) constant or the autocorrelation has no
         peak in the range: there is no rhythm to measure.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from skgru.forecasting.metrics import dominant_period
+    >>> t = np.arange(300)
+    >>> round(dominant_period(np.sin(2 * np.pi * t / 40)), 1)
+    40.0
+    >>> round(dominant_period(np.sin(2 * np.pi * t / 9.5)), 1)
+    9.5
+    >>> dominant_period(np.ones(300))
+    nan
     """
     x = np.asarray(signal, dtype=np.float64).ravel()
     x = x - x.mean()
@@ -216,6 +279,18 @@ def long_generation_stats(
         ``std_ratio_median`` (median over features of the generated std in
         ``window`` over the real std), ``gait_period`` (frames, NaN if there is
         no rhythm), ``blow_up`` (bool), ``max_abs`` (largest magnitude).
+
+    Examples
+    --------
+    A generation that keeps the real amplitude and a period of 40 frames:
+
+    >>> import numpy as np
+    >>> from skgru.forecasting.metrics import long_generation_stats
+    >>> t = np.arange(1000)
+    >>> generated = np.stack([np.sin(2 * np.pi * t / 40), np.cos(2 * np.pi * t / 40)], axis=1)
+    >>> stats = long_generation_stats(generated, np.full(2, np.sqrt(0.5)), gait_feature=0)
+    >>> round(stats["std_ratio_median"], 2), round(stats["gait_period"], 1), stats["blow_up"]
+    (1.0, 40.0, False)
     """
     generated = _check_frames(generated, "generated")
     start, stop = window

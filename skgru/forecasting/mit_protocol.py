@@ -47,6 +47,19 @@ class ProtocolData:
         The data's skeleton.
     frame_rate : float
         Frames per second.
+
+    Examples
+    --------
+    Made by :func:`protocol_data`; the lines that read the MIT file are
+    skipped when the examples are tested.
+
+    >>> from skgru.datasets import fetch_mit_walking
+    >>> from skgru.forecasting import protocol_data
+    >>> data = protocol_data(fetch_mit_walking())  # doctest: +SKIP
+    >>> [seq.shape for seq in data.fit_part()], data.validation().shape  # doctest: +SKIP
+    ([(438, 49), (260, 49), (2002, 49)], (500, 49))
+    >>> data.validation_split().test.shape  # doctest: +SKIP
+    (500, 49)
     """
 
     raw_train: list
@@ -109,6 +122,23 @@ def protocol_data(walking):
     Returns
     -------
     data : ProtocolData
+
+    Examples
+    --------
+    The MIT file gives ``protocol_data(fetch_mit_walking())``. Any Bunch of
+    its layout will do: three sequences, the last longer than 2,502 frames,
+    and a channel named ``"lknee_ry"``. Here a small random stand-in:
+
+    >>> import numpy as np
+    >>> from sklearn.utils import Bunch
+    >>> from skgru.forecasting import protocol_data
+    >>> rng = np.random.RandomState(0)
+    >>> walking = Bunch(data=[rng.normal(size=(n, 3)) for n in (40, 30, 2600)],
+    ...                 channel_names=["lhip_rx", "lknee_ry", "root_z"],
+    ...                 skeleton=None, frame_rate=30.0)
+    >>> data = protocol_data(walking)
+    >>> [seq.shape for seq in data.train], data.test.shape, data.gait_feature
+    ([(40, 3), (30, 3), (2502, 3)], (98, 3), 1)
     """
     sequences = walking.data
     if len(sequences) != 3 or sequences[2].shape[0] <= TRAIN_END:

@@ -15,7 +15,13 @@ def check_channels(skeleton, channels, name="channels"):
     Parameters
     ----------
     skeleton : Skeleton
+        The skeleton the channels belong to: it sets the expected width (6
+        columns per joint) and names the channel of the first bad value in
+        an error.
     channels : array-like of shape (n_frames, 6 * n_joints)
+        Frames in the MIT layout, as :func:`forward_kinematics` takes them:
+        at least one frame, all values finite. Boolean and integer values
+        are converted to float64.
     name : str, default="channels"
         Name used in error messages.
 
@@ -29,6 +35,18 @@ def check_channels(skeleton, channels, name="channels"):
         If ``skeleton`` is not a :class:`Skeleton` or the values are not numeric.
     ValueError
         If the shape does not match the skeleton or a value is NaN or infinite.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from skgru.mocap import Skeleton, check_channels
+    >>> skel = Skeleton(["root", "knee"], [-1, 0], [[0, 0, 0], [0, 0, -400]])
+    >>> check_channels(skel, skel.rest_channels(2)).shape
+    (2, 12)
+    >>> check_channels(skel, np.zeros((2, 6)))
+    Traceback (most recent call last):
+    ...
+    ValueError: channels must have shape (n_frames, 12) for a 2-joint skeleton ...
     """
     if not isinstance(skeleton, Skeleton):
         raise TypeError(f"skeleton must be a Skeleton, got {type(skeleton).__name__}")

@@ -394,11 +394,16 @@ def plot_filmstrip(
     heading_window : int, default=31
         Frames over which the heading is averaged (about one stride at 30 fps).
     title : str, default=None
+        Title of the strip: of its axes, or of the whole figure where
+        ``view="3d"`` draws one 3-D panel per frame. None draws no title.
     figsize : tuple of 2 floats, default=None
         Default: 1.5 inch per figure (plus 1 for the legend) wide, 3.4 inches
         tall; for ``view="3d"`` 2 inches per figure, 3.2 inches tall.
     dpi : float, default=100
+        Resolution in dots per inch of a new figure and of the file saved at
+        ``path``.
     linewidth : float, default=2.5
+        Width of the bones' lines, in points.
     ax : matplotlib Axes or sequence of Axes, default=None
         Draw into these axes instead of a new figure. For ``view="3d"``, 3-D
         axes (made with ``projection="3d"``): one per frame, as a new figure
@@ -531,6 +536,8 @@ def save_gif(
     positions : array-like of shape (n_frames, n_joints, 3)
         Joint positions, z up.
     skeleton : Skeleton
+        Gives the bones and each joint's side, coloured as in
+        :func:`plot_filmstrip`.
     path : str or os.PathLike
         Destination ``.gif`` file.
     frame_rate : float, default=30.0
@@ -551,13 +558,32 @@ def save_gif(
     heading_window : int, default=31
         Frames over which the camera's heading is smoothed.
     figsize : tuple of 2 floats, default=(4.0, 4.0)
+        Width and height of the GIF in inches; times ``dpi``, its size in
+        pixels (240 by 240 by default).
     dpi : float, default=60
+        Dots per inch of the GIF's frames.
     linewidth : float, default=3.0
+        Width of the bones' lines, in points.
 
     Returns
     -------
     path : str
         The path written.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from skgru.mocap import Skeleton, forward_kinematics, save_gif
+    >>> skel = Skeleton(["root", "lhip", "lknee", "rhip", "rknee"], [-1, 0, 1, 0, 3],
+    ...                 [[0, 0, 0], [0, 10, 0], [0, 0, -45], [0, -10, 0], [0, 0, -45]])
+    >>> channels = skel.rest_channels(4)
+    >>> channels[:, 5] = 90.0
+    >>> channels[:, 7] = [-0.3, -0.1, 0.1, 0.3]    # the left leg swings
+    >>> positions = forward_kinematics(skel, channels, ground_invariant=False)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = save_gif(positions, skel, os.path.join(tmp, "swing.gif"), figsize=(1, 1), dpi=40)
+    ...     print(os.path.basename(path), os.path.getsize(path) > 0)
+    swing.gif True
     """
     _require_matplotlib()
     from matplotlib.animation import PillowWriter  # optional: imported only to draw
@@ -659,15 +685,36 @@ def plot_feature_means(
     frame_rate : float, default=None
         If given, the time axis is in seconds; otherwise in steps.
     labels : tuple of 2 str, default=("real", "generated")
+        Legend entries of the real and the generated curve, in that order.
     title : str, default=None
+        Title of the axes. None draws no title.
     figsize : tuple of 2 floats, default=(7.0, 3.0)
+        Width and height of a new figure in inches; unused when ``ax`` is
+        given.
     dpi : float, default=100
+        Resolution in dots per inch of a new figure and of the file saved at
+        ``path``.
     ax : matplotlib Axes, default=None
         Draw into these axes instead of a new figure.
 
     Returns
     -------
     fig : matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from skgru.mocap import plot_feature_means
+    >>> real = np.sin(0.2 * np.arange(40.0)[:, None] + np.arange(3))  # 40 steps, 3 features
+    >>> generated = 0.9 * real[10:]                # continues a seed of 10 steps
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     fig = plot_feature_means(real, generated, 10, os.path.join(tmp, "means.png"),
+    ...                              generated_start=10, frame_rate=20.0)
+    ...     print(os.listdir(tmp))
+    ['means.png']
+    >>> fig.axes[0].get_xlabel(), fig.axes[0].get_ylabel()
+    ('time (s)', 'mean of the 3 features')
     """
     real = _check_series(real, "real")
     generated = _check_series(generated, "generated")
