@@ -8,6 +8,7 @@ which the estimator sets at once.
 """
 
 import copy
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -76,6 +77,11 @@ def train(estimator, seqs, target_type, y_values):
         tol=estimator.tol,
         n_iter_no_change=estimator.n_iter_no_change,
         early_stopping=validation is not None,
+        min_epochs=(
+            0
+            if validation is None
+            else _epochs_to_average(estimator.ema_momentum, len(samples), resolved.batch_size)
+        ),
     )
     first_epoch = start.history.n_iter
     _run_epochs(estimator, trainer, start, monitor, rng, validation, resolved)
@@ -151,6 +157,24 @@ def _fitted_attributes(
     }
     fitted.update(resolved.fitted_attributes())
     return fitted
+
+
+def _epochs_to_average(ema_momentum, n_train, batch_size):
+    """The epochs in which the weight average takes ``1 / (1 - ema_momentum)`` updates.
+
+    After k updates the average still holds ``ema_momentum**k`` of the
+    weights it started from, so its held-out score says little of what
+    training has done until k nears ``1 / (1 - ema_momentum)`` (where that
+    share is 1/e). Early stopping waits that long: with a few updates an
+    epoch, ``n_iter_no_change`` epochs can pass before the average moves
+    from the start, which would then be kept though training improved on it.
+    """
+    if not ema_momentum:
+        return 0
+    updates_per_epoch = math.ceil(n_train / batch_size)
+    # Rounded: 1 / (1 - 0.9) is a hair above 10 in floating point.
+    updates = round(1.0 / (1.0 - ema_momentum), 9)
+    return math.ceil(updates / updates_per_epoch)
 
 
 def _validation_score(validation, batch_size):

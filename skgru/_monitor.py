@@ -39,13 +39,15 @@ class StoppingMonitor:
     best by more than ``tol`` (scikit-learn's rule in ``MLPRegressor``). With
     early stopping, the weights of the best-scoring epoch are kept so that the
     fit can end on them, and ``best_epoch`` counts the epochs up to it (0: the
-    weights that training started from).
+    weights that training started from). It stops no sooner than after
+    ``min_epochs`` epochs, however long the scores stall.
     """
 
-    def __init__(self, *, tol, n_iter_no_change, early_stopping):
+    def __init__(self, *, tol, n_iter_no_change, early_stopping, min_epochs=0):
         self.tol = tol
         self.n_iter_no_change = n_iter_no_change
         self.early_stopping = early_stopping
+        self.min_epochs = min_epochs
         self.best_loss = np.inf
         self.best_score = -np.inf
         self.best_weights = None
@@ -76,7 +78,9 @@ class StoppingMonitor:
             improved = loss < self.best_loss - self.tol
             self.best_loss = min(self.best_loss, loss)
         self.n_stalled = 0 if improved else self.n_stalled + 1
-        self.converged = self.n_stalled >= self.n_iter_no_change
+        self.converged = (
+            self.n_stalled >= self.n_iter_no_change and self.n_epochs >= self.min_epochs
+        )
         return self.converged
 
     def restart(self):

@@ -40,9 +40,11 @@ _SHARED_PARAMETERS = """
     early_stopping : bool or "auto", default="auto"
         Hold out the last ``validation_fraction`` of the steps of every
         sequence (whole sequences, with one target per sequence), stop on
-        their R^2 (in the units the loss trains in: see
-        ``validation_scores_``) and restore the weights of the best epoch (the
-        starting weights count as a candidate; a fit that keeps them warns).
+        their R^2 (see ``validation_scores_``) and restore the weights of
+        the best epoch (the starting weights count as a candidate; a fit
+        that keeps them warns). With a weight average (``ema_momentum``),
+        no sooner than after the epochs of ``1 / (1 - ema_momentum)``
+        updates, before which the average still holds most of the start.
         "auto" does so when at least 10 targets can be held out, and
         otherwise trains on all of them.
     validation_fraction : float, default=0.1
@@ -214,9 +216,11 @@ _ATTRIBUTES = """
         Lowest training loss; None with early stopping.
     validation_scores_ : list of float or None
         Validation R^2 of each epoch with early stopping, else None: the R^2
-        of the held-out targets in the units the loss trains in (each output
-        standardised by its training targets, and for a residual network the
-        change from the current input), pooled over the outputs.
+        of the held-out targets (for a residual network, of their change
+        from the current input) pooled over the outputs in the targets' own
+        units, so that each output counts by its spread on the held-out
+        steps, as in the squared errors of its predictions; the reference
+        is the mean of the held-out targets (or changes).
     best_validation_score_ : float or None
         Best validation R^2 with early stopping (that of the starting weights
         included), else None.

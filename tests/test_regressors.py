@@ -517,6 +517,41 @@ def test_kept_starting_weights_warn_and_show_in_best_epoch():
     assert model.best_epoch_ == 0 and model.n_iter_ == 3
 
 
+def test_early_stopping_waits_for_the_weight_average_to_leave_the_start():
+    # 8 sine waves: 3 updates an epoch, so n_iter_no_change=10 epochs are 30
+    # updates, in which an average of momentum 0.995 still holds 86% of the
+    # first weights. It used to stop there and keep the start, though the
+    # held-out score of every epoch after the tenth beat it.
+    rng = np.random.default_rng(0)
+    X = np.sin(np.arange(40)[None, :, None] * 0.3 + rng.uniform(0, 6, (8, 1, 1)))
+    params = dict(hidden_size=8, max_iter=20, random_state=924231285)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ConvergenceWarning)  # no "kept its starting weights"
+        warnings.filterwarnings("ignore", "(?s).*reached max_iter", ConvergenceWarning)
+        model = GRUSequenceRegressor(**params).fit(X)
+    assert model.batch_size_ == 3 and model.n_iter_ == 20 and model.best_epoch_ > 10
+    # Without the average there is nothing to wait for: it stops as it did.
+    with pytest.warns(ConvergenceWarning, match="kept its starting weights"):
+        raw = GRUSequenceRegressor(
+            ema_momentum=0.0, learning_rate_init=5.0, max_grad_norm=None, **params
+        ).fit(X)
+    assert raw.n_iter_ == 10
+
+
+def test_the_epochs_to_average_are_those_of_1_over_1_minus_momentum_updates():
+    from skgru._fitting import _epochs_to_average
+    from skgru._monitor import StoppingMonitor
+
+    assert _epochs_to_average(0.995, n_train=12, batch_size=4) == 67  # 200 updates, 3 an epoch
+    assert _epochs_to_average(0.9, n_train=100, batch_size=10) == 1
+    assert _epochs_to_average(0.0, n_train=12, batch_size=4) == 0
+    monitor = StoppingMonitor(tol=0.0, n_iter_no_change=2, early_stopping=True, min_epochs=5)
+    monitor.start(1.0, "start")
+    stops = [monitor.update(0.0, 0.5, lambda: "w") for _ in range(6)]
+    assert stops == [False, False, False, False, True, True]
+    assert monitor.best_weights == "start"
+
+
 @pytest.mark.slow
 def test_best_epoch_is_the_epoch_of_the_kept_weights():
     X = np.random.RandomState(0).normal(size=(20, 12, 2))

@@ -334,6 +334,7 @@ def test_help_texts(capsys):
         assert exc.value.code == 0
     text = capsys.readouterr().out
     assert "reproduce" in text and "--mocap" in text and "SKGRU_MIT_WALKING" in text
+    assert "The exit status is 0 when the report is written" in " ".join(text.split())
 
 
 def test_a_missing_mocap_path_is_a_usage_error(tmp_path, capsys):
@@ -618,6 +619,10 @@ def test_targets_are_marked_met_or_missed_at_their_thresholds():
         "motion_gaussian_log_likelihood": "not run",
         "motion_gaussian_coverage": "not run",
     }
+    # The label's endpoints, 30.15 and 36.85, are inside the range.
+    for period, status in ((36.85, "met"), (30.15, "met"), (36.86, "missed"), (30.14, "missed")):
+        long["gait_period"] = period
+        assert targets.evaluate_targets(paper, motion)["motion_long_gait_period"].status == status
     long["gait_period"] = float("nan")
     assert targets.evaluate_targets(paper, motion)["motion_long_gait_period"].status == "missed"
     without = targets.evaluate_targets(paper, None)
@@ -1071,3 +1076,33 @@ def test_a_ridge_ar_of_one_feature_keeps_the_feature_axis():
     np.testing.assert_allclose(ar.rollout(frames[None, :100], 5)[0], frames[100:105], atol=1e-3)
     (order, _), _ = select_ridge_ar([frames[:100]], np.sin(np.arange(100) * 0.2 + 1)[:, None])
     assert order >= 2
+
+
+def test_the_optimiser_finding_says_where_the_gru_leads():
+    from types import SimpleNamespace
+
+    from skgru.reproduce.findings import optimiser_finding
+    from skgru.reproduce.results import SeedSummary
+
+    fit = SimpleNamespace(heldout_r2=0.99)
+    paper = {
+        s: {"gru_reset_before": fit, "gru_reset_after": fit, "tanh": fit} for s in ("adam", "sgd")
+    }
+    lags = (5, 10, 20, 40)
+
+    def sweep(gru, tanh):
+        models = (("gru_reset_after", gru), ("gru_reset_before", gru), ("tanh", tanh))
+        return {m: {lag: SeedSummary.of([v]) for lag, v in zip(lags, r2)} for m, r2 in models}
+
+    level = sweep((0.5,) * 4, (0.5,) * 4)
+    only_the_papers = sweep((0.9, 0.5, 0.4, 0.3), (0.7, 0.5, 0.4, 0.3))
+    text = optimiser_finding(paper, {"adam": only_the_papers, "sgd": level})
+    assert "at lag 5 of the lags tried (5, 10, 20, 40)" in text
+    assert "at the paper's lag (5) and not at longer ones" in text
+    assert "longer than the paper's" not in text
+    apart = sweep((0.9, 0.5, 0.4, 0.5), (0.7, 0.5, 0.4, 0.3))
+    text = optimiser_finding(paper, {"adam": apart, "sgd": level})
+    assert "at lags 5, 40 of the lags tried" in text and "longer than the paper's" in text
+    text = optimiser_finding(paper, {"adam": level, "sgd": apart})
+    assert "comes from the optimiser" in text
+    assert "neither" in optimiser_finding(paper, {"adam": level, "sgd": level})

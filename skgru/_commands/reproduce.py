@@ -20,7 +20,9 @@ DESCRIPTION = (
     "~/scikit_learn_data/mit_walking/motion.mat, or under $SCIKIT_LEARN_DATA), then as "
     "./motion.mat; without it, the memory task and the adding problem still run and "
     "the report says how to get the file. The full run takes under 15 minutes on 2 "
-    "CPU cores with --jobs 2."
+    "CPU cores with --jobs 2. The exit status is 0 when the report is written, however "
+    "many quality targets it misses (the last line says how many; report.json has "
+    "each target's status), and 1 when the run cannot be made."
 )
 
 

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 from .fitting import MODELS
-from .memory import SOLVERS
+from .memory import SOLVERS, MemorySettings
 
 #: Mean held-out R^2 at or above which a model solves the adding problem.
 SOLVED_R2 = 0.9
@@ -18,6 +18,8 @@ FAILED_R2 = 0.1
 LEAD_R2 = 0.1
 
 _GRUS = ("gru_reset_before", "gru_reset_after")
+#: The longer lag of the paper's memory task, which the sweep's lags extend.
+PAPER_LAG = max(MemorySettings.lags)
 
 
 def _solver_label(solver):
@@ -35,7 +37,7 @@ def _paper_verdict(paper, solver):
         else "the tanh RNN does better than the paper's GRU"
     )
     return (
-        f"With {_solver_label(solver)} on the paper's task (lag 5), {verdict} "
+        f"With {_solver_label(solver)} on the paper's task (lag {PAPER_LAG}), {verdict} "
         f"(held-out R² {tanh:.3f} for tanh, {gru:.3f} for the paper's GRU)."
     )
 
@@ -70,8 +72,8 @@ def optimiser_finding(paper, sweep):
         if wide:
             parts.append(
                 f"With {_solver_label(solver)}, the GRU leads the tanh RNN by at "
-                f"least {LEAD_R2} in R² from lag {wide[0]} on the lags tried "
-                f"({', '.join(map(str, wide))})."
+                f"least {LEAD_R2} in R² at lag{'s' if len(wide) > 1 else ''} "
+                f"{', '.join(map(str, wide))} of the lags tried ({', '.join(map(str, lags))})."
             )
         else:
             parts.append(
@@ -84,8 +86,16 @@ def optimiser_finding(paper, sweep):
             "reproduce the paper's contrast: the tanh RNN comes within 0.1 R² of the "
             "GRU, or beats it, at every lag and with both optimisers."
         )
+    elif any(lag > PAPER_LAG for lag in leads.get("adam", [])):
+        parts.append(
+            "So the contrast shows at lags longer than the paper's, not only with the "
+            "paper's optimiser."
+        )
     elif leads.get("adam"):
-        parts.append("So the contrast shows at longer lags, not only with the paper's optimiser.")
+        parts.append(
+            f"So the contrast shows with Adam too, at the paper's lag ({PAPER_LAG}) and "
+            "not at longer ones: it does not come from the optimiser alone."
+        )
     else:
         parts.append(
             "So the contrast shows with plain SGD and not with Adam: it comes from the optimiser."

@@ -113,7 +113,10 @@ def _motion_checks(motion):
         "motion_rollout_h25_mse": values["motion_rollout_h25_mse"] <= 0.58,
         "motion_long_std_ratio": low <= values["motion_long_std_ratio"] <= high,
         "motion_long_gait_period": bool(
-            np.isfinite(period) and abs(period - GAIT_PERIOD) <= GAIT_TOLERANCE * GAIT_PERIOD
+            # Compared in rounded form: |36.85 - 33.5| is a hair above 3.35 in
+            # floating point, and the label's endpoints are inside.
+            np.isfinite(period)
+            and round(abs(period - GAIT_PERIOD), 9) <= round(GAIT_TOLERANCE * GAIT_PERIOD, 9)
         ),
         "motion_long_no_blow_up": values["motion_long_no_blow_up"],
     }
