@@ -296,8 +296,13 @@ def _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
         list(getattr(estimator, "validation_scores_", None) or []),
         estimator.n_iter_,
     )
+    # A copy trains on, so that an error or interrupt after the epochs (which
+    # sets no attribute) leaves the fitted network as it was.
     return TrainingStart(
-        estimator.module_, optimizer_state, devices.snapshot(estimator.module_), history
+        copy.deepcopy(estimator.module_),
+        optimizer_state,
+        devices.snapshot(estimator.module_),
+        history,
     )
 
 
@@ -359,6 +364,7 @@ def _make_trainer(estimator, start, samples, generator, resolved):
 def _run_epochs(estimator, trainer, start, monitor, rng, validation, resolved):
     """Train epoch after epoch until the monitor stops it or max_iter is reached."""
     history = start.history
+    continued_from = history.n_iter
     n_train = len(trainer.real_steps)
     batch_size = resolved.batch_size
     learning_rate = resolved.learning_rate_init
@@ -386,10 +392,17 @@ def _run_epochs(estimator, trainer, start, monitor, rng, validation, resolved):
             start.module.load_state_dict(start.previous_weights)
         raise ValueError(
             _divergence_message(
-                estimator, history.n_iter, learning_rate, kept=start.previous_weights is not None
+                estimator,
+                history.n_iter - continued_from,
+                learning_rate,
+                kept=start.previous_weights is not None,
             )
         ) from None
     except KeyboardInterrupt:
+        # Cut short in an epoch, the module holds the raw weights it trains;
+        # the fitted weights are the average (early stopping's best, if any,
+        # replaces them afterwards).
+        trainer.hold_average()
         warnings.warn(
             f"Training interrupted after {history.n_iter} complete epoch(s); the "
             "model trained so far is kept.",

@@ -239,7 +239,8 @@ _ATTRIBUTES = """
         Whether the fit held out targets and stopped on them.
     window_stride_ : int or None
         The steps between the starts of training windows (None: windows do
-        not overlap, or sequences are not cut).
+        not overlap). It is the resolved value of ``window_stride`` whether or
+        not a sequence was long enough to be cut.
     residual_ : bool
         Whether the network predicts the change from its input.
     input_differences_ : bool or "only"

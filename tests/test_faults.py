@@ -10,6 +10,7 @@ import pickle
 
 import numpy as np
 import pytest
+import torch
 from conftest import MODELS
 from sklearn.exceptions import NotFittedError
 
@@ -45,6 +46,16 @@ def test_a_diverging_first_fit_raises_the_divergence_error_and_fits_nothing(cls,
     # The same estimator fits normally once the cause is removed.
     model.set_params(learning_rate_init=0.01, max_grad_norm=1.0).fit(seqs)
     assert np.isfinite(model.predict(seqs)).all()
+
+
+def test_a_diverging_warm_start_counts_the_epochs_of_its_own_fit(seqs):
+    model = _small(GRUSequenceRegressor, {}, early_stopping=False).fit(seqs)
+    assert model.n_iter_ == 4
+    before = model.predict(seqs)
+    _blow_up(model).set_params(warm_start=True, learning_rate="constant")
+    with pytest.raises(ValueError, match=r"after 0 epoch\(s\).*previous fitted state was kept"):
+        model.fit(seqs * 1e3)
+    np.testing.assert_array_equal(model.predict(seqs), before)
 
 
 @pytest.mark.parametrize("cls, extra", MODELS)
@@ -136,10 +147,14 @@ def test_an_interrupted_warm_start_continues_from_where_it_stopped(seqs, monkeyp
     assert np.isfinite(model.predict(seqs)).all()
 
 
+@pytest.mark.parametrize("warm_start", [False, True])
 @pytest.mark.parametrize("where", ["Trainer.__init__", "_residual_std"])
-def test_an_interrupt_outside_the_epochs_leaves_the_previous_model_whole(where, seqs, monkeypatch):
+def test_an_interrupt_outside_the_epochs_leaves_the_previous_model_whole(
+    where, warm_start, seqs, monkeypatch
+):
     model = _small(GRUSequenceRegressor, {}).fit(seqs)
     before = model.predict(seqs)
+    weights = {k: v.clone() for k, v in model.module_.state_dict().items()}
     fitted = {k: v for k, v in vars(model).items() if k.endswith("_")}
 
     def interrupt(*args, **kwargs):
@@ -150,15 +165,19 @@ def test_an_interrupt_outside_the_epochs_leaves_the_previous_model_whole(where, 
     else:
         # The last step of a fit before its attributes are set.
         monkeypatch.setattr(fitting, "_residual_std", interrupt)
-    wider = np.concatenate([seqs, seqs], axis=2)
+    # A warm start trains on the fitted network; a fresh fit on wider data
+    # builds another.
+    model.set_params(warm_start=warm_start)
     with pytest.raises(KeyboardInterrupt):
-        model.fit(wider)
+        model.fit(seqs if warm_start else np.concatenate([seqs, seqs], axis=2))
     monkeypatch.undo()
 
     # Not a mix of two fits: every fitted attribute is the previous fit's.
     assert {k for k in vars(model) if k.endswith("_")} == set(fitted)
     for key, value in fitted.items():
         assert getattr(model, key) is value, key
+    for key, value in model.module_.state_dict().items():
+        assert torch.equal(value, weights[key]), key
     np.testing.assert_array_equal(model.predict(seqs), before)
 
 
@@ -211,3 +230,28 @@ def test_a_diverging_warm_start_keeps_the_previous_model(seqs):
     with pytest.raises(ValueError, match="previous fitted state was kept"):
         model.fit(seqs * 1e3)
     np.testing.assert_array_equal(model.predict(seqs), before)
+
+
+def test_an_interrupted_epoch_keeps_the_weight_average(seqs, monkeypatch):
+    # Without early stopping the fitted weights are the average; an interrupt
+    # inside an epoch, where the module holds the raw weights it trains,
+    # used to keep those instead.
+    seen = {}
+    original = training.Trainer.batch_loss
+
+    def interrupted(self, index, noise=False):
+        if noise:
+            seen["n"] = seen.get("n", 0) + 1
+            if seen["n"] == 3:
+                seen["average"] = [a.detach().clone() for a in self._average]
+                raise KeyboardInterrupt
+        return original(self, index, noise)
+
+    monkeypatch.setattr(training.Trainer, "batch_loss", interrupted)
+    model = GRUSequenceRegressor(
+        hidden_size=4, batch_size=3, max_iter=50, early_stopping=False, random_state=0
+    )
+    with pytest.warns(UserWarning, match="interrupted"):
+        model.fit(seqs)
+    for p, average in zip(model.module_.parameters(), seen["average"]):
+        np.testing.assert_array_equal(p.detach().numpy(), average.numpy())

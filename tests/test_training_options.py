@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 from conftest import next_step_trainer, one_epoch_network
+from sklearn.base import clone
 from sklearn.exceptions import ConvergenceWarning
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
@@ -719,3 +720,34 @@ def test_input_differences_give_the_same_outputs_whole_in_chunks_and_generated(d
         frames.append(whole.predict(seed)[:, -1:])
         seed = np.concatenate([seed, frames[-1]], axis=1)
     np.testing.assert_allclose(generated, np.concatenate(frames, axis=1), atol=1e-12)
+
+
+def test_huge_values_in_the_held_out_tails_do_not_reach_the_loss():
+    # A batch runs to the end of its longest sequence, so the held-out tails
+    # of the shorter ones were fed through the network: a value that
+    # overflows there made the loss NaN ("diverged after 0 epochs").
+    rng = np.random.RandomState(0)
+    X = [np.cumsum(rng.normal(size=(n, 2)), axis=0) for n in (24, 16, 20, 12)]
+    for x in X:
+        x[-(len(x) // 4) :] = 1e25
+    model = TanhSequenceRegressor(
+        hidden_size=5,
+        max_iter=3,
+        early_stopping=True,
+        validation_fraction=0.25,
+        window_length=None,
+        rollout_steps=0,
+        random_state=0,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(X)
+    assert np.isfinite(model.loss_curve_).all()
+    # The tails never mattered to training: the same fit with them replaced.
+    calm = [x.copy() for x in X]
+    for x in calm:
+        x[-(len(x) // 4) :] = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model_calm = clone(model).fit(calm)
+    assert model.loss_curve_ == model_calm.loss_curve_

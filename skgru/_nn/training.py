@@ -135,7 +135,7 @@ class Trainer:
         as_tensor = lambda a: torch.tensor(a, dtype=param.dtype, device=param.device)  # noqa: E731
         # torch.tensor copies, so read-only or memory-mapped input is fine.
         self.real_steps = RealSteps(module, inputs, targets, mask)
-        self.inputs = self.real_steps.inputs
+        self.inputs = _without_steps_after(self.real_steps.inputs, self.real_steps.ends)
         self.mask = as_tensor(mask)
         with torch.no_grad():
             self.standardised_targets = (
@@ -328,6 +328,11 @@ class Trainer:
             for p, average in zip(self.module.parameters(), self._average):
                 p.copy_(average)
 
+    def hold_average(self):
+        """Put the average in the module if it holds the raw weights (an epoch cut short)."""
+        if self._raw is None:
+            self._load_average()
+
     def _load_raw_weights(self):
         if self._raw is None:
             return
@@ -440,6 +445,23 @@ def _gaussian_nll(network, output, target):
     mean = output[..., : network.output_size]
     std = network.standardised_std(output)
     return 0.5 * ((target - mean) / std) ** 2 + torch.log(std) + _HALF_LOG_TWO_PI
+
+
+def _without_steps_after(inputs, ends):
+    """``inputs`` with 0 at and after each sample's ``end`` (one past its last target).
+
+    Those steps (a sequence's held-out tail, or padding) are never trained
+    on, but a batch runs to the end of its longest sample, and a value there
+    that overflows in the network would turn the whole loss into NaN (a
+    masked NaN is still NaN). The steps before are unchanged: the layers
+    only look back.
+    """
+    beyond = torch.arange(inputs.shape[1], device=inputs.device) >= torch.as_tensor(
+        ends, device=inputs.device
+    ).unsqueeze(1)
+    if not bool(beyond.any()):
+        return inputs
+    return inputs.masked_fill(beyond.unsqueeze(-1), 0.0)
 
 
 def _masked_mean(values, mask):
