@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 import torch
 from conftest import next_step_trainer, one_epoch_network
-from sklearn.base import clone
 from sklearn.exceptions import ConvergenceWarning
 
 from skgru import GRUSequenceRegressor, TanhSequenceRegressor
@@ -727,27 +726,19 @@ def test_huge_values_in_the_held_out_tails_do_not_reach_the_loss():
     # of the shorter ones were fed through the network: a value that
     # overflows there made the loss NaN ("diverged after 0 epochs").
     rng = np.random.RandomState(0)
-    X = [np.cumsum(rng.normal(size=(n, 2)), axis=0) for n in (24, 16, 20, 12)]
-    for x in X:
-        x[-(len(x) // 4) :] = 1e25
-    model = TanhSequenceRegressor(
-        hidden_size=5,
-        max_iter=3,
-        early_stopping=True,
-        validation_fraction=0.25,
-        window_length=None,
-        rollout_steps=0,
-        random_state=0,
-    )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model.fit(X)
-    assert np.isfinite(model.loss_curve_).all()
+    walks = [np.cumsum(rng.normal(size=(n, 2)), axis=0) for n in (24, 16, 20, 12)]
+
+    def loss_curve(tail_value):
+        X = [x.copy() for x in walks]
+        for x in X:
+            x[-(len(x) // 4) :] = tail_value
+        model = TanhSequenceRegressor(hidden_size=5, max_iter=3, validation_fraction=0.25)
+        model.set_params(early_stopping=True, window_length=None, rollout_steps=0, random_state=0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            return model.fit(X).loss_curve_
+
+    huge = loss_curve(1e25)
+    assert np.isfinite(huge).all()
     # The tails never mattered to training: the same fit with them replaced.
-    calm = [x.copy() for x in X]
-    for x in calm:
-        x[-(len(x) // 4) :] = 0.0
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model_calm = clone(model).fit(calm)
-    assert model.loss_curve_ == model_calm.loss_curve_
+    assert huge == loss_curve(0.0)
