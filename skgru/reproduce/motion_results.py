@@ -139,13 +139,15 @@ def data_summary(data):
     """The split of :class:`~skgru.forecasting.ProtocolData` as the report describes it."""
     train = np.abs(np.concatenate(data.train))
     beyond = train > metrics.BLOW_UP
+    n_train, n_test = int(sum(s.shape[0] for s in data.train)), int(data.test.shape[0])
     return DataSummary(
-        train_frames=int(sum(s.shape[0] for s in data.train)),
-        test_frames=int(data.test.shape[0]),
+        train_frames=n_train,
+        test_frames=n_test,
         validation_frames=VALIDATION_FRAMES,
         n_features=int(data.test.shape[1]),
-        units="z-units: the 49 varying channels z-scored over all 3,826 frames; "
-        "each pipeline's own normaliser uses the training frames only",
+        units=f"z-units: the {data.test.shape[1]} varying channels z-scored over all "
+        f"{n_train + n_test:,} frames; each pipeline's own normaliser uses the training "
+        "frames only",
         gait_feature=GAIT_CHANNEL,
         # The longest stretch of real walking without a seam.
         real_gait_period=metrics.dominant_period(data.train[-1][:, data.gait_feature]),

@@ -8,7 +8,7 @@ import numpy as np
 from ..forecasting import metrics
 from . import generation_measures as gm
 from .motion_models import member_kind
-from .motion_settings import RECURRENT, MotionSettings
+from .motion_settings import RECURRENT
 from .sections import _f, _pm, _table
 
 #: Features shown one by one in the table of next-step errors by feature.
@@ -165,7 +165,7 @@ def _motion_seeds(motion, settings):
     ]
 
 
-def _likelihood(motion, continuation_frames):
+def _likelihood(motion, continuation_frames, settings, n_features):
     """The Gaussian GRU's log-likelihoods against the ridge AR's Gaussian.
 
     ``continuation_frames``: the test part's frames after the seed, which NPSS compares.
@@ -199,9 +199,10 @@ def _likelihood(motion, continuation_frames):
         "### The next frame as a distribution",
         "",
         f"{model} predicts a mean and a standard deviation "
-        "for each of the 49 features of the next frame. On the test part (targets from "
-        "frame 50 on, in z-units), its log-likelihood per frame (nats, summed over the "
-        "features) and the share of values inside its 95% intervals, against a ridge AR "
+        f"for each of the {n_features} features of the next frame. On the test part "
+        f"(targets from frame {settings.seed_length} on, in z-units), its log-likelihood "
+        "per frame (nats, summed over the features) and the share of values inside its "
+        "95% intervals, against a ridge AR "
         "whose Gaussian has each feature's standard deviation of its training residuals. "
         "The density of a recipe that averages several seeds is the equal mixture of its "
         "networks' Gaussians:",
@@ -218,11 +219,11 @@ def _likelihood(motion, continuation_frames):
             ["generation", "median std ratio", "gait period", "blow-up", "max \\|z\\|"], long_rows
         ),
         "",
-        *_generation_measures(result, continuation_frames),
+        *_generation_measures(result, continuation_frames, settings),
     ]
 
 
-def _generation_measures(result, continuation_frames):
+def _generation_measures(result, continuation_frames, settings):
     if not result.generation:
         return []
     rows = [
@@ -244,7 +245,7 @@ def _generation_measures(result, continuation_frames):
         f"the mean distance between {n_diverse} samples from that seed over {diverse_frames} "
         f"frames, and the share of the real values {horizon} frames ahead inside the central "
         f"95% of {n_covering} samples from seed points spread over the test part (every "
-        f"{MotionSettings.coverage_stride} frames in the full run):",
+        f"{settings.coverage_stride} frames):",
         "",
         *_table(header, rows),
         "",
@@ -362,7 +363,8 @@ def motion(report):
         "",
         *_motion_features(result),
         *_motion_seeds(result, settings),
-        f"Long generation from the first 50 test frames: {settings.n_generate} frames "
+        f"Long generation from the first {settings.seed_length} test frames: "
+        f"{settings.n_generate} frames "
         f"(statistics over generated frames {settings.long_window[0]}-"
         f"{settings.long_window[1]}; the real gait period of {data.gait_feature} is "
         f"{_f(data.real_gait_period, 1)} frames). The recurrent models draw each generated "
@@ -378,7 +380,7 @@ def motion(report):
         *_real_tails(data),
         _motion_fits(result, settings),
         "",
-        *_likelihood(result, data.test_frames - settings.seed_length),
+        *_likelihood(result, data.test_frames - settings.seed_length, settings, data.n_features),
         *_forecasting(result, settings),
         "![figure 6](figure6_train_seed.png)",
         "",

@@ -142,8 +142,8 @@ def _motion_figures(arrays, settings, out_dir, progress):
             seed,
             out_dir / "figure6_train_seed.png",
             frame_rate=rate,
-            title=f"GRU: {n} frames generated after a 50-frame seed from the training part "
-            "(sequence 3, frames 0-49)",
+            title=f"GRU: {n} frames generated after a {seed}-frame seed from the training part "
+            f"(sequence 3, frames 0-{seed - 1})",
         ),
         "figure7": figures.feature_means_figure(
             arrays.test_real,
@@ -151,7 +151,7 @@ def _motion_figures(arrays, settings, out_dir, progress):
             seed,
             out_dir / "figure7_test_seed.png",
             frame_rate=rate,
-            title=f"GRU: {n} frames generated after a 50-frame seed from the test part "
+            title=f"GRU: {n} frames generated after a {seed}-frame seed from the test part "
             f"(the real test part ends after {arrays.test_real.shape[0]} frames)",
         ),
     }
@@ -164,7 +164,7 @@ def _motion_figures(arrays, settings, out_dir, progress):
         settings.filmstrip_frames,
         out_dir / "filmstrip.png",
         frame_rate=rate,
-        title="GRU: generated frames (time after the 50-frame seed)",
+        title=f"GRU: generated frames (time after the {seed}-frame seed)",
     )
     progress.stage(f"drawing the GIF of {positions.shape[0]} generated frames")
     paths["gif"] = figures.walking_gif(
