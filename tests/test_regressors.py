@@ -521,7 +521,7 @@ def test_early_stopping_waits_for_the_weight_average_to_leave_the_start():
     # 8 sine waves: 3 updates an epoch, so n_iter_no_change=10 epochs are 30
     # updates, in which an average of momentum 0.995 still holds 86% of the
     # first weights. It used to stop there and keep the start, though the
-    # held-out score of every epoch after the tenth beat it.
+    # held-out score of every epoch from the twelfth on beats it.
     rng = np.random.default_rng(0)
     X = np.sin(np.arange(40)[None, :, None] * 0.3 + rng.uniform(0, 6, (8, 1, 1)))
     params = dict(hidden_size=8, max_iter=20, random_state=924231285)
