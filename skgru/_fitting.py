@@ -30,14 +30,16 @@ from ._training_samples import target_standardisation, training_and_held_out
 
 @dataclass
 class TrainingStart:
-    """Where a fit starts: a new network, or the fitted one with its optimiser state.
+    """Where a fit starts: a new network, or a copy of the fitted one with its optimiser state.
 
-    ``previous_weights`` (warm start only) are restored if the fit diverges.
+    ``continued`` says which. A warm start trains the copy, so that a fit
+    that diverges or is interrupted after its epochs leaves the fitted
+    network as it was.
     """
 
     module: object
     optimizer_state: object
-    previous_weights: object
+    continued: bool
     history: TrainingHistory
 
 
@@ -255,7 +257,7 @@ def _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
             device=devices.resolve_device(estimator.device),
             dtype=devices.TORCH_DTYPES[estimator.dtype],
         )
-        return TrainingStart(module, None, None, TrainingHistory())
+        return TrainingStart(module, None, False, TrainingHistory())
     fitted = estimator.module_
     fitted_output = (fitted.gaussian, fitted.n_components)
     if fitted_output != _output_kind(estimator):
@@ -296,14 +298,7 @@ def _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
         list(getattr(estimator, "validation_scores_", None) or []),
         estimator.n_iter_,
     )
-    # A copy trains on, so that an error or interrupt after the epochs (which
-    # sets no attribute) leaves the fitted network as it was.
-    return TrainingStart(
-        copy.deepcopy(estimator.module_),
-        optimizer_state,
-        devices.snapshot(estimator.module_),
-        history,
-    )
+    return TrainingStart(copy.deepcopy(estimator.module_), optimizer_state, True, history)
 
 
 def _output_kind(estimator):
@@ -388,14 +383,9 @@ def _run_epochs(estimator, trainer, start, monitor, rng, validation, resolved):
             if stalled:
                 monitor.restart()
     except training.DivergenceError:
-        if start.previous_weights is not None:
-            start.module.load_state_dict(start.previous_weights)
         raise ValueError(
             _divergence_message(
-                estimator,
-                history.n_iter - continued_from,
-                learning_rate,
-                kept=start.previous_weights is not None,
+                estimator, history.n_iter - continued_from, learning_rate, kept=start.continued
             )
         ) from None
     except KeyboardInterrupt:

@@ -165,10 +165,10 @@ def _motion_seeds(motion, settings):
     ]
 
 
-def _likelihood(motion, continuation_frames, settings, n_features):
+def _likelihood(motion, data, settings):
     """The Gaussian GRU's log-likelihoods against the ridge AR's Gaussian.
 
-    ``continuation_frames``: the test part's frames after the seed, which NPSS compares.
+    ``data`` is the report's :class:`~skgru.reproduce.motion_results.DataSummary`.
     """
     result = motion.likelihood
     if result is None:
@@ -199,7 +199,7 @@ def _likelihood(motion, continuation_frames, settings, n_features):
         "### The next frame as a distribution",
         "",
         f"{model} predicts a mean and a standard deviation "
-        f"for each of the {n_features} features of the next frame. On the test part "
+        f"for each of the {data.n_features} features of the next frame. On the test part "
         f"(targets from frame {settings.seed_length} on, in z-units), its log-likelihood "
         "per frame (nats, summed over the features) and the share of values inside its "
         "95% intervals, against a ridge AR "
@@ -219,11 +219,12 @@ def _likelihood(motion, continuation_frames, settings, n_features):
             ["generation", "median std ratio", "gait period", "blow-up", "max \\|z\\|"], long_rows
         ),
         "",
-        *_generation_measures(result, continuation_frames, settings),
+        *_generation_measures(result, settings, data.test_frames - settings.seed_length),
     ]
 
 
-def _generation_measures(result, continuation_frames, settings):
+def _generation_measures(result, settings, continuation_frames):
+    # ``continuation_frames``: the test part's frames after the seed, which NPSS compares.
     if not result.generation:
         return []
     rows = [
@@ -380,7 +381,7 @@ def motion(report):
         *_real_tails(data),
         _motion_fits(result, settings),
         "",
-        *_likelihood(result, data.test_frames - settings.seed_length, settings, data.n_features),
+        *_likelihood(result, data, settings),
         *_forecasting(result, settings),
         "![figure 6](figure6_train_seed.png)",
         "",
