@@ -289,6 +289,7 @@ def test_train_on_asf_amc_beside_each_other(tmp_path):
     metadata = read_metadata(model)
     assert metadata["skeleton"]["names"] == ["root", "lfemur", "lfemur_end", "rfemur", "rfemur_end"]
     assert metadata["n_frames"] == 30  # 120 frames at 120 fps, 30 at 30 fps
+    assert metadata["amc_frame_rate"] == 120.0  # an .amc seed is read at it again
     out = tmp_path / "new.bvh"
     assert (
         main(
@@ -684,3 +685,63 @@ def test_the_version_is_one_line(capsys):
     with pytest.raises(SystemExit) as info:
         main(["--version"])
     assert info.value.code == 0 and capsys.readouterr().out == f"skgru {__version__}\n"
+
+
+def test_generate_reads_the_seed_with_the_models_up_axis(tmp_path):
+    skeleton, channels = _walk(121, 60.0)
+    walk = tmp_path / "z_up.bvh"
+    write_bvh(walk, skeleton, channels, 60.0, ground_invariant=False, up_axis="z")
+    model = tmp_path / "z_up.skgru"
+    assert main(["train", str(walk), "--out", str(model), "--up-axis", "z", *TINY]) == 0
+    assert read_metadata(model)["up_axis"] == "z"
+    runs = {}
+    for extra in ([], ["--up-axis", "z"], ["--up-axis", "y"]):
+        out = tmp_path / f"new{'_'.join(extra)}.npy"
+        argv = ["generate", str(model), "--seed", str(walk), "--frames", "3", "--out", str(out)]
+        assert main([*argv, "--seed-frames", "20", *extra]) == 0
+        runs[tuple(extra)] = np.load(out)
+    # Without --up-axis the seed is read as the training file was, z up: the
+    # walker starts upright, 87 above the floor, not lying on it.
+    np.testing.assert_array_equal(runs[()], runs[("--up-axis", "z")])
+    assert runs[()][0, 5] > 50
+    assert np.abs(runs[("--up-axis", "y")] - runs[()]).max() > 1
+
+
+def test_generate_reads_an_amc_seed_at_the_rate_train_read_it(tmp_path):
+    from skgru._commands._options import reading_options
+
+    metadata = {"up_axis": "y", "amc_frame_rate": 60.0}
+    given = type("Args", (), {"asf": None, "up_axis": None, "amc_frame_rate": None})()
+    assert reading_options(given, metadata)["amc_frame_rate"] == 60.0
+    assert reading_options(given, {"up_axis": "y"})["amc_frame_rate"] == 120.0
+    given.amc_frame_rate, given.up_axis = 30.0, "z"
+    assert reading_options(given, metadata) == {"asf": None, "up_axis": "z", "amc_frame_rate": 30.0}
+
+
+def test_a_model_saved_in_python_with_motion_metadata_generates_from_the_command(
+    trained, tmp_path, capsys
+):
+    from skgru import save
+    from skgru.mocap import motion_metadata, resample
+
+    _, walk, model_path = trained
+    model = load(model_path)
+    motion = resample(read_bvh(walk), 30.0)
+    saved = tmp_path / "python.skgru"
+    save(model, saved, metadata=motion_metadata(motion))
+    out = tmp_path / "python.npy"
+    argv = ["generate", str(saved), "--seed", str(walk), "--frames", "4", "--out", str(out)]
+    assert main([*argv, "--seed-frames", "20"]) == 0
+    assert np.load(out).shape == (4, 54)
+    # Metadata that is not a motion model's, or lacks part of it: one line each.
+    for metadata, message in (
+        ({"skeleton": motion.skeleton.to_dict(), "frame_rate": 30.0}, "has no motion metadata"),
+        (
+            {k: v for k, v in motion_metadata(motion).items() if k != "end_sites"},
+            "motion metadata lacks end_sites",
+        ),
+    ):
+        save(model, saved, metadata=metadata)
+        assert main([*argv, "--seed-frames", "20", "--overwrite"]) == 1
+        err = capsys.readouterr().err
+        assert message in err and len(err.strip().splitlines()) == 1

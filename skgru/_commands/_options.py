@@ -104,8 +104,16 @@ def check_output(out, *, reads, overwrite, replaceable=None):
         )
 
 
-def add_reading_options(command):
-    """The options that say how motion files are read (``read_motion_file``'s)."""
+#: The frame rate of ``.amc`` files when nothing says otherwise: the CMU database's.
+AMC_FRAME_RATE = 120.0
+
+
+def add_reading_options(command, *, from_model=False):
+    """The options that say how motion files are read (``read_motion_file``'s).
+
+    ``from_model``: the command reads motion for a model file, whose
+    up axis and ``.amc`` frame rate are the defaults (see :func:`reading_options`).
+    """
     command.add_argument(
         "--asf",
         metavar="PATH",
@@ -116,21 +124,36 @@ def add_reading_options(command):
     command.add_argument(
         "--up-axis",
         choices=("y", "z"),
-        default="y",
-        help="the vertical axis of BVH and ASF files (default: y)",
+        default=None if from_model else "y",
+        help="the vertical axis of BVH and ASF files (default: "
+        + ("the one the model was trained with)" if from_model else "y)"),
     )
     command.add_argument(
         "--amc-frame-rate",
         metavar="F",
         type=positive_float,
-        default=120.0,
-        help="frames per second of .amc files, which do not say (default: 120, the CMU database's)",
+        default=None if from_model else AMC_FRAME_RATE,
+        help="frames per second of .amc files, which do not say (default: "
+        + (
+            "the one the model's training files were read at, else 120)"
+            if from_model
+            else "120, the CMU database's)"
+        ),
     )
 
 
-def reading_options(args):
-    """The parsed reading options, as keyword arguments of ``read_motions``."""
-    return {"asf": args.asf, "up_axis": args.up_axis, "amc_frame_rate": args.amc_frame_rate}
+def reading_options(args, model_metadata=None):
+    """The parsed reading options, as keyword arguments of ``read_motions``.
+
+    An option left out takes the value that the model file's
+    ``model_metadata`` records: a seed is read as the training files were.
+    """
+    recorded = model_metadata or {}
+    up_axis = args.up_axis if args.up_axis is not None else recorded.get("up_axis", "y")
+    amc_frame_rate = args.amc_frame_rate
+    if amc_frame_rate is None:
+        amc_frame_rate = recorded.get("amc_frame_rate", AMC_FRAME_RATE)
+    return {"asf": args.asf, "up_axis": up_axis, "amc_frame_rate": amc_frame_rate}
 
 
 def report_errors(command, function, args):

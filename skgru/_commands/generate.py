@@ -83,9 +83,14 @@ def _check_output(args):
         )
 
 
-def _seed_motion(args, trained):
-    """The seed file's first motion, in the layout the model was trained on."""
-    seed = read_motions([args.seed], trained.frame_rate, **reading_options(args))[0]
+def _seed_motion(args, trained, metadata):
+    """The seed file's first motion, in the layout the model was trained on.
+
+    Read with the model's up axis and ``.amc`` frame rate where the command
+    line does not give them.
+    """
+    options = reading_options(args, metadata)
+    seed = read_motions([args.seed], trained.frame_rate, **options)[0]
     if not seed.skeleton.same_tree(trained.skeleton):
         raise CommandError(
             f"--seed {args.seed}: its skeleton ({seed.skeleton.n_joints} joints) is not the one "
@@ -131,11 +136,12 @@ def generate(args, out=print):
     """Run ``skgru generate`` on parsed arguments; returns the generated Motion."""
     _check_output(args)
     check_output(args.out, reads=[args.model, args.seed, args.asf], overwrite=args.overwrite)
-    trained = training_motion(persistence.read_metadata(args.model))
+    metadata = persistence.read_metadata(args.model)
+    trained = training_motion(metadata)
     model = persistence.load(args.model)
     if args.error_model is not None:
         _set_error_model(model, args.error_model)
-    seed = _seed_motion(args, trained)
+    seed = _seed_motion(args, trained, metadata)
     motion = generate_motion(
         model,
         seed,
@@ -240,7 +246,7 @@ def add_parser(commands):
         "beside the generated ones (as many as it has)",
     )
     add_overwrite_option(parser)
-    add_reading_options(parser)
+    add_reading_options(parser, from_model=True)
     return parser
 
 

@@ -82,7 +82,13 @@ def train(args, out=print):
         # The recipe trains for a fixed number of epochs, never to convergence.
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit([m.channels for m in motions])
-    persistence.save(model, args.out, metadata=model_metadata(motions, args.frame_rate, args.files))
+    persistence.save(
+        model,
+        args.out,
+        metadata=model_metadata(
+            motions, args.frame_rate, args.files, amc_frame_rate=args.amc_frame_rate
+        ),
+    )
     out(f"Model: {args.out}")
     return model
 

@@ -40,6 +40,7 @@ from .html import save_html
 from .kinematics import check_channels, forward_kinematics
 from .metrics import euler_angle_error, expmap_frames_to_euler, rotation_angle_error
 from .mit import read_mit_walking_file
+from .model_metadata import motion_from_metadata, motion_metadata
 from .motion import Motion
 from .plotting import plot_feature_means, plot_filmstrip, save_gif
 from .resample import resample
@@ -69,6 +70,8 @@ __all__ = [
     "ground_invariant_to_absolute",
     "matrix_to_euler",
     "matrix_to_expmap",
+    "motion_from_metadata",
+    "motion_metadata",
     "npss",
     "plot_feature_means",
     "plot_filmstrip",
