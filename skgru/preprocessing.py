@@ -6,6 +6,7 @@ ground-invariant, drop the channels that never change, and z-score the rest.
 """
 
 import copy
+import warnings
 from numbers import Real
 
 import numpy as np
@@ -19,7 +20,11 @@ from sklearn.utils.validation import (
 )
 
 from ._sequences import adopt_input_attributes, check_sequences, real_steps_finite, validate_on_copy
-from .mocap._root import absolute_to_ground_invariant, ground_invariant_to_absolute
+from .mocap._root import (
+    absolute_to_ground_invariant,
+    frames_not_upright,
+    ground_invariant_to_absolute,
+)
 
 __all__ = ["MocapNormalizer"]
 
@@ -41,6 +46,24 @@ def _finite_result(values, data, method):
             f"in {values.dtype}. Scale the data, or pass float64 input."
         )
     return values
+
+
+def _warn_of_frames_not_upright(data):
+    """Warn that frames whose root's z axis does not point up will not come back."""
+    counts = [int(frames_not_upright(data.padded[i, :n]).sum()) for i, n in enumerate(data.lengths)]
+    total = sum(counts)
+    if total:
+        first = next(i for i, c in enumerate(counts) if c)
+        warnings.warn(
+            f"root_transform=True: in {total} of {int(np.sum(data.lengths))} frames (the first "
+            f"in sequence {first}) the root's local z axis does not point up; the "
+            "ground-invariant form cannot tell such a frame from its mirror image, so "
+            "inverse_transform gives it back mirrored. The root transform is for roots "
+            "whose local z axis is up (an upright body, z up in the root's frame).",
+            UserWarning,
+            # Past fit and scikit-learn's wrapper of it, to the caller.
+            stacklevel=4,
+        )
 
 
 class _TableOutputFor2DMixin:
@@ -126,7 +149,9 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
         before anything else. It needs sequences of at least 2 frames (the
         heading change and the floor displacement are differences between
         frames); 2D input is refused. Leave it False for the MIT walking file,
-        whose root is already ground-invariant.
+        whose root is already ground-invariant. The inverse gives a frame
+        back only while the root's local z axis points up (an upright body);
+        :meth:`fit` warns of frames where it does not.
     initial_heading : float, default=0.0
         With ``root_transform=True``, the heading (radians, 0 faces +x,
         counter-clockwise positive) that :meth:`inverse_transform` gives the
@@ -310,6 +335,8 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
         # once fit succeeds: a failed fit must not leave a half-fitted object.
         data, recorder = validate_on_copy(self, check_sequences, X, reset=True)
         self._check_root_input(data)
+        if self.root_transform:
+            _warn_of_frames_not_upright(data)
         work = self._ground_invariant(data)
         frames = np.concatenate([work[i, :n] for i, n in enumerate(data.lengths)])
 

@@ -105,6 +105,8 @@ def test_list_padding_is_not_counted():
     assert _max_error(back, seqs) <= 1e-12
 
 
+# The file's root is ground-invariant already, not upright: fit warns so.
+@pytest.mark.filterwarnings("ignore:root_transform=True:UserWarning")
 def test_input_is_not_modified(walking):
     X = np.stack([seq[:50] for seq in walking.data])
     before = X.copy()
@@ -254,6 +256,32 @@ def test_root_transform_inverse_restores_the_absolute_walk(absolute_walks):
     cube = np.stack([w[:250] for w in absolute_walks])
     norm3 = MocapNormalizer(root_transform=True).fit(cube)
     assert norm3.inverse_transform(norm3.transform(cube)).shape == cube.shape
+
+
+def test_root_transform_warns_of_frames_it_cannot_give_back(absolute_walks):
+    import warnings
+
+    # The real walk is upright at every frame: no warning, and it comes back.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        MocapNormalizer(root_transform=True).fit(absolute_walks)
+    # A full roll about the forward axis: the frames rolled past a quarter
+    # turn (the root's z axis pointing down) come back mirrored, and only they.
+    n = 72
+    roll = np.linspace(0.0, 2 * np.pi, n)
+    rolling = np.zeros((n, 12))
+    rolling[:, 0] = np.arctan2(np.sin(roll), np.cos(roll))
+    rolling[:, 3], rolling[:, 5] = 5.0 * np.arange(n), 90.0
+    rolling[:, 6:] = np.random.default_rng(0).normal(size=(n, 6))
+    upside_down = np.cos(roll) < 1e-2
+    with pytest.warns(UserWarning, match=f"in {upside_down.sum()} of {n} frames .* mirrored"):
+        norm = MocapNormalizer(root_transform=True).fit([rolling])
+    back = norm.inverse_transform(norm.transform([rolling]))[0]
+    wrong = np.abs(expmap_to_matrix(back[:, :3]) - expmap_to_matrix(rolling[:, :3])).max(
+        axis=(1, 2)
+    )
+    assert np.all(wrong[~upside_down] < 1e-9)
+    assert np.all(wrong[upside_down & (np.cos(roll) < -0.1)] > 0.1)
 
 
 def test_root_transform_refuses_2d(absolute_walks):

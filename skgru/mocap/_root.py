@@ -23,6 +23,11 @@ from ._rotations import expmap_to_matrix, matrix_to_expmap
 
 __all__ = ["absolute_to_ground_invariant", "ground_invariant_to_absolute"]
 
+# How far above the horizontal (the cosine of its angle from straight up) the
+# root's local z axis must point for a frame to come back from its
+# ground-invariant form.
+_UPRIGHT_MIN = 1e-2
+
 
 def _check_channels(channels, name="channels", min_frames=1):
     arr = np.asarray(channels)
@@ -46,6 +51,29 @@ def _check_channels(channels, name="channels", min_frames=1):
     return arr
 
 
+def frames_not_upright(channels):
+    """Which frames' roots the ground-invariant form cannot give back.
+
+    The two tilts describe the root's forward and left axes by their angles
+    from straight down, which a frame shares with its mirror image through
+    the plane of its forward axis and the vertical; the inverse takes the
+    one whose local z axis points up. A frame whose root's local z axis
+    points down, or about level (a body upside down or lying face down, or
+    a skeleton whose root frame has another axis up), comes back mirrored.
+
+    Parameters
+    ----------
+    channels : ndarray of shape (n_frames, n_columns)
+        Frames with an absolute root in columns 0..2.
+
+    Returns
+    -------
+    mask : ndarray of shape (n_frames,), dtype bool
+    """
+    up_z = expmap_to_matrix(np.asarray(channels, dtype=np.float64)[:, :3])[:, 2, 2]
+    return up_z < _UPRIGHT_MIN
+
+
 def absolute_to_ground_invariant(channels):
     """Replace an absolute root by its ground-invariant description.
 
@@ -67,6 +95,15 @@ def absolute_to_ground_invariant(channels):
     See Also
     --------
     ground_invariant_to_absolute : The inverse.
+
+    Notes
+    -----
+    The inverse gives a frame back only while the root's local z axis points
+    up: the tilts do not tell a root frame from its mirror image through the
+    vertical plane of its forward axis, and the inverse takes the one whose
+    z axis points up. A body upside down or lying face down, or a skeleton
+    whose root frame has another axis up, comes back mirrored;
+    :class:`~skgru.preprocessing.MocapNormalizer` warns of such frames.
 
     Examples
     --------
