@@ -65,6 +65,27 @@ def test_filmstrip_front_view_into_given_axes(walk):
     assert ax.get_ylim()[1] > 1400
 
 
+@pytest.mark.parametrize(
+    ("frame_rate", "step", "shown_step"), [(30.0, 1, 1), (120.0, 1, 3), (120.0, 2, 4), (25.0, 1, 1)]
+)
+def test_gif_plays_in_real_time_in_whole_hundredths(walk, tmp_path, frame_rate, step, shown_step):
+    skeleton, positions = walk
+    moving = positions + np.arange(len(positions))[:, None, None] * [5.0, 0.0, 0.0]
+    path = tmp_path / "timed.gif"
+    save_gif(moving, skeleton, path, frame_rate, step=step, max_frames=9, figsize=(1, 1), dpi=30)
+    durations = []
+    with Image.open(path) as im:
+        for k in range(im.n_frames):
+            im.seek(k)
+            durations.append(im.info["duration"])
+    assert len(durations) == 9
+    # Whole hundredths, none shorter than the two that browsers keep to, and
+    # each frame ends at the hundredth nearest to its successor's real time.
+    assert all(d % 10 == 0 and d >= 20 for d in durations)
+    real_ends = 1000.0 * shown_step / frame_rate * np.arange(1, 10)
+    assert np.all(np.abs(np.cumsum(durations) - real_ends) <= 5.0 + 1e-9)
+
+
 def test_gif(walk, tmp_path):
     skeleton, positions = walk
     path = tmp_path / "walk.gif"

@@ -5,6 +5,7 @@ these functions. Figures are built as :class:`matplotlib.figure.Figure` on an
 Agg canvas, so nothing here touches pyplot or the interactive backend.
 """
 
+import math
 import os
 from numbers import Integral, Real
 
@@ -38,6 +39,27 @@ def _require_matplotlib():
             "`pip install skgru[plot]`"
         ) from exc
     return Figure, FigureCanvasAgg
+
+
+# A GIF's frame lasts a whole number of hundredths of a second, and browsers
+# show frames of less than two hundredths for a tenth of a second instead.
+_GIF_FASTEST = 50.0
+
+
+def _gif_step(frame_rate, step):
+    """The smallest multiple of ``step`` that shows at most 50 frames a second."""
+    factor = max(1, math.ceil(float(frame_rate) / step / _GIF_FASTEST - 1e-9))
+    return step * factor
+
+
+def _gif_durations(n_frames, seconds_per_frame):
+    """Each frame's duration in milliseconds, whole hundredths that keep to real time.
+
+    Frame ``k`` lasts until the hundredth nearest to ``(k + 1)`` frames' time,
+    so the error never builds up over the GIF.
+    """
+    ends = np.rint(100.0 * seconds_per_frame * np.arange(n_frames + 1)).astype(np.int64)
+    return [int(10 * d) for d in np.diff(ends)]
 
 
 def _new_figure(figsize, dpi):
@@ -541,8 +563,12 @@ def save_gif(
     path : str or os.PathLike
         Destination ``.gif`` file.
     frame_rate : float, default=30.0
-        Frame rate of ``positions``; the GIF plays at ``frame_rate / step``
-        frames per second, i.e. in real time.
+        Frame rate of ``positions``; the GIF plays in real time. A GIF
+        times its frames in whole hundredths of a second, so each frame is
+        shown until the hundredth nearest to its successor's time, and
+        browsers slow down frames shorter than two hundredths: above 50
+        frames a second (after ``step``), a larger step is taken, the
+        smallest multiple of ``step`` that keeps to 50.
     step : int, default=1
         Keep every ``step``-th frame.
     start : int, default=0
@@ -586,12 +612,13 @@ def save_gif(
     swing.gif True
     """
     _require_matplotlib()
-    from matplotlib.animation import PillowWriter  # optional: imported only to draw
+    from PIL import Image  # matplotlib's own dependency: there wherever it is
 
     pos = _check_positions(positions, skeleton)
     if start >= pos.shape[0]:
         raise ValueError(f"start must be a frame index in [0, {pos.shape[0]}), got {start!r}")
 
+    step = _gif_step(frame_rate, step)
     chosen = np.arange(start, pos.shape[0], step)
     if max_frames is not None:
         chosen = chosen[:max_frames]
@@ -609,27 +636,32 @@ def save_gif(
         ax = fig.add_axes([0.0, 0.0, 1.0, 1.0], projection="3d")
     else:
         ax = fig.add_axes([0.02, 0.02, 0.96, 0.96])
-    writer = PillowWriter(fps=float(frame_rate) / step)
-    with writer.saving(fig, os.fspath(path), dpi):
-        for t in chosen:
-            ax.clear()
-            if view == "3d":
-                _gif_frame_3d(ax, pos, t, skeleton, heading, height, gap, linewidth)
-            else:
-                _gif_frame_2d(
-                    ax, pos, t, skeleton, heading, travelled, view, height, gap, linewidth
-                )
-            ax.set_axis_off()
-            write = ax.text2D if view == "3d" else ax.text
-            write(
-                0.02,
-                0.98,
-                f"{t / frame_rate:5.2f} s",
-                transform=ax.transAxes,
-                va="top",
-                fontsize="small",
-            )
-            writer.grab_frame()
+    images = []
+    for t in chosen:
+        ax.clear()
+        if view == "3d":
+            _gif_frame_3d(ax, pos, t, skeleton, heading, height, gap, linewidth)
+        else:
+            _gif_frame_2d(ax, pos, t, skeleton, heading, travelled, view, height, gap, linewidth)
+        ax.set_axis_off()
+        write = ax.text2D if view == "3d" else ax.text
+        write(
+            0.02,
+            0.98,
+            f"{t / frame_rate:5.2f} s",
+            transform=ax.transAxes,
+            va="top",
+            fontsize="small",
+        )
+        fig.canvas.draw()
+        images.append(Image.fromarray(np.asarray(fig.canvas.buffer_rgba())).convert("RGB"))
+    images[0].save(
+        os.fspath(path),
+        save_all=True,
+        append_images=images[1:],
+        duration=_gif_durations(len(images), step / float(frame_rate)),
+        loop=0,
+    )
     return os.fspath(path)
 
 
