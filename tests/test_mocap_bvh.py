@@ -343,3 +343,39 @@ def test_parameter_checks(mit, tmp_path):
     bad = Skeleton(["a b", "c\td"], [-1, 0], np.zeros((2, 3)))
     with pytest.raises(ValueError, match=r"single spaces.*\['c\\td'\]"):
         write_bvh(path, bad, bad.rest_channels(2), 30.0, ground_invariant=False)
+
+
+def test_end_sites_must_be_three_finite_numbers(tmp_path):
+    skeleton = Skeleton(["root", "knee"], [-1, 0], [[0, 0, 0], [0, 0, -40]])
+    channels = skeleton.rest_channels(3)
+    path = tmp_path / "tip.bvh"
+    for bad in ([np.nan, 0, 0], [np.inf, 0, 0], [1.0, 2.0], "far"):
+        with pytest.raises(ValueError, match=r"end_sites\[1\] must be 3 finite numbers"):
+            write_bvh(path, skeleton, channels, 30.0, ground_invariant=False, end_sites={1: bad})
+        assert not path.exists()
+    write_bvh(path, skeleton, channels, 30.0, ground_invariant=False, end_sites={1: [0, 0, -5]})
+    np.testing.assert_allclose(read_bvh(path).end_sites[1], [0, 0, -5], atol=1e-9)
+
+
+def test_a_skeleton_not_depth_first_is_written_and_read_back_depth_first(tmp_path):
+    # Parents first but not depth first: "b" comes before "a"'s child.
+    skeleton = Skeleton(
+        ["root", "a", "b", "a_child"],
+        [-1, 0, 0, 1],
+        [[0, 0, 0], [0, 10, 0], [0, -10, 0], [0, 0, -30]],
+    )
+    rng = np.random.default_rng(0)
+    channels = skeleton.rest_channels(5)
+    channels[:, [0, 1, 2, 6, 7, 12, 18]] = rng.uniform(-0.5, 0.5, size=(5, 7))
+    channels[:, 3:6] = rng.normal(size=(5, 3))
+    write_bvh(tmp_path / "order.bvh", skeleton, channels, 30.0, ground_invariant=False)
+    back = read_bvh(tmp_path / "order.bvh")
+    assert back.skeleton.names == ("root", "a", "a_child", "b")
+    depth_first = [0, 1, 3, 2]
+    columns = np.concatenate([np.arange(6 * j, 6 * j + 6) for j in depth_first])
+    np.testing.assert_allclose(back.channels, channels[:, columns], atol=1e-7)
+    np.testing.assert_allclose(
+        back.positions(),
+        forward_kinematics(skeleton, channels, ground_invariant=False)[:, depth_first],
+        atol=1e-6,
+    )

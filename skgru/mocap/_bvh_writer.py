@@ -139,6 +139,13 @@ def write_bvh(
     if its offset columns change over time, and its OFFSET is its first
     frame's offset.
 
+    A BVH file nests each joint inside its parent, so it lists the joints
+    depth first (each joint's descendants before its next sibling). A
+    skeleton in another parents-first order (such as SMPL's, whose two hips
+    come before the first knee) is written depth first, and :func:`read_bvh`
+    gives it back in that order: the same motion, its joints (and their
+    columns) reordered.
+
     Examples
     --------
     >>> import os, tempfile
@@ -205,9 +212,19 @@ def _check_write_options(skeleton, frame_rate, end_sites):
     if not np.isfinite(frame_rate):
         raise ValueError(f"frame_rate must be finite, got {frame_rate}")
     end_sites = {} if end_sites is None else dict(end_sites)
-    for key in end_sites:
+    for key, offset in end_sites.items():
         if key not in skeleton.leaves:
             raise ValueError(f"end_sites has joint {key!r}, which is not a leaf of the skeleton")
+        try:
+            offset = np.asarray(offset, dtype=np.float64)
+        except (TypeError, ValueError):
+            offset = None
+        if offset is None or offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise ValueError(
+                f"end_sites[{key!r}] must be 3 finite numbers (an offset x, y, z), "
+                f"got {end_sites[key]!r}"
+            )
+        end_sites[key] = offset
     return frame_rate, end_sites
 
 

@@ -12,7 +12,8 @@ BVH files are usually y up. With ``up_axis="y"`` (the default) a file's
 ``(x, y, z)`` is the package's ``(y, z, x)``: the file's y is up, its z is the
 package's forward x and its x the package's left y. This is a proper rotation
 (a cyclic permutation of the axes), so handedness and rotation signs survive,
-and writing then reading with the same ``up_axis`` gives back the same motion.
+and writing then reading with the same ``up_axis`` gives back the same motion
+(with its joints depth first, as a file lists them; see :func:`write_bvh`).
 With ``up_axis="z"`` the file's axes are taken as they are.
 
 Position channels
