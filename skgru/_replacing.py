@@ -16,7 +16,8 @@ def replacing(path):
 
     The temporary name keeps ``path``'s extension, which writers such as
     ``np.save`` and matplotlib read the format from. A file that is replaced
-    keeps its permissions.
+    keeps its permissions; a new one gets those that ``open`` gives. The
+    new file, and the rename, are synced to disk.
     """
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
@@ -26,6 +27,7 @@ def replacing(path):
     temporary = os.path.join(folder, f".{root}.{secrets.token_hex(8)}.part{suffix}")
     try:
         yield temporary
+        _sync_file(temporary)
         if os.path.exists(path):
             os.chmod(temporary, stat.S_IMODE(os.stat(path).st_mode))
         os.replace(temporary, path)
@@ -33,3 +35,27 @@ def replacing(path):
         if os.path.exists(temporary):
             os.remove(temporary)
         raise
+    _sync(folder)
+
+
+def _sync_file(path):
+    """The written file on disk before the rename.
+
+    Otherwise a crash could leave the destination's name pointing at data
+    that was never written.
+    """
+    _sync(path)
+
+
+def _sync(path):
+    """``fsync`` a file or, to make a rename durable, a folder, where the platform allows it."""
+    try:
+        descriptor = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(descriptor)
+    except OSError:
+        pass
+    finally:
+        os.close(descriptor)

@@ -34,11 +34,11 @@ import json
 import math
 import os
 import pickle
-import secrets
 
 from sklearn.utils._param_validation import StrOptions, validate_params
 
 from . import _safe_format
+from ._replacing import replacing
 from ._version import __version__
 
 __all__ = ["save", "load", "read_metadata"]
@@ -63,7 +63,8 @@ _HEADER_FIELDS = {
 }
 
 
-def _folder_of(path):
+def _check_destination(path):
+    """Refuse a path that names no file, or one in a folder that does not exist."""
     if not path:
         raise ValueError("Cannot save to '': the path names no file.")
     if path.endswith((os.sep, "/")) or os.path.isdir(path):
@@ -71,7 +72,6 @@ def _folder_of(path):
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise ValueError(f"Cannot save to {path!r}: the folder {folder!r} does not exist.")
-    return folder
 
 
 def _check_metadata(value, where="metadata"):
@@ -196,13 +196,12 @@ def save(model, path, *, format="safe", metadata=None):
     {'frame_rate': 30}
     """
     path = os.fspath(path)
-    folder = _folder_of(path)
+    _check_destination(path)
     metadata = {} if metadata is None else metadata
     _check_metadata(metadata)
     header, payload = _encode_header(model, metadata, _ENCODINGS[format], path)
     _write_atomically(
         path,
-        folder,
         [
             MAGIC,
             len(header).to_bytes(_LENGTH_BYTES, "big"),
@@ -214,43 +213,12 @@ def save(model, path, *, format="safe", metadata=None):
     return path
 
 
-def _write_atomically(path, folder, chunks):
-    # A unique name beside the destination: os.replace is atomic only within
-    # one file system, and a name of our own never clobbers another writer.
-    temporary = os.path.join(folder, f".{os.path.basename(path)}.{secrets.token_hex(8)}.tmp")
-    # os.open with 0o666 lets the umask set the permissions, as open() would.
-    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
-    descriptor = os.open(temporary, flags, 0o666)
-    try:
-        with os.fdopen(descriptor, "wb") as stream:
-            for chunk in chunks:
-                stream.write(chunk)
-            stream.flush()
-            # On disk before the rename, or a crash could leave the new name
-            # pointing at data that was never written.
-            os.fsync(stream.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        try:
-            os.remove(temporary)
-        except OSError:
-            pass
-        raise
-    _sync_folder(folder)
-
-
-def _sync_folder(folder):
-    """Make the rename itself durable where the platform allows it."""
-    try:
-        descriptor = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(descriptor)
-    except OSError:
-        pass
-    finally:
-        os.close(descriptor)
+def _write_atomically(path, chunks):
+    # Beside the destination and moved over it whole: a failed save leaves
+    # the file that was there, with its permissions.
+    with replacing(path) as temporary, open(temporary, "xb") as stream:
+        for chunk in chunks:
+            stream.write(chunk)
 
 
 def _read_exactly(stream, n_bytes, path, where):

@@ -13,6 +13,7 @@ import json
 import os
 import pathlib
 import pickle
+import stat
 import struct
 import subprocess
 import sys
@@ -475,6 +476,8 @@ NETWORK = ATTRS + ["module_"]
         (ATTRS + ["n_iter_"], {"type": "tuple", "items": [], "extra": 1}, "fields"),
         (ATTRS + ["predict"], 1, "would replace"),
         (ATTRS + ["__class__"], "x", "would replace"),
+        # A class attribute: the rules that the parameters are checked by.
+        (ATTRS + ["_parameter_constraints"], 1, "would replace"),
         (["root", "params", "no_such_parameter"], 1, "no_such_parameter"),
         (ATTRS + ["residual_std_"], {"type": "ndarray", "key": "a999"}, "does not hold"),
         (ATTRS + ["n_iter_"], {"type": "numpy_scalar", "dtype": "|O", "value": 1}, "dtype"),
@@ -490,6 +493,8 @@ NETWORK = ATTRS + ["module_"]
         (ATTRS + ["n_features_in_"], 2, "do not fit together: n_features_in_=2 for a network"),
         (ATTRS + ["n_outputs_"], 7, "n_outputs_=7 for a network of 3"),
         (ATTRS + ["_target_type"], "nonsense", "an unknown type of target 'nonsense'"),
+        # predict would give n_sequences * 3 values in one flat row.
+        (ATTRS + ["_target_type"], "last_1d", "one target per sequence for a network of 3"),
         (NETWORK + ["state", "readout.bias"], 1.0, "not a tensor"),
         (["root"], [1, 2], "holds a None"),
     ],
@@ -511,6 +516,8 @@ def test_a_document_outside_the_format_is_a_value_error_naming_the_problem(
         ("residual_std_", lambda a: np.concatenate([a, a]), "residual_std_ that is not 3"),
         ("residual_autocorrelation_", lambda a: a + 2.0, "residual_autocorrelation_ that is"),
         ("module_.readout.bias", lambda a: a.astype(np.int64), "is torch.int64, not torch"),
+        ("module_.output_scale", lambda a: -a, "an output scale that is not positive"),
+        ("module_.output_scale", lambda a: a * np.nan, "an output scale that is not positive"),
     ],
 )
 def test_fitted_arrays_that_do_not_fit_the_model_are_refused(
@@ -1061,7 +1068,18 @@ def test_an_intact_file_that_cannot_be_rebuilt_says_so(seqs, tmp_path, monkeypat
 
 
 def _leftovers(folder):
-    return sorted(p.name for p in folder.iterdir() if p.name.endswith(".tmp"))
+    # The partial file of a save is hidden beside its destination.
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+
+
+def test_a_save_over_a_file_keeps_its_permissions(saved, tmp_path):
+    model, path = saved
+    copy = tmp_path / "private.skgru"
+    save(model, copy)
+    os.chmod(copy, 0o600)
+    save(model, copy)
+    assert stat.S_IMODE(os.stat(copy).st_mode) == 0o600
+    assert _leftovers(tmp_path) == []
 
 
 def test_a_failed_save_leaves_the_previous_file_untouched(saved, seqs, monkeypatch):
