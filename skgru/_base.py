@@ -16,7 +16,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
 from sklearn.utils._available_if import available_if
 from sklearn.utils._param_validation import Interval, Options, StrOptions
-from sklearn.utils.validation import check_is_fitted
+from sklearn.utils.validation import _check_feature_names, check_is_fitted
 
 from . import _auto_parameters as auto_parameters
 from . import _fitting as fitting
@@ -77,37 +77,41 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     }
 
     _parameter_constraints = {
-        "hidden_size": [Interval(Integral, 1, None, closed="left")],
-        "num_layers": [Interval(Integral, 1, None, closed="left")],
+        "hidden_size": [StrictInterval(Integral, 1, None, closed="left")],
+        "num_layers": [StrictInterval(Integral, 1, None, closed="left")],
         "learning_rate_init": [Interval(Real, 0, None, closed="neither"), StrOptions({"auto"})],
         "learning_rate": [StrOptions({"constant", "cosine", "adaptive"})],
         "solver": [StrOptions({"adam", "sgd"})],
         "momentum": [Interval(Real, 0, 1, closed="both")],
-        "max_iter": [Interval(Integral, 1, None, closed="left")],
-        "batch_size": [StrOptions({"auto"}), Interval(Integral, 1, None, closed="left")],
+        "max_iter": [StrictInterval(Integral, 1, None, closed="left")],
+        "batch_size": [StrOptions({"auto"}), StrictInterval(Integral, 1, None, closed="left")],
         "tol": [Interval(Real, 0, None, closed="left")],
-        "n_iter_no_change": [Interval(Integral, 1, None, closed="left")],
+        "n_iter_no_change": [StrictInterval(Integral, 1, None, closed="left")],
         "early_stopping": ["boolean", StrOptions({"auto"})],
         "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
         "max_grad_norm": [Interval(Real, 0, None, closed="neither"), None],
         "alpha": [Interval(Real, 0, None, closed="left")],
         "ema_momentum": [Interval(Real, 0, 1, closed="left")],
-        "window_length": [Interval(Integral, 1, None, closed="left"), None],
-        "window_stride": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"}), None],
+        "window_length": [StrictInterval(Integral, 1, None, closed="left"), None],
+        "window_stride": [
+            StrictInterval(Integral, 1, None, closed="left"),
+            StrOptions({"auto"}),
+            None,
+        ],
         "residual": ["boolean", StrOptions({"auto"})],
         "input_differences": ["boolean", StrOptions({"auto", "only"})],
         "input_noise": [Interval(Real, 0, None, closed="left")],
-        "rollout_steps": [Interval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
+        "rollout_steps": [StrictInterval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
         "rollout_weight": [Interval(Real, 0, None, closed="left")],
         "rollout_noise_scale": [Interval(Real, 0, None, closed="left")],
         "rollout_noise_correlation": [Interval(Real, -1, 1, closed="both")],
         "loss": [StrOptions({"squared_error", "gaussian", "gaussian_mixture"})],
-        "n_components": [Interval(Integral, 1, None, closed="left")],
+        "n_components": [StrictInterval(Integral, 1, None, closed="left")],
         "error_model": [StrOptions({"independent", "ar1"})],
         "dtype": [StrOptions({"float32", "float64"})],
         "device": [str],
         "n_threads": [
-            Interval(Integral, 1, None, closed="left"),
+            StrictInterval(Integral, 1, None, closed="left"),
             Options(Integral, {-1}),
             None,
         ],
@@ -222,6 +226,11 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self : object
             The fitted estimator.
         """
+        if self.warm_start and hasattr(self, "module_"):
+            # A continued fit goes on learning the columns it was fitted on:
+            # other names are refused (and names lost warned of), as
+            # scikit-learn's warm-started estimators do.
+            _check_feature_names(self, X, reset=False)
         (seqs, target_type, y_values), recorder = validate_on_copy(self, validate_fit_input, X, y)
         self._check_error_model(target_type)
         with devices.torch_threads(self.n_threads):
@@ -640,6 +649,17 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         target_type = getattr(self, "_target_type", None)
         if target_type not in targets.TARGET_TYPES:
             problems.append(f"an unknown type of target {target_type!r}")
+        elif target_type == targets.LAST_1D and config["output_size"] != 1:
+            problems.append(f"one target per sequence for a network of {config['output_size']}")
+        elif target_type == targets.NEXT_STEP and config["output_size"] != config["input_size"]:
+            problems.append(
+                f"next-step targets of {config['output_size']} for {config['input_size']} inputs"
+            )
+        # Every deviation and every mean is scaled by it: a fit sets it to the
+        # targets' positive spread.
+        scale = module.output_scale.detach().cpu().double().numpy()
+        if not bool(np.all(np.isfinite(scale) & (scale > 0))):
+            problems.append("an output scale that is not positive and finite")
         for name, low, high, within in (
             ("residual_std_", 0.0, np.inf, ">= 0"),
             ("residual_autocorrelation_", -1.0, 1.0, "in [-1, 1]"),

@@ -520,14 +520,19 @@ def _hashable(key):
     return True
 
 
+_ABSENT = object()
+
+
 def _check_attribute(cls, key, where):
-    """Refuse names that would hide the class's methods or properties."""
-    static = inspect.getattr_static(cls, key, None)
+    """Refuse names that would hide anything the class defines.
+
+    Methods and properties, and plain class attributes too: an instance's
+    ``_parameter_constraints`` would replace the rules its parameters are
+    checked by.
+    """
+    static = inspect.getattr_static(cls, key, _ABSENT)
     _expect(
-        key.isidentifier()
-        and not key.startswith("__")
-        and not callable(static)
-        and not hasattr(type(static), "__get__"),
+        key.isidentifier() and not key.startswith("__") and static is _ABSENT,
         where,
         f"has an attribute {key!r} that would replace a part of {cls.__name__}",
     )
