@@ -136,6 +136,14 @@ def _check_dimensions(X, name):
         if len(X) == 0:
             raise ValueError(f"X is empty; {name} needs at least one sequence.")
         dims, where, most = ndim(X[0]), "a list of arrays with", 2
+        if dims == 2:
+            # A list of sequences: every one of them must be 2D.
+            other = next((i for i, x in enumerate(X) if ndim(x) != 2), None)
+            if other is not None:
+                raise ValueError(
+                    f"X is a list of sequences, but X[{other}] has {ndim(X[other])} "
+                    "dimensions; each sequence must be a 2D array (n_timesteps, n_features)."
+                )
     else:
         dims, where, most = ndim(X), "an array with", 3
     if dims > most:

@@ -24,7 +24,7 @@ import numpy as np
 from scipy.special import logsumexp
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context, clone
 from sklearn.utils._available_if import available_if
-from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
+from sklearn.utils._param_validation import HasMethods, StrOptions
 from sklearn.utils.parallel import Parallel, delayed
 from sklearn.utils.validation import check_is_fitted
 
@@ -35,7 +35,7 @@ from ._scoring import gaussian_log_density, gaussian_mixture_log_density, score_
 from ._seeding import seed_from, seeds_from
 from ._sequence_member import check_no_noise_correlation, noise_correlations
 from ._sequences import check_sequences, is_sequence_input
-from ._validation import validate_method_params
+from ._validation import StrictInterval, validate_method_params
 from .regressors import GRUSequenceRegressor
 
 
@@ -148,7 +148,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
 
     _parameter_constraints = {
         "estimator": [HasMethods(["fit", "predict", "sample"]), None],
-        "n_estimators": [Interval(Integral, 1, None, closed="left")],
+        "n_estimators": [StrictInterval(Integral, 1, None, closed="left")],
         "member_params": [list, None],
         "random_state": ["random_state"],
         "n_jobs": [Integral, None],

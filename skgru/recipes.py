@@ -1,16 +1,24 @@
 """Recipes: tuned, complete model configurations for a task.
 
-A recipe sets every parameter, so that it does not move when an estimator's
-defaults change. The motion recipe is what ``skgru train`` fits on motion
-files and what ``skgru reproduce`` reports on the MIT walking data; how it
-was chosen, with the numbers, is in the user guide (*Choosing parameters*).
+A recipe sets every parameter of the model, so that it does not move when an
+estimator's defaults change. Left to the caller are only those of where and
+how a fit runs (``dtype``, ``device``, ``n_threads``, ``verbose``,
+``random_state``, ``warm_start``), ``n_components`` and ``momentum``, which a
+single Gaussian and Adam do not use, and the GRU's ``reset_after`` (its
+default, the formulation of torch's ``nn.GRU``), which the tanh networks that
+``skgru reproduce`` fits with the same parameters do not have.
+
+The motion recipe is what ``skgru train`` fits on motion files and what
+``skgru reproduce`` reports on the MIT walking data; how it was chosen, with
+the numbers, is in the user guide (*Choosing parameters*).
 """
 
 from numbers import Integral
 
 from sklearn.pipeline import Pipeline
-from sklearn.utils._param_validation import Interval, validate_params
+from sklearn.utils._param_validation import validate_params
 
+from ._validation import StrictInterval
 from .ensemble import SeedEnsembleRegressor
 from .preprocessing import MocapNormalizer
 from .regressors import GRUSequenceRegressor
@@ -45,6 +53,7 @@ _MOTION_PARAMS = {
     # narrower than sampling's pull the samples back less hard, so that they
     # keep more of the real motion's spread and still stay within the data.
     "rollout_noise_scale": 0.75,
+    "rollout_noise_correlation": 0.0,
     # An ensemble's mean already averages out its networks' noise.
     "ema_momentum": 0.0,
     # Samples that draw every frame on its own stay within the data over
@@ -125,7 +134,7 @@ def motion_member_params():
 
 @validate_params(
     {
-        "n_estimators": [Interval(Integral, 1, None, closed="left")],
+        "n_estimators": [StrictInterval(Integral, 1, None, closed="left")],
         "root_transform": ["boolean"],
         "random_state": ["random_state"],
     },

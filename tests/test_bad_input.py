@@ -267,6 +267,14 @@ def test_input_with_too_many_dimensions_names_the_convention(make, words, X, fit
             call(make(X))
 
 
+@pytest.mark.parametrize("other", [lambda X: X[:2], lambda X: X[1][0]], ids=["3d", "1d"])
+def test_a_list_of_sequences_names_the_one_that_is_not_2d(other, X, fitted):
+    mixed = [X[0], other(X), X[2]]
+    for call in (GRUSequenceRegressor().fit, fitted.predict):
+        with pytest.raises(ValueError, match=r"X is a list of sequences, but X\[1\] has [13] dim"):
+            call(mixed)
+
+
 def test_an_empty_list_is_refused_as_empty(fitted):
     for call in (GRUSequenceRegressor().fit, fitted.predict):
         with pytest.raises(ValueError, match="X is empty; GRUSequenceRegressor needs at least one"):
@@ -320,3 +328,51 @@ def test_a_warm_start_on_wider_x_names_the_features(fitted, X):
     with pytest.raises(ValueError, match="X has 3, the model was fitted on 2"):
         fitted.set_params(warm_start=True).fit(wider)
     assert fitted.n_features_in_ == 2
+
+
+def test_a_warm_start_refuses_other_column_names():
+    pd = pytest.importorskip("pandas")
+    rng = np.random.RandomState(0)
+    frame = pd.DataFrame(rng.normal(size=(40, 3)), columns=["a", "b", "c"])
+    y = frame["a"].to_numpy()
+    model = GRUSequenceRegressor(hidden_size=3, max_iter=2, warm_start=True, random_state=0)
+    model.fit(frame, y)
+    before = model.n_iter_
+    with pytest.raises(ValueError, match="feature names should match"):
+        model.fit(frame[["b", "a", "c"]], y)
+    assert model.n_iter_ == before and list(model.feature_names_in_) == ["a", "b", "c"]
+    with pytest.warns(UserWarning, match="does not have valid feature names"):
+        model.fit(frame.to_numpy(), y)
+    # Without warm_start a refit learns the new columns afresh.
+    model.set_params(warm_start=False).fit(frame[["b", "a", "c"]], y)
+    assert list(model.feature_names_in_) == ["b", "a", "c"]
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["hidden_size", "num_layers", "max_iter", "batch_size", "n_iter_no_change", "window_length"],
+)
+def test_a_boolean_is_not_a_count(name, X):
+    from sklearn.utils._param_validation import InvalidParameterError
+
+    # True is an Integral to Python, but no window, layer or batch of 1.
+    with pytest.raises(InvalidParameterError, match=f"'{name}' parameter .* Got True"):
+        GRUSequenceRegressor(**{name: True}).fit(X)
+
+
+def test_the_data_helpers_refuse_what_is_no_count_or_folder(tmp_path):
+    from sklearn.utils._param_validation import InvalidParameterError
+
+    from skgru.datasets import fetch_mit_walking, load_mit_walking, make_memory_task
+
+    with pytest.raises(ValueError, match="lags must be two non-negative integers, got 3"):
+        make_memory_task(lags=3)
+    with pytest.raises(ValueError, match="n_sequences must be a positive integer, got True"):
+        make_memory_task(n_sequences=True)
+    with pytest.raises(InvalidParameterError, match="'path' parameter of load_mit_walking"):
+        load_mit_walking(5)
+    home = tmp_path / "home"
+    # Refused before anything is made or fetched.
+    with pytest.raises(InvalidParameterError, match="'timeout' parameter of fetch_mit_walking"):
+        fetch_mit_walking(data_home=home, url="http://127.0.0.1:9/motion.mat", timeout=-1)
+    assert not home.exists()

@@ -923,6 +923,19 @@ def test_the_reproduction_and_skgru_train_fit_the_library_s_motion_recipe():
     assert motion_params()["hidden_size"] == 120
 
 
+def test_the_motion_recipe_sets_every_parameter_of_the_model():
+    from skgru import GRUSequenceRegressor
+    from skgru.recipes import motion_params
+
+    # Those of where and how a fit runs, the mixture's components and SGD's
+    # momentum, which a single Gaussian and Adam do not use, and the GRU's
+    # formulation, which the tanh networks fitted with the same parameters
+    # do not have.
+    run = {"dtype", "device", "n_threads", "verbose", "random_state", "warm_start"}
+    left = run | {"n_components", "momentum", "reset_after"}
+    assert set(motion_params()) == set(GRUSequenceRegressor().get_params()) - left
+
+
 def test_the_forecasting_recipe_is_the_same_networks_with_errors_that_carry_over():
     from sklearn.utils._param_validation import InvalidParameterError
 
