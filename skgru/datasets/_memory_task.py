@@ -43,10 +43,15 @@ def make_memory_task(n_sequences=100, n_timesteps=20, *, lags=(3, 5), noise=0.0,
     True
     """
     for name, value in (("n_sequences", n_sequences), ("n_timesteps", n_timesteps)):
-        if not isinstance(value, Integral) or value < 1:
+        if isinstance(value, bool) or not isinstance(value, Integral) or value < 1:
             raise ValueError(f"{name} must be a positive integer, got {value!r}.")
-    lags = tuple(lags)
-    if len(lags) != 2 or not all(isinstance(k, Integral) and k >= 0 for k in lags):
+    try:
+        lags = tuple(lags)
+    except TypeError:
+        raise ValueError(f"lags must be two non-negative integers, got {lags!r}.") from None
+    if len(lags) != 2 or not all(
+        isinstance(k, Integral) and not isinstance(k, bool) and k >= 0 for k in lags
+    ):
         raise ValueError(f"lags must be two non-negative integers, got {lags!r}.")
     if max(lags) >= n_timesteps:
         raise ValueError(f"n_timesteps={n_timesteps} must exceed the longest lag ({max(lags)}).")

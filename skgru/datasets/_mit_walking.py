@@ -8,11 +8,12 @@ import tempfile
 import urllib.error
 import urllib.request
 import warnings
+from numbers import Real
 from pathlib import Path
 
 import numpy as np
 from sklearn.utils import Bunch
-from sklearn.utils._param_validation import validate_params
+from sklearn.utils._param_validation import Interval, validate_params
 
 # The file's layout is parsed in skgru.mocap, whose read_motion_file reads
 # this file too (and skgru.mocap does not import skgru.datasets); here it
@@ -137,6 +138,10 @@ def get_mit_walking_path(data_home=None):
     return data_home_path(data_home) / _SUBFOLDER / _FILENAME
 
 
+@validate_params(
+    {"path": [str, os.PathLike], "check_sha256": ["boolean"]},
+    prefer_skip_nested_validation=True,
+)
 def load_mit_walking(path, *, check_sha256=True):
     """Load the MIT walking motion capture from Taylor's ``motion.mat``.
 
@@ -281,6 +286,16 @@ def _download(
                 os.unlink(partial)
 
 
+@validate_params(
+    {
+        "data_home": [str, os.PathLike, None],
+        "url": [str],
+        "sha256": [str, None],
+        "download_if_missing": ["boolean"],
+        "timeout": [Interval(Real, 0, None, closed="neither"), None],
+    },
+    prefer_skip_nested_validation=True,
+)
 def fetch_mit_walking(
     data_home=None,
     *,

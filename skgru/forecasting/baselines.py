@@ -8,10 +8,38 @@ import itertools
 from numbers import Integral, Real
 
 import numpy as np
+from sklearn.exceptions import NotFittedError
 from sklearn.linear_model import Ridge
 from sklearn.utils import check_scalar
 
 from .metrics import rollout_mse, teacher_forced_mse
+
+#: What select_ridge_ar can score the candidates by, and the score each names.
+CRITERIA = {"rollout": "rollout_mean", "next_step": "next_step"}
+
+
+def _frames(frames, name="frames"):
+    """One sequence as a float64 array of shape (n_frames, n_features)."""
+    frames = np.asarray(frames, dtype=np.float64)
+    if frames.ndim != 2:
+        raise ValueError(f"{name} must be 2D (n_frames, n_features), got shape {frames.shape}.")
+    return frames
+
+
+def _seeds(seeds, n_steps, min_frames=1):
+    """Seeds as float64 (n_seeds, n_frames, n_features), and ``n_steps`` checked."""
+    seeds = np.asarray(seeds, dtype=np.float64)
+    if seeds.ndim != 3:
+        raise ValueError(
+            f"seeds must be 3D (n_seeds, n_frames, n_features), got shape {seeds.shape}; "
+            "pass one seed of shape (n_frames, n_features) as seed[None]."
+        )
+    if seeds.shape[1] < min_frames:
+        raise ValueError(
+            f"seeds have {seeds.shape[1]} frames; at least {min_frames} are needed."
+        )
+    check_scalar(n_steps, "n_steps", Integral, min_val=1)
+    return seeds
 
 
 class ZeroVelocity:
@@ -56,7 +84,7 @@ class ZeroVelocity:
         predictions : ndarray of shape (n_frames, n_features)
             Row ``t`` predicts frame ``t + 1``.
         """
-        return np.asarray(frames, dtype=np.float64).copy()
+        return _frames(frames).copy()
 
     def rollout(self, seeds, n_steps):
         """The last frame of each seed, repeated.
@@ -71,7 +99,7 @@ class ZeroVelocity:
         -------
         frames : ndarray of shape (n_seeds, n_steps, n_features)
         """
-        seeds = np.asarray(seeds, dtype=np.float64)
+        seeds = _seeds(seeds, n_steps)
         return np.repeat(seeds[:, -1:], n_steps, axis=1)
 
 
@@ -131,8 +159,8 @@ class RidgeAR:
         check_scalar(self.order, "order", Integral, min_val=1)
         check_scalar(self.alpha, "alpha", Real, min_val=0.0)
         inputs, targets = [], []
-        for frames in sequences:
-            frames = np.asarray(frames, dtype=np.float64)
+        for i, frames in enumerate(sequences):
+            frames = _frames(frames, f"sequences[{i}]")
             if frames.shape[0] <= self.order:
                 continue
             inputs.append(self._lagged(frames)[:-1])
@@ -141,6 +169,10 @@ class RidgeAR:
             raise ValueError(f"No training sequence is longer than order={self.order}.")
         self.model_ = Ridge(alpha=self.alpha).fit(np.concatenate(inputs), np.concatenate(targets))
         return self
+
+    def _check_fitted(self):
+        if not hasattr(self, "model_"):
+            raise NotFittedError(f"This {self.name} is not fitted yet; call fit first.")
 
     def _predict(self, lagged):
         # Ridge gives one column of targets back as a 1-D array: frames keep
@@ -159,7 +191,8 @@ class RidgeAR:
         predictions : ndarray of shape (n_frames, n_features)
             Row ``t`` predicts frame ``t + 1``.
         """
-        frames = np.asarray(frames, dtype=np.float64)
+        self._check_fitted()
+        frames = _frames(frames)
         # Steps with fewer than ``order`` frames behind them see the first
         # frame repeated; the protocol never scores them (50 frames of context).
         padded = np.concatenate([np.repeat(frames[:1], self.order - 1, axis=0), frames])
@@ -184,7 +217,8 @@ class RidgeAR:
         -------
         frames : ndarray of shape (n_seeds, n_steps, n_features)
         """
-        seeds = np.asarray(seeds, dtype=np.float64)
+        self._check_fitted()
+        seeds = _seeds(seeds, n_steps, min_frames=self.order)
         n, _, d = seeds.shape
         history = seeds[:, -self.order :].reshape(n, -1)
         out = np.empty((n, n_steps, d))
@@ -244,6 +278,8 @@ def select_ridge_ar(
     >>> best, len(scores)
     ((2, 0.01), 4)
     """
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion must be one of {sorted(CRITERIA)}, got {criterion!r}.")
     scores = []
     for order, alpha in itertools.product(orders, alphas):
         model = RidgeAR(order, alpha).fit(train)
@@ -255,6 +291,5 @@ def select_ridge_ar(
                 "rollout_mean": float(np.mean(rollout_mse(model.rollout, validation))),
             }
         )
-    key = "rollout_mean" if criterion == "rollout" else "next_step"
-    best = min(scores, key=lambda s: s[key])
+    best = min(scores, key=lambda s: s[CRITERIA[criterion]])
     return (best["order"], best["alpha"]), scores

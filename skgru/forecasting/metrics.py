@@ -11,7 +11,10 @@ baselines:
   each generated frame fed back as the next input.
 """
 
+from numbers import Integral
+
 import numpy as np
+from sklearn.utils import check_scalar
 
 #: Real frames a prediction sees before its first scored target.
 CONTEXT = 50
@@ -28,6 +31,12 @@ def _check_frames(frames, name="frames"):
     if frames.ndim != 2:
         raise ValueError(f"{name} must be 2D (n_frames, n_features), got shape {frames.shape}.")
     return frames
+
+
+def _check_counts(**counts):
+    """Each of ``counts`` a whole number of frames, at least 1."""
+    for name, value in counts.items():
+        check_scalar(value, name, Integral, min_val=1)
 
 
 def teacher_forced_feature_mse(next_step, frames, *, context=CONTEXT):
@@ -60,6 +69,7 @@ def teacher_forced_feature_mse(next_step, frames, *, context=CONTEXT):
     array([1., 0.])
     """
     frames = _check_frames(frames)
+    _check_counts(context=context)
     if frames.shape[0] <= context:
         raise ValueError(
             f"frames has {frames.shape[0]} frames; more than context={context} are needed."
@@ -134,6 +144,7 @@ def rollout_windows(frames, *, context=CONTEXT, horizon=25):
     (array([0., 1., 2.]), array([3., 4.]))
     """
     frames = _check_frames(frames)
+    _check_counts(context=context, horizon=horizon)
     n_points = frames.shape[0] - context - horizon + 1
     if n_points < 1:
         raise ValueError(
@@ -202,9 +213,9 @@ def dominant_period(signal, *, min_lag=8, max_lag=120):
     Parameters
     ----------
     signal : array-like of shape (n_frames,)
-        One value per frame, such as a knee's flexion angle; other shapes
-        are flattened. Its mean is removed before the autocorrelation is
-        taken.
+        One value per frame, such as a knee's flexion angle (a column of
+        shape ``(n_frames, 1)`` is taken as one). Its mean is removed before
+        the autocorrelation is taken.
     min_lag, max_lag : int, default=8 and 120
         The lags searched, in frames: at 30 frames per second, periods of
         about a quarter of a second to four seconds.
@@ -212,8 +223,9 @@ def dominant_period(signal, *, min_lag=8, max_lag=120):
     Returns
     -------
     period : float
-        NaN when the signal is (nearly) constant or the autocorrelation has no
-        peak in the range: there is no rhythm to measure.
+        NaN when the signal is constant (to within rounding of its values)
+        or the autocorrelation has no peak in the range: there is no rhythm
+        to measure.
 
     Examples
     --------
@@ -227,10 +239,19 @@ def dominant_period(signal, *, min_lag=8, max_lag=120):
     >>> dominant_period(np.ones(300))
     nan
     """
-    x = np.asarray(signal, dtype=np.float64).ravel()
+    x = np.asarray(signal, dtype=np.float64)
+    if x.ndim == 2 and x.shape[1] == 1:
+        x = x[:, 0]
+    if x.ndim != 1:
+        raise ValueError(
+            f"signal must be one value per frame, shape (n_frames,), got shape {x.shape}; "
+            "pass one feature's column."
+        )
+    # Constant to within the rounding of its values, however small they are.
+    rounding = 1e-9 * float(np.max(np.abs(x))) if x.size else 0.0
     x = x - x.mean()
     energy = float(np.dot(x, x))
-    if x.size < 2 * min_lag or energy <= 1e-12 * x.size:
+    if x.size < 2 * min_lag or energy <= rounding**2 * x.size:
         return float("nan")
     n_fft = 1 << int(np.ceil(np.log2(2 * x.size)))
     spectrum = np.fft.rfft(x, n_fft)
@@ -269,7 +290,8 @@ def long_generation_stats(
     gait_feature : int
         Index of the knee or hip feature whose period is measured.
     window : tuple of 2 int, default=(300, 1000)
-        Generated frames the amplitude and period are measured on.
+        Generated frames the amplitude and period are measured on;
+        ``generated`` must reach its end.
     blow_up : float, default=10.0
         A value outside ``[-blow_up, blow_up]`` is a blow-up.
 
@@ -294,12 +316,25 @@ def long_generation_stats(
     """
     generated = _check_frames(generated, "generated")
     start, stop = window
-    part = generated[start:stop]
-    if part.shape[0] < 2:
+    if not 0 <= start < stop - 1 or generated.shape[0] < stop:
         raise ValueError(
-            f"generated has {generated.shape[0]} frames; the window {window} needs more."
+            f"generated has {generated.shape[0]} frames; the window {window} needs frames "
+            f"{start} to {stop} (at least 2 of them)."
         )
+    part = generated[start:stop]
+    n_features = generated.shape[1]
     real_std = np.asarray(real_std, dtype=np.float64)
+    if real_std.shape != (n_features,) or not np.all(np.isfinite(real_std) & (real_std > 0)):
+        raise ValueError(
+            f"real_std must be {n_features} positive finite values, one per feature of "
+            f"generated; got shape {real_std.shape}."
+        )
+    if isinstance(gait_feature, bool) or not isinstance(gait_feature, Integral):
+        raise ValueError(f"gait_feature must be a feature index, got {gait_feature!r}.")
+    if not 0 <= gait_feature < n_features:
+        raise ValueError(
+            f"gait_feature={gait_feature} is not a feature of generated, which has {n_features}."
+        )
     finite = bool(np.all(np.isfinite(generated)))
     ratio = part.std(axis=0) / real_std if finite else np.full(real_std.shape, np.nan)
     max_abs = float(np.max(np.abs(generated))) if finite else float("inf")

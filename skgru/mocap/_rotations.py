@@ -325,7 +325,7 @@ def matrix_to_euler(R, order="ZXY", *, degrees=False):
     Returns
     -------
     angles : ndarray of shape (..., 3)
-        The first and last angles lie in ``(-pi, pi]``, the middle one in
+        The first and last angles lie in ``[-pi, pi]``, the middle one in
         ``[-pi/2, pi/2]``. At gimbal lock (middle angle at +-pi/2) the first
         angle is set to 0 and the last one carries the whole remaining turn.
 

@@ -134,7 +134,8 @@ def expmap_frames_to_euler(frames):
     array([ 1. ,  2. ,  3. , -0.5,  0. ,  0. ])
     """
     frames = _check_frames(frames, "frames")
-    triplets = frames.reshape(frames.shape[:-1] + (-1, 3))
+    # The number of triplets from the width: -1 cannot be resolved for no frames.
+    triplets = frames.reshape(frames.shape[:-1] + (frames.shape[-1] // 3, 3))
     euler = -matrix_to_euler(expmap_to_matrix(triplets[..., 1:, :]), "XYZ")
     out = np.concatenate([triplets[..., :1, :], euler], axis=-2)
     return out.reshape(frames.shape)
