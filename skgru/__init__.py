@@ -1,7 +1,7 @@
 """skgru: scikit-learn estimators for gated recurrent sequence models.
 
-The estimators load on first use, so that the plain-numpy subpackages
-(:mod:`skgru.mocap`) can be imported without torch.
+The estimators load on first use, so that the subpackages without torch
+(:mod:`skgru.mocap`) can be imported without it.
 """
 
 import importlib

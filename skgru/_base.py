@@ -357,7 +357,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             per step, (n_sequences, n_timesteps, n_outputs) or a list, for
             per-step targets and for next-step training (``y=None``), where
             step t holds the prediction of step t + 1. A 2D X gives
-            (n_samples, n_outputs).
+            (n_samples, n_outputs), or (n_samples,) for a model fitted with
+            a 1D ``y``.
         y_std : ndarray or list of ndarray
             The standard deviations, in the structure of ``y_pred``. Only
             returned when ``return_std`` is True.

@@ -45,8 +45,8 @@ _SHARED_PARAMETERS = """
         that keeps them warns). With a weight average (``ema_momentum``),
         no sooner than after the epochs of ``1 / (1 - ema_momentum)``
         updates, before which the average still holds most of the start.
-        "auto" does so when at least 10 targets can be held out, and
-        otherwise trains on all of them.
+        "auto" does so when at least 10 targets can be held out and as many
+        are left to train on, and otherwise trains on all of them.
     validation_fraction : float, default=0.1
         Share of each sequence's steps (or of the sequences) held out for
         early stopping.
@@ -84,7 +84,10 @@ _SHARED_PARAMETERS = """
         targets as wide as X (next-step training always is). "auto" is True for
         next-step training (``fit(X)`` with ``y=None``), where a frame is best
         predicted as the previous one plus a change, and False with targets.
-        A residual network starts by predicting no change (the mean change).
+        A residual network starts by predicting no change (the mean change);
+        with ``loss="gaussian_mixture"`` and several components, each
+        component's mean keeps a tenth of its random start, so that the
+        components part.
     input_differences : bool, "only" or "auto", default="auto"
         Feed the recurrent layers each step's change from the previous step
         beside the step itself, ``[x_t, x_t - x_{t-1}]`` (the change is 0 at

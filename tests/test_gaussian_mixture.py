@@ -101,7 +101,8 @@ def test_the_mixtures_mean_std_and_loss_equal_the_hand_worked_values():
     np.testing.assert_allclose(weights, [1 / (1 + math.exp(-1.0)), 1 / (1 + math.exp(1.0))])
     mean = weights @ means
     second = weights @ (stds**2 + means**2)
-    std = np.sqrt(second - mean**2 + MIN_STD**2)
+    # The mixture's own deviation; its components are floored already.
+    std = np.sqrt(np.maximum(second - mean**2, MIN_STD**2))
     log_density = logsumexp(
         [
             np.log(w)
@@ -172,7 +173,7 @@ def test_predict_gives_the_mixtures_mean_and_std(mixture_model, signs):
     second = (w * (stds**2 + means**2)).sum(axis=2)
     scale = mixture_model.module_.output_scale.double().numpy()
     np.testing.assert_allclose(
-        std, np.sqrt(second - by_hand**2 + (MIN_STD * scale) ** 2), rtol=1e-6, atol=1e-9
+        std, np.sqrt(np.maximum(second - by_hand**2, (MIN_STD * scale) ** 2)), rtol=1e-6, atol=1e-9
     )
     assert np.allclose(w.sum(axis=2), 1.0)
 

@@ -79,7 +79,8 @@ def train(args, out=print):
         f"{motions[0].skeleton.n_joints} joints"
     )
     with warnings.catch_warnings():
-        # The recipe trains for a fixed number of epochs, never to convergence.
+        # The recipe's fit ends at early stopping or at its max_iter epochs;
+        # either is the model the command saves, so the warning says nothing new.
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit([m.channels for m in motions])
     persistence.save(

@@ -180,8 +180,9 @@ class SequenceNetwork(nn.Module):
 
         Training compares it with standardised targets: the loss is then the
         same for targets of any scale, and costs no mapping back and forth.
-        A Gaussian output's last ``output_size`` columns are its deviations'
-        units (see :meth:`standardised_std`).
+        A single Gaussian's last ``output_size`` columns are its deviations'
+        units (see :meth:`standardised_std`); a mixture's layout is that of
+        :meth:`mixture`.
         """
         if not self.input_differences:
             states, h_n = self._recur(x, h0)
@@ -226,7 +227,9 @@ class SequenceNetwork(nn.Module):
             log_weights, means, stds = self.mixture(standardised)
             mean = mixture_mean(log_weights, means)
             second = mixture_mean(log_weights, stds**2 + means**2)
-            return torch.sqrt(torch.clamp(second - mean**2, min=0.0) + MIN_STD**2)
+            # Each component's deviation is floored already; the clamp only
+            # keeps rounding from taking the variance below that floor.
+            return torch.sqrt(torch.clamp(second - mean**2, min=MIN_STD**2))
         raw = standardised[..., self.output_size :]
         return torch.nn.functional.softplus(raw) + MIN_STD
 
@@ -267,7 +270,8 @@ class SequenceNetwork(nn.Module):
         Uniform on [-1/sqrt(fan), 1/sqrt(fan)] as torch does (fan = hidden size
         for the recurrent layers, the input width for the readout), drawn from a
         local generator so that the global random state is never touched. The
-        readout of the means starts at zero for a residual network.
+        readout of the means starts at zero for a residual network (for a
+        mixture of several components, at a tenth of its random start).
         """
         bound = 1.0 / math.sqrt(self.hidden_size)
         with torch.no_grad():

@@ -1,6 +1,9 @@
-"""The GRU as Cho et al. (2014) and the paper write it (``reset_after=False``).
+"""The reset-before GRU of Cho et al. (2014), as the paper writes it (``reset_after=False``).
 
-The reset gate is applied to the previous state *before* the recurrent matrix::
+The reset gate is applied to the previous state *before* the recurrent matrix,
+and the update gate weighs the candidate, as Chung et al. (2014) and the
+paper write it (Cho et al. weigh the previous state with it: the same model,
+``z`` read as ``1 - z``)::
 
     z_t = sigmoid(W_z x_t + U_z h_{t-1} + b_z)
     r_t = sigmoid(W_r x_t + U_r h_{t-1} + b_r)

@@ -15,11 +15,11 @@ the MIT walking ``.mat`` (:func:`read_mit_walking_file`), by its extension, and
 :func:`npss`, :func:`sample_diversity` and :func:`sample_coverage` measure
 generated motion.
 
-Everything here needs only numpy and scipy (no torch: importing
-:mod:`skgru.mocap` does not load the estimators); drawing (:mod:`skgru.mocap.plotting`) needs the
-optional matplotlib (``pip install skgru[plot]``) and imports it only when
-called. :func:`save_html` writes a web page that plays motion in 3-D in a
-browser, and needs nothing more.
+Everything here needs only numpy, scipy and scikit-learn (no torch:
+importing :mod:`skgru.mocap` does not load the estimators); drawing
+(:mod:`skgru.mocap.plotting`) needs the optional matplotlib (``pip install
+skgru[plot]``) and imports it only when called. :func:`save_html` writes a
+web page that plays motion in 3-D in a browser, and needs nothing more.
 """
 
 from ._root import absolute_to_ground_invariant, ground_invariant_to_absolute
