@@ -35,9 +35,7 @@ def _seeds(seeds, n_steps, min_frames=1):
             "pass one seed of shape (n_frames, n_features) as seed[None]."
         )
     if seeds.shape[1] < min_frames:
-        raise ValueError(
-            f"seeds have {seeds.shape[1]} frames; at least {min_frames} are needed."
-        )
+        raise ValueError(f"seeds have {seeds.shape[1]} frames; at least {min_frames} are needed.")
     check_scalar(n_steps, "n_steps", Integral, min_val=1)
     return seeds
 
