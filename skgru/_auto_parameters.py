@@ -23,6 +23,9 @@ _ROLLOUT_STEPS = 10
 # last frame and does better with smaller steps; the targets of the memory
 # task need larger ones to converge in time (the choosing-parameters page
 # has the figures).
+# burn_in="auto": the share of each training window that next-step training
+# runs through before its steps count, as a forecast runs through its seed.
+_BURN_IN_SHARE = 4
 _LEARNING_RATE_NEXT_STEP = 0.003
 _LEARNING_RATE_TARGETS = 0.01
 
@@ -40,6 +43,7 @@ class ResolvedParameters:
     input_differences: object
     rollout_steps: int
     window_stride: object
+    burn_in: int
     early_stopping: object = None
     batch_size: object = None
 
@@ -58,6 +62,10 @@ def resolve(estimator, target_type):
     def either(value, automatic):
         return automatic if value == "auto" else value
 
+    burn_in = estimator.burn_in
+    if burn_in == "auto":
+        length = estimator.window_length
+        burn_in = length // _BURN_IN_SHARE if next_step and length is not None else 0
     stride = estimator.window_stride
     if stride == "auto":
         # Half a window: every step is also learnt far from a window's
@@ -73,6 +81,7 @@ def resolve(estimator, target_type):
         input_differences=_input_differences(either(estimator.input_differences, next_step)),
         rollout_steps=int(either(estimator.rollout_steps, _ROLLOUT_STEPS if next_step else 0)),
         window_stride=stride,
+        burn_in=int(burn_in),
     )
 
 

@@ -74,6 +74,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "rollout_noise_scale": 0.0,
         "error_model": "independent",
         "rollout_noise_correlation": 0.0,
+        "burn_in": 0,
     }
 
     _parameter_constraints = {
@@ -98,6 +99,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             StrOptions({"auto"}),
             None,
         ],
+        "burn_in": [StrictInterval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
         "residual": ["boolean", StrOptions({"auto"})],
         "input_differences": ["boolean", StrOptions({"auto", "only"})],
         "input_noise": [Interval(Real, 0, None, closed="left")],
@@ -140,6 +142,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         ema_momentum=0.995,
         window_length=100,
         window_stride="auto",
+        burn_in="auto",
         residual="auto",
         input_differences="auto",
         input_noise=0.0,
@@ -174,6 +177,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.ema_momentum = ema_momentum
         self.window_length = window_length
         self.window_stride = window_stride
+        self.burn_in = burn_in
         self.residual = residual
         self.input_differences = input_differences
         self.input_noise = input_noise

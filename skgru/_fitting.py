@@ -352,6 +352,7 @@ def _make_trainer(estimator, start, samples, generator, resolved):
         rollout_weight=estimator.rollout_weight,
         rollout_noise_scale=estimator.rollout_noise_scale,
         rollout_noise_correlation=estimator.rollout_noise_correlation,
+        burn_in=resolved.burn_in,
         ema_momentum=estimator.ema_momentum,
     )
 

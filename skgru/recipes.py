@@ -39,6 +39,8 @@ _MOTION_PARAMS = {
     "batch_size": 8,
     "window_length": 100,
     "window_stride": "auto",
+    # The recipe was chosen with every step of a window in the loss.
+    "burn_in": 0,
     "max_iter": 200,
     "tol": 1e-4,
     "n_iter_no_change": 20,

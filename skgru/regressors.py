@@ -79,6 +79,17 @@ _SHARED_PARAMETERS = """
         "auto" is half a window: overlapping windows (more of them per epoch),
         so every step is also learnt far from a window's zero-state start,
         which generalises better on small data sets.
+    burn_in : int or "auto", default="auto"
+        The first steps of every training window (or sequence) that the
+        network runs through before their targets count in the loss: it
+        learns to predict from a state that has seen some of the window, as
+        it predicts after a seed, rather than also from a cold start. At
+        most half of a window's targets are left out. Early stopping's
+        held-out steps all count in its score. "auto" is a quarter of
+        ``window_length`` for next-step training (25 steps of the default
+        100) and 0 with targets or ``window_length=None``. Predictions of a
+        sequence's first steps are then those of a state that has seen
+        little, which training has weighed less.
     residual : bool or "auto", default="auto"
         Predict the change from the current input, ``y_t = x_t + f(h_t)``; needs
         targets as wide as X (next-step training always is). "auto" is True for
@@ -244,6 +255,9 @@ _ATTRIBUTES = """
         The steps between the starts of training windows (None: windows do
         not overlap). It is the resolved value of ``window_stride`` whether or
         not a sequence was long enough to be cut.
+    burn_in_ : int
+        The steps at the start of every training window whose targets did
+        not count in the loss (``burn_in`` with "auto" resolved).
     residual_ : bool
         Whether the network predicts the change from its input.
     input_differences_ : bool or "only"
@@ -337,6 +351,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         ema_momentum=0.995,
         window_length=100,
         window_stride="auto",
+        burn_in="auto",
         residual="auto",
         input_differences="auto",
         input_noise=0.0,
@@ -373,6 +388,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
             ema_momentum=ema_momentum,
             window_length=window_length,
             window_stride=window_stride,
+            burn_in=burn_in,
             residual=residual,
             input_differences=input_differences,
             input_noise=input_noise,

@@ -633,6 +633,8 @@ def test_fitted_attributes_give_what_each_auto_parameter_resolved_to(y_kind):
     assert model.residual_ is next_step and model.input_differences_ is next_step
     assert model.rollout_steps_ == (10 if next_step else 0)
     assert model.window_stride_ == 4
+    # A quarter of each window of 8 steps, for next-step training only.
+    assert model.burn_in_ == (2 if next_step else 0)
     assert model.early_stopping_ is True
     # Windows of 8 steps every 4: 2 windows per 11- or 12-step sequence.
     assert model.batch_size_ == round(np.sqrt(60))
@@ -645,6 +647,7 @@ def test_fitted_attributes_give_what_each_auto_parameter_resolved_to(y_kind):
         rollout_steps=0,
         window_length=None,
         window_stride=None,
+        burn_in=3,
         batch_size=7,
         early_stopping=False,
         random_state=0,
@@ -655,9 +658,15 @@ def test_fitted_attributes_give_what_each_auto_parameter_resolved_to(y_kind):
         explicit.input_differences_,
         explicit.rollout_steps_,
         explicit.window_stride_,
+        explicit.burn_in_,
         explicit.batch_size_,
         explicit.early_stopping_,
-    ) == (0.02, False, False, 0, None, 7, False)
+    ) == (0.02, False, False, 0, None, 3, 7, False)
+    # Whole sequences (window_length=None): "auto" leaves every step in.
+    whole = GRUSequenceRegressor(hidden_size=4, max_iter=2, window_length=None, random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        assert whole.fit(X).burn_in_ == 0
 
 
 def test_a_warm_start_that_keeps_the_weights_it_continued_from_says_so():

@@ -742,3 +742,47 @@ def test_huge_values_in_the_held_out_tails_do_not_reach_the_loss():
     assert np.isfinite(huge).all()
     # The tails never mattered to training: the same fit with them replaced.
     assert huge == loss_curve(0.0)
+
+
+def _burn_in_loss(module, X, targets, burn_in, training_batch=True):
+    trainer = training.Trainer(
+        module,
+        X,
+        targets,
+        np.ones(X.shape[:2]),
+        optimizer=training.make_optimizer(module, learning_rate=0.01),
+        generator=devices.make_generator(0),
+        burn_in=burn_in,
+    )
+    return trainer.batch_loss(np.arange(len(X)), noise=training_batch)[0].item()
+
+
+def test_the_burn_in_steps_targets_do_not_count_in_the_training_loss():
+    rng = np.random.RandomState(0)
+    X = rng.normal(size=(6, 30, 2))
+    module = one_epoch_network(X)
+    y = rng.normal(size=X.shape)
+    early, sixth = y.copy(), y.copy()
+    early[:, :5] += 3.0  # the first 5 targets of each sample
+    sixth[:, 5] += 3.0
+    base = _burn_in_loss(module, X, y, 5)
+    assert _burn_in_loss(module, X, early, 5) == base
+    assert _burn_in_loss(module, X, sixth, 5) != base
+    # Without a burn-in they count, and a batch scored outside training
+    # counts every step.
+    assert _burn_in_loss(module, X, early, 0) != _burn_in_loss(module, X, y, 0)
+    assert _burn_in_loss(module, X, early, 5, False) != _burn_in_loss(module, X, y, 5, False)
+
+
+def test_a_burn_in_leaves_at_least_half_of_each_samples_targets():
+    rng = np.random.RandomState(0)
+    X = rng.normal(size=(6, 10, 2))
+    module = one_epoch_network(X)
+    y = rng.normal(size=X.shape)
+    early, late = y.copy(), y.copy()
+    early[:, :5] += 3.0
+    late[:, 5:] += 3.0
+    base = _burn_in_loss(module, X, y, 50)
+    assert np.isfinite(base)
+    assert _burn_in_loss(module, X, early, 50) == base
+    assert _burn_in_loss(module, X, late, 50) != base

@@ -85,6 +85,11 @@ class Trainer:
         The correlation of each draw's standard normal deviation with the
         one before it along a rollout (see
         :class:`~skgru._nn.deviations.Deviations`); 0 draws each on its own.
+    burn_in : int, default=0
+        The first steps of every training sample that the network runs
+        through without their targets counting in the loss (at most half of
+        a sample's steps with a target), so that it learns to predict from
+        a state that has seen some of the sample, as it does after a seed.
     ema_momentum : float, default=0.0
         Momentum of an exponential moving average of the weights, updated
         after every optimiser step; 0 keeps no average. Between epochs the
@@ -109,6 +114,7 @@ class Trainer:
         rollout_weight=1.0,
         rollout_noise_scale=0.0,
         rollout_noise_correlation=0.0,
+        burn_in=0,
         ema_momentum=0.0,
     ):
         self.module = module
@@ -147,17 +153,32 @@ class Trainer:
         self.ends = self.real_steps.ends
         # Samples with a target at every step (the usual case) batch without a mask.
         self.complete = self.real_steps.real.all(axis=1)
+        self.burn_in = int(burn_in)
+        self.training_mask = self._burnt_in(self.mask) if self.burn_in else None
 
-    def _batch(self, index):
-        """Inputs, standardised targets and mask (None when every step has a target)."""
+    def _burnt_in(self, mask):
+        """``mask`` without each sample's first ``burn_in`` steps (at most half its targets)."""
+        burnt = mask.clone()
+        for i, end in enumerate(self.ends):
+            burnt[i, : min(self.burn_in, int(end) // 2)] = 0
+        return burnt
+
+    def _batch(self, index, training=False):
+        """Inputs, standardised targets and mask (None when every step counts).
+
+        ``training``: the mask also leaves out the burn-in steps.
+        """
         idx = torch.as_tensor(index, device=self.inputs.device)
+        burn_in = training and self.training_mask is not None
         if bool(self.complete[index].all()):
-            return self.inputs[idx], self.standardised_targets[idx], None
+            mask = self.training_mask[idx] if burn_in else None
+            return self.inputs[idx], self.standardised_targets[idx], mask
         length = int(self.ends[index].max())
+        mask = self.training_mask if burn_in else self.mask
         return (
             self.inputs[idx, :length],
             self.standardised_targets[idx, :length],
-            self.mask[idx, :length],
+            mask[idx, :length],
         )
 
     def _noisy(self, x):
@@ -181,7 +202,7 @@ class Trainer:
         ``noise`` marks a training batch: input noise and rollouts apply.
         Returns the loss tensor and the number of target values it averages.
         """
-        x, target, mask = self._batch(index)
+        x, target, mask = self._batch(index, training=noise)
         if noise:
             x = self._noisy(x)
         if noise and self.rollout_steps and self.rollout_weight and x.shape[1] > 1:

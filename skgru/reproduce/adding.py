@@ -46,6 +46,7 @@ _ESTIMATOR_PARAMS = {
     # One target per sequence: whole sequences train, never windows.
     "window_length": None,
     "window_stride": None,
+    "burn_in": 0,
     "residual": False,
     "input_differences": False,
     "input_noise": 0.0,

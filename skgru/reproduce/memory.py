@@ -46,6 +46,7 @@ _TRAINING_PARAMS = {
     "alpha": 0.0,
     "window_length": None,
     "window_stride": None,
+    "burn_in": 0,
     "residual": False,
     "input_differences": False,
     "input_noise": 0.0,
