@@ -757,32 +757,27 @@ def _burn_in_loss(module, X, targets, burn_in, training_batch=True):
     return trainer.batch_loss(np.arange(len(X)), noise=training_batch)[0].item()
 
 
-def test_the_burn_in_steps_targets_do_not_count_in_the_training_loss():
+@pytest.mark.parametrize(
+    "n_steps, burn_in, left_out, counted",
+    [(30, 5, slice(0, 5), slice(5, 6)), (10, 50, slice(0, 5), slice(5, None))],
+    ids=["the first 5", "at most half of each sample"],
+)
+def test_the_burn_in_steps_targets_do_not_count_in_the_training_loss(
+    n_steps, burn_in, left_out, counted
+):
     rng = np.random.RandomState(0)
-    X = rng.normal(size=(6, 30, 2))
+    X = rng.normal(size=(6, n_steps, 2))
     module = one_epoch_network(X)
     y = rng.normal(size=X.shape)
-    early, sixth = y.copy(), y.copy()
-    early[:, :5] += 3.0  # the first 5 targets of each sample
-    sixth[:, 5] += 3.0
-    base = _burn_in_loss(module, X, y, 5)
-    assert _burn_in_loss(module, X, early, 5) == base
-    assert _burn_in_loss(module, X, sixth, 5) != base
+    early, later = y.copy(), y.copy()
+    early[:, left_out] += 3.0
+    later[:, counted] += 3.0
+    base = _burn_in_loss(module, X, y, burn_in)
+    assert np.isfinite(base)
+    assert _burn_in_loss(module, X, early, burn_in) == base
+    assert _burn_in_loss(module, X, later, burn_in) != base
     # Without a burn-in they count, and a batch scored outside training
     # counts every step.
     assert _burn_in_loss(module, X, early, 0) != _burn_in_loss(module, X, y, 0)
-    assert _burn_in_loss(module, X, early, 5, False) != _burn_in_loss(module, X, y, 5, False)
-
-
-def test_a_burn_in_leaves_at_least_half_of_each_samples_targets():
-    rng = np.random.RandomState(0)
-    X = rng.normal(size=(6, 10, 2))
-    module = one_epoch_network(X)
-    y = rng.normal(size=X.shape)
-    early, late = y.copy(), y.copy()
-    early[:, :5] += 3.0
-    late[:, 5:] += 3.0
-    base = _burn_in_loss(module, X, y, 50)
-    assert np.isfinite(base)
-    assert _burn_in_loss(module, X, early, 50) == base
-    assert _burn_in_loss(module, X, late, 50) != base
+    outside = _burn_in_loss(module, X, early, burn_in, False)
+    assert outside != _burn_in_loss(module, X, y, burn_in, False)
