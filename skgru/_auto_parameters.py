@@ -19,13 +19,14 @@ MIN_HELD_OUT = 10
 # Steps generated from the model's own outputs in each minibatch of next-step
 # training with rollout_steps="auto".
 _ROLLOUT_STEPS = 10
+# burn_in="auto": the part of each training window (one in this many steps)
+# that next-step training runs through before its steps count, as a forecast
+# runs through its seed.
+_BURN_IN_SHARE = 4
 # learning_rate_init="auto": next-step training learns small changes from the
 # last frame and does better with smaller steps; the targets of the memory
 # task need larger ones to converge in time (the choosing-parameters page
 # has the figures).
-# burn_in="auto": the share of each training window that next-step training
-# runs through before its steps count, as a forecast runs through its seed.
-_BURN_IN_SHARE = 4
 _LEARNING_RATE_NEXT_STEP = 0.003
 _LEARNING_RATE_TARGETS = 0.01
 
