@@ -40,7 +40,11 @@ from sklearn.exceptions import NotFittedError
 
 from skgru.preprocessing import MocapNormalizer
 
-pytestmark = pytest.mark.slow
+pytestmark = [
+    pytest.mark.slow,
+    # Random roots are upside down in some frames: fit warns of them, as it should.
+    pytest.mark.filterwarnings("ignore:root_transform=True:UserWarning"),
+]
 
 SETTINGS = dict(
     deadline=None,
