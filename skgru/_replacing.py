@@ -27,7 +27,9 @@ def replacing(path):
     temporary = os.path.join(folder, f".{root}.{secrets.token_hex(8)}.part{suffix}")
     try:
         yield temporary
-        _sync_file(temporary)
+        # On disk before the rename, or a crash could leave the destination's
+        # name pointing at data that was never written.
+        _sync(temporary)
         if os.path.exists(path):
             os.chmod(temporary, stat.S_IMODE(os.stat(path).st_mode))
         os.replace(temporary, path)
@@ -36,15 +38,6 @@ def replacing(path):
             os.remove(temporary)
         raise
     _sync(folder)
-
-
-def _sync_file(path):
-    """The written file on disk before the rename.
-
-    Otherwise a crash could leave the destination's name pointing at data
-    that was never written.
-    """
-    _sync(path)
 
 
 def _sync(path):

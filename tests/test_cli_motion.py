@@ -9,10 +9,16 @@ import pytest
 from sklearn.exceptions import ConvergenceWarning
 
 from skgru import load
-from skgru._commands._model_file import training_motion
 from skgru._commands._options import parse_param
 from skgru.cli import main
-from skgru.mocap import Skeleton, generate_motion, read_bvh, read_motions, write_bvh
+from skgru.mocap import (
+    Skeleton,
+    generate_motion,
+    motion_from_metadata,
+    read_bvh,
+    read_motions,
+    write_bvh,
+)
 from skgru.persistence import read_metadata
 
 TINY = [
@@ -174,7 +180,7 @@ def test_generate_draws_correlated_noise_as_generate_motion_does(trained, capsys
     argv += ["--seed-frames", "20", "--noise-scale", "1", "--random-state", "3"]
     assert main([*argv, "--noise-correlation", "fitted"]) == 0
     fitted = load(model)
-    trained_motion = training_motion(read_metadata(model))
+    trained_motion = motion_from_metadata(read_metadata(model))
     read = read_motions([walk], trained_motion.frame_rate)[0]
     seed = dataclasses.replace(trained_motion, channels=read.channels)
     expected = generate_motion(
@@ -207,7 +213,7 @@ def test_a_model_with_an_error_model_trains_and_generates_from_the_command(train
     )
     # --error-model replaces the model's own for this generation only.
     fitted = load(model)
-    trained_motion = training_motion(read_metadata(model))
+    trained_motion = motion_from_metadata(read_metadata(model))
     read = read_motions([walk], trained_motion.frame_rate)[0]
     seed = dataclasses.replace(trained_motion, channels=read.channels)
     generated = {}

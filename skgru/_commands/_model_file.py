@@ -2,9 +2,7 @@
 
 import os
 
-from ..mocap.model_metadata import MOTION_MODEL_KIND, motion_from_metadata, motion_metadata
-
-MODEL_KIND = MOTION_MODEL_KIND
+from ..mocap.model_metadata import motion_metadata
 
 
 def model_metadata(motions, frame_rate, paths, *, amc_frame_rate=None):
@@ -20,8 +18,3 @@ def model_metadata(motions, frame_rate, paths, *, amc_frame_rate=None):
     if amc_frame_rate is not None:
         metadata["amc_frame_rate"] = float(amc_frame_rate)
     return metadata
-
-
-def training_motion(metadata):
-    """The skeleton and layout the model was trained on, as a one-frame Motion."""
-    return motion_from_metadata(metadata)

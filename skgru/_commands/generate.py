@@ -11,8 +11,14 @@ import numpy as np
 
 from .. import persistence
 from .._replacing import replacing
-from ..mocap import generate_motion, plot_filmstrip, read_motions, save_gif, save_html
-from ._model_file import training_motion
+from ..mocap import (
+    generate_motion,
+    motion_from_metadata,
+    plot_filmstrip,
+    read_motions,
+    save_gif,
+    save_html,
+)
 from ._options import (
     CommandError,
     add_overwrite_option,
@@ -137,7 +143,7 @@ def generate(args, out=print):
     _check_output(args)
     check_output(args.out, reads=[args.model, args.seed, args.asf], overwrite=args.overwrite)
     metadata = persistence.read_metadata(args.model)
-    trained = training_motion(metadata)
+    trained = motion_from_metadata(metadata)
     model = persistence.load(args.model)
     if args.error_model is not None:
         _set_error_model(model, args.error_model)

@@ -158,10 +158,9 @@ class Trainer:
 
     def _burnt_in(self, mask):
         """``mask`` without each sample's first ``burn_in`` steps (at most half its targets)."""
-        burnt = mask.clone()
-        for i, end in enumerate(self.ends):
-            burnt[i, : min(self.burn_in, int(end) // 2)] = 0
-        return burnt
+        first = torch.as_tensor(np.minimum(self.burn_in, self.ends // 2), device=mask.device)
+        before = torch.arange(mask.shape[1], device=mask.device) < first.unsqueeze(1)
+        return mask.masked_fill(before, 0.0)
 
     def _batch(self, index, training=False):
         """Inputs, standardised targets and mask (None when every step counts).

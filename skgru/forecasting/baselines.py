@@ -12,18 +12,10 @@ from sklearn.exceptions import NotFittedError
 from sklearn.linear_model import Ridge
 from sklearn.utils import check_scalar
 
-from .metrics import rollout_mse, teacher_forced_mse
+from .metrics import _check_frames, rollout_mse, teacher_forced_mse
 
 #: What select_ridge_ar can score the candidates by, and the score each names.
 CRITERIA = {"rollout": "rollout_mean", "next_step": "next_step"}
-
-
-def _frames(frames, name="frames"):
-    """One sequence as a float64 array of shape (n_frames, n_features)."""
-    frames = np.asarray(frames, dtype=np.float64)
-    if frames.ndim != 2:
-        raise ValueError(f"{name} must be 2D (n_frames, n_features), got shape {frames.shape}.")
-    return frames
 
 
 def _seeds(seeds, n_steps, min_frames=1):
@@ -82,7 +74,7 @@ class ZeroVelocity:
         predictions : ndarray of shape (n_frames, n_features)
             Row ``t`` predicts frame ``t + 1``.
         """
-        return _frames(frames).copy()
+        return _check_frames(frames).copy()
 
     def rollout(self, seeds, n_steps):
         """The last frame of each seed, repeated.
@@ -158,7 +150,7 @@ class RidgeAR:
         check_scalar(self.alpha, "alpha", Real, min_val=0.0)
         inputs, targets = [], []
         for i, frames in enumerate(sequences):
-            frames = _frames(frames, f"sequences[{i}]")
+            frames = _check_frames(frames, f"sequences[{i}]")
             if frames.shape[0] <= self.order:
                 continue
             inputs.append(self._lagged(frames)[:-1])
@@ -190,7 +182,7 @@ class RidgeAR:
             Row ``t`` predicts frame ``t + 1``.
         """
         self._check_fitted()
-        frames = _frames(frames)
+        frames = _check_frames(frames)
         # Steps with fewer than ``order`` frames behind them see the first
         # frame repeated; the protocol never scores them (50 frames of context).
         padded = np.concatenate([np.repeat(frames[:1], self.order - 1, axis=0), frames])
