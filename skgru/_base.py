@@ -75,6 +75,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "error_model": "independent",
         "rollout_noise_correlation": 0.0,
         "burn_in": 0,
+        "epsilon": 3.0,
     }
 
     _parameter_constraints = {
@@ -107,7 +108,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "rollout_weight": [Interval(Real, 0, None, closed="left")],
         "rollout_noise_scale": [Interval(Real, 0, None, closed="left")],
         "rollout_noise_correlation": [Interval(Real, -1, 1, closed="both")],
-        "loss": [StrOptions({"squared_error", "gaussian", "gaussian_mixture"})],
+        "loss": [StrOptions({"huber", "squared_error", "gaussian", "gaussian_mixture"})],
+        "epsilon": [Interval(Real, 0, None, closed="neither")],
         "n_components": [StrictInterval(Integral, 1, None, closed="left")],
         "error_model": [StrOptions({"independent", "ar1"})],
         "dtype": [StrOptions({"float32", "float64"})],
@@ -150,7 +152,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         rollout_weight=1.0,
         rollout_noise_scale=0.0,
         rollout_noise_correlation=0.0,
-        loss="squared_error",
+        loss="huber",
+        epsilon=3.0,
         n_components=5,
         error_model="independent",
         dtype="float32",
@@ -186,6 +189,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.rollout_noise_scale = rollout_noise_scale
         self.rollout_noise_correlation = rollout_noise_correlation
         self.loss = loss
+        self.epsilon = epsilon
         self.n_components = n_components
         self.error_model = error_model
         self.dtype = dtype
@@ -288,7 +292,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             mixture = self.loss == "gaussian_mixture"
         if mixture:
             raise ValueError(
-                "error_model='ar1' is for loss='squared_error' or loss='gaussian'; this "
+                "error_model='ar1' is for loss='huber', 'squared_error' or 'gaussian'; this "
                 "model's network is a mixture (loss='gaussian_mixture'), whose errors "
                 "have no one deviation to carry over."
             )
@@ -351,7 +355,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         return_std : bool, default=False
             Also return the standard deviation of each prediction: the one the
             network outputs with ``loss="gaussian"``, and the training
-            residuals' (:attr:`residual_std_`) with ``loss="squared_error"``.
+            residuals' (:attr:`residual_std_`) with ``loss="huber"`` or
+            ``"squared_error"``.
 
         Returns
         -------
@@ -516,7 +521,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             network's predicted standard deviation times ``noise_scale`` for
             ``loss="gaussian"``, and ``noise_scale * residual_std_`` (the
             per-output residual standard deviation on the training data) for
-            ``loss="squared_error"``. With ``loss="gaussian_mixture"`` each
+            ``loss="huber"`` or ``"squared_error"``. With ``loss="gaussian_mixture"`` each
             frame is ``mean + noise_scale * (draw - mean)``, ``draw`` a draw
             from the predicted mixture (1 samples the model's distribution).
         noise_correlation : float in [-1, 1] or "fitted", default=0.0

@@ -81,10 +81,10 @@ def check_training_options(estimator, seqs, target_type, n_outputs):
             "its next inputs, which only next-step training (fit(X) with y=None) "
             "allows; use rollout_steps=0 with targets y."
         )
-    if estimator.rollout_noise_scale and estimator.loss == "squared_error":
+    if estimator.rollout_noise_scale and estimator.loss in ("huber", "squared_error"):
         raise ValueError(
             f"rollout_noise_scale={estimator.rollout_noise_scale} draws the frames that "
             "the rollouts feed back from the network's predicted distribution, which "
-            "loss='squared_error' does not have; use loss='gaussian' or "
+            f"loss={estimator.loss!r} does not have; use loss='gaussian' or "
             "'gaussian_mixture', or rollout_noise_scale=0."
         )

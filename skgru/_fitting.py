@@ -262,9 +262,9 @@ def _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
     fitted_output = (fitted.gaussian, fitted.n_components)
     if fitted_output != _output_kind(estimator):
         fitted_loss = (
-            ("gaussian_mixture" if fitted.is_mixture else "gaussian")
+            repr("gaussian_mixture" if fitted.is_mixture else "gaussian")
             if fitted.gaussian
-            else "squared_error"
+            else "'huber' or 'squared_error'"
         )
         asked = f" with n_components={estimator.n_components}"
         asked = asked if estimator.loss == "gaussian_mixture" else ""
@@ -272,7 +272,7 @@ def _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
         raise ValueError(
             f"warm_start=True continues the previous fit, so loss={estimator.loss!r}"
             f"{asked} cannot change the network's output; the model was fitted with "
-            f"loss={fitted_loss!r}{had}. Refit with warm_start=False."
+            f"loss={fitted_loss}{had}. Refit with warm_start=False."
         )
     if seqs.n_features != estimator.n_features_in_:
         raise ValueError(
@@ -353,6 +353,7 @@ def _make_trainer(estimator, start, samples, generator, resolved):
         rollout_noise_scale=estimator.rollout_noise_scale,
         rollout_noise_correlation=estimator.rollout_noise_correlation,
         burn_in=resolved.burn_in,
+        huber_epsilon=estimator.epsilon if estimator.loss == "huber" else None,
         ema_momentum=estimator.ema_momentum,
     )
 

@@ -149,8 +149,13 @@ _SHARED_PARAMETERS = """
         network learns to go on from runs of draws that stray from its means
         together, as those of ``error_model="ar1"`` and of correlated
         sampling do. 0 draws each frame on its own.
-    loss : {"squared_error", "gaussian", "gaussian_mixture"}, \
-            default="squared_error"
+    loss : {"huber", "squared_error", "gaussian", "gaussian_mixture"}, \
+            default="huber"
+        "huber" trains point predictions by the squared error of each value
+        up to ``epsilon`` standard deviations of the targets, and linearly
+        beyond (a Huber loss), so that a few outlying steps, such as the
+        glitches of motion capture where a joint's angles jump between two
+        frames, weigh in the loss no more than their size, not its square.
         "squared_error" trains point predictions by their mean squared error.
         "gaussian" makes the network output a mean and a standard deviation
         for every output at every step (a diagonal Gaussian; the deviation is
@@ -166,6 +171,11 @@ _SHARED_PARAMETERS = """
         step have in common. ``predict`` gives the mixture's mean and, with
         ``return_std``, its standard deviation; :meth:`score_samples` its
         density.
+    epsilon : float, default=3.0
+        With ``loss="huber"``: the error beyond which the loss of a value
+        grows linearly, in standard deviations of its target (of the
+        target's change from the input, with ``residual``), the units the
+        network learns in. Unused with the other losses.
     n_components : int, default=5
         The number of Gaussians of ``loss="gaussian_mixture"``; unused with
         the other losses.
@@ -185,7 +195,8 @@ _SHARED_PARAMETERS = """
         it; ``rho`` is measured on the held-out steps, so "ar1" needs
         ``early_stopping`` to hold some out to matter (see the user guide's
         "probabilistic outputs" page). Only for next-step training
-        (``y=None``), with ``loss="squared_error"`` or ``"gaussian"``.
+        (``y=None``), with ``loss="huber"``, ``"squared_error"`` or
+        ``"gaussian"``.
     dtype : {"float32", "float64"}, default="float32"
         Precision of the weights during training. Predictions are computed and
         returned in float64 whatever this is.
@@ -224,7 +235,7 @@ _ATTRIBUTES = """
         Number of epochs run.
     loss_curve_ : list of float
         Mean training loss of each epoch, on standardised targets: the mean
-        squared error, or with ``loss="gaussian"`` the mean negative
+        Huber or squared error, or with ``loss="gaussian"`` the mean negative
         log-likelihood per value (which can be negative).
     best_loss_ : float or None
         Lowest training loss; None with early stopping.
@@ -268,7 +279,7 @@ _ATTRIBUTES = """
     residual_std_ : ndarray of shape (`n_outputs_`,)
         Standard deviation of each output's training residuals: the standard
         deviation of ``predict(X, return_std=True)`` and the noise scale of
-        :meth:`sample` with ``loss="squared_error"``.
+        :meth:`sample` with ``loss="huber"`` or ``"squared_error"``.
     residual_autocorrelation_ : ndarray of shape (`n_outputs_`,)
         Each output's correlation between the one-step errors of consecutive
         steps (in units of the predicted standard deviation with a Gaussian
@@ -359,7 +370,8 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         rollout_weight=1.0,
         rollout_noise_scale=0.0,
         rollout_noise_correlation=0.0,
-        loss="squared_error",
+        loss="huber",
+        epsilon=3.0,
         n_components=5,
         error_model="independent",
         dtype="float32",
@@ -397,6 +409,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
             rollout_noise_scale=rollout_noise_scale,
             rollout_noise_correlation=rollout_noise_correlation,
             loss=loss,
+            epsilon=epsilon,
             n_components=n_components,
             error_model=error_model,
             dtype=dtype,

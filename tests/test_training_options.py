@@ -370,8 +370,10 @@ def test_rollout_noise_scale_zero_feeds_back_the_means_and_draws_nothing():
 
 
 def test_rollout_noise_needs_a_distribution():
-    with pytest.raises(ValueError, match="rollout_noise_scale=0.5 .*loss='squared_error'"):
-        GRUSequenceRegressor(hidden_size=2, max_iter=1, rollout_noise_scale=0.5).fit(_walks())
+    for loss in ("huber", "squared_error"):
+        with pytest.raises(ValueError, match=f"rollout_noise_scale=0.5 .*loss='{loss}'"):
+            model = GRUSequenceRegressor(max_iter=1, rollout_noise_scale=0.5, loss=loss)
+            model.fit(_walks())
     with pytest.raises(ValueError, match="rollout_noise_scale"):
         GRUSequenceRegressor(loss="gaussian", rollout_noise_scale=-1.0).fit(_walks())
     with pytest.raises(ValueError, match="rollout_noise_correlation"):
@@ -781,3 +783,65 @@ def test_the_burn_in_steps_targets_do_not_count_in_the_training_loss(
     assert _burn_in_loss(module, X, early, 0) != _burn_in_loss(module, X, y, 0)
     outside = _burn_in_loss(module, X, early, burn_in, False)
     assert outside != _burn_in_loss(module, X, y, burn_in, False)
+
+
+def _huber_trainer(targets, huber_epsilon, mask=None):
+    """A Trainer of a network whose standardised output is 0 at every step."""
+    from skgru._nn.network import build_network
+
+    module = build_network(devices.make_generator(0), "gru", 1, 3, 1).double()
+    with torch.no_grad():
+        module.readout.weight.zero_()
+        module.readout.bias.zero_()
+    X = np.zeros(targets.shape[:2] + (1,))
+    return training.Trainer(
+        module,
+        X,
+        targets,
+        np.ones(targets.shape[:2]) if mask is None else mask,
+        optimizer=training.make_optimizer(module, learning_rate=0.01),
+        generator=devices.make_generator(0),
+        huber_epsilon=huber_epsilon,
+    )
+
+
+@pytest.mark.parametrize("masked", [False, True], ids=["every step", "a step masked"])
+def test_the_huber_loss_is_the_squared_error_up_to_epsilon_and_linear_beyond(masked):
+    # Errors 0.5, -5 and 2 standard deviations with epsilon 3: 0.25, then
+    # 2 * 3 * 5 - 3**2 = 21, then 4; the mean of the three is 25.25 / 3.
+    targets = np.array([[[0.5], [-5.0], [2.0]]])
+    mask = None
+    expected = 25.25 / 3
+    if masked:
+        # The third step out: (0.25 + 21) / 2.
+        mask = np.array([[1.0, 1.0, 0.0]])
+        expected = 21.25 / 2
+    trainer = _huber_trainer(targets, 3.0, mask)
+    loss, count = trainer.batch_loss(np.arange(1))
+    assert loss.item() == pytest.approx(expected)
+    assert count == (2 if masked else 3)
+    squared = _huber_trainer(targets, None, mask).batch_loss(np.arange(1))[0].item()
+    assert squared == pytest.approx((25.0 + 0.25) / 2 if masked else (0.25 + 25.0 + 4.0) / 3)
+
+
+def test_a_huber_fit_leans_less_on_an_outlying_step_than_a_squared_error_fit():
+    # One glitch in every sequence of smooth steps: the Huber network's
+    # one-step errors on the clean sequences are a quarter smaller at least
+    # (0.69 of the squared error network's), since the glitch does not
+    # dominate its loss.
+    rng = np.random.RandomState(0)
+    t = np.arange(120)
+    X = np.stack([np.sin(t / 6 + phase) for phase in rng.uniform(0, 6, size=8)])[..., None]
+    glitched = X.copy()
+    glitched[:, 60] += 40.0
+    errors = {}
+    for loss in ("huber", "squared_error"):
+        model = GRUSequenceRegressor(
+            hidden_size=8, max_iter=60, loss=loss, early_stopping=False, random_state=0
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            model.fit(glitched)
+        predicted = model.predict(X)
+        errors[loss] = float(np.mean((predicted[:, :-1] - X[:, 1:]) ** 2))
+    assert errors["huber"] < 0.75 * errors["squared_error"]

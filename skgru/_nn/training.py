@@ -3,9 +3,10 @@
 The loss is computed in standardised units: the network's output is
 ``offset + scale * z`` (plus the input with ``residual``), so the error
 ``(output - target) / scale`` is ``z`` less the standardised target, and one
-learning rate suits targets of any scale. It is the mean squared error, or
-for a Gaussian output the mean negative log-likelihood, which in these units
-differs from the one in the targets' units by a constant only.
+learning rate suits targets of any scale. It is the mean squared error (or
+its Huber form, linear beyond ``huber_epsilon``), or for a Gaussian output
+the mean negative log-likelihood, which in these units differs from the one
+in the targets' units by a constant only.
 """
 
 import math
@@ -90,6 +91,13 @@ class Trainer:
         through without their targets counting in the loss (at most half of
         a sample's steps with a target), so that it learns to predict from
         a state that has seen some of the sample, as it does after a seed.
+    huber_epsilon : float or None, default=None
+        A network without a Gaussian output: its loss per value is the
+        squared error up to this many standard deviations of the targets
+        and linear beyond (twice torch's Huber loss, so it is the squared
+        error below the threshold and its slope is continuous), so that a
+        few outlying values cannot dominate the loss. None: the squared
+        error throughout.
     ema_momentum : float, default=0.0
         Momentum of an exponential moving average of the weights, updated
         after every optimiser step; 0 keeps no average. Between epochs the
@@ -115,9 +123,11 @@ class Trainer:
         rollout_noise_scale=0.0,
         rollout_noise_correlation=0.0,
         burn_in=0,
+        huber_epsilon=None,
         ema_momentum=0.0,
     ):
         self.module = module
+        self.huber_epsilon = None if huber_epsilon is None else float(huber_epsilon)
         self.optimizer = optimizer
         self.generator = generator
         self.max_grad_norm = max_grad_norm
@@ -195,8 +205,8 @@ class Trainer:
     def batch_loss(self, index, noise=False):
         """The loss of samples ``index``, in standardised units, over their real steps.
 
-        The mean squared error, or for a Gaussian network the mean negative
-        log-likelihood.
+        The mean squared error (its Huber form with ``huber_epsilon``), or
+        for a Gaussian network the mean negative log-likelihood.
 
         ``noise`` marks a training batch: input noise and rollouts apply.
         Returns the loss tensor and the number of target values it averages.
@@ -211,9 +221,18 @@ class Trainer:
             target = self._relative_to(target, x)
         if self.module.gaussian:
             return _masked_mean(_gaussian_nll(self.module, output, target), mask)
+        if self.huber_epsilon is None:
+            if mask is None:
+                return torch.nn.functional.mse_loss(output, target), float(target.numel())
+            return _masked_mean((output - target) ** 2, mask)
+        # Twice torch's Huber loss: the squared error up to epsilon.
+        reduction = "mean" if mask is None else "none"
+        values = 2.0 * torch.nn.functional.huber_loss(
+            output, target, reduction=reduction, delta=self.huber_epsilon
+        )
         if mask is None:
-            return torch.nn.functional.mse_loss(output, target), float(target.numel())
-        return _masked_mean((output - target) ** 2, mask)
+            return values, float(target.numel())
+        return _masked_mean(values, mask)
 
     def _with_rollout(self, x, target, mask):
         """Teacher-forced outputs, then a rollout from a random step, with their targets.
