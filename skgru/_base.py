@@ -75,7 +75,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "error_model": "independent",
         "rollout_noise_correlation": 0.0,
         "burn_in": 0,
-        "epsilon": 3.0,
+        "epsilon": 1.0,
     }
 
     _parameter_constraints = {
@@ -153,7 +153,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         rollout_noise_scale=0.0,
         rollout_noise_correlation=0.0,
         loss="huber",
-        epsilon=3.0,
+        epsilon=1.0,
         n_components=5,
         error_model="independent",
         dtype="float32",

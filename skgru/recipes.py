@@ -49,7 +49,7 @@ _MOTION_PARAMS = {
     "max_grad_norm": 1.0,
     "loss": "gaussian",
     # Unused by a Gaussian network; set so that the recipe is complete.
-    "epsilon": 3.0,
+    "epsilon": 1.0,
     "input_differences": True,
     "rollout_weight": 1.0,
     # Rollouts that go on from the network's own draws teach its means to

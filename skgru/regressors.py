@@ -171,7 +171,7 @@ _SHARED_PARAMETERS = """
         step have in common. ``predict`` gives the mixture's mean and, with
         ``return_std``, its standard deviation; :meth:`score_samples` its
         density.
-    epsilon : float, default=3.0
+    epsilon : float, default=1.0
         With ``loss="huber"``: the error beyond which the loss of a value
         grows linearly, in standard deviations of its target (of the
         target's change from the input, with ``residual``), the units the
@@ -371,7 +371,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         rollout_noise_scale=0.0,
         rollout_noise_correlation=0.0,
         loss="huber",
-        epsilon=3.0,
+        epsilon=1.0,
         n_components=5,
         error_model="independent",
         dtype="float32",

@@ -85,6 +85,8 @@ def test_one_plain_sgd_epoch_is_one_gradient_step():
         max_grad_norm=None,
         input_noise=0.0,
         generator=devices.make_generator(0),
+        # The default loss, loss="huber".
+        huber_epsilon=model.epsilon,
     )
     before.train()
     loss, _ = trainer.batch_loss(np.arange(6))
@@ -826,9 +828,9 @@ def test_the_huber_loss_is_the_squared_error_up_to_epsilon_and_linear_beyond(mas
 
 def test_a_huber_fit_leans_less_on_an_outlying_step_than_a_squared_error_fit():
     # One glitch in every sequence of smooth steps: the Huber network's
-    # one-step errors on the clean sequences are a quarter smaller at least
-    # (0.69 of the squared error network's), since the glitch does not
-    # dominate its loss.
+    # one-step errors on the clean sequences are less than half the squared
+    # error network's (a fifth of them), since the glitch does not dominate
+    # its loss.
     rng = np.random.RandomState(0)
     t = np.arange(120)
     X = np.stack([np.sin(t / 6 + phase) for phase in rng.uniform(0, 6, size=8)])[..., None]
@@ -844,4 +846,4 @@ def test_a_huber_fit_leans_less_on_an_outlying_step_than_a_squared_error_fit():
             model.fit(glitched)
         predicted = model.predict(X)
         errors[loss] = float(np.mean((predicted[:, :-1] - X[:, 1:]) ** 2))
-    assert errors["huber"] < 0.75 * errors["squared_error"]
+    assert errors["huber"] < 0.5 * errors["squared_error"]

@@ -56,7 +56,7 @@ _ESTIMATOR_PARAMS = {
     "rollout_noise_correlation": 0.0,
     "ema_momentum": 0.0,
     "loss": "squared_error",
-    "epsilon": 3.0,
+    "epsilon": 1.0,
     "n_components": 5,
     "error_model": "independent",
     **RUN_PARAMS,

@@ -36,7 +36,7 @@ _TRAINING_PARAMS = {
     "num_layers": 1,
     "learning_rate": "constant",
     "loss": "squared_error",
-    "epsilon": 3.0,
+    "epsilon": 1.0,
     "n_components": 5,
     "error_model": "independent",
     "tol": 1e-4,
