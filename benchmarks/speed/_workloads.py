@@ -158,6 +158,9 @@ def skgru_regressor(cls, hidden_size, batch_size, epochs, **params):
         rollout_steps=0,
         # The hand loop's windows do not overlap ("auto" would cut twice as many).
         window_stride=None,
+        # Its loss is the mean squared error of every step.
+        loss="squared_error",
+        burn_in=0,
         random_state=0,
     )
     return cls(**dict(like_the_loop, **params))
