@@ -307,8 +307,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     def _forward(self, seqs, with_std=False):
         """Outputs at every step (n, max_length, n_outputs), and with ``with_std`` their stds.
 
-        A model trained with the squared error has one standard deviation per
-        output, that of its training residuals. With ``error_model="ar1"``
+        A point-prediction model (``loss="huber"`` or ``"squared_error"``)
+        has one standard deviation per output, that of its training
+        residuals. With ``error_model="ar1"``
         both are the error model's (:mod:`~skgru._nn.error_model`).
         """
         correlation = self._error_correlation()
@@ -408,7 +409,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
 
         Returns ``(true, log_weights, means, stds, owner)``: rows of shapes
         (m, d), (m, K), (m, K, d), (m, K, d) and (m,). A network with one
-        Gaussian, or trained with the squared error, is a mixture of one
+        Gaussian, or trained for point predictions, is a mixture of one
         component (with the training residuals' deviations). One of the
         methods that ensembles call.
         """

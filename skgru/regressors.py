@@ -236,7 +236,9 @@ _ATTRIBUTES = """
     loss_curve_ : list of float
         Mean training loss of each epoch, on standardised targets: the mean
         Huber or squared error, or with ``loss="gaussian"`` the mean negative
-        log-likelihood per value (which can be negative).
+        log-likelihood per value (which can be negative). A warm start that
+        switches between "huber" and "squared_error" goes on with the new
+        loss's values.
     best_loss_ : float or None
         Lowest training loss; None with early stopping.
     validation_scores_ : list of float or None

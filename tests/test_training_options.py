@@ -815,22 +815,41 @@ def test_the_huber_loss_is_the_squared_error_up_to_epsilon_and_linear_beyond(mas
     mask = None
     expected = 25.25 / 3
     if masked:
-        # The third step out: (0.25 + 21) / 2.
-        mask = np.array([[1.0, 1.0, 0.0]])
-        expected = 21.25 / 2
+        # The first step out: (21 + 4) / 2, where the squared error is (25 + 4) / 2.
+        mask = np.array([[0.0, 1.0, 1.0]])
+        expected = 25.0 / 2
     trainer = _huber_trainer(targets, 3.0, mask)
     loss, count = trainer.batch_loss(np.arange(1))
     assert loss.item() == pytest.approx(expected)
     assert count == (2 if masked else 3)
     squared = _huber_trainer(targets, None, mask).batch_loss(np.arange(1))[0].item()
-    assert squared == pytest.approx((25.0 + 0.25) / 2 if masked else (0.25 + 25.0 + 4.0) / 3)
+    assert squared == pytest.approx((25.0 + 4.0) / 2 if masked else (0.25 + 25.0 + 4.0) / 3)
+
+
+def test_epsilon_sets_where_the_huber_loss_turns_linear():
+    rng = np.random.RandomState(0)
+    X = np.cumsum(rng.normal(size=(4, 30, 2)), axis=1)
+    X[:, 15] += 20.0
+
+    def fit(**params):
+        model = GRUSequenceRegressor(hidden_size=4, max_iter=3, random_state=0, **params)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            return model.fit(X)
+
+    squared = fit(loss="squared_error")
+    # Beyond every error, the Huber loss is the squared error.
+    never_linear = fit(loss="huber", epsilon=1e9)
+    assert never_linear.loss_curve_ == squared.loss_curve_
+    np.testing.assert_array_equal(never_linear.predict(X), squared.predict(X))
+    assert fit(loss="huber", epsilon=0.5).loss_curve_ != fit().loss_curve_
+    assert fit().loss_curve_ != squared.loss_curve_
 
 
 def test_a_huber_fit_leans_less_on_an_outlying_step_than_a_squared_error_fit():
     # One glitch in every sequence of smooth steps: the Huber network's
     # one-step errors on the clean sequences are less than half the squared
-    # error network's (a fifth of them), since the glitch does not dominate
-    # its loss.
+    # error network's, since the glitch does not dominate its loss.
     rng = np.random.RandomState(0)
     t = np.arange(120)
     X = np.stack([np.sin(t / 6 + phase) for phase in rng.uniform(0, 6, size=8)])[..., None]
