@@ -29,6 +29,13 @@ _BURN_IN_SHARE = 4
 # has the figures).
 _LEARNING_RATE_NEXT_STEP = 0.003
 _LEARNING_RATE_TARGETS = 0.01
+# mean_reversion="auto": a residual network with a distribution to draw from
+# is made to be sampled, and its samples, fed back, accumulate every change
+# unless each frame gives up a little of its departure from the mean; point
+# forecasts of poses unlike the training ones keep the plain residual (the
+# choosing-parameters page has the figures).
+_MEAN_REVERSION_DISTRIBUTION = 0.05
+_DISTRIBUTION_LOSSES = ("gaussian", "gaussian_mixture")
 
 
 @dataclass(frozen=True)
@@ -45,6 +52,7 @@ class ResolvedParameters:
     rollout_steps: int
     window_stride: object
     burn_in: int
+    mean_reversion: float
     early_stopping: object = None
     batch_size: object = None
 
@@ -73,17 +81,34 @@ def resolve(estimator, target_type):
         # zero-state start, and short recordings give twice the windows.
         length = estimator.window_length
         stride = None if length is None else max(1, length // 2)
+    residual = bool(either(estimator.residual, next_step))
     return ResolvedParameters(
         learning_rate_init=either(
             estimator.learning_rate_init,
             _LEARNING_RATE_NEXT_STEP if next_step else _LEARNING_RATE_TARGETS,
         ),
-        residual=bool(either(estimator.residual, next_step)),
+        residual=residual,
         input_differences=_input_differences(either(estimator.input_differences, next_step)),
         rollout_steps=int(either(estimator.rollout_steps, _ROLLOUT_STEPS if next_step else 0)),
         window_stride=stride,
         burn_in=int(burn_in),
+        mean_reversion=_mean_reversion(estimator, residual),
     )
+
+
+def _mean_reversion(estimator, residual):
+    value = estimator.mean_reversion
+    if value == "auto":
+        sampled = estimator.loss in _DISTRIBUTION_LOSSES
+        return _MEAN_REVERSION_DISTRIBUTION if residual and sampled else 0.0
+    if value and not residual:
+        raise ValueError(
+            f"mean_reversion={value!r} draws the frame that a residual network adds "
+            "its change to toward the mean, but this network is not residual "
+            f"(residual={estimator.residual!r}, which is False for fits with targets "
+            "y); set mean_reversion=0 or residual=True."
+        )
+    return float(value)
 
 
 def _input_differences(value):

@@ -76,6 +76,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "rollout_noise_correlation": 0.0,
         "burn_in": 0,
         "epsilon": 1.0,
+        "mean_reversion": 0.0,
     }
 
     _parameter_constraints = {
@@ -102,6 +103,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         ],
         "burn_in": [StrictInterval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
         "residual": ["boolean", StrOptions({"auto"})],
+        "mean_reversion": [Interval(Real, 0, 1, closed="left"), StrOptions({"auto"})],
         "input_differences": ["boolean", StrOptions({"auto", "only"})],
         "input_noise": [Interval(Real, 0, None, closed="left")],
         "rollout_steps": [StrictInterval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
@@ -146,6 +148,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         window_stride="auto",
         burn_in="auto",
         residual="auto",
+        mean_reversion="auto",
         input_differences="auto",
         input_noise=0.0,
         rollout_steps="auto",
@@ -182,6 +185,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.window_stride = window_stride
         self.burn_in = burn_in
         self.residual = residual
+        self.mean_reversion = mean_reversion
         self.input_differences = input_differences
         self.input_noise = input_noise
         self.rollout_steps = rollout_steps
@@ -718,6 +722,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         if "residual_std_" in state:
             # Fitted before it was measured: sampling draws as it did then.
             state.setdefault("residual_autocorrelation_", np.zeros_like(state["residual_std_"]))
+            # Fitted before frames could revert: the network adds its change to the input.
+            state.setdefault("mean_reversion_", 0.0)
         super().__setstate__(state)
         module = getattr(self, "module_", None)
         if module is not None:

@@ -25,7 +25,7 @@ from ._nn.network import build_network
 from ._progress import EpochProgress
 from ._scoring import held_out_score
 from ._seeding import seed_from
-from ._training_samples import target_standardisation, training_and_held_out
+from ._training_samples import input_mean, target_standardisation, training_and_held_out
 
 
 @dataclass
@@ -98,7 +98,7 @@ def train(estimator, seqs, target_type, y_values):
             first_epoch > 0,
             start.history.n_iter - first_epoch,
             target_type,
-            resolved.residual,
+            resolved,
         )
     start.module.eval()
     # A forward pass only: the inference batch, larger, is faster.
@@ -189,7 +189,7 @@ def _residual_std(trainer, train_idx, batch_size):
     return (true - pred).std(axis=0)
 
 
-def _warn_kept_start(estimator, continued, n_epochs, target_type, residual):
+def _warn_kept_start(estimator, continued, n_epochs, target_type, resolved):
     whole = target_type in targets.ONE_PER_SEQUENCE
     fraction = estimator.validation_fraction
     held_out = (
@@ -201,9 +201,12 @@ def _warn_kept_start(estimator, continued, n_epochs, target_type, residual):
         start, consequence = "the fitted weights it continued from", ""
     else:
         start = "its starting weights"
-        consequence = ", so the model predicts as if untrained" + (
-            " (no change from the current input)" if residual else ""
-        )
+        untrained = ""
+        if resolved.mean_reversion:
+            untrained = " (the current input drawn toward the training mean)"
+        elif resolved.residual:
+            untrained = " (no change from the current input)"
+        consequence = ", so the model predicts as if untrained" + untrained
     warnings.warn(
         f"{type(estimator).__name__} kept {start}: in {n_epochs} epoch(s) of training, "
         f"no epoch scored better on the held-out {held_out} than they "
@@ -226,6 +229,7 @@ def _check_same_network(estimator, fitted, resolved):
         "num_layers": estimator.num_layers,
         "residual": resolved.residual,
         "input_differences": resolved.input_differences,
+        "mean_reversion": resolved.mean_reversion,
         **estimator._cell_options(),
     }
     config = fitted.config
@@ -322,9 +326,14 @@ def _build_module(estimator, n_features, n_outputs, samples, generator, resolved
         gaussian=gaussian,
         n_components=n_components,
         input_differences=resolved.input_differences,
+        mean_reversion=resolved.mean_reversion,
         **estimator._cell_options(),
     )
-    offset, scale = target_standardisation(samples, residual)
+    inputs_mean = None
+    if resolved.mean_reversion:
+        inputs_mean = input_mean(samples)
+        module.input_offset.copy_(devices.as_tensor_like(inputs_mean, module.input_offset))
+    offset, scale = target_standardisation(samples, residual, resolved.mean_reversion, inputs_mean)
     module.output_offset.copy_(devices.as_tensor_like(offset, module.output_offset))
     module.output_scale.copy_(devices.as_tensor_like(scale, module.output_scale))
     return module

@@ -56,15 +56,25 @@ def _hold_out(samples, per_sequence, validation_fraction, rng):
     return samples.take(np.sort(order[n_val:])), samples.take(np.sort(order[:n_val]))
 
 
-def target_standardisation(samples, residual):
+def input_mean(samples):
+    """The inputs' mean over the real steps: where ``mean_reversion`` draws a frame."""
+    return samples.inputs[samples.mask.astype(bool)].mean(axis=0)
+
+
+def target_standardisation(samples, residual, mean_reversion=0.0, input_offset=None):
     """The targets' mean and standard deviation, which the network's output maps to.
 
-    With ``residual`` these are the statistics of the change from the input.
+    With ``residual`` these are the statistics of the change from the input
+    (from the input drawn ``mean_reversion`` of the way toward
+    ``input_offset``).
     """
     real = samples.mask.astype(bool)
     values = samples.targets[real]
     if residual:
-        values = values - samples.inputs[real]
+        inputs = samples.inputs[real]
+        if mean_reversion:
+            inputs = inputs - mean_reversion * (inputs - input_offset)
+        values = values - inputs
     with np.errstate(over="ignore", invalid="ignore"):
         offset = values.mean(axis=0)
         scale = values.std(axis=0)

@@ -30,6 +30,8 @@ _MOTION_PARAMS = {
     "hidden_size": 120,
     "num_layers": 1,
     "residual": True,
+    # Its rollout networks learn to draw their samples back themselves (below).
+    "mean_reversion": 0.0,
     "input_noise": 0.0,
     "rollout_steps": 25,
     "alpha": 1e-3,

@@ -99,6 +99,19 @@ _SHARED_PARAMETERS = """
         with ``loss="gaussian_mixture"`` and several components, each
         component's mean keeps a tenth of its random start, so that the
         components part.
+    mean_reversion : float in [0, 1) or "auto", default="auto"
+        For a residual network: the share of the current input's departure
+        from the training inputs' mean that the prediction gives up before
+        the network's change is added, ``y_t = x_t - mean_reversion * (x_t -
+        mean) + f(h_t)``. Where the network has learnt the data, it learns
+        to hold its frames against the pull; fed its own samples, which stray
+        from the data, it is drawn back instead of accumulating every change,
+        so that sampling at ``noise_scale=1`` stays within the data. The pull
+        also draws forecasts of poses unlike the training ones toward the
+        mean. "auto" is 0.05 for a residual network with
+        ``loss="gaussian"`` or ``"gaussian_mixture"``, which defines a
+        distribution to sample, and 0 (the change from the input itself)
+        otherwise; a value above 0 needs a residual network.
     input_differences : bool, "only" or "auto", default="auto"
         Feed the recurrent layers each step's change from the previous step
         beside the step itself, ``[x_t, x_t - x_{t-1}]`` (the change is 0 at
@@ -273,6 +286,9 @@ _ATTRIBUTES = """
         not count in the loss (``burn_in`` with "auto" resolved).
     residual_ : bool
         Whether the network predicts the change from its input.
+    mean_reversion_ : float
+        The share of its input's departure from the mean that the network's
+        prediction gives up (``mean_reversion`` with "auto" resolved).
     input_differences_ : bool or "only"
         Whether the network is fed each step's change beside the step, or
         ("only") the change alone.
@@ -366,6 +382,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         window_stride="auto",
         burn_in="auto",
         residual="auto",
+        mean_reversion="auto",
         input_differences="auto",
         input_noise=0.0,
         rollout_steps="auto",
@@ -404,6 +421,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
             window_stride=window_stride,
             burn_in=burn_in,
             residual=residual,
+            mean_reversion=mean_reversion,
             input_differences=input_differences,
             input_noise=input_noise,
             rollout_steps=rollout_steps,

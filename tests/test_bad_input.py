@@ -226,7 +226,7 @@ def test_numpy_integers_and_bools_are_parameters_like_any_other(cls, extra, X):
     model.set_params(**numpy_extra).fit(X)
     plain = cls(hidden_size=3, num_layers=2, max_iter=2, random_state=0, **extra).fit(X)
     np.testing.assert_array_equal(model.predict(X), plain.predict(X))
-    assert all(type(v) in (int, bool, str) for v in model.module_.config.values())
+    assert all(type(v) in (int, float, bool, str) for v in model.module_.config.values())
 
 
 @pytest.mark.parametrize("loss", ["squared_error", "gaussian", "gaussian_mixture"])

@@ -1122,6 +1122,21 @@ def test_the_cmu_generation_command_measures_both_actions_and_models(cmu_path, t
     assert "--member-params must be a JSON list of objects" in capsys.readouterr().err
 
 
+def test_the_cmu_generation_command_trains_only_the_models_it_is_given(cmu_path, tmp_path):
+    from benchmarks.studies import cmu_generation as cg
+
+    args = ["--quick", "--data", str(cmu_path), "--jobs", "1", "--out", str(tmp_path)]
+    assert cg.main([*args, "--samples", "1", "--frames", "310", "--models", "single"]) == 0
+    result = json.loads((tmp_path / "cmu_generation.json").read_text())
+    assert result["models"] == ["single"]
+    assert {f["model"] for f in result["fits"]} == {"single"}
+    assert set(result["targets"]) == {
+        f"{a}, single: no blow-up at noise_scale=1" for a in ("walking", "running")
+    }
+    text = (tmp_path / "cmu_generation.md").read_text()
+    assert "recipe (6 networks)" not in text and "| walking | zero velocity |" in text
+
+
 def test_the_cmu_generation_recipe_takes_member_params_and_draw(monkeypatch):
     from types import SimpleNamespace
 

@@ -121,7 +121,7 @@ CONFIGS = [
     )
     for (name, cell, reset_after), residual, layers, differences in itertools.product(
         [("gru", "gru", True), ("paper", "gru", False), ("tanh", "tanh", True)],
-        [False, True],
+        [False, True, "reverting"],
         [1, 2],
         [False, True, "only"],
     )
@@ -134,6 +134,8 @@ CONFIGS = [
 def test_stepper_equals_stepping_the_network(
     cell, reset_after, residual, layers, differences, noisy, batch
 ):
+    # "reverting": a residual network whose frames revert toward a mean.
+    reverting = residual == "reverting"
     net = SequenceNetwork(
         cell,
         3,
@@ -141,12 +143,15 @@ def test_stepper_equals_stepping_the_network(
         3,
         num_layers=layers,
         reset_after=reset_after,
-        residual=residual,
+        residual=bool(residual),
         input_differences=differences,
+        mean_reversion=0.2 if reverting else 0.0,
     ).double()
     net.reset_parameters(devices.make_generator(0))
     net.output_offset.copy_(torch.tensor([0.1, -0.2, 0.3]))
     net.output_scale.copy_(torch.tensor([0.5, 2.0, 1.5]))
+    if reverting:
+        net.input_offset.copy_(torch.tensor([1.0, -2.0, 0.5]))
     rng = np.random.RandomState(0)
     seeds = torch.tensor(rng.normal(size=(batch, 6, 3)))
     n_steps = 10

@@ -1304,6 +1304,23 @@ def test_a_pickle_saved_before_ema_momentum_loads_as_it_was_trained(cls, seqs):
     assert cls().ema_momentum == 0.995  # a new model has the new default
 
 
+def test_a_safe_file_written_before_mean_reversion_loads_as_it_was_trained(seqs, tmp_path):
+    # Then a Gaussian network added its change to the input itself.
+    model = _small(GRUSequenceRegressor, {}, loss="gaussian", mean_reversion=0.0).fit(seqs)
+    path = save(model, tmp_path / "m.skgru")
+
+    def drop(document, arrays):
+        del document["root"]["params"]["mean_reversion"]
+        del document["root"]["attributes"]["mean_reversion_"]
+        del document["root"]["attributes"]["module_"]["config"]["mean_reversion"]
+
+    loaded = load(_rewrite(path, drop, tmp_path / "old.skgru"))
+    assert loaded.mean_reversion == 0.0 and loaded.mean_reversion_ == 0.0
+    assert loaded.module_.mean_reversion == 0.0
+    np.testing.assert_array_equal(loaded.predict(seqs), model.predict(seqs))
+    assert GRUSequenceRegressor().mean_reversion == "auto"  # a new model's default
+
+
 def test_a_safe_file_written_before_ema_momentum_loads_as_it_was_trained(seqs, tmp_path):
     model = _small(GRUSequenceRegressor, {}).fit(seqs)
     path = save(model, tmp_path / "m.skgru")

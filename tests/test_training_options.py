@@ -296,7 +296,8 @@ def test_rollout_noise_feeds_back_draws_of_the_network_distribution(params, rho)
     a fresh one, drawn before a mixture draws its component.
     """
     X = _walks()
-    module = one_epoch_network(X, residual=True, **params)
+    # The frames recomputed below add each change to the frame itself.
+    module = one_epoch_network(X, residual=True, mean_reversion=0.0, **params)
     inputs, targets = X[:, :-1], X[:, 1:]
     k, seed, scale = 5, 3, 0.7
     loss, _ = _rollout_batch_loss(

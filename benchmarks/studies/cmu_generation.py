@@ -3,13 +3,15 @@
 Usage::
 
     python -m benchmarks.studies.cmu_generation [--data PATH] [--setting SETTING]
-        [--seeds N] [--samples N] [--frames N] [--params JSON] [--member-params JSON]
+        [--seeds N] [--samples N] [--frames N] [--models recipe|single ...]
+        [--params JSON] [--member-params JSON]
         [--draw moments|members] [--jobs N] [--quick] [--out DIR]
 
 For each model seed, two models are trained in one of the two settings of
 :mod:`benchmarks.studies.cmu`: the motion recipe (its parameters and its 6
 networks) and one ``GRUSequenceRegressor(loss="gaussian")`` with the other
-parameters at their defaults. With ``--setting "per action"`` (the default)
+parameters at their defaults (``--models`` names which of the two). With
+``--setting "per action"`` (the default)
 each of the two actions gets its own models, trained on its training takes;
 with ``--setting "all actions"`` one pair of models is trained on every
 training file of the benchmark and generates both actions. ``--params``
@@ -317,14 +319,16 @@ def run(
     member_params=None,
     draw="moments",
     setting="per action",
+    models=MODELS,
 ):
     start = time.perf_counter()
+    models = tuple(m for m in MODELS if m in models)
     data = load_cmu_motion_prediction(data_path)
     # One model generates both actions when it is trained on all of them.
     served = [ACTIONS] if setting == "all actions" else [(a,) for a in ACTIONS]
     # The longest fits first, so that they do not run alone at the end.
     tasks = sorted(
-        ((a, m, s) for a in served for m in MODELS for s in range(seeds)),
+        ((a, m, s) for a in served for m in models for s in range(seeds)),
         key=lambda task: task[1] != "recipe",
     )
     runs = Parallel(n_jobs=jobs)(
@@ -342,7 +346,7 @@ def run(
             f["blow_ups"] for f in fits if f["action"] == action and f["model"] == name
         )
         for action in ACTIONS
-        for name in MODELS
+        for name in models
     }
     return {
         "mode": "quick" if quick else "full",
@@ -351,6 +355,7 @@ def run(
         "params": dict(params or {}),
         "member_params": member_params,
         "draw": draw,
+        "models": list(models),
         "n_samples": n_samples,
         "n_frames": n_frames,
         "fits": fits,
@@ -416,7 +421,7 @@ def markdown(result):
     ]
     for action in ACTIONS:
         base = result["baselines"][action]
-        for name in MODELS:
+        for name in result.get("models", MODELS):
             fits = [f for f in result["fits"] if f["action"] == action and f["model"] == name]
             lines.append(
                 f"| {action} | {label(name, result['params'])} | "
@@ -480,6 +485,13 @@ def main(argv=None):
     parser.add_argument("--samples", type=int, default=5)
     parser.add_argument("--frames", type=int, default=2000)
     parser.add_argument(
+        "--models",
+        nargs="+",
+        choices=MODELS,
+        default=list(MODELS),
+        help="which models to train: the recipe, the single Gaussian network, or both",
+    )
+    parser.add_argument(
         "--params",
         type=json.loads,
         default={},
@@ -511,6 +523,7 @@ def main(argv=None):
         member_params=args.member_params,
         draw=args.draw,
         setting=args.setting,
+        models=args.models,
     )
     stem = "cmu_generation" + ("_all_actions" if args.setting == "all actions" else "")
     return publish(args.out, stem, result, markdown(result))

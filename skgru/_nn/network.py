@@ -48,9 +48,17 @@ class SequenceNetwork(nn.Module):
         sequence's first step), or, with "only", the change alone. The
         recurrent state then also carries the last input: it is the pair
         ``(h, x_last)``, which every caller passes back unchanged.
+    mean_reversion : float in [0, 1), default=0.0
+        Residual only: the share of the input's departure from
+        ``input_offset`` (a buffer: the training inputs' mean) that the
+        output gives up, so that the output is ``x_t - mean_reversion *
+        (x_t - input_offset)`` plus the change. Fed back, a frame that the
+        readout does not hold drifts back toward the mean instead of
+        accumulating every change.
 
     The output is ``output_offset + output_scale * readout(h_t)`` (plus
-    ``x_t`` when residual); the two buffers hold the targets' mean and scale.
+    ``residual_base(x_t)`` when residual); the two buffers hold the targets' mean and
+    scale.
     A Gaussian output's standard deviation is
     ``output_scale * (softplus(s_t) + MIN_STD)``, ``s_t`` its readout units.
     A mixture's means, deviations and log-weights are given by
@@ -70,6 +78,7 @@ class SequenceNetwork(nn.Module):
         gaussian=False,
         input_differences=False,
         n_components=1,
+        mean_reversion=0.0,
     ):
         super().__init__()
         # Plain Python values: torch's layers refuse numpy integers, and
@@ -88,6 +97,12 @@ class SequenceNetwork(nn.Module):
             raise ValueError(f"cell must be one of {CELLS}, got {cell!r}")
         if residual and output_size != input_size:
             raise ValueError("residual needs output_size == input_size")
+        mean_reversion = float(mean_reversion)
+        if not 0.0 <= mean_reversion < 1.0:
+            raise ValueError(f"mean_reversion must be in [0, 1), got {mean_reversion!r}")
+        if mean_reversion and not residual:
+            raise ValueError("mean_reversion needs residual=True")
+        self.mean_reversion = mean_reversion
         self.cell = cell
         self.reset_after = reset_after
         self.residual = residual
@@ -107,6 +122,9 @@ class SequenceNetwork(nn.Module):
         # can feed outputs straight back as inputs.
         self.register_buffer("output_offset", torch.zeros(output_size))
         self.register_buffer("output_scale", torch.ones(output_size))
+        if mean_reversion:
+            # Only then: the weights of networks without it keep their names.
+            self.register_buffer("input_offset", torch.zeros(input_size))
 
     def __setstate__(self, state):
         super().__setstate__(state)
@@ -120,6 +138,8 @@ class SequenceNetwork(nn.Module):
             self.n_components = 1
         if "changes_only" not in self.__dict__:
             self.changes_only = False
+        if "mean_reversion" not in self.__dict__:
+            self.mean_reversion = 0.0
 
     @property
     def _frames_and_changes(self):
@@ -168,6 +188,7 @@ class SequenceNetwork(nn.Module):
             "gaussian": bool(self.gaussian),
             "input_differences": "only" if self.changes_only else bool(self.input_differences),
             "n_components": int(self.n_components),
+            "mean_reversion": float(self.mean_reversion),
         }
 
     def forward(self, x, h0=None):
@@ -216,7 +237,13 @@ class SequenceNetwork(nn.Module):
     def to_target_units(self, standardised_means, x):
         """Means in standardised units (any leading axes) mapped to the targets' units at ``x``."""
         out = torch.addcmul(self.output_offset, standardised_means, self.output_scale)
-        return out + x if self.residual else out
+        return out + self.residual_base(x) if self.residual else out
+
+    def residual_base(self, x):
+        """What a residual network adds its change to at inputs ``x``: ``x`` less its reversion."""
+        if not self.mean_reversion:
+            return x
+        return x - self.mean_reversion * (x - self.input_offset)
 
     def standardised_std(self, standardised):
         """A Gaussian output's standard deviation, in standardised units.

@@ -24,7 +24,10 @@ goes through ``W + V`` and ``-V x_{t-1}`` is carried (without them, V is 0).
 With ``residual`` the fed frame is the previous frame plus the new change,
 ``x_t = x_{t-1} + c_t``, so the input is ``W x_{t-1} + (W + V) c_t``: the
 change goes through ``W + V``, and ``W x_{t-1}`` is carried and grows by
-``W c_t`` each step (the frames themselves are a cumulative sum). The
+``W c_t`` each step (the frames themselves are a cumulative sum). With mean
+reversion ``g`` the fed frame is ``x_{t-1} + c_t - g (x_{t-1} - mu)``: the
+carried projection is ``(W - g (W + V)) x_{t-1}`` plus a constant, it shrinks
+by ``1 - g`` before it grows, and the frames are a first-order recursion. The
 carried projection is itself an affine map of the state that made the frame,
 so its rows join the same product.
 
@@ -132,7 +135,22 @@ class Stepper:
         # x_{t-1} plus the new change, and with the changes only the fed
         # change is that new change); without, only the input differences
         # look back, through -V x_{t-1}. None: nothing is carried.
-        if self.residual:
+        self.reversion = float(getattr(network, "mean_reversion", 0.0)) if self.residual else 0.0
+        carried_bias = None
+        if self.reversion:
+            # With mean reversion the fed frame is x_{t-1} + c_t - g (x_{t-1} - mu),
+            # so the input is (W + V) c_t + K x_{t-1} + g (W + V) mu with
+            # K = W - g (W + V): K x_{t-1} plus that constant is carried, and
+            # shrinks by (1 - g) each step as the frame does.
+            g = self.reversion
+            mean = network.input_offset.detach()
+            frame_weight = w_frame if w_frame is not None else torch.zeros_like(w_change)
+            self.carry_weight = frame_weight - g * self.input_weight
+            self.carried_offset = g * (self.input_weight @ mean)
+            carried_bias = g * (self.carried_offset + self.carry_weight @ mean)
+            # Each frame is (1 - g) x_{t-1} plus its change and g mu.
+            self.frame_offset = g * mean
+        elif self.residual:
             self.carry_weight = w_frame
         elif network.input_differences:
             self.carry_weight = -w_change
@@ -145,6 +163,8 @@ class Stepper:
         if self.carry_weight is not None:
             self.carry_fold_weight = self.carry_weight @ self.readout_weight
             self.carry_fold_bias = self.carry_weight @ self.readout_bias
+            if carried_bias is not None:
+                self.carry_fold_bias = self.carry_fold_bias + carried_bias
         self.fused = len(self.layers) == 1
         if self.fused:
             self._fuse_single_layer()
@@ -228,6 +248,8 @@ class Stepper:
                     "previous_frame is needed by a residual network or one fed input differences"
                 )
             carried = previous_frame @ self.carry_weight.t()
+            if self.reversion:
+                carried += self.carried_offset
         last_noise = noise(1)[0] if noise is not None else None
         frame = first_frame if last_noise is None else first_frame + last_noise
         out[:, 0] = frame.cpu().numpy()
@@ -259,7 +281,14 @@ class Stepper:
         torch.matmul(states, self.readout_weight.t(), out=frames).add_(self.readout_bias)
         if noise is not None:
             frames += noise
-        if self.residual:
+        if self.reversion:
+            # A first-order recursion, not a sum: each frame keeps 1 - g of the last.
+            kept = 1.0 - self.reversion
+            frames += self.frame_offset
+            for frame in frames.unbind(0):
+                frame.add_(previous, alpha=kept)
+                previous = frame
+        elif self.residual:
             frames.cumsum_(dim=0).add_(previous)
         return frames
 
@@ -281,8 +310,16 @@ class Stepper:
         """``advance(following)``: ``carried`` in place for the next step.
 
         Residual frames accumulate, so the carried projection grows by the
-        new change's; otherwise it is the new frame's.
+        new change's (first shrinking by ``1 - g`` with mean reversion ``g``);
+        otherwise it is the new frame's.
         """
+        if self.reversion:
+            kept = 1.0 - self.reversion
+
+            def advance(following):
+                return carried.mul_(kept).add_(following)
+
+            return advance
         return carried.add_ if self.residual else carried.copy_
 
     def _step_inputs(self, k, batch, eps):

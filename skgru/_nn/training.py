@@ -197,10 +197,10 @@ class Trainer:
         return x + self.input_noise * eps.to(x.device)
 
     def _relative_to(self, standardised_target, x):
-        """The standardised target of a residual network, whose output adds ``x``."""
+        """The standardised target of a residual network, whose output adds ``residual_base(x)``."""
         if not self.module.residual:
             return standardised_target
-        return standardised_target - x / self.module.output_scale
+        return standardised_target - self.module.residual_base(x) / self.module.output_scale
 
     def batch_loss(self, index, noise=False):
         """The loss of samples ``index``, in standardised units, over their real steps.
@@ -464,7 +464,9 @@ class RealSteps:
             return predictions, targets
         real = self.real[index]
         inputs = self.inputs[torch.as_tensor(index, device=self.inputs.device)]
-        base = inputs.cpu().numpy().astype(np.float64)[real]
+        with torch.no_grad():
+            base = self.module.residual_base(inputs)
+        base = base.cpu().numpy().astype(np.float64)[real]
         return predictions - base, targets - base
 
 

@@ -48,6 +48,7 @@ _ESTIMATOR_PARAMS = {
     "window_stride": None,
     "burn_in": 0,
     "residual": False,
+    "mean_reversion": 0.0,
     "input_differences": False,
     "input_noise": 0.0,
     "rollout_steps": 0,
