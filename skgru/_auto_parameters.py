@@ -102,11 +102,15 @@ def _mean_reversion(estimator, residual):
         sampled = estimator.loss in _DISTRIBUTION_LOSSES
         return _MEAN_REVERSION_DISTRIBUTION if residual and sampled else 0.0
     if value and not residual:
+        why = (
+            "residual=False"
+            if estimator.residual is not True and estimator.residual != "auto"
+            else 'residual="auto", which is False for fits with targets y'
+        )
         raise ValueError(
             f"mean_reversion={value!r} draws the frame that a residual network adds "
-            "its change to toward the mean, but this network is not residual "
-            f"(residual={estimator.residual!r}, which is False for fits with targets "
-            "y); set mean_reversion=0 or residual=True."
+            f"its change to toward the mean, but this network is not residual ({why}); "
+            "set mean_reversion=0, or residual=True for next-step training."
         )
     return float(value)
 

@@ -670,6 +670,11 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             problems.append(
                 f"next-step targets of {config['output_size']} for {config['input_size']} inputs"
             )
+        reversion = getattr(self, "mean_reversion_", None)
+        if reversion is not None and reversion != module.mean_reversion:
+            problems.append(
+                f"mean_reversion_={reversion!r} for a network of {module.mean_reversion!r}"
+            )
         # Every deviation and every mean is scaled by it: a fit sets it to the
         # targets' positive spread.
         scale = module.output_scale.detach().cpu().double().numpy()

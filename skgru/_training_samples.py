@@ -57,7 +57,11 @@ def _hold_out(samples, per_sequence, validation_fraction, rng):
 
 
 def input_mean(samples):
-    """The inputs' mean over the real steps: where ``mean_reversion`` draws a frame."""
+    """The inputs' mean over the real steps of ``samples``: where ``mean_reversion`` draws a frame.
+
+    Over the training windows, as the targets' standardisation, so a step
+    that two overlapping windows hold counts twice.
+    """
     return samples.inputs[samples.mask.astype(bool)].mean(axis=0)
 
 

@@ -159,3 +159,80 @@ def test_safe_files_keep_the_reversion(tmp_path):
         loaded.sample(X[:2, :30], 20, noise_scale=1.0, random_state=0),
         model.sample(X[:2, :30], 20, noise_scale=1.0, random_state=0),
     )
+
+
+def _generated_step_by_step(model, seed, n_steps):
+    """Each next frame predicted from the whole sequence so far: the plain loop."""
+    frames = seed
+    for _ in range(n_steps):
+        frames = np.concatenate([frames, model.predict(frames)[:, -1:]], axis=1)
+    return frames[:, seed.shape[1] :]
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"loss": "gaussian"},
+        {"loss": "huber", "mean_reversion": 0.3, "num_layers": 2},
+        {"loss": "gaussian", "mean_reversion": 0.3, "input_differences": "only"},
+        {"loss": "gaussian_mixture", "n_components": 2, "mean_reversion": 0.3},
+    ],
+    ids=["gaussian", "two-layers", "changes-only", "mixture"],
+)
+def test_a_reverting_model_generates_as_the_plain_loop(params):
+    # The fast loops (the stepper, the mixture's) against predict on the
+    # growing sequence; float64 so that they agree to rounding.
+    X = _walks()
+    model = _fit(X, dtype="float64", max_iter=3, **params)
+    assert model.mean_reversion_ > 0
+    seed = X[:3, :30]
+    np.testing.assert_allclose(
+        model.sample(seed, 12), _generated_step_by_step(model, seed, 12), rtol=1e-9, atol=1e-12
+    )
+    drawn = model.sample(seed, 12, noise_scale=1.0, random_state=0)
+    assert drawn.shape == (3, 12, 2) and np.isfinite(drawn).all()
+
+
+def test_an_ensemble_of_reverting_networks_generates_as_the_plain_loop():
+    from skgru import SeedEnsembleRegressor
+
+    X = _walks()
+    member = GRUSequenceRegressor(hidden_size=4, max_iter=2, loss="gaussian", dtype="float64")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        ensemble = SeedEnsembleRegressor(member, n_estimators=2, random_state=0).fit(X)
+    assert all(m.mean_reversion_ == 0.05 for m in ensemble.estimators_)
+    seed = X[:2, :30]
+    np.testing.assert_allclose(
+        ensemble.sample(seed, 8), _generated_step_by_step(ensemble, seed, 8), rtol=1e-9
+    )
+
+
+def test_the_validation_score_is_of_the_change_from_the_input_itself():
+    # The pull is part of what the network predicts, not of what it is scored
+    # against: the same predictions score the same whatever the reversion.
+    from skgru._nn import training
+
+    rng = np.random.default_rng(0)
+    inputs, targets = rng.normal(size=(3, 5, 2)), rng.normal(size=(3, 5, 2))
+    net = SequenceNetwork("gru", 2, 3, 2, residual=True, mean_reversion=0.5).double()
+    net.input_offset.copy_(torch.tensor([4.0, -4.0], dtype=torch.float64))
+    steps = training.RealSteps(net, inputs, targets, np.ones((3, 5)))
+    predictions, truth = steps.predict(np.arange(3), 3)
+    change, true_change = steps.predict_change(np.arange(3), 3)
+    flat = inputs.reshape(-1, 2)
+    np.testing.assert_allclose(change, predictions - flat)
+    np.testing.assert_allclose(true_change, truth - flat)
+
+
+def test_pickles_keep_the_reversion_and_a_file_must_agree_with_its_network():
+    import pickle
+
+    X = _walks()
+    model = _fit(X, loss="gaussian")
+    loaded = pickle.loads(pickle.dumps(model))
+    assert loaded.module_.mean_reversion == 0.05
+    np.testing.assert_array_equal(loaded.predict(X), model.predict(X))
+    loaded.mean_reversion_ = 0.7
+    with pytest.raises(ValueError, match="mean_reversion_=0.7 for a network of 0.05"):
+        loaded._check_fitted_state()

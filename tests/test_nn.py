@@ -148,6 +148,12 @@ def test_stepper_equals_stepping_the_network(
         mean_reversion=0.2 if reverting else 0.0,
     ).double()
     net.reset_parameters(devices.make_generator(0))
+    # A residual network's readout starts at zero; the frames must depend on
+    # the state, or what the stepper carries from step to step goes untested.
+    generator = torch.Generator().manual_seed(1)
+    with torch.no_grad():
+        for p in net.readout.parameters():
+            p.copy_(0.5 * torch.randn(p.shape, generator=generator, dtype=p.dtype))
     net.output_offset.copy_(torch.tensor([0.1, -0.2, 0.3]))
     net.output_scale.copy_(torch.tensor([0.5, 2.0, 1.5]))
     if reverting:
@@ -213,7 +219,8 @@ def test_sample_in_several_batches_equals_one_seed_at_a_time():
 
 @pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
 @pytest.mark.parametrize(
-    "cell, residual, noise", [("gru", False, 0.0), ("tanh", False, 0.3), ("gru", True, 0.3)]
+    "cell, residual, noise",
+    [("gru", False, 0.0), ("tanh", False, 0.3), ("gru", True, 0.3), ("gru", "reverting", 0.3)],
 )
 @pytest.mark.parametrize("padded", [False, True], ids=["complete", "padded"])
 def test_fast_batch_loss_equals_the_masked_formula(dtype, cell, residual, noise, padded):
@@ -224,8 +231,14 @@ def test_fast_batch_loss_equals_the_masked_formula(dtype, cell, residual, noise,
     if padded:
         mask[3, 4:] = 0.0  # sample 3 ends two steps early, sample 0 one step
         mask[0, 5:] = 0.0
-    net = SequenceNetwork(cell, 3, 4, width, residual=residual).to(dtype)
+    reversion = 0.3 if residual == "reverting" else 0.0
+    net = SequenceNetwork(cell, 3, 4, width, residual=bool(residual), mean_reversion=reversion).to(
+        dtype
+    )
     net.reset_parameters(devices.make_generator(0))
+    if reversion:
+        # The trainer's targets must be relative to the reverted input.
+        net.input_offset.copy_(torch.tensor([2.0, -1.0, 0.5]))
     net.output_offset.copy_(torch.linspace(-1.0, 2.0, width))
     net.output_scale.copy_(torch.linspace(0.5, 3.0, width))
 

@@ -464,9 +464,9 @@ class RealSteps:
             return predictions, targets
         real = self.real[index]
         inputs = self.inputs[torch.as_tensor(index, device=self.inputs.device)]
-        with torch.no_grad():
-            base = self.module.residual_base(inputs)
-        base = base.cpu().numpy().astype(np.float64)[real]
+        # The change from the input itself, whatever pull the network adds:
+        # the score of a fit does not depend on its mean reversion.
+        base = inputs.cpu().numpy().astype(np.float64)[real]
         return predictions - base, targets - base
 
 
