@@ -132,23 +132,6 @@ def test_warm_start_refuses_another_reversion():
         model.set_params(mean_reversion=0.2).fit(X)
 
 
-def test_a_fit_that_keeps_its_start_says_what_a_reverting_start_predicts():
-    rng = np.random.RandomState(0)
-    X = np.cumsum(rng.normal(size=(4, 40, 2)), axis=1)
-    model = GRUSequenceRegressor(
-        hidden_size=4,
-        max_iter=3,
-        loss="gaussian",
-        early_stopping=True,
-        learning_rate_init=5.0,
-        max_grad_norm=None,
-        n_iter_no_change=5,
-        random_state=0,
-    )
-    with pytest.warns(ConvergenceWarning, match="the current input drawn toward the training mean"):
-        model.fit(X)
-
-
 def test_safe_files_keep_the_reversion(tmp_path):
     X = _walks()
     model = _fit(X, loss="gaussian")

@@ -494,13 +494,22 @@ def test_convergence_warning_when_max_iter_is_reached(seqs):
         GRUSequenceRegressor(hidden_size=4, max_iter=2, random_state=0).fit(seqs)
 
 
-def test_kept_starting_weights_warn_and_show_in_best_epoch():
+@pytest.mark.parametrize(
+    "loss, start",
+    [
+        ("huber", "no change from the current input"),
+        # A Gaussian network's frames revert toward the mean (mean_reversion="auto").
+        ("gaussian", "the current input drawn toward the training mean"),
+    ],
+)
+def test_kept_starting_weights_warn_and_show_in_best_epoch(loss, start):
     rng = np.random.RandomState(0)
     X = np.cumsum(rng.normal(size=(4, 40, 2)), axis=1)
     model = GRUSequenceRegressor(
         hidden_size=4,
         max_iter=3,
         residual=True,
+        loss=loss,
         early_stopping=True,
         learning_rate_init=5.0,
         max_grad_norm=None,
@@ -511,7 +520,7 @@ def test_kept_starting_weights_warn_and_show_in_best_epoch():
         ConvergenceWarning,
         match="kept its starting weights.*no epoch scored "
         r"better on the held-out steps \(the last validation_fraction=0.1 of "
-        r"each sequence\).*no change from the current input",
+        rf"each sequence\).*{start}",
     ):
         model.fit(X)
     assert model.best_epoch_ == 0 and model.n_iter_ == 3
