@@ -103,9 +103,9 @@ def _mean_reversion(estimator, residual):
         return _MEAN_REVERSION_DISTRIBUTION if residual and sampled else 0.0
     if value and not residual:
         why = (
-            "residual=False"
-            if estimator.residual is not True and estimator.residual != "auto"
-            else 'residual="auto", which is False for fits with targets y'
+            'residual="auto", which is False for fits with targets y'
+            if estimator.residual == "auto"
+            else "residual=False"
         )
         raise ValueError(
             f"mean_reversion={value!r} draws the frame that a residual network adds "

@@ -135,19 +135,20 @@ class Stepper:
         # x_{t-1} plus the new change, and with the changes only the fed
         # change is that new change); without, only the input differences
         # look back, through -V x_{t-1}. None: nothing is carried.
-        self.reversion = float(getattr(network, "mean_reversion", 0.0)) if self.residual else 0.0
+        self.reversion = network.mean_reversion if self.residual else 0.0
         carried_bias = None
         if self.reversion:
             # With mean reversion the fed frame is x_{t-1} + c_t - g (x_{t-1} - mu),
             # so the input is (W + V) c_t + K x_{t-1} + g (W + V) mu with
             # K = W - g (W + V): K x_{t-1} plus that constant is carried, and
-            # shrinks by (1 - g) each step as the frame does.
+            # shrinks by (1 - g) each step as the frame does. Each step then
+            # adds K (c_t + g mu) + g (g (W + V) mu), which is K c_t + g W mu.
             g = self.reversion
             mean = network.input_offset.detach()
             frame_weight = w_frame if w_frame is not None else torch.zeros_like(w_change)
             self.carry_weight = frame_weight - g * self.input_weight
             self.carried_offset = g * (self.input_weight @ mean)
-            carried_bias = g * (self.carried_offset + self.carry_weight @ mean)
+            carried_bias = g * (frame_weight @ mean)
             # Each frame is (1 - g) x_{t-1} plus its change and g mu.
             self.frame_offset = g * mean
         elif self.residual:
