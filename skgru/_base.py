@@ -77,6 +77,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "burn_in": 0,
         "epsilon": 1.0,
         "mean_reversion": 0.0,
+        "calibrate_std": False,
     }
 
     _parameter_constraints = {
@@ -113,6 +114,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "loss": [StrOptions({"huber", "squared_error", "gaussian", "gaussian_mixture"})],
         "epsilon": [Interval(Real, 0, None, closed="neither")],
         "n_components": [StrictInterval(Integral, 1, None, closed="left")],
+        "calibrate_std": ["boolean", StrOptions({"auto"})],
         "error_model": [StrOptions({"independent", "ar1"})],
         "dtype": [StrOptions({"float32", "float64"})],
         "device": [str],
@@ -158,6 +160,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         loss="huber",
         epsilon=1.0,
         n_components=5,
+        calibrate_std="auto",
         error_model="independent",
         dtype="float32",
         device="cpu",
@@ -195,6 +198,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         self.loss = loss
         self.epsilon = epsilon
         self.n_components = n_components
+        self.calibrate_std = calibrate_std
         self.error_model = error_model
         self.dtype = dtype
         self.device = device
@@ -675,6 +679,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             problems.append(
                 f"mean_reversion_={reversion!r} for a network of {module.mean_reversion!r}"
             )
+        problems.extend(_calibration_problems(self, module))
         # Every deviation and every mean is scaled by it: a fit sets it to the
         # targets' positive spread.
         scale = module.output_scale.detach().cpu().double().numpy()
@@ -729,9 +734,32 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             state.setdefault("residual_autocorrelation_", np.zeros_like(state["residual_std_"]))
             # Fitted before frames could revert: the network adds its change to the input.
             state.setdefault("mean_reversion_", 0.0)
+            # Fitted before deviations were calibrated: they are the network's own.
+            state.setdefault("calibrate_std_", False)
+            state.setdefault("std_scale_", None)
         super().__setstate__(state)
         module = getattr(self, "module_", None)
         if module is not None:
             target = devices.device_after_load(self.device)
             if target.type != "cpu":
                 self.module_ = module.to(target)
+
+
+def _calibration_problems(model, module):
+    """What does not fit together in a model's calibrated deviations, as phrases."""
+    calibrated = getattr(model, "calibrate_std_", None)
+    if calibrated is None:
+        return []
+    if bool(calibrated) != module.calibrated_std:
+        return [f"calibrate_std_={calibrated!r} for a network calibrated: {module.calibrated_std}"]
+    scale = getattr(model, "std_scale_", None)
+    if not module.calibrated_std:
+        return [] if scale is None else ["a std_scale_ for deviations that were not calibrated"]
+    own = module.std_scale.detach().cpu().double().numpy()
+    if not bool(np.all(np.isfinite(own) & (own > 0))):
+        return ["a network std_scale that is not positive and finite"]
+    if not (
+        isinstance(scale, np.ndarray) and scale.shape == own.shape and np.allclose(scale, own)
+    ):
+        return ["a std_scale_ that is not the network's std_scale"]
+    return []

@@ -67,6 +67,7 @@ def train(estimator, seqs, target_type, y_values):
     resolved = resolved.with_samples(
         early_stopping=held_out is not None,
         batch_size=auto_parameters.training_batch_size(estimator.batch_size, len(samples)),
+        calibrate_std=auto_parameters.calibrates_std(estimator, held_out is not None),
     )
     start = _start_training(estimator, seqs, samples, target_type, n_outputs, generator, resolved)
     trainer = _make_trainer(estimator, start, samples, generator, resolved)
@@ -104,6 +105,8 @@ def train(estimator, seqs, target_type, y_values):
     # A forward pass only: the inference batch, larger, is faster.
     inference_batch = auto_parameters.inference_batch_size(estimator.batch_size)
     residuals = _residual_std(trainer, np.arange(len(samples)), inference_batch)
+    if resolved.calibrate_std:
+        _calibrate_std(start.module, validation, inference_batch)
     # Held-out steps, where there are some: the training steps' errors are
     # those the network was fitted to, and carry over less than new ones.
     scored = trainer.real_steps if validation is None else validation
@@ -158,6 +161,11 @@ def _fitted_attributes(
         "best_epoch_": best_epoch,
     }
     fitted.update(resolved.fitted_attributes())
+    fitted["std_scale_"] = (
+        start.module.std_scale.detach().cpu().double().numpy().copy()
+        if resolved.calibrate_std
+        else None
+    )
     return fitted
 
 
@@ -182,6 +190,25 @@ def _epochs_to_average(ema_momentum, n_train, batch_size):
 def _validation_score(validation, batch_size):
     pred, true = validation.predict_change(np.arange(len(validation)), batch_size)
     return held_out_score(pred, true)
+
+
+def _calibrate_std(module, validation, batch_size):
+    """Scale ``module``'s deviations by the spread of its held-out standardised errors.
+
+    The maximum-likelihood scale of a Gaussian's deviation, per output:
+    the root mean square of the errors in units of the deviation. The
+    network fits its training steps more closely than new ones, so the
+    deviations it learnt there are too narrow elsewhere.
+    """
+    squares, counts = 0.0, 0
+    for errors in validation.standardised_errors(np.arange(len(validation)), batch_size):
+        real = np.isfinite(errors)
+        squares = squares + np.where(real, errors**2, 0.0).sum(axis=(0, 1))
+        counts = counts + real.sum(axis=(0, 1))
+    rms = np.sqrt(squares / np.maximum(counts, 1))
+    # An output whose held-out errors are all 0 (or none) keeps its deviation.
+    scale = np.where(np.isfinite(rms) & (rms > 0), rms, 1.0)
+    module.std_scale.mul_(devices.as_tensor_like(scale, module.std_scale))
 
 
 def _residual_std(trainer, train_idx, batch_size):
@@ -230,6 +257,7 @@ def _check_same_network(estimator, fitted, resolved):
         "residual": resolved.residual,
         "input_differences": resolved.input_differences,
         "mean_reversion": resolved.mean_reversion,
+        "calibrated_std": resolved.calibrate_std,
         **estimator._cell_options(),
     }
     config = fitted.config
@@ -327,6 +355,7 @@ def _build_module(estimator, n_features, n_outputs, samples, generator, resolved
         n_components=n_components,
         input_differences=resolved.input_differences,
         mean_reversion=resolved.mean_reversion,
+        calibrated_std=resolved.calibrate_std,
         **estimator._cell_options(),
     )
     inputs_mean = None

@@ -32,6 +32,7 @@ _MOTION_PARAMS = {
     "residual": True,
     # Its rollout networks learn to draw their samples back themselves (below).
     "mean_reversion": 0.0,
+    "calibrate_std": False,
     "input_noise": 0.0,
     "rollout_steps": 25,
     "alpha": 1e-3,

@@ -55,6 +55,10 @@ class SequenceNetwork(nn.Module):
         (x_t - input_offset)`` plus the change. Fed back, a frame that the
         readout does not hold drifts back toward the mean instead of
         accumulating every change.
+    calibrated_std : bool, default=False
+        Single Gaussian only: every standard deviation is multiplied by
+        ``std_scale`` (a buffer, one value per output, 1 until a fit
+        calibrates it on steps it did not train on).
 
     The output is ``output_offset + output_scale * readout(h_t)`` (plus
     ``residual_base(x_t)`` when residual); the two buffers hold the targets' mean and
@@ -79,6 +83,7 @@ class SequenceNetwork(nn.Module):
         input_differences=False,
         n_components=1,
         mean_reversion=0.0,
+        calibrated_std=False,
     ):
         super().__init__()
         # Plain Python values: torch's layers refuse numpy integers, and
@@ -103,6 +108,10 @@ class SequenceNetwork(nn.Module):
         if mean_reversion and not residual:
             raise ValueError("mean_reversion needs residual=True")
         self.mean_reversion = mean_reversion
+        calibrated_std = bool(calibrated_std)
+        if calibrated_std and (not gaussian or n_components > 1):
+            raise ValueError("calibrated_std needs a single Gaussian output")
+        self.calibrated_std = calibrated_std
         self.cell = cell
         self.reset_after = reset_after
         self.residual = residual
@@ -125,6 +134,8 @@ class SequenceNetwork(nn.Module):
         if mean_reversion:
             # Only then: the weights of networks without it keep their names.
             self.register_buffer("input_offset", torch.zeros(input_size))
+        if calibrated_std:
+            self.register_buffer("std_scale", torch.ones(output_size))
 
     def __setstate__(self, state):
         super().__setstate__(state)
@@ -140,6 +151,8 @@ class SequenceNetwork(nn.Module):
             self.changes_only = False
         if "mean_reversion" not in self.__dict__:
             self.mean_reversion = 0.0
+        if "calibrated_std" not in self.__dict__:
+            self.calibrated_std = False
 
     @property
     def _frames_and_changes(self):
@@ -189,6 +202,7 @@ class SequenceNetwork(nn.Module):
             "input_differences": "only" if self.changes_only else bool(self.input_differences),
             "n_components": int(self.n_components),
             "mean_reversion": float(self.mean_reversion),
+            "calibrated_std": bool(self.calibrated_std),
         }
 
     def forward(self, x, h0=None):
@@ -257,8 +271,12 @@ class SequenceNetwork(nn.Module):
             # Each component's deviation is floored already; the clamp only
             # keeps rounding from taking the variance below that floor.
             return torch.sqrt(torch.clamp(second - mean**2, min=MIN_STD**2))
-        raw = standardised[..., self.output_size :]
-        return torch.nn.functional.softplus(raw) + MIN_STD
+        return self._single_std(standardised[..., self.output_size :])
+
+    def _single_std(self, raw):
+        """A single Gaussian's deviations from their readout units ``raw``."""
+        std = torch.nn.functional.softplus(raw) + MIN_STD
+        return std * self.std_scale if self.calibrated_std else std
 
     def mixture(self, standardised):
         """A Gaussian output's components, in standardised units.
@@ -271,7 +289,7 @@ class SequenceNetwork(nn.Module):
         d, k = self.output_size, self.n_components
         if not self.is_mixture:
             mean = standardised[..., :d].unsqueeze(-2)
-            std = (torch.nn.functional.softplus(standardised[..., d:]) + MIN_STD).unsqueeze(-2)
+            std = self._single_std(standardised[..., d:]).unsqueeze(-2)
             return torch.zeros_like(standardised[..., :1]), mean, std
         lead = standardised.shape[:-1]
         means = standardised[..., : k * d].reshape(*lead, k, d)

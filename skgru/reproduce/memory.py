@@ -50,6 +50,7 @@ _TRAINING_PARAMS = {
     "burn_in": 0,
     "residual": False,
     "mean_reversion": 0.0,
+    "calibrate_std": False,
     "input_differences": False,
     "input_noise": 0.0,
     "rollout_steps": 0,
