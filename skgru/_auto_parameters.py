@@ -42,8 +42,8 @@ _DISTRIBUTION_LOSSES = ("gaussian", "gaussian_mixture")
 class ResolvedParameters:
     """The value that each "auto" parameter of a fit resolved to.
 
-    ``early_stopping``, ``batch_size`` and ``calibrate_std`` depend on the
-    training samples and are set by :meth:`with_samples` once those are cut.
+    ``early_stopping`` and ``batch_size`` depend on the training samples and
+    are set by :meth:`with_samples` once those are cut.
     """
 
     learning_rate_init: float
@@ -55,15 +55,9 @@ class ResolvedParameters:
     mean_reversion: float
     early_stopping: object = None
     batch_size: object = None
-    calibrate_std: object = None
 
-    def with_samples(self, *, early_stopping, batch_size, calibrate_std):
-        return replace(
-            self,
-            early_stopping=early_stopping,
-            batch_size=batch_size,
-            calibrate_std=calibrate_std,
-        )
+    def with_samples(self, *, early_stopping, batch_size):
+        return replace(self, early_stopping=early_stopping, batch_size=batch_size)
 
     def fitted_attributes(self):
         """The fitted attributes, each parameter's name with a trailing underscore."""
@@ -119,37 +113,6 @@ def _mean_reversion(estimator, residual):
             "set mean_reversion=0, or residual=True for next-step training."
         )
     return float(value)
-
-
-def calibrates_std(estimator, validating):
-    """Whether a fit calibrates its deviations: ``calibrate_std`` resolved.
-
-    ``validating`` tells whether the fit holds steps out, on which the
-    calibration measures the network's errors.
-    """
-    value = estimator.calibrate_std
-    single_gaussian = estimator.loss == "gaussian"
-    if value == "auto":
-        return single_gaussian and validating
-    if value and not single_gaussian:
-        raise ValueError(
-            f"calibrate_std=True scales a Gaussian network's predicted deviations, "
-            f"but loss={estimator.loss!r} "
-            + (
-                "outputs a mixture, whose components' deviations have no one scale"
-                if estimator.loss == "gaussian_mixture"
-                else "predicts no deviations"
-            )
-            + '; use loss="gaussian", or calibrate_std=False.'
-        )
-    if value and not validating:
-        raise ValueError(
-            "calibrate_std=True measures the network's errors on held-out steps, but "
-            f"this fit holds none out (early_stopping={estimator.early_stopping!r}); "
-            "set early_stopping=True with enough data to hold some out, or "
-            "calibrate_std=False."
-        )
-    return bool(value)
 
 
 def _input_differences(value):

@@ -114,7 +114,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "loss": [StrOptions({"huber", "squared_error", "gaussian", "gaussian_mixture"})],
         "epsilon": [Interval(Real, 0, None, closed="neither")],
         "n_components": [StrictInterval(Integral, 1, None, closed="left")],
-        "calibrate_std": ["boolean", StrOptions({"auto"})],
+        "calibrate_std": ["boolean"],
         "error_model": [StrOptions({"independent", "ar1"})],
         "dtype": [StrOptions({"float32", "float64"})],
         "device": [str],
@@ -160,7 +160,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         loss="huber",
         epsilon=1.0,
         n_components=5,
-        calibrate_std="auto",
+        calibrate_std=False,
         error_model="independent",
         dtype="float32",
         device="cpu",
@@ -735,7 +735,6 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             # Fitted before frames could revert: the network adds its change to the input.
             state.setdefault("mean_reversion_", 0.0)
             # Fitted before deviations were calibrated: they are the network's own.
-            state.setdefault("calibrate_std_", False)
             state.setdefault("std_scale_", None)
         super().__setstate__(state)
         module = getattr(self, "module_", None)
@@ -747,19 +746,12 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
 
 def _calibration_problems(model, module):
     """What does not fit together in a model's calibrated deviations, as phrases."""
-    calibrated = getattr(model, "calibrate_std_", None)
-    if calibrated is None:
-        return []
-    if bool(calibrated) != module.calibrated_std:
-        return [f"calibrate_std_={calibrated!r} for a network calibrated: {module.calibrated_std}"]
     scale = getattr(model, "std_scale_", None)
     if not module.calibrated_std:
-        return [] if scale is None else ["a std_scale_ for deviations that were not calibrated"]
+        return [] if scale is None else ["a std_scale_ for a network whose deviations are its own"]
     own = module.std_scale.detach().cpu().double().numpy()
     if not bool(np.all(np.isfinite(own) & (own > 0))):
         return ["a network std_scale that is not positive and finite"]
-    if not (
-        isinstance(scale, np.ndarray) and scale.shape == own.shape and np.allclose(scale, own)
-    ):
+    if not (isinstance(scale, np.ndarray) and scale.shape == own.shape and np.allclose(scale, own)):
         return ["a std_scale_ that is not the network's std_scale"]
     return []

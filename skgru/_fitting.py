@@ -64,10 +64,10 @@ def train(estimator, seqs, target_type, y_values):
         window_length=estimator.window_length,
         window_stride=resolved.window_stride,
     )
+    _check_calibration(estimator, held_out is not None)
     resolved = resolved.with_samples(
         early_stopping=held_out is not None,
         batch_size=auto_parameters.training_batch_size(estimator.batch_size, len(samples)),
-        calibrate_std=auto_parameters.calibrates_std(estimator, held_out is not None),
     )
     start = _start_training(estimator, seqs, samples, target_type, n_outputs, generator, resolved)
     trainer = _make_trainer(estimator, start, samples, generator, resolved)
@@ -105,7 +105,7 @@ def train(estimator, seqs, target_type, y_values):
     # A forward pass only: the inference batch, larger, is faster.
     inference_batch = auto_parameters.inference_batch_size(estimator.batch_size)
     residuals = _residual_std(trainer, np.arange(len(samples)), inference_batch)
-    if resolved.calibrate_std:
+    if estimator.calibrate_std:
         _calibrate_std(start.module, validation, inference_batch)
     # Held-out steps, where there are some: the training steps' errors are
     # those the network was fitted to, and carry over less than new ones.
@@ -163,7 +163,7 @@ def _fitted_attributes(
     fitted.update(resolved.fitted_attributes())
     fitted["std_scale_"] = (
         start.module.std_scale.detach().cpu().double().numpy().copy()
-        if resolved.calibrate_std
+        if estimator.calibrate_std
         else None
     )
     return fitted
@@ -190,6 +190,30 @@ def _epochs_to_average(ema_momentum, n_train, batch_size):
 def _validation_score(validation, batch_size):
     pred, true = validation.predict_change(np.arange(len(validation)), batch_size)
     return held_out_score(pred, true)
+
+
+def _check_calibration(estimator, validating):
+    """Refuse ``calibrate_std=True`` where there is nothing to calibrate, or nothing to do it on."""
+    if not estimator.calibrate_std:
+        return
+    if estimator.loss != "gaussian":
+        raise ValueError(
+            "calibrate_std=True scales a Gaussian network's predicted deviations, "
+            f"but loss={estimator.loss!r} "
+            + (
+                "outputs a mixture, whose components' deviations have no one scale"
+                if estimator.loss == "gaussian_mixture"
+                else "predicts no deviations"
+            )
+            + '; use loss="gaussian", or calibrate_std=False.'
+        )
+    if not validating:
+        raise ValueError(
+            "calibrate_std=True measures the network's errors on held-out steps, but "
+            f"this fit holds none out (early_stopping={estimator.early_stopping!r}); "
+            "set early_stopping=True with enough data to hold some out, or "
+            "calibrate_std=False."
+        )
 
 
 def _calibrate_std(module, validation, batch_size):
@@ -257,7 +281,7 @@ def _check_same_network(estimator, fitted, resolved):
         "residual": resolved.residual,
         "input_differences": resolved.input_differences,
         "mean_reversion": resolved.mean_reversion,
-        "calibrated_std": resolved.calibrate_std,
+        "calibrated_std": bool(estimator.calibrate_std),
         **estimator._cell_options(),
     }
     config = fitted.config
@@ -355,7 +379,7 @@ def _build_module(estimator, n_features, n_outputs, samples, generator, resolved
         n_components=n_components,
         input_differences=resolved.input_differences,
         mean_reversion=resolved.mean_reversion,
-        calibrated_std=resolved.calibrate_std,
+        calibrated_std=estimator.calibrate_std,
         **estimator._cell_options(),
     )
     inputs_mean = None

@@ -192,17 +192,19 @@ _SHARED_PARAMETERS = """
     n_components : int, default=5
         The number of Gaussians of ``loss="gaussian_mixture"``; unused with
         the other losses.
-    calibrate_std : bool or "auto", default="auto"
+    calibrate_std : bool, default=False
         With ``loss="gaussian"``: after training, multiply each output's
         predicted standard deviation by the root mean square of its
-        held-out errors in units of that deviation, so that on steps the
-        network did not train on its deviations are as wide as its errors
-        (:attr:`std_scale_`). A network fits its training steps more
-        closely than new ones, and its deviations, learnt there, are too
-        narrow elsewhere. It changes the deviations of ``predict``,
-        ``score_samples`` and :meth:`sample`, never the means. "auto" is
-        True where the fit holds steps out (``early_stopping``) and the
-        loss is "gaussian"; True needs both.
+        held-out errors in units of that deviation (:attr:`std_scale_`), so
+        that on steps the network did not train on its deviations are as
+        wide as its errors. A network fits its training steps more closely
+        than new ones, and the deviations it learnt there are too narrow
+        elsewhere. It changes the deviations of ``predict``,
+        ``score_samples`` and :meth:`sample`, never the means: the
+        log-likelihood of new data rises, but samples fed back at
+        ``noise_scale=1`` stray further (see the user guide's
+        "probabilistic outputs" page). Needs held-out steps
+        (``early_stopping``).
     error_model : {"independent", "ar1"}, default="independent"
         How a next-step model's one-step errors relate from step to step.
         "independent": each step's distribution is the network's own mean
@@ -300,12 +302,9 @@ _ATTRIBUTES = """
     mean_reversion_ : float
         The share of its input's departure from the mean that the network's
         prediction gives up (``mean_reversion`` with "auto" resolved).
-    calibrate_std_ : bool
-        Whether the predicted deviations were calibrated on the held-out
-        steps (``calibrate_std`` with "auto" resolved).
     std_scale_ : ndarray of shape (`n_outputs_`,) or None
-        The factor of each output's predicted standard deviation that the
-        calibration found; None where the deviations were not calibrated.
+        The factor of each output's predicted standard deviation that
+        ``calibrate_std`` found; None where the deviations are the network's own.
     input_differences_ : bool or "only"
         Whether the network is fed each step's change beside the step, or
         ("only") the change alone.
@@ -409,7 +408,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         loss="huber",
         epsilon=1.0,
         n_components=5,
-        calibrate_std="auto",
+        calibrate_std=False,
         error_model="independent",
         dtype="float32",
         device="cpu",

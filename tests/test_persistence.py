@@ -1321,6 +1321,24 @@ def test_a_safe_file_written_before_mean_reversion_loads_as_it_was_trained(seqs,
     assert GRUSequenceRegressor().mean_reversion == "auto"  # a new model's default
 
 
+def test_a_safe_file_written_before_calibrate_std_loads_as_it_was_trained(seqs, tmp_path):
+    # Then a Gaussian network's deviations were its own.
+    model = _small(GRUSequenceRegressor, {}, loss="gaussian", calibrate_std=False).fit(seqs)
+    path = save(model, tmp_path / "m.skgru")
+
+    def drop(document, arrays):
+        del document["root"]["params"]["calibrate_std"]
+        del document["root"]["attributes"]["std_scale_"]
+        del document["root"]["attributes"]["module_"]["config"]["calibrated_std"]
+
+    loaded = load(_rewrite(path, drop, tmp_path / "old.skgru"))
+    assert loaded.calibrate_std is False
+    assert loaded.std_scale_ is None and loaded.module_.calibrated_std is False
+    np.testing.assert_array_equal(
+        loaded.predict(seqs, return_std=True)[1], model.predict(seqs, return_std=True)[1]
+    )
+
+
 def test_a_safe_file_written_before_ema_momentum_loads_as_it_was_trained(seqs, tmp_path):
     model = _small(GRUSequenceRegressor, {}).fit(seqs)
     path = save(model, tmp_path / "m.skgru")
