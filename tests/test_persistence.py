@@ -1304,39 +1304,35 @@ def test_a_pickle_saved_before_ema_momentum_loads_as_it_was_trained(cls, seqs):
     assert cls().ema_momentum == 0.995  # a new model has the new default
 
 
-def test_a_safe_file_written_before_mean_reversion_loads_as_it_was_trained(seqs, tmp_path):
-    # Then a Gaussian network added its change to the input itself.
-    model = _small(GRUSequenceRegressor, {}, loss="gaussian", mean_reversion=0.0).fit(seqs)
+@pytest.mark.parametrize(
+    "parameter, value, attribute, config_key, default",
+    [
+        # Then a Gaussian network added its change to the input itself.
+        ("mean_reversion", 0.0, "mean_reversion_", "mean_reversion", "auto"),
+        # Then a Gaussian network's deviations were its own.
+        ("calibrate_std", False, "std_scale_", "calibrated_std", False),
+    ],
+)
+def test_a_safe_file_written_before_a_network_option_loads_as_it_was_trained(
+    seqs, tmp_path, parameter, value, attribute, config_key, default
+):
+    model = _small(GRUSequenceRegressor, {}, loss="gaussian", **{parameter: value}).fit(seqs)
     path = save(model, tmp_path / "m.skgru")
 
     def drop(document, arrays):
-        del document["root"]["params"]["mean_reversion"]
-        del document["root"]["attributes"]["mean_reversion_"]
-        del document["root"]["attributes"]["module_"]["config"]["mean_reversion"]
+        del document["root"]["params"][parameter]
+        del document["root"]["attributes"][attribute]
+        del document["root"]["attributes"]["module_"]["config"][config_key]
 
     loaded = load(_rewrite(path, drop, tmp_path / "old.skgru"))
-    assert loaded.mean_reversion == 0.0 and loaded.mean_reversion_ == 0.0
-    assert loaded.module_.mean_reversion == 0.0
-    np.testing.assert_array_equal(loaded.predict(seqs), model.predict(seqs))
-    assert GRUSequenceRegressor().mean_reversion == "auto"  # a new model's default
-
-
-def test_a_safe_file_written_before_calibrate_std_loads_as_it_was_trained(seqs, tmp_path):
-    # Then a Gaussian network's deviations were its own.
-    model = _small(GRUSequenceRegressor, {}, loss="gaussian", calibrate_std=False).fit(seqs)
-    path = save(model, tmp_path / "m.skgru")
-
-    def drop(document, arrays):
-        del document["root"]["params"]["calibrate_std"]
-        del document["root"]["attributes"]["std_scale_"]
-        del document["root"]["attributes"]["module_"]["config"]["calibrated_std"]
-
-    loaded = load(_rewrite(path, drop, tmp_path / "old.skgru"))
-    assert loaded.calibrate_std is False
-    assert loaded.std_scale_ is None and loaded.module_.calibrated_std is False
-    np.testing.assert_array_equal(
-        loaded.predict(seqs, return_std=True)[1], model.predict(seqs, return_std=True)[1]
-    )
+    assert loaded.get_params()[parameter] == value
+    assert getattr(loaded, attribute) == getattr(model, attribute)
+    assert loaded.module_.config[config_key] == value
+    for got, expected in zip(
+        loaded.predict(seqs, return_std=True), model.predict(seqs, return_std=True)
+    ):
+        np.testing.assert_array_equal(got, expected)
+    assert GRUSequenceRegressor().get_params()[parameter] == default  # a new model's
 
 
 def test_a_safe_file_written_before_ema_momentum_loads_as_it_was_trained(seqs, tmp_path):
