@@ -944,6 +944,24 @@ def test_the_cmu_validation_can_change_the_recipes_network(cmu_path, tmp_path):
     )
 
 
+def test_the_cmu_validation_can_replace_the_recipes_member_params():
+    from benchmarks.studies import cmu_validation
+    from skgru.reproduce.motion_settings import MotionSettings
+
+    members = [{"mean_reversion": 0.05}, {}]
+    model = cmu_validation.make_model(
+        {"alpha": 0.01}, 0, "recipe", quick=True, member_params=members
+    )
+    assert [dict(p) for p in model.member_params] == members
+    assert model.estimator.alpha == 0.01
+    recipe = cmu_validation.make_model({}, 0, "recipe", quick=True)
+    assert [dict(p) for p in recipe.member_params] == [
+        dict(p) for p in MotionSettings.quick().member_params
+    ]
+    with pytest.raises(SystemExit):
+        cmu_validation.main(["--member-params", "not json"])
+
+
 @pytest.mark.slow
 def test_the_cmu_validation_holds_out_a_take_of_every_action_from_one_fit_to_all_files(
     cmu_path, tmp_path

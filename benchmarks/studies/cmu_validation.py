@@ -4,8 +4,8 @@ Usage::
 
     python -m benchmarks.studies.cmu_validation [--data PATH] [--params JSON ...]
         [--base {defaults,recipe}] [--setting {per action,all actions}]
-        [--after-fit JSON ...] [--held-out K ...] [--seeds N] [--jobs N]
-        [--quick] [--out DIR]
+        [--after-fit JSON ...] [--member-params JSON] [--held-out K ...]
+        [--seeds N] [--jobs N] [--quick] [--out DIR]
 
 For each parameter set of ``--params`` (a JSON dict of what changes from
 ``GRUSequenceRegressor()``'s defaults, or with ``--base recipe`` from the
@@ -27,9 +27,12 @@ and scores it on each of those takes, as the benchmark's second setting
 trains. ``--after-fit`` gives parameters set on each fitted network before it
 is scored (``error_model``, which changes the forecasts and not the fit):
 each fit is then scored once for each, under the key ``PARAMS then AFTER``.
+``--member-params`` replaces the recipe's ``member_params`` (a JSON list of
+what each of its networks changes in turn, after ``--params``).
 """
 
 import argparse
+import dataclasses
 import json
 import time
 import warnings
@@ -61,11 +64,17 @@ HELD_OUT_TAKES = (1, 2)
 SETTINGS = ("per action", "all actions")
 
 
-def make_model(params, seed, base="defaults", quick=False):
-    """The defaults or the recipe, with ``params`` changed in (each of) its network(s)."""
+def make_model(params, seed, base="defaults", quick=False, member_params=None):
+    """The defaults or the recipe, with ``params`` changed in (each of) its network(s).
+
+    ``member_params``, if given, replaces the recipe's.
+    """
     if base == "recipe":
         settings = MotionSettings.quick() if quick else MotionSettings()
-        return make_recipe(seed, with_network_params(settings, params))
+        settings = with_network_params(settings, params)
+        if member_params is not None:
+            settings = dataclasses.replace(settings, member_params=tuple(member_params))
+        return make_recipe(seed, settings)
     model = GRUSequenceRegressor(random_state=seed, **params)
     if quick:
         model.set_params(hidden_size=8, max_iter=2)
@@ -97,6 +106,7 @@ def score_fold(
     *,
     setting="per action",
     after_fit=({},),
+    member_params=None,
 ):
     """Ratios to zero velocity of one model trained without take ``held_out``.
 
@@ -104,7 +114,7 @@ def score_fold(
     network after the fit, in turn), in that order.
     """
     train, scored = fold_takes(data, setting, action, held_out)
-    model = make_model(params, seed, base, quick)
+    model = make_model(params, seed, base, quick, member_params)
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -191,6 +201,7 @@ def run(
     base="defaults",
     setting="per action",
     after_fit=({},),
+    member_params=None,
 ):
     data = load_cmu_motion_prediction(data_path)
     # One scoring of each change: a repeated one would count its folds twice.
@@ -206,7 +217,16 @@ def run(
     ]
     fits = Parallel(n_jobs=jobs)(
         delayed(score_fold)(
-            data, action, k, params, seed, quick, base, setting=setting, after_fit=after_fit
+            data,
+            action,
+            k,
+            params,
+            seed,
+            quick,
+            base,
+            setting=setting,
+            after_fit=after_fit,
+            member_params=member_params,
         )
         for params, action, k, seed in jobs_list
     )
@@ -263,6 +283,12 @@ def main(argv=None):
         default=[{}],
         help="parameters set on each fitted network before it is scored, in turn",
     )
+    parser.add_argument(
+        "--member-params",
+        type=json.loads,
+        default=None,
+        help="the recipe's member_params as a JSON list (default: the recipe's)",
+    )
     parser.add_argument("--held-out", type=int, nargs="*", default=list(HELD_OUT_TAKES))
     parser.add_argument("--seeds", type=int, default=1)
     parser.add_argument("--jobs", type=int, default=2)
@@ -279,6 +305,7 @@ def main(argv=None):
         base=args.base,
         setting=args.setting,
         after_fit=tuple(args.after_fit),
+        member_params=args.member_params,
     )
     return publish(args.out, "cmu_validation", result, markdown(result))
 
