@@ -30,8 +30,9 @@ _MOTION_PARAMS = {
     "hidden_size": 120,
     "num_layers": 1,
     "residual": True,
-    # Its rollout networks learn to draw their samples back themselves (below).
-    "mean_reversion": 0.0,
+    # Frames that stray from the data are drawn back toward the mean: without
+    # the pull, samples of motion with few takes add up every change.
+    "mean_reversion": 0.05,
     "calibrate_std": False,
     "input_noise": 0.0,
     "rollout_steps": 25,
