@@ -1241,3 +1241,40 @@ def test_the_cmu_generation_all_actions_setting_fits_once_on_every_file(cmu_path
     cg.main(["--setting", "all actions"])
     cg.main([])
     assert published == ["cmu_generation_all_actions", "cmu_generation"]
+
+
+def test_the_cmu_sampling_validation_trains_without_the_held_out_take_and_seeds_from_it(
+    cmu_path, tmp_path, monkeypatch
+):
+    from benchmarks.studies import cmu_sampling_validation as csv
+    from skgru.datasets import cmu_to_model, load_cmu_motion_prediction
+
+    data = load_cmu_motion_prediction(cmu_path)
+    fitted, seeded = [], []
+    make_model = csv.make_model
+
+    def recording(*args, **kwargs):
+        model = make_model(*args, **kwargs)
+        fit, sample = model.fit, model.sample
+        model.fit = lambda X: (fitted.append([len(x) for x in X]), fit(X))[1]
+        model.sample = lambda seeds, *a, **k: (seeded.append(seeds), sample(seeds, *a, **k))[1]
+        return model
+
+    monkeypatch.setattr(csv, "make_model", recording)
+    args = ["--quick", "--data", str(cmu_path), "--jobs", "1", "--out", str(tmp_path)]
+    args += ["--models", "single", "--held-out", "1", "--samples", "2", "--frames", "310"]
+    assert csv.main(args) == 0
+    result = json.loads((tmp_path / "cmu_sampling_validation.json").read_text())
+    folds = result["results"]["{}"]
+    assert [f["action"] for f in folds] == list(csv.ACTIONS)
+    for action, lengths, seeds, fold in zip(csv.ACTIONS, fitted, seeded, folds):
+        takes = data.train[action]
+        assert lengths == [len(t) for i, t in enumerate(takes) if i != 1]
+        held = cmu_to_model(data, takes[1])
+        np.testing.assert_array_equal(seeds, np.repeat(held[None, 1:51], 2, axis=0))
+        assert fold["n_samples"] == 2 and len(fold["std_ratio"]) == 2
+        assert 0 <= fold["beyond_data"] <= fold["blow_ups"] <= 2
+    text = (tmp_path / "cmu_sampling_validation.md").read_text()
+    assert "| `{}` | walking |" in text and "| `{}` | running |" in text
+    with pytest.raises(SystemExit):
+        csv.main([*args[:-2], "--frames", "300"])
