@@ -363,8 +363,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             Input sequences, as in :meth:`fit`.
         return_std : bool, default=False
             Also return the standard deviation of each prediction: the one the
-            network outputs with ``loss="gaussian"``, and the training
-            residuals' (:attr:`residual_std_`) with ``loss="huber"`` or
+            network outputs with ``loss="gaussian"`` (times :attr:`std_scale_`
+            with ``calibrate_std=True``), and the training residuals'
+            (:attr:`residual_std_`) with ``loss="huber"`` or
             ``"squared_error"``.
 
         Returns
@@ -752,6 +753,11 @@ def _calibration_problems(model, module):
     own = module.std_scale.detach().cpu().double().numpy()
     if not bool(np.all(np.isfinite(own) & (own > 0))):
         return ["a network std_scale that is not positive and finite"]
-    if not (isinstance(scale, np.ndarray) and scale.shape == own.shape and np.allclose(scale, own)):
+    if not (
+        isinstance(scale, np.ndarray)
+        and scale.dtype.kind == "f"
+        and scale.shape == own.shape
+        and np.allclose(scale, own)
+    ):
         return ["a std_scale_ that is not the network's std_scale"]
     return []

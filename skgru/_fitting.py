@@ -55,7 +55,7 @@ def train(estimator, seqs, target_type, y_values):
     seed = seed_from(estimator.random_state)
     rng, generator = np.random.default_rng(seed), devices.make_generator(seed)
     resolved = auto_parameters.resolve(estimator, target_type)
-    samples, held_out = training_and_held_out(
+    samples, held_out, whole_held_out = training_and_held_out(
         targets.build_samples(target_type, seqs, y_values),
         target_type,
         rng,
@@ -106,7 +106,12 @@ def train(estimator, seqs, target_type, y_values):
     inference_batch = auto_parameters.inference_batch_size(estimator.batch_size)
     residuals = _residual_std(trainer, np.arange(len(samples)), inference_batch)
     if estimator.calibrate_std:
-        _calibrate_std(start.module, validation, inference_batch)
+        # The held-out steps as predict() runs them: in their whole sequences,
+        # not in windows that start from a zero state.
+        whole = training.RealSteps(
+            start.module, whole_held_out.inputs, whole_held_out.targets, whole_held_out.mask
+        )
+        _calibrate_std(start.module, whole, inference_batch)
     # Held-out steps, where there are some: the training steps' errors are
     # those the network was fitted to, and carry over less than new ones.
     scored = trainer.real_steps if validation is None else validation
@@ -216,7 +221,7 @@ def _check_calibration(estimator, validating):
         )
 
 
-def _calibrate_std(module, validation, batch_size):
+def _calibrate_std(module, held_out, batch_size):
     """Scale ``module``'s deviations by the spread of its held-out standardised errors.
 
     The maximum-likelihood scale of a Gaussian's deviation, per output:
@@ -225,7 +230,7 @@ def _calibrate_std(module, validation, batch_size):
     deviations it learnt there are too narrow elsewhere.
     """
     squares, counts = 0.0, 0
-    for errors in validation.standardised_errors(np.arange(len(validation)), batch_size):
+    for errors in held_out.standardised_errors(np.arange(len(held_out)), batch_size):
         real = np.isfinite(errors)
         squares = squares + np.where(real, errors**2, 0.0).sum(axis=(0, 1))
         counts = counts + real.sum(axis=(0, 1))
@@ -281,10 +286,12 @@ def _check_same_network(estimator, fitted, resolved):
         "residual": resolved.residual,
         "input_differences": resolved.input_differences,
         "mean_reversion": resolved.mean_reversion,
-        "calibrated_std": bool(estimator.calibrate_std),
+        "calibrate_std": bool(estimator.calibrate_std),
         **estimator._cell_options(),
     }
-    config = fitted.config
+    # The network's own name of a parameter, where it differs.
+    config_key = {"calibrate_std": "calibrated_std"}
+    config = {name: fitted.config[config_key.get(name, name)] for name in asked}
     changed = [
         f"{name}={value!r} (fitted: {config[name]!r})"
         for name, value in asked.items()

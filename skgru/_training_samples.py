@@ -15,13 +15,18 @@ from . import _targets as targets
 def training_and_held_out(
     samples, target_type, rng, *, early_stopping, validation_fraction, window_length, window_stride
 ):
-    """The training samples, and the held-out ones (None without early stopping).
+    """The training samples, the held-out ones, and the held-out ones whole.
 
     Sequence targets hold out the end of every sequence; one target per
     sequence holds out whole sequences, drawn with ``rng``. "auto" validates
     when at least ``MIN_HELD_OUT`` targets can be held out, else trains on
     them all. The targets are counted before windows are cut, where
     overlapping windows would count a step twice.
+
+    The training and the held-out samples are cut into windows, as early
+    stopping scores them; the third part holds the same held-out steps in
+    their whole sequences, each predicted from the sequence's start as
+    ``predict`` does. Both held-out parts are None without early stopping.
     """
     per_sequence = target_type in targets.ONE_PER_SEQUENCE
     train, held_out = samples, None
@@ -41,10 +46,11 @@ def training_and_held_out(
                 "validation_fraction or early_stopping=False."
             )
     if per_sequence:
-        return train, held_out
+        return train, held_out, held_out
+    whole = held_out
     if held_out is not None:
         held_out = targets.cut_windows(held_out, window_length, window_stride)
-    return targets.cut_windows(train, window_length, window_stride), held_out
+    return targets.cut_windows(train, window_length, window_stride), held_out, whole
 
 
 def _hold_out(samples, per_sequence, validation_fraction, rng):

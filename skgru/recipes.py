@@ -25,7 +25,8 @@ from .regressors import GRUSequenceRegressor
 
 # Chosen on the validation tail of the MIT walking data (frames [2002, 2502)
 # of sequence 3) by the next-step error and the mean rollout error over 1 to
-# 25 frames, never on the test part.
+# 25 frames, never on the test part; the pull toward the mean on the samples
+# of held-out CMU training takes.
 _MOTION_PARAMS = {
     "hidden_size": 120,
     "num_layers": 1,

@@ -960,6 +960,10 @@ def test_the_cmu_validation_can_replace_the_recipes_member_params():
     ]
     with pytest.raises(SystemExit):
         cmu_validation.main(["--member-params", "not json"])
+    with pytest.raises(SystemExit):  # the defaults are one network
+        cmu_validation.main(["--member-params", "[{}]"])
+    with pytest.raises(ValueError, match="member_params are the recipe's"):
+        cmu_validation.make_model({}, 0, "defaults", member_params=[{}])
 
 
 @pytest.mark.slow
@@ -1278,3 +1282,5 @@ def test_the_cmu_sampling_validation_trains_without_the_held_out_take_and_seeds_
     assert "| `{}` | walking |" in text and "| `{}` | running |" in text
     with pytest.raises(SystemExit):
         csv.main([*args[:-2], "--frames", "300"])
+    with pytest.raises(SystemExit):  # a take counted from the end would also be fitted
+        csv.main([*args, "--held-out", "-1"])

@@ -97,6 +97,67 @@ def test_a_fit_scales_the_deviations_to_the_held_out_errors():
     assert np.abs(np.log(model.std_scale_)).max() > 0.05
 
 
+def test_the_scale_is_measured_as_predict_runs_the_held_out_steps():
+    # Sequences longer than a training window: the held-out tails are
+    # predicted in their whole sequences, not from windows' zero states.
+    X = _walks(n=4, length=260)
+    model = _fit(X, max_iter=4)
+    assert model.window_length < X.shape[1]
+    errors = _held_out_errors(model, X)
+    np.testing.assert_allclose(np.sqrt(np.mean(errors**2, axis=(0, 1))), 1.0, rtol=1e-4)
+
+
+def _without_scale(model):
+    plain = copy.deepcopy(model)
+    for member in getattr(plain, "estimators_", [plain]):
+        member.module_.std_scale.fill_(1.0)
+    return plain
+
+
+def _first_draws(model, seed, **params):
+    mean = model.sample(seed, 1, **params)
+    return model.sample(seed, 1, noise_scale=1.0, random_state=0, **params) - mean
+
+
+def test_an_ensemble_samples_from_its_calibrated_members():
+    X = _walks()
+    member = GRUSequenceRegressor(
+        hidden_size=4, max_iter=3, loss="gaussian", calibrate_std=True, dtype="float64"
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        ensemble = SeedEnsembleRegressor(member, n_estimators=2, random_state=0).fit(X)
+    plain = _without_scale(ensemble)
+    seed = X[:3, :40]
+    # Each frame is drawn around the mean with the mixture's deviation, the
+    # one predict gives: the same draws, widened as that deviation is.
+    std = ensemble.predict(seed, return_std=True)[1][:, -1:]
+    std_plain = plain.predict(seed, return_std=True)[1][:, -1:]
+    assert not np.allclose(std, std_plain)
+    np.testing.assert_allclose(
+        _first_draws(ensemble, seed) / _first_draws(plain, seed), std / std_plain, rtol=1e-6
+    )
+
+
+def test_the_ar1_error_model_keeps_its_means_and_scales_its_deviations():
+    X = _walks()
+    model = _fit(X, error_model="ar1", dtype="float64")
+    plain = _without_scale(model)
+    seed = X[:3, :40]
+    # rho times the deviation times the last standardised error: the scale cancels.
+    np.testing.assert_allclose(model.predict(seed), plain.predict(seed), rtol=1e-12)
+    std, std_plain = (
+        model.predict(seed, return_std=True)[1],
+        plain.predict(seed, return_std=True)[1],
+    )
+    np.testing.assert_allclose(std / std_plain, np.broadcast_to(model.std_scale_, std.shape))
+    np.testing.assert_allclose(
+        _first_draws(model, seed) / _first_draws(plain, seed),
+        np.broadcast_to(model.std_scale_, (3, 1, 2)),
+        rtol=1e-6,
+    )
+
+
 def test_sampling_draws_from_the_calibrated_deviations():
     X = _walks()
     model = _fit(X)
@@ -159,7 +220,7 @@ def test_a_warm_start_goes_on_from_the_scale_and_refuses_to_drop_it():
     errors = _held_out_errors(model, X)
     np.testing.assert_allclose(np.sqrt(np.mean(errors**2, axis=(0, 1))), 1.0, rtol=1e-4)
     assert not np.array_equal(model.std_scale_, first)
-    with pytest.raises(ValueError, match="calibrated_std=False \\(fitted: True\\)"):
+    with pytest.raises(ValueError, match="calibrate_std=False \\(fitted: True\\)"):
         model.set_params(calibrate_std=False).fit(X)
 
 

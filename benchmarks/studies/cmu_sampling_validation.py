@@ -153,6 +153,8 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.frames <= MEASURED_FROM + 1:
         parser.error(f"--frames must be above {MEASURED_FROM + 1}: std ratios start there")
+    if any(k < 0 for k in args.held_out):
+        parser.error("--held-out counts the action's training takes from 0")
     if not all(isinstance(p, dict) for p in args.params):
         parser.error("--params must be JSON objects")
     members = args.member_params

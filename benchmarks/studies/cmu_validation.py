@@ -75,6 +75,8 @@ def make_model(params, seed, base="defaults", quick=False, member_params=None):
         if member_params is not None:
             settings = dataclasses.replace(settings, member_params=tuple(member_params))
         return make_recipe(seed, settings)
+    if member_params is not None:
+        raise ValueError("member_params are the recipe's: use them with base='recipe'")
     model = GRUSequenceRegressor(random_state=seed, **params)
     if quick:
         model.set_params(hidden_size=8, max_iter=2)
@@ -235,7 +237,10 @@ def run(
         for entry in entries:
             entry["fit_action"] = action
             results.setdefault(_key(params, entry["after_fit"]), []).append(entry)
-    return {key: {"summary": summarise(data, f), "folds": f} for key, f in results.items()}
+    out = {key: {"summary": summarise(data, f), "folds": f} for key, f in results.items()}
+    if member_params is not None:
+        out = {f"{key} with member_params {json.dumps(member_params)}": v for key, v in out.items()}
+    return out
 
 
 def markdown(result):
@@ -295,6 +300,12 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="tiny fits, to check the script")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
+    members = args.member_params
+    if members is not None and (
+        args.base != "recipe"
+        or not (isinstance(members, list) and all(isinstance(p, dict) for p in members))
+    ):
+        parser.error("--member-params must be a JSON list of objects, with --base recipe")
     result = run(
         args.data,
         args.params,

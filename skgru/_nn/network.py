@@ -64,7 +64,8 @@ class SequenceNetwork(nn.Module):
     ``residual_base(x_t)`` when residual); the two buffers hold the targets' mean and
     scale.
     A Gaussian output's standard deviation is
-    ``output_scale * (softplus(s_t) + MIN_STD)``, ``s_t`` its readout units.
+    ``output_scale * (softplus(s_t) + MIN_STD)``, ``s_t`` its readout units
+    (times ``std_scale`` with ``calibrated_std``).
     A mixture's means, deviations and log-weights are given by
     :meth:`mixture`; its output (:meth:`from_standardised`) is the mixture's
     mean.
