@@ -11,18 +11,23 @@ def add_arguments(parser, *, ensemble, several_draws):
     With ``several_draws``, ``--draw`` takes one or more draws, each measured
     on the same fit; otherwise one.
     """
-    parser.add_argument(
-        "--member-params",
-        type=json.loads,
-        default=None,
-        help=f"{ensemble}'s member_params as a JSON list (default: the recipe's)",
-    )
+    add_member_params(parser, ensemble=ensemble)
     parser.add_argument(
         "--draw",
         nargs="+" if several_draws else None,
         choices=DRAWS,
         default=["moments"] if several_draws else "moments",
         help=f"how {ensemble} draws its frames (SeedEnsembleRegressor.sample's draw)",
+    )
+
+
+def add_member_params(parser, *, ensemble):
+    """Add ``--member-params`` alone; ``ensemble`` names the ensemble in the help."""
+    parser.add_argument(
+        "--member-params",
+        type=json.loads,
+        default=None,
+        help=f"{ensemble}'s member_params as a JSON list (default: the recipe's)",
     )
 
 

@@ -37,6 +37,7 @@ from skgru.datasets import cmu_to_model, load_cmu_motion_prediction
 from skgru.forecasting import metrics
 
 from .._output import publish
+from . import _ensemble_options
 from .cmu import DEFAULT_DATA, DEFAULT_OUT
 from .cmu_generation import (
     ACTIONS,
@@ -137,12 +138,7 @@ def main(argv=None):
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA)
     parser.add_argument("--models", choices=MODELS, default="recipe")
     parser.add_argument("--params", type=json.loads, nargs="*", default=[{}])
-    parser.add_argument(
-        "--member-params",
-        type=json.loads,
-        default=None,
-        help="the recipe's member_params as a JSON list (default: the recipe's)",
-    )
+    _ensemble_options.add_member_params(parser, ensemble="the recipe")
     parser.add_argument("--held-out", type=int, nargs="*", default=list(HELD_OUT_TAKES))
     parser.add_argument("--seeds", type=int, default=1)
     parser.add_argument("--samples", type=int, default=3)
@@ -157,17 +153,13 @@ def main(argv=None):
         parser.error("--held-out counts the action's training takes from 0")
     if not all(isinstance(p, dict) for p in args.params):
         parser.error("--params must be JSON objects")
-    members = args.member_params
-    if members is not None and not (
-        isinstance(members, list) and all(isinstance(p, dict) for p in members)
-    ):
-        parser.error("--member-params must be a JSON list of objects")
+    _ensemble_options.check(parser, args)
     config = {"quick": args.quick, "samples": args.samples, "frames": args.frames}
     result = run(
         args.data,
         args.models,
         args.params,
-        members,
+        args.member_params,
         held_out=tuple(args.held_out),
         seeds=args.seeds,
         jobs=args.jobs,

@@ -47,6 +47,7 @@ from skgru.datasets import cmu_to_model, load_cmu_motion_prediction
 from skgru.reproduce.motion_settings import MotionSettings
 
 from .._output import publish
+from . import _ensemble_options
 from .cmu import (
     DEFAULT_DATA,
     DEFAULT_OUT,
@@ -288,24 +289,16 @@ def main(argv=None):
         default=[{}],
         help="parameters set on each fitted network before it is scored, in turn",
     )
-    parser.add_argument(
-        "--member-params",
-        type=json.loads,
-        default=None,
-        help="the recipe's member_params as a JSON list (default: the recipe's)",
-    )
+    _ensemble_options.add_member_params(parser, ensemble="the recipe")
     parser.add_argument("--held-out", type=int, nargs="*", default=list(HELD_OUT_TAKES))
     parser.add_argument("--seeds", type=int, default=1)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--quick", action="store_true", help="tiny fits, to check the script")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
-    members = args.member_params
-    if members is not None and (
-        args.base != "recipe"
-        or not (isinstance(members, list) and all(isinstance(p, dict) for p in members))
-    ):
-        parser.error("--member-params must be a JSON list of objects, with --base recipe")
+    _ensemble_options.check(parser, args)
+    if args.member_params is not None and args.base != "recipe":
+        parser.error("--member-params are the recipe's: give them with --base recipe")
     result = run(
         args.data,
         args.params,
