@@ -130,27 +130,11 @@ def measure(
     array, :func:`nearest_action`): ``"in_action"`` is the share of the
     long samples' measured frames that do, NaN where a sample is not finite.
     """
-    fitted = train if fitted is None else fitted
-    within = _largest_per_channel(fitted) <= metrics.BLOW_UP
-    frames = np.concatenate(train)
-    train_std = frames.std(axis=0)
-    moving = train_std > 1e-6
     seed, real = test[None, :seed_length], test[seed_length:]
     long = sample(np.repeat(seed, n_samples, axis=0), n_frames, 1.0, 0)
-    finite = np.isfinite(long).all(axis=(1, 2))
-    part = long[:, MEASURED_FROM:, moving]
-    ratios = np.median(part.std(axis=1) / train_std[moving], axis=1)
-    out = {
-        "blow_ups": int(sum(~finite | (np.abs(long) > metrics.BLOW_UP).any(axis=(1, 2)))),
-        "beyond_data": int(
-            sum(~finite | (np.abs(long[..., within]) > metrics.BLOW_UP).any(axis=(1, 2)))
-        ),
-        "n_samples": n_samples,
-        "largest": float(np.abs(long).max()) if finite.all() else float("inf"),
-        "std_ratio": [float(r) for r in ratios],
-        "npss_mean": npss(real, sample(seed, real.shape[0], 0.0, 0)[0]),
-        "npss_sampled": _finite_or_nan(npss, real, sample(seed, real.shape[0], 1.0, 0)[0]),
-    }
+    out = long_sample_measures(long, train, train if fitted is None else fitted)
+    out["npss_mean"] = npss(real, sample(seed, real.shape[0], 0.0, 0)[0])
+    out["npss_sampled"] = _finite_or_nan(npss, real, sample(seed, real.shape[0], 1.0, 0)[0])
     if in_action is not None:
         measured = long[:, MEASURED_FROM:].reshape(-1, long.shape[-1])
         # Distances from values far beyond the data overflow; such a sample
@@ -170,6 +154,33 @@ def measure(
         else float("nan")
     )
     return out
+
+
+def long_sample_measures(long, train, fitted):
+    """The blow-ups, the largest value and the std ratios of long samples (n, frames, d).
+
+    A blow-up is a sample with a value beyond :data:`~skgru.forecasting.metrics.BLOW_UP`
+    (or one that is not finite); it is beyond the data where that value is in
+    a channel that the takes ``fitted`` keep within it (without their first
+    frames). Each sample's std ratio is the median, over the channels that
+    move in the takes ``train``, of its std from frame ``MEASURED_FROM`` on
+    over theirs.
+    """
+    within = _largest_per_channel(fitted) <= metrics.BLOW_UP
+    train_std = np.concatenate(train).std(axis=0)
+    moving = train_std > 1e-6
+    finite = np.isfinite(long).all(axis=(1, 2))
+    part = long[:, MEASURED_FROM:, moving]
+    ratios = np.median(part.std(axis=1) / train_std[moving], axis=1)
+    return {
+        "blow_ups": int(sum(~finite | (np.abs(long) > metrics.BLOW_UP).any(axis=(1, 2)))),
+        "beyond_data": int(
+            sum(~finite | (np.abs(long[..., within]) > metrics.BLOW_UP).any(axis=(1, 2)))
+        ),
+        "n_samples": len(long),
+        "largest": float(np.abs(long).max()) if finite.all() else float("inf"),
+        "std_ratio": [float(r) for r in ratios],
+    }
 
 
 def measure_action(sample, data, action, fitted, n_samples, n_frames):

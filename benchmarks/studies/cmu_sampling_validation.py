@@ -34,18 +34,11 @@ from joblib import Parallel, delayed
 from sklearn.exceptions import ConvergenceWarning
 
 from skgru.datasets import cmu_to_model, load_cmu_motion_prediction
-from skgru.forecasting import metrics
 
 from .._output import publish
 from . import _ensemble_options
 from .cmu import DEFAULT_DATA, DEFAULT_OUT
-from .cmu_generation import (
-    ACTIONS,
-    MEASURED_FROM,
-    MODELS,
-    _largest_per_channel,
-    make_model,
-)
+from .cmu_generation import ACTIONS, MEASURED_FROM, MODELS, long_sample_measures, make_model
 
 SEED_FRAMES = 50
 HELD_OUT_TAKES = (1, 2)
@@ -61,23 +54,11 @@ def sample_fold(data, action, held_out, name, params, member_params, seed, confi
         model.fit(fitted)
     seeds = np.repeat(held[None, 1 : 1 + SEED_FRAMES], config["samples"], axis=0)
     long = model.sample(seeds, config["frames"], noise_scale=1.0, random_state=0)
-    within = _largest_per_channel(fitted) <= metrics.BLOW_UP
-    frames = np.concatenate(takes)
-    spread = frames.std(axis=0)
-    moving = spread > 1e-6
-    finite = np.isfinite(long).all(axis=(1, 2))
-    ratios = np.median(long[:, MEASURED_FROM:, moving].std(axis=1) / spread[moving], axis=1)
     return {
         "action": action,
         "held_out": held_out,
         "seed": seed,
-        "blow_ups": int(np.sum(~finite | (np.abs(long) > metrics.BLOW_UP).any(axis=(1, 2)))),
-        "beyond_data": int(
-            np.sum(~finite | (np.abs(long[..., within]) > metrics.BLOW_UP).any(axis=(1, 2)))
-        ),
-        "n_samples": config["samples"],
-        "largest": float(np.abs(long).max()) if finite.all() else float("inf"),
-        "std_ratio": [float(r) for r in ratios],
+        **long_sample_measures(long, takes, fitted),
     }
 
 
