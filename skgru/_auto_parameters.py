@@ -36,6 +36,11 @@ _LEARNING_RATE_TARGETS = 0.01
 # choosing-parameters page has the figures).
 _MEAN_REVERSION_DISTRIBUTION = 0.05
 _DISTRIBUTION_LOSSES = ("gaussian", "gaussian_mixture")
+# error_model="auto": on new frames a next-step network's errors persist for
+# a few frames, and a point forecaster gains from carrying the last one
+# over; a network with a distribution to draw from is made to be sampled,
+# and its samples stray further from the data when their errors carry over
+# (the choosing-parameters page has the figures).
 
 
 @dataclass(frozen=True)
@@ -113,6 +118,20 @@ def _mean_reversion(estimator, residual):
             "set mean_reversion=0, or residual=True for next-step training."
         )
     return float(value)
+
+
+def error_model(value, target_type, *, gaussian, mixture):
+    """What ``error_model`` resolves to for a fit of ``target_type``.
+
+    ``gaussian`` and ``mixture`` describe the fitted network (which outputs a
+    deviation, which a mixture), since ``loss`` may have changed since the
+    fit. An explicit value is returned as it is, to be checked where it is
+    used.
+    """
+    if value != "auto":
+        return value
+    point = not gaussian and not mixture
+    return "ar1" if point and target_type == targets.NEXT_STEP else "independent"
 
 
 def _input_differences(value):

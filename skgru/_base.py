@@ -28,7 +28,7 @@ from ._nn.error_model import correct_steps
 from ._nn.network import SequenceNetwork
 from ._scoring import gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from
-from ._sequence_member import Generation, check_no_noise_correlation, noise_correlations
+from ._sequence_member import Generation, noise_correlations, with_noise_correlation
 from ._sequences import (
     adopt_input_attributes,
     check_sequences,
@@ -115,7 +115,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         "epsilon": [Interval(Real, 0, None, closed="neither")],
         "n_components": [StrictInterval(Integral, 1, None, closed="left")],
         "calibrate_std": ["boolean"],
-        "error_model": [StrOptions({"independent", "ar1"})],
+        "error_model": [StrOptions({"auto", "independent", "ar1"})],
         "dtype": [StrOptions({"float32", "float64"})],
         "device": [str],
         "n_threads": [
@@ -161,7 +161,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         epsilon=1.0,
         n_components=5,
         calibrate_std=False,
-        error_model="independent",
+        error_model="auto",
         dtype="float32",
         device="cpu",
         n_threads=1,
@@ -305,9 +305,20 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 "have no one deviation to carry over."
             )
 
+    @property
+    def error_model_(self):
+        """What ``error_model`` resolves to for this fit: "ar1" or "independent"."""
+        check_is_fitted(self)
+        return auto_parameters.error_model(
+            self.error_model,
+            self._target_type,
+            gaussian=self._is_gaussian(),
+            mixture=self._is_mixture(),
+        )
+
     def _error_correlation(self):
-        """The fitted ``rho`` of ``error_model="ar1"``, or None for independent errors."""
-        if self.error_model != "ar1":
+        """The fitted ``rho`` of the "ar1" error model, or None for independent errors."""
+        if self.error_model_ != "ar1":
             return None
         self._check_error_model(self._target_type, mixture=self._is_mixture())
         return self.residual_autocorrelation_
@@ -323,7 +334,11 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         correlation = self._error_correlation()
         if correlation is not None:
             mean, std = self._network_forward(seqs, with_std=True)
-            mean, std = correct_steps(seqs.padded, mean, std, correlation)
+            # Frames far outside the training scale can overflow the errors
+            # even where the network's own outputs stay finite.
+            with np.errstate(over="ignore", invalid="ignore"):
+                mean, std = correct_steps(seqs.padded, mean, std, correlation)
+            check_finite_steps(mean, seqs.lengths, "predictions")
             return (mean, std) if with_std else mean
         return self._network_forward(seqs, with_std)
 
@@ -546,7 +561,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             a run of frames strays further from the mean together, as the
             real continuation does. Unused when ``noise_scale == 0``. With
             ``error_model="ar1"`` the errors' correlation is the model's
-            own, and this must stay 0.
+            own, and this must stay 0; where ``error_model="auto"`` chose
+            "ar1", a value other than 0 draws around the network's own
+            means instead.
         random_state : int, RandomState instance or None, default=None
             Seeds the noise; unused when ``noise_scale == 0``.
 
@@ -556,8 +573,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
 
         Notes
         -----
-        With ``error_model="ar1"`` each frame's mean and deviation are those
-        of the error model, as :meth:`predict` gives them: the first
+        With the "ar1" error model (:attr:`error_model_`) each frame's mean
+        and deviation are those of the error model, as :meth:`predict` gives
+        them: the first
         generated frame takes in the error of the network's prediction of
         the seed's last frame, and each later one the error of its
         prediction of the frame fed back before it (0 for the mean, a draw's
@@ -571,7 +589,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         seqs = check_sequences(self, X, reset=False)
         shape = dict(batch_size=generation.batch_size, chunk_length=generation.chunk_length)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
-        check_no_noise_correlation([generation], correlation)
+        (generation,) = with_noise_correlation([generation], correlation)
         if generation.error_correlation is not None:
             with devices.torch_threads(generation.n_threads):
                 frames = inference.generate_stepwise(
@@ -640,6 +658,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             fixed_std=None if self._is_gaussian() else self.residual_std_,
             residual_autocorrelation=self.residual_autocorrelation_,
             error_correlation=self._error_correlation(),
+            error_model_automatic=self.error_model == "auto",
             batch_size=auto_parameters.inference_batch_size(self.batch_size),
             chunk_length=self._chunk_length(),
             n_threads=self.n_threads,

@@ -9,7 +9,7 @@ that, which the regressors' base class implements; nothing else of a
 member's internals is read.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
@@ -31,6 +31,9 @@ class Generation:
     error_correlation : ndarray of shape (n_outputs,) or None
         The ``rho`` of the member's first-order autoregressive error model
         (``error_model="ar1"``), None for independent errors.
+    error_model_automatic : bool
+        Whether the error model is that of ``error_model="auto"``, which a
+        ``noise_correlation`` asked of ``sample`` replaces.
     batch_size : int
         Sequences per batch.
     chunk_length : int
@@ -43,6 +46,7 @@ class Generation:
     fixed_std: object
     residual_autocorrelation: object
     error_correlation: object
+    error_model_automatic: bool
     batch_size: int
     chunk_length: int
     n_threads: object
@@ -62,19 +66,25 @@ def noise_correlations(generations, noise_correlation):
     return correlation if np.any(correlation != 0) else None
 
 
-def check_no_noise_correlation(generations, correlation):
-    """Raise if ``sample`` was given a noise correlation for members with an error model.
+def with_noise_correlation(generations, correlation):
+    """``generations`` as ``sample`` draws them with a noise ``correlation``.
 
     ``correlation`` is what :func:`noise_correlations` returned for
-    ``generations``. A member with ``error_model="ar1"`` carries its errors
-    over in its own distribution; correlated draws around it would count the
-    correlation twice.
+    ``generations``. A member with an error model carries its errors over in
+    its own distribution; correlated draws around it would count the
+    correlation twice. So with a correlation, a member whose error model
+    ``"auto"`` chose draws around its network's own means instead, and one
+    given ``error_model="ar1"`` is refused.
     """
-    if correlation is not None and any(g.error_correlation is not None for g in generations):
+    if correlation is None:
+        return generations
+    if any(g.error_correlation is not None and not g.error_model_automatic for g in generations):
         raise ValueError(
             "noise_correlation must be 0 for a model with error_model='ar1': its "
-            "distribution already carries each error over to the next frame."
+            "distribution already carries each error over to the next frame; use "
+            "error_model='independent' (or 'auto') to draw correlated noise instead."
         )
+    return [replace(g, error_correlation=None) for g in generations]
 
 
 class SequenceMember(Protocol):

@@ -33,7 +33,7 @@ from ._finite_outputs import check_finite_outputs
 from ._nn import devices, inference
 from ._scoring import gaussian_log_density, gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from, seeds_from
-from ._sequence_member import check_no_noise_correlation, noise_correlations
+from ._sequence_member import noise_correlations, with_noise_correlation
 from ._sequences import check_sequences, is_sequence_input
 from ._validation import StrictInterval, validate_method_params
 from .regressors import GRUSequenceRegressor
@@ -399,7 +399,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
             )
         seqs = check_sequences(self, X, reset=False)
         correlation = noise_correlations(generations, noise_correlation)
-        check_no_noise_correlation(generations, correlation)
+        generations = with_noise_correlation(generations, correlation)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
         with devices.torch_threads(first.n_threads):
             frames = inference.generate_stepwise(

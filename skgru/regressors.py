@@ -205,7 +205,7 @@ _SHARED_PARAMETERS = """
         ``noise_scale=1`` stray further (see the user guide's
         "probabilistic outputs" page). Needs held-out steps
         (``early_stopping``).
-    error_model : {"independent", "ar1"}, default="independent"
+    error_model : {"auto", "independent", "ar1"}, default="auto"
         How a next-step model's one-step errors relate from step to step.
         "independent": each step's distribution is the network's own mean
         and deviation. "ar1": each output's error, in units of its deviation,
@@ -222,7 +222,13 @@ _SHARED_PARAMETERS = """
         ``early_stopping`` to hold some out to matter (see the user guide's
         "probabilistic outputs" page). Only for next-step training
         (``y=None``), with ``loss="huber"``, ``"squared_error"`` or
-        ``"gaussian"``.
+        ``"gaussian"``. "auto" is "ar1" for next-step training with a point
+        loss (``"huber"`` or ``"squared_error"``), whose forecasts gain from
+        the errors they have seen, and "independent" otherwise: a Gaussian
+        network is made to be sampled, and its samples stray further from
+        the data when their errors carry over. With "auto", a
+        ``noise_correlation`` asked of :meth:`sample` draws around the
+        network's own means instead.
     dtype : {"float32", "float64"}, default="float32"
         Precision of the weights during training. Predictions are computed and
         returned in float64 whatever this is.
@@ -302,6 +308,10 @@ _ATTRIBUTES = """
     mean_reversion_ : float
         The share of its input's departure from the mean that the network's
         prediction gives up (``mean_reversion`` with "auto" resolved).
+    error_model_ : {"independent", "ar1"}
+        The error model that ``predict``, ``score``, ``score_samples`` and
+        ``sample`` use (``error_model`` with "auto" resolved; it follows
+        ``error_model`` if that is set after the fit).
     std_scale_ : ndarray of shape (`n_outputs_`,) or None
         The factor of each output's predicted standard deviation that
         ``calibrate_std`` found; None where the deviations are the network's own.
@@ -409,7 +419,7 @@ class GRUSequenceRegressor(BaseSequenceRegressor):
         epsilon=1.0,
         n_components=5,
         calibrate_std=False,
-        error_model="independent",
+        error_model="auto",
         dtype="float32",
         device="cpu",
         n_threads=1,

@@ -187,8 +187,16 @@ def test_input_changes_near_the_float_limit_give_finite_outputs_not_nan():
         model = GRUSequenceRegressor(hidden_size=4, max_iter=2, random_state=0).fit(X)
     assert model.module_.input_differences
     huge = np.tile([[1e308, -1e308], [-1e308, 1e308]], (5, 1))[None]
-    assert np.isfinite(model.predict(huge)).all()
-    assert np.isfinite(model.sample(huge, 3)).all()
+    own = model.set_params(error_model="independent")
+    assert np.isfinite(own.predict(huge)).all()
+    assert np.isfinite(own.sample(huge, 3)).all()
+    # The error model's errors overflow where the network's outputs do not:
+    # refused by name, never handed back as inf.
+    model.set_params(error_model="auto")
+    assert model.error_model_ == "ar1"
+    for method in (model.predict, model.score_samples, lambda X: model.sample(X, 3)):
+        with pytest.raises(ValueError, match="not finite"):
+            method(huge)
 
 
 def test_non_finite_outputs_are_refused_naming_the_cause():

@@ -38,6 +38,7 @@ def _model(walks, rho=RHO, cls=GRUSequenceRegressor, **params):
         "random_state": 0,
         "dtype": "float64",
         "window_length": 5,
+        "error_model": "independent",
         **params,
     }
     model = _quiet_fit(cls(**params), walks)
@@ -346,3 +347,105 @@ def test_a_fitted_models_network_decides_whether_it_can_carry_errors(walks):
     expected = _as(single, "ar1").predict(walks)
     changed = _as(single, "ar1").set_params(loss="gaussian_mixture")
     np.testing.assert_array_equal(changed.predict(walks), expected)
+
+
+# -------------------------------------------------------------------- auto
+
+
+@pytest.mark.parametrize(
+    ("loss", "resolved"),
+    [
+        ("huber", "ar1"),
+        ("squared_error", "ar1"),
+        ("gaussian", "independent"),
+        ("gaussian_mixture", "independent"),
+    ],
+)
+def test_auto_carries_errors_over_for_point_forecasts_of_the_next_step(walks, loss, resolved):
+    model = GRUSequenceRegressor(hidden_size=4, max_iter=2, n_components=2, loss=loss)
+    assert model.error_model == "auto"
+    assert not hasattr(model, "error_model_")
+    _quiet_fit(model, walks)
+    assert model.error_model_ == resolved
+    model.residual_autocorrelation_ = RHO
+    explicit = _as(model, resolved)
+    np.testing.assert_array_equal(model.predict(walks), explicit.predict(walks))
+    seeds = walks[:, :SEED_LENGTH]
+    np.testing.assert_array_equal(
+        model.sample(seeds, N_STEPS, noise_scale=1.0, random_state=3),
+        explicit.sample(seeds, N_STEPS, noise_scale=1.0, random_state=3),
+    )
+    if resolved == "ar1":
+        # Resolved to the error model, "auto" is not the network's own.
+        assert not np.allclose(model.predict(walks), _as(model, "independent").predict(walks))
+
+
+def test_auto_keeps_independent_errors_for_fits_with_targets(walks):
+    model = _quiet_fit(GRUSequenceRegressor(hidden_size=4, max_iter=2), walks, walks[:, :, :1])
+    assert model.error_model_ == "independent"
+    np.testing.assert_array_equal(model.predict(walks), _as(model, "independent").predict(walks))
+    one_per_sequence = _quiet_fit(
+        GRUSequenceRegressor(hidden_size=4, max_iter=2), walks[:, :, 1:], walks[:, -1, 0]
+    )
+    assert one_per_sequence.error_model_ == "independent"
+
+
+def test_the_resolved_error_model_follows_a_later_set_params(walks):
+    model = _model(walks, error_model="auto")
+    assert model.error_model_ == "ar1"
+    model.set_params(error_model="independent")
+    assert model.error_model_ == "independent"
+    np.testing.assert_array_equal(model.predict(walks), _as(model, "independent").predict(walks))
+    gaussian = _model(walks, loss="gaussian", error_model="ar1")
+    assert gaussian.error_model_ == "ar1"
+
+
+@pytest.mark.parametrize("value", [0.5, "fitted"])
+def test_with_auto_a_noise_correlation_draws_around_the_networks_own_means(walks, value):
+    auto = _model(walks, error_model="auto")
+    independent = _as(auto, "independent")
+    seeds = walks[:, :SEED_LENGTH]
+    drawn = auto.sample(seeds, N_STEPS, noise_scale=1.0, noise_correlation=value, random_state=5)
+    np.testing.assert_array_equal(
+        drawn,
+        independent.sample(
+            seeds, N_STEPS, noise_scale=1.0, noise_correlation=value, random_state=5
+        ),
+    )
+    # Without a correlation the draws are the error model's.
+    np.testing.assert_array_equal(
+        auto.sample(seeds, N_STEPS, noise_scale=1.0, random_state=5),
+        _as(auto, "ar1").sample(seeds, N_STEPS, noise_scale=1.0, random_state=5),
+    )
+    assert not np.allclose(
+        auto.sample(seeds, N_STEPS, noise_scale=1.0, random_state=5),
+        independent.sample(seeds, N_STEPS, noise_scale=1.0, random_state=5),
+    )
+
+
+def test_an_ensemble_of_auto_members_draws_correlated_noise_around_their_means(walks):
+    member = GRUSequenceRegressor(hidden_size=5, max_iter=5, dtype="float64")
+    auto = _quiet_fit(SeedEnsembleRegressor(member, n_estimators=2, random_state=0), walks)
+    for m in auto.estimators_:
+        assert m.error_model_ == "ar1"
+        m.residual_autocorrelation_ = RHO
+    independent = copy.deepcopy(auto)
+    for m in independent.estimators_:
+        m.set_params(error_model="independent")
+    seeds = walks[:, :SEED_LENGTH]
+    np.testing.assert_array_equal(
+        auto.sample(seeds, N_STEPS, noise_scale=1.0, noise_correlation=0.5, random_state=2),
+        independent.sample(seeds, N_STEPS, noise_scale=1.0, noise_correlation=0.5, random_state=2),
+    )
+    # Beside a member given "ar1" explicitly, the correlation is refused.
+    mixed = copy.deepcopy(auto)
+    mixed.estimators_[1].set_params(error_model="ar1")
+    with pytest.raises(ValueError, match="noise_correlation must be 0"):
+        mixed.sample(seeds, N_STEPS, noise_scale=1.0, noise_correlation=0.5)
+
+
+def test_a_model_saved_with_auto_loads_with_auto(walks, tmp_path):
+    model = _model(walks, error_model="auto")
+    loaded = load(save(model, tmp_path / "model.skgru"))
+    assert loaded.error_model == "auto" and loaded.error_model_ == "ar1"
+    np.testing.assert_array_equal(loaded.predict(walks), model.predict(walks))

@@ -94,7 +94,10 @@ def test_score_samples_scores_the_next_steps_when_y_is_none(loss, walks):
 
 
 def test_squared_error_models_give_their_residual_std(walks):
-    model = _quiet_fit(GRUSequenceRegressor(hidden_size=4, max_iter=3, random_state=0), walks)
+    model = GRUSequenceRegressor(
+        hidden_size=4, max_iter=3, error_model="independent", random_state=0
+    )
+    model = _quiet_fit(model, walks)
     mean, std = model.predict(walks, return_std=True)
     np.testing.assert_array_equal(mean, model.predict(walks))
     np.testing.assert_array_equal(std, np.broadcast_to(model.residual_std_, mean.shape))

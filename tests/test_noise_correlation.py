@@ -29,7 +29,15 @@ def walks():
 
 
 def _model(walks, **params):
-    params = {"hidden_size": 5, "max_iter": 5, "random_state": 0, "dtype": "float64", **params}
+    # The network's own errors, around which correlated noise is drawn.
+    params = {
+        "hidden_size": 5,
+        "max_iter": 5,
+        "random_state": 0,
+        "dtype": "float64",
+        "error_model": "independent",
+        **params,
+    }
     return _quiet_fit(GRUSequenceRegressor(**params), walks)
 
 

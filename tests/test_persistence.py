@@ -1288,7 +1288,8 @@ def test_safe_round_trip_of_a_pipeline_fitted_on_the_mit_data(walk_windows, tmp_
 
 @pytest.mark.parametrize("cls", [GRUSequenceRegressor, TanhSequenceRegressor])
 def test_a_pickle_saved_before_ema_momentum_loads_as_it_was_trained(cls, seqs):
-    model = _small(cls, {}).fit(seqs)
+    # Such a model predicted with independent errors, the one error model then.
+    model = _small(cls, {"error_model": "independent"}).fit(seqs)
     state = model.__getstate__()
     # What a model pickled before the parameters existed holds.
     del state["ema_momentum"], state["rollout_weight"], state["rollout_noise_scale"]
@@ -1336,7 +1337,7 @@ def test_a_safe_file_written_before_a_network_option_loads_as_it_was_trained(
 
 
 def test_a_safe_file_written_before_ema_momentum_loads_as_it_was_trained(seqs, tmp_path):
-    model = _small(GRUSequenceRegressor, {}).fit(seqs)
+    model = _small(GRUSequenceRegressor, {"error_model": "independent"}).fit(seqs)
     path = save(model, tmp_path / "m.skgru")
 
     def drop(document, arrays):

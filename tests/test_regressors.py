@@ -397,6 +397,7 @@ def test_early_stopping_keeps_the_starting_weights_when_no_epoch_beats_them():
         learning_rate_init=5.0,
         max_grad_norm=None,
         n_iter_no_change=5,
+        error_model="independent",  # the network's own predictions
         random_state=0,
     )
     with warnings.catch_warnings():

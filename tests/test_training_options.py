@@ -600,6 +600,7 @@ def test_residual_next_step_training_starts_at_zero_velocity():
         residual=True,
         learning_rate_init=1e-12,
         early_stopping=False,
+        error_model="independent",  # the network's own predictions
         random_state=0,
     )
     with warnings.catch_warnings():
