@@ -1014,17 +1014,19 @@ def test_the_cmu_validation_scores_each_after_fit_change_on_the_network_as_fitte
     from skgru.datasets import load_cmu_motion_prediction
 
     data = load_cmu_motion_prediction(cmu_path)
-    ar1, nothing = {"error_model": "ar1"}, {}
+    ar1, independent = {"error_model": "ar1"}, {"error_model": "independent"}
 
     def by_change(order):
         entries = cmu_validation.score_fold(data, "walking", 1, {}, 0, True, after_fit=order)
         return {json.dumps(e["after_fit"]): e["ratio"] for e in entries}
 
-    forward, backward = by_change((nothing, ar1)), by_change((ar1, nothing))
-    assert set(forward) == {"{}", '{"error_model": "ar1"}'}
+    forward, backward = by_change((independent, ar1)), by_change((ar1, independent))
+    assert set(forward) == {'{"error_model": "independent"}', '{"error_model": "ar1"}'}
     for key in forward:
         np.testing.assert_allclose(forward[key], backward[key], rtol=1e-12)
-    assert not np.allclose(forward["{}"], forward['{"error_model": "ar1"}'])
+    assert not np.allclose(
+        forward['{"error_model": "independent"}'], forward['{"error_model": "ar1"}']
+    )
 
 
 def _is_stretch_of(window, take):

@@ -217,13 +217,15 @@ def test_a_model_with_an_error_model_trains_and_generates_from_the_command(train
     read = read_motions([walk], trained_motion.frame_rate)[0]
     seed = dataclasses.replace(trained_motion, channels=read.channels)
     generated = {}
-    for error_model in ("independent", "ar1"):
+    for error_model in ("independent", "ar1", "auto"):
         assert main([*argv, "--error-model", error_model]) == 0
         fitted[-1].set_params(error_model=error_model)
         expected = generate_motion(fitted, seed, 9, seed_frames=20, noise_scale=1.0, random_state=3)
         np.testing.assert_allclose(np.load(out), expected.channels, atol=1e-9)
         generated[error_model] = expected.channels
     assert np.abs(generated["ar1"] - generated["independent"]).max() > 0
+    # skgru train's networks are Gaussian, for which "auto" keeps independent errors.
+    np.testing.assert_array_equal(generated["auto"], generated["independent"])
     assert load(model)[-1].error_model == "ar1"
 
 

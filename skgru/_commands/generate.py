@@ -223,11 +223,13 @@ def add_parser(commands):
     )
     parser.add_argument(
         "--error-model",
-        choices=("independent", "ar1"),
+        choices=("auto", "independent", "ar1"),
         default=None,
         help="how the model's one-step errors carry over to the next frames: 'ar1' takes "
         "each frame's error into the next one's distribution, 'independent' draws every "
-        "frame on its own (default: the model's own; skgru train's recipe is 'independent')",
+        "frame on its own, 'auto' is 'ar1' for a network of point predictions and "
+        "'independent' for one with a distribution (default: the model's own; skgru "
+        "train's recipe is 'independent')",
     )
     parser.add_argument(
         "--random-state", metavar="R", type=int, default=None, help="seed of the noise"
