@@ -278,7 +278,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
     def _is_mixture(self):
         return self.module_.is_mixture
 
-    def _check_error_model(self, target_type, mixture=None):
+    def _check_error_model(self, target_type, mixture=None, error_model=None):
         """Raise if ``error_model="ar1"`` cannot apply to a fit of ``target_type``.
 
         The error model needs each step's previous target, which only
@@ -286,9 +286,11 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         fixed deviation) to standardise the errors by. ``mixture`` says
         whether the network outputs a mixture: a fitted model's network
         decides, since ``error_model`` may be set after a fit and ``loss``
-        may have changed since; before a fit, ``loss`` does.
+        may have changed since; before a fit, ``loss`` does. ``error_model``
+        is the value to check, the parameter's by default (a fit's resolved
+        one where "auto" chose it).
         """
-        if self.error_model != "ar1":
+        if (self.error_model if error_model is None else error_model) != "ar1":
             return
         if target_type != targets.NEXT_STEP:
             raise ValueError(
@@ -318,9 +320,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
 
     def _error_correlation(self):
         """The fitted ``rho`` of the "ar1" error model, or None for independent errors."""
-        if self.error_model_ != "ar1":
+        resolved = self.error_model_
+        if resolved != "ar1":
             return None
-        self._check_error_model(self._target_type, mixture=self._is_mixture())
+        self._check_error_model(self._target_type, mixture=self._is_mixture(), error_model=resolved)
         return self.residual_autocorrelation_
 
     def _forward(self, seqs, with_std=False):
@@ -381,7 +384,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             network outputs with ``loss="gaussian"`` (times :attr:`std_scale_`
             with ``calibrate_std=True``), and the training residuals'
             (:attr:`residual_std_`) with ``loss="huber"`` or
-            ``"squared_error"``.
+            ``"squared_error"``. With the "ar1" error model
+            (:attr:`error_model_`; the default for next-step point
+            predictions) each step after a sequence's first has
+            ``sqrt(1 - rho**2)`` times that.
 
         Returns
         -------
@@ -545,7 +551,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             a Gaussian around the mean before it is fed back, with the
             network's predicted standard deviation times ``noise_scale`` for
             ``loss="gaussian"``, and ``noise_scale * residual_std_`` (the
-            per-output residual standard deviation on the training data) for
+            per-output residual standard deviation on the training data;
+            ``sqrt(1 - rho**2)`` times it under the "ar1" error model) for
             ``loss="huber"`` or ``"squared_error"``. With ``loss="gaussian_mixture"`` each
             frame is ``mean + noise_scale * (draw - mean)``, ``draw`` a draw
             from the predicted mixture (1 samples the model's distribution).
@@ -585,7 +592,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self)
         generation = self._generation()
-        correlation = noise_correlations([generation], noise_correlation)
+        # Without noise there are no draws to correlate, and the mean path
+        # keeps the model's own error model.
+        correlation = noise_correlations([generation], noise_correlation) if noise_scale else None
         seqs = check_sequences(self, X, reset=False)
         shape = dict(batch_size=generation.batch_size, chunk_length=generation.chunk_length)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None

@@ -377,7 +377,10 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
             as in the members' ``sample`` (with ``draw="members"``, the draw
             of the member chosen); "fitted" takes for each output the mean
             of the members' ``residual_autocorrelation_``. 0 draws every
-            frame on its own.
+            frame on its own. Unused when ``noise_scale == 0``. A member
+            given ``error_model="ar1"`` carries its errors over itself, and
+            then this must stay 0; members whose ``error_model="auto"``
+            chose "ar1" draw around their network's own means instead.
         random_state : int, RandomState instance or None, default=None
             Seeds the noise; unused when ``noise_scale == 0``.
 
@@ -398,7 +401,9 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
                 "share one: give them all the same device and refit."
             )
         seqs = check_sequences(self, X, reset=False)
-        correlation = noise_correlations(generations, noise_correlation)
+        # Without noise there are no draws to correlate, and the mean path
+        # keeps the members' error models.
+        correlation = noise_correlations(generations, noise_correlation) if noise_scale else None
         generations = with_noise_correlation(generations, correlation)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
         with devices.torch_threads(first.n_threads):

@@ -323,7 +323,9 @@ _ATTRIBUTES = """
     residual_std_ : ndarray of shape (`n_outputs_`,)
         Standard deviation of each output's training residuals: the standard
         deviation of ``predict(X, return_std=True)`` and the noise scale of
-        :meth:`sample` with ``loss="huber"`` or ``"squared_error"``.
+        :meth:`sample` with ``loss="huber"`` or ``"squared_error"`` and
+        independent errors (under the "ar1" error model, ``sqrt(1 -
+        rho**2)`` times it after a sequence's first step).
     residual_autocorrelation_ : ndarray of shape (`n_outputs_`,)
         Each output's correlation between the one-step errors of consecutive
         steps (in units of the predicted standard deviation with a Gaussian

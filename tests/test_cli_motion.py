@@ -229,6 +229,23 @@ def test_a_model_with_an_error_model_trains_and_generates_from_the_command(train
     assert load(model)[-1].error_model == "ar1"
 
 
+def test_generate_error_model_auto_takes_the_error_model_for_point_predictions(trained):
+    folder, walk, _ = trained
+    model = folder / "huber.skgru"
+    point = ["--param", "loss='huber'", "--param", "rollout_noise_scale=0.0"]
+    assert main(["train", str(walk), "--out", str(model), *TINY, *point]) == 0
+    assert load(model)[-1].error_model == "independent"  # as skgru train's recipe sets it
+    out = folder / "huber.npy"
+    argv = ["generate", str(model), "--seed", str(walk), "--frames", "9", "--out", str(out)]
+    argv += ["--overwrite", "--seed-frames", "20"]
+    generated = {}
+    for error_model in ("independent", "ar1", "auto"):
+        assert main([*argv, "--error-model", error_model]) == 0
+        generated[error_model] = np.load(out)
+    np.testing.assert_array_equal(generated["auto"], generated["ar1"])
+    assert np.abs(generated["ar1"] - generated["independent"]).max() > 0
+
+
 def test_generate_sets_the_error_model_of_every_network_of_an_ensemble():
     from skgru._commands.generate import _set_error_model
     from skgru.recipes import make_motion_pipeline

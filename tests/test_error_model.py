@@ -361,23 +361,35 @@ def test_a_fitted_models_network_decides_whether_it_can_carry_errors(walks):
         ("gaussian_mixture", "independent"),
     ],
 )
-def test_auto_carries_errors_over_for_point_forecasts_of_the_next_step(walks, loss, resolved):
-    model = GRUSequenceRegressor(hidden_size=4, max_iter=2, n_components=2, loss=loss)
+@pytest.mark.parametrize("cls", [GRUSequenceRegressor, TanhSequenceRegressor])
+def test_auto_carries_errors_over_for_point_forecasts_of_the_next_step(walks, loss, resolved, cls):
+    model = cls(hidden_size=4, max_iter=2, n_components=2, loss=loss)
     assert model.error_model == "auto"
     assert not hasattr(model, "error_model_")
     _quiet_fit(model, walks)
     assert model.error_model_ == resolved
     model.residual_autocorrelation_ = RHO
     explicit = _as(model, resolved)
+    # Every way of answering uses the resolved model.
     np.testing.assert_array_equal(model.predict(walks), explicit.predict(walks))
+    if loss != "gaussian_mixture":
+        for got, expected in zip(
+            model.predict(walks, return_std=True), explicit.predict(walks, return_std=True)
+        ):
+            np.testing.assert_array_equal(got, expected)
+    np.testing.assert_array_equal(model.score_samples(walks), explicit.score_samples(walks))
+    assert model.score(walks) == explicit.score(walks)
     seeds = walks[:, :SEED_LENGTH]
     np.testing.assert_array_equal(
         model.sample(seeds, N_STEPS, noise_scale=1.0, random_state=3),
         explicit.sample(seeds, N_STEPS, noise_scale=1.0, random_state=3),
     )
+    np.testing.assert_array_equal(model.sample(seeds, N_STEPS), explicit.sample(seeds, N_STEPS))
     if resolved == "ar1":
         # Resolved to the error model, "auto" is not the network's own.
-        assert not np.allclose(model.predict(walks), _as(model, "independent").predict(walks))
+        independent = _as(model, "independent")
+        assert not np.allclose(model.predict(walks), independent.predict(walks))
+        assert not np.allclose(model.score_samples(walks), independent.score_samples(walks))
 
 
 def test_auto_keeps_independent_errors_for_fits_with_targets(walks):
@@ -398,6 +410,34 @@ def test_the_resolved_error_model_follows_a_later_set_params(walks):
     np.testing.assert_array_equal(model.predict(walks), _as(model, "independent").predict(walks))
     gaussian = _model(walks, loss="gaussian", error_model="ar1")
     assert gaussian.error_model_ == "ar1"
+
+
+def test_without_noise_a_noise_correlation_leaves_the_mean_path_to_the_error_model(walks):
+    seeds = walks[:, :SEED_LENGTH]
+    auto = _model(walks, error_model="auto")
+    ar1 = _as(auto, "ar1")
+    mean_path = ar1.sample(seeds, N_STEPS)
+    for model in (auto, ar1):
+        for value in (0.5, "fitted"):
+            np.testing.assert_array_equal(
+                model.sample(seeds, N_STEPS, noise_correlation=value), mean_path
+            )
+    member = GRUSequenceRegressor(hidden_size=5, max_iter=5, dtype="float64")
+    ensemble = _quiet_fit(SeedEnsembleRegressor(member, n_estimators=2, random_state=0), walks)
+    np.testing.assert_array_equal(
+        ensemble.sample(seeds, N_STEPS, noise_correlation=0.5), ensemble.sample(seeds, N_STEPS)
+    )
+    assert not np.allclose(
+        ensemble.sample(seeds, N_STEPS),
+        _independent_members(ensemble).sample(seeds, N_STEPS),
+    )
+
+
+def _independent_members(ensemble):
+    independent = copy.deepcopy(ensemble)
+    for m in independent.estimators_:
+        m.set_params(error_model="independent")
+    return independent
 
 
 @pytest.mark.parametrize("value", [0.5, "fitted"])
