@@ -28,7 +28,7 @@ from ._nn.error_model import correct_steps
 from ._nn.network import SequenceNetwork
 from ._scoring import gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from
-from ._sequence_member import Generation, noise_correlations, with_noise_correlation
+from ._sequence_member import Generation, sampling_noise
 from ._sequences import (
     adopt_input_attributes,
     check_sequences,
@@ -592,13 +592,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self)
         generation = self._generation()
-        # Without noise there are no draws to correlate, and the mean path
-        # keeps the model's own error model.
-        correlation = noise_correlations([generation], noise_correlation) if noise_scale else None
         seqs = check_sequences(self, X, reset=False)
+        (generation,), correlation = sampling_noise([generation], noise_correlation, noise_scale)
         shape = dict(batch_size=generation.batch_size, chunk_length=generation.chunk_length)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
-        (generation,) = with_noise_correlation([generation], correlation)
         if generation.error_correlation is not None:
             with devices.torch_threads(generation.n_threads):
                 frames = inference.generate_stepwise(

@@ -52,6 +52,18 @@ class Generation:
     n_threads: object
 
 
+def sampling_noise(generations, noise_correlation, noise_scale):
+    """The generations and the per-output noise correlation that ``sample`` draws with.
+
+    The correlation is None for independent draws, and without noise
+    (``noise_scale == 0``), where there are no draws to correlate and the
+    mean path keeps each member's error model. See
+    :func:`noise_correlations` and :func:`with_noise_correlation`.
+    """
+    correlation = noise_correlations(generations, noise_correlation) if noise_scale else None
+    return with_noise_correlation(generations, correlation), correlation
+
+
 def noise_correlations(generations, noise_correlation):
     """The per-output ``noise_correlation`` that ``sample`` draws with, or None.
 

@@ -33,7 +33,7 @@ from ._finite_outputs import check_finite_outputs
 from ._nn import devices, inference
 from ._scoring import gaussian_log_density, gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from, seeds_from
-from ._sequence_member import noise_correlations, with_noise_correlation
+from ._sequence_member import sampling_noise
 from ._sequences import check_sequences, is_sequence_input
 from ._validation import StrictInterval, validate_method_params
 from .regressors import GRUSequenceRegressor
@@ -401,10 +401,7 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
                 "share one: give them all the same device and refit."
             )
         seqs = check_sequences(self, X, reset=False)
-        # Without noise there are no draws to correlate, and the mean path
-        # keeps the members' error models.
-        correlation = noise_correlations(generations, noise_correlation) if noise_scale else None
-        generations = with_noise_correlation(generations, correlation)
+        generations, correlation = sampling_noise(generations, noise_correlation, noise_scale)
         generator = devices.make_generator(seed_from(random_state)) if noise_scale else None
         with devices.torch_threads(first.n_threads):
             frames = inference.generate_stepwise(
