@@ -469,9 +469,7 @@ def test_an_ensemble_of_auto_members_draws_correlated_noise_around_their_means(w
     for m in auto.estimators_:
         assert m.error_model_ == "ar1"
         m.residual_autocorrelation_ = RHO
-    independent = copy.deepcopy(auto)
-    for m in independent.estimators_:
-        m.set_params(error_model="independent")
+    independent = _independent_members(auto)
     seeds = walks[:, :SEED_LENGTH]
     np.testing.assert_array_equal(
         auto.sample(seeds, N_STEPS, noise_scale=1.0, noise_correlation=0.5, random_state=2),
