@@ -361,7 +361,7 @@ def _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
         list(getattr(estimator, "validation_scores_", None) or []),
         estimator.n_iter_,
     )
-    return TrainingStart(copy.deepcopy(estimator.module_), optimizer_state, True, history)
+    return TrainingStart(devices.copy_module(estimator.module_), optimizer_state, True, history)
 
 
 def _output_kind(estimator):

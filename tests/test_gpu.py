@@ -188,6 +188,35 @@ def test_a_cuda_model_pickles_to_a_cpu_only_machine(cls, extra, seqs, cuda, monk
     assert _on(again, "cuda")
 
 
+@pytest.mark.parametrize("dtype", ["float32", "float64"])
+def test_a_warm_start_on_cuda_keeps_the_recurrent_weights_in_one_block(seqs, cuda, dtype):
+    # A warm start trains a copy of the network; cuDNN warns at every call of
+    # a copy whose recurrent weights were not put back into one block.
+    model = _make(GRUSequenceRegressor, {}, device="cuda", dtype=dtype).fit(seqs)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model.set_params(warm_start=True, max_iter=2).fit(seqs)
+        model.predict(seqs)
+        model.sample(seqs, 3, noise_scale=1.0, random_state=0)
+    chunks = [w for w in caught if "contiguous chunk of memory" in str(w.message)]
+    assert not chunks, [str(w.message) for w in chunks]
+
+
+@pytest.mark.parametrize("device", ["cpu", "cuda"])
+def test_a_cuda_default_device_changes_no_fit(seqs, cuda, device):
+    # The noise is drawn on the CPU whatever torch's default device; a user
+    # who sets that default to CUDA gets the same fits as without it.
+    params = dict(device=device, dtype="float64", rollout_steps=2, loss="gaussian")
+    expected = _make(GRUSequenceRegressor, {}, **params).fit(seqs)
+    with torch.device("cuda"):
+        model = _make(GRUSequenceRegressor, {}, **params).fit(seqs)
+        frames = model.sample(seqs, 3, noise_scale=1.0, random_state=0)
+    np.testing.assert_allclose(model.predict(seqs), expected.predict(seqs), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(
+        frames, expected.sample(seqs, 3, noise_scale=1.0, random_state=0), rtol=1e-9, atol=1e-12
+    )
+
+
 def test_device_auto_and_explicit_indices(seqs, cuda):
     auto = GRUSequenceRegressor(hidden_size=4, max_iter=2, device="auto", random_state=0).fit(seqs)
     assert _on(auto, "cuda")

@@ -39,7 +39,7 @@ class Deviations:
         Several proposals for one step (one per ensemble member) share the
         previous deviation; :meth:`commit` keeps the one that was used.
         """
-        z = torch.randn(shape, generator=self.generator, dtype=dtype).to(device)
+        z = torch.randn(shape, generator=self.generator, dtype=dtype, device="cpu").to(device)
         if self.correlation is None or self.last is None:
             return z
         return self._carried(self.last, z)
@@ -63,8 +63,12 @@ class Deviations:
         ones), so a generation's frames do not depend on how many are drawn
         at once, nor on how long the whole generation is.
         """
-        steps = [torch.randn((batch, d), generator=self.generator, dtype=dtype) for _ in range(k)]
-        z = (torch.stack(steps) if steps else torch.empty((0, batch, d), dtype=dtype)).to(device)
+        steps = [
+            torch.randn((batch, d), generator=self.generator, dtype=dtype, device="cpu")
+            for _ in range(k)
+        ]
+        empty = torch.empty((0, batch, d), dtype=dtype, device="cpu")
+        z = (torch.stack(steps) if steps else empty).to(device)
         if self.correlation is None:
             return z
         previous = self.last

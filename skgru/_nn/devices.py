@@ -97,6 +97,20 @@ def as_tensor_like(values, like):
     return torch.as_tensor(values, dtype=like.dtype, device=like.device)
 
 
+def copy_module(module):
+    """A deep copy of ``module`` that cuDNN can run as it runs the original.
+
+    A deep copy gives each recurrent layer's weights memory of their own;
+    on CUDA cuDNN then warns at every call and gathers them again, so the
+    copy's weights are put back into one block (a no-op on the CPU).
+    """
+    duplicate = copy.deepcopy(module)
+    for layer in duplicate.modules():
+        if isinstance(layer, torch.nn.RNNBase):
+            layer.flatten_parameters()
+    return duplicate
+
+
 def to_cpu_copy(module):
     """A copy of ``module`` with every tensor on the CPU; the original stays put."""
     return copy.deepcopy(module).cpu()

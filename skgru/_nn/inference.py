@@ -274,7 +274,8 @@ def _draw_from_one_member(modules, outputs, stds, means, x, generator, deviation
             deviations.commit(proposals[0])
         return draws[0]
     draws = torch.stack(draws)
-    choice = torch.randint(len(modules), (x.shape[0],), generator=generator).to(x.device)
+    choice = torch.randint(len(modules), (x.shape[0],), generator=generator, device="cpu")
+    choice = choice.to(x.device)
     rows = torch.arange(x.shape[0], device=x.device)
     if correlated:
         deviations.commit(torch.stack(proposals)[choice, rows])

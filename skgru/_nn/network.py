@@ -362,14 +362,16 @@ def mixture_draw(module, parts, x, generator, eps=None):
     """
     log_weights, means, stds = parts
     device, dtype = means.device, means.dtype
-    u = torch.rand(log_weights.shape[:-1] + (1,), generator=generator, dtype=dtype).to(device)
+    u = torch.rand(
+        log_weights.shape[:-1] + (1,), generator=generator, dtype=dtype, device="cpu"
+    ).to(device)
     cumulative = torch.cumsum(log_weights.exp(), dim=-1)
     choice = (cumulative < u).sum(dim=-1).clamp(max=module.n_components - 1)
     index = choice[..., None, None].expand(*choice.shape, 1, means.shape[-1])
     mean = torch.gather(means, -2, index).squeeze(-2)
     std = torch.gather(stds, -2, index).squeeze(-2)
     if eps is None:
-        eps = torch.randn(mean.shape, generator=generator, dtype=dtype).to(device)
+        eps = torch.randn(mean.shape, generator=generator, dtype=dtype, device="cpu").to(device)
     return module.to_target_units(mean + std * eps, x)
 
 
@@ -378,13 +380,15 @@ def build_network(generator, *args, **kwargs):
 
     torch's layers draw their default initialisation from the global generator
     while they are built; building under a forked state and re-initialising from
-    ``generator`` leaves the global state exactly as it was.
+    ``generator`` leaves the global state exactly as it was. The network is
+    built on the CPU, whose generator is the one forked, whatever torch's
+    default device; the fit moves it to its own.
     """
-    with torch.random.fork_rng(devices=[]):
+    with torch.random.fork_rng(devices=[]), torch.device("cpu"):
         network = SequenceNetwork(*args, **kwargs)
     return network.reset_parameters(generator)
 
 
 def _fill_uniform(param, bound, generator):
-    values = torch.rand(param.shape, generator=generator, dtype=torch.float64)
+    values = torch.rand(param.shape, generator=generator, dtype=torch.float64, device="cpu")
     param.copy_((values * 2.0 - 1.0) * bound)

@@ -142,7 +142,9 @@ class Trainer:
         if self.rollout_noise_scale and rollout_noise_correlation:
             rho = float(rollout_noise_correlation)
             dtype = next(module.parameters()).dtype
-            self._rollout_correlation = torch.full((module.output_size,), rho, dtype=dtype)
+            self._rollout_correlation = torch.full(
+                (module.output_size,), rho, dtype=dtype, device="cpu"
+            )
         self.ema_momentum = float(ema_momentum)
         # The moving average, and the raw weights while the module holds it.
         self._average = None
@@ -193,7 +195,7 @@ class Trainer:
     def _noisy(self, x):
         if not self.input_noise:
             return x
-        eps = torch.randn(x.shape, generator=self.generator, dtype=x.dtype)
+        eps = torch.randn(x.shape, generator=self.generator, dtype=x.dtype, device="cpu")
         return x + self.input_noise * eps.to(x.device)
 
     def _relative_to(self, standardised_target, x):
@@ -245,7 +247,7 @@ class Trainer:
         network = self.module
         length = x.shape[1]
         k = min(self.rollout_steps, length - 1)
-        p = int(torch.randint(1, length - k + 1, (1,), generator=self.generator))
+        p = int(torch.randint(1, length - k + 1, (1,), generator=self.generator, device="cpu"))
         head, h = network.standardised(x[:, :p])
         tail, _ = network.standardised(x[:, p:], h)
         outputs = [head, tail]
@@ -295,7 +297,9 @@ class Trainer:
             else:
                 std = network.standardised_std(output) * network.output_scale
                 if eps is None:
-                    eps = torch.randn(mean.shape, generator=self.generator, dtype=mean.dtype)
+                    eps = torch.randn(
+                        mean.shape, generator=self.generator, dtype=mean.dtype, device="cpu"
+                    )
                 offset = std * eps.to(mean.device)
         return mean + self.rollout_noise_scale * offset
 
