@@ -105,16 +105,19 @@ def train(estimator, seqs, target_type, y_values):
     # A forward pass only: the inference batch, larger, is faster.
     inference_batch = auto_parameters.inference_batch_size(estimator.batch_size)
     residuals = _residual_std(trainer, np.arange(len(samples)), inference_batch)
-    if estimator.calibrate_std:
-        # The held-out steps as predict() runs them: in their whole sequences,
-        # not in windows that start from a zero state.
+    # The held-out steps as predict() runs them: in their whole sequences,
+    # not in the windows of early stopping, which start from a zero state
+    # and, with a stride below their length, hold some steps twice.
+    whole = None
+    if validation is not None:
         whole = training.RealSteps(
             start.module, whole_held_out.inputs, whole_held_out.targets, whole_held_out.mask
         )
+    if estimator.calibrate_std:
         _calibrate_std(start.module, whole, inference_batch)
     # Held-out steps, where there are some: the training steps' errors are
     # those the network was fitted to, and carry over less than new ones.
-    scored = trainer.real_steps if validation is None else validation
+    scored = trainer.real_steps if whole is None else whole
     autocorrelation = lag_one_correlation(
         scored.standardised_errors(np.arange(len(scored)), inference_batch)
     )

@@ -89,9 +89,21 @@ def test_the_autocorrelation_is_of_the_training_steps_without_early_stopping(wal
     assert model.residual_autocorrelation_.shape == (3,)
 
 
-def test_the_autocorrelation_is_of_the_held_out_steps_with_early_stopping(walks):
-    # validation_fraction=0.2 of 29 targets holds out each sequence's last 6.
-    model = _model(walks, loss="gaussian", early_stopping=True, validation_fraction=0.2)
+@pytest.mark.parametrize("loss", ["gaussian", "huber"])
+@pytest.mark.parametrize("window_length", [None, 4])
+def test_the_autocorrelation_is_of_the_held_out_steps_with_early_stopping(
+    walks, loss, window_length
+):
+    # validation_fraction=0.2 of 29 targets holds out each sequence's last 6,
+    # measured as predict() runs them: in their whole sequences, not in the
+    # windows (each from a zero state, overlapping) that early stopping scores.
+    model = _model(
+        walks,
+        loss=loss,
+        early_stopping=True,
+        validation_fraction=0.2,
+        window_length=window_length,
+    )
     mean, std = model.predict(walks, return_std=True)
     errors = (walks[:, 1:] - mean[:, :-1]) / std[:, :-1]
     held_out = lag_one_correlation([errors[:, -6:]])
