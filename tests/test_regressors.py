@@ -9,7 +9,7 @@ from conftest import MODEL_FACTORIES
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.metrics import r2_score
 
-from skgru import GRUSequenceRegressor, TanhSequenceRegressor
+from skgru import GRUSequenceRegressor, SeedEnsembleRegressor, TanhSequenceRegressor
 from skgru._nn import devices, training
 from skgru._nn.network import SequenceNetwork
 from skgru._sequences import check_sequences
@@ -192,6 +192,41 @@ def test_sampled_frames_do_not_depend_on_how_many_are_drawn(loss, seqs):
     np.testing.assert_allclose(
         model.sample(seqs, 7, noise_scale=1.0, random_state=0), short, rtol=1e-10
     )
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"loss": "squared_error", "error_model": "independent"},
+        {"loss": "squared_error", "error_model": "ar1"},
+        {"loss": "gaussian"},
+        {"loss": "gaussian_mixture", "n_components": 2},
+    ],
+)
+def test_sampled_frames_do_not_depend_on_how_many_are_drawn_in_several_batches(params, seqs):
+    # Seeds of several lengths run in one batch per length, and many seeds in
+    # several batches; each batch's noise is its own, so the first frames of
+    # every seed are those of a shorter generation.
+    model = GRUSequenceRegressor(**{**FAST, **params, "batch_size": 1}).fit(seqs)
+    ragged = [seqs[0, :4], seqs[1, :6], seqs[2, :4]]
+    many = np.repeat(seqs[:1, :5], 66, axis=0)
+    for seeds in (ragged, many):
+        short = model.sample(seeds, 3, noise_scale=1.0, random_state=0)
+        longer = model.sample(seeds, 9, noise_scale=1.0, random_state=0)[:, :3]
+        np.testing.assert_allclose(longer, short, rtol=1e-10)
+    # The batches draw different noise: rows 0 and 64 of one seed differ.
+    frames = model.sample(many, 3, noise_scale=1.0, random_state=0)
+    assert not np.allclose(frames[0], frames[64])
+
+
+@pytest.mark.parametrize("draw", ["moments", "members"])
+def test_an_ensembles_samples_do_not_depend_on_how_many_are_drawn_in_several_batches(draw, seqs):
+    member = GRUSequenceRegressor(**{**FAST, "loss": "gaussian", "batch_size": 1})
+    ensemble = SeedEnsembleRegressor(member, n_estimators=2, random_state=0).fit(seqs)
+    for seeds in ([seqs[0, :4], seqs[1, :6]], np.repeat(seqs[:1, :5], 66, axis=0)):
+        short = ensemble.sample(seeds, 3, noise_scale=1.0, draw=draw, random_state=0)
+        longer = ensemble.sample(seeds, 9, noise_scale=1.0, draw=draw, random_state=0)
+        np.testing.assert_allclose(longer[:, :3], short, rtol=1e-10)
 
 
 def test_sample_needs_outputs_as_wide_as_the_inputs(seqs):

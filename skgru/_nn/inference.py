@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from .deviations import Deviations
-from .devices import module_device
+from .devices import make_generator, module_device
 from .error_model import ErrorTracker
 from .network import mixture_draw, mixture_mean
 from .stepper import Stepper
@@ -113,6 +113,23 @@ def _seed_groups(lengths, batch_size):
             yield int(length), members[start : start + batch_size]
 
 
+def _noisy_seed_groups(lengths, batch_size, generator):
+    """:func:`_seed_groups`, each group with the generator that draws its noise.
+
+    The first group draws from ``generator`` itself; each later one from a
+    generator of its own, seeded from ``generator``'s seed and the group's
+    first row. Drawn from one generator in turn, a later group's noise would
+    start where the groups before it stopped, and so change with
+    ``n_steps`` and with how long the other seeds are.
+    """
+    for k, (length, rows) in enumerate(_seed_groups(lengths, batch_size)):
+        if generator is None or k == 0:
+            yield length, rows, generator
+            continue
+        key = np.random.SeedSequence([generator.initial_seed(), int(rows[0])])
+        yield length, rows, make_generator(int(key.generate_state(1, dtype=np.uint64)[0]))
+
+
 def generate(
     module,
     seeds,
@@ -158,7 +175,7 @@ def generate(
     module.eval()
     stepper = Stepper(module)
     with torch.no_grad():
-        for length, rows in _seed_groups(lengths, batch_size):
+        for length, rows, group_generator in _noisy_seed_groups(lengths, batch_size, generator):
             h, last, x_last = _run_seed(module, seeds, rows, length, chunk_length)
             first_frame = module.from_standardised(last, x_last)[:, -1]
             if module.input_differences:
@@ -167,7 +184,7 @@ def generate(
                 h = h[0]
             noise = None
             if noise_scale is not None:
-                deviations = Deviations(_as_tensor(noise_correlation, dtype), generator)
+                deviations = Deviations(_as_tensor(noise_correlation, dtype), group_generator)
                 noise = _frame_noise(noise_scale, len(rows), deviations, device)
             contiguous = rows[-1] - rows[0] + 1 == len(rows)
             frames = stepper.run(
@@ -214,16 +231,16 @@ def generate_sampled(
     result = np.empty((n, n_steps, d), dtype=np.float64)
     module.eval()
     with torch.no_grad():
-        for length, rows in _seed_groups(lengths, batch_size):
+        for length, rows, group_generator in _noisy_seed_groups(lengths, batch_size, generator):
             h, standardised, x = _run_seed(module, seeds, rows, length, chunk_length)
-            deviations = Deviations(_as_tensor(noise_correlation, dtype), generator)
+            deviations = Deviations(_as_tensor(noise_correlation, dtype), group_generator)
             for step in range(n_steps):
                 if module.is_mixture:
                     parts = module.mixture(standardised)
                     mean = module.to_target_units(mixture_mean(*parts[:2]), x)
                     if noise_scale:
                         eps = _correlated_or_none(deviations, x)
-                        draw = mixture_draw(module, parts, x, generator, eps=eps)
+                        draw = mixture_draw(module, parts, x, group_generator, eps=eps)
                         mean = mean + noise_scale * (draw - mean)
                     x = mean
                 else:
@@ -412,7 +429,7 @@ def generate_stepwise(
     for module in modules:
         module.eval()
     with torch.no_grad():
-        for length, rows in _seed_groups(lengths, batch_size):
+        for length, rows, group_generator in _noisy_seed_groups(lengths, batch_size, generator):
             runs = [
                 _run_seed(module, seeds, rows, length, chunk_length, with_previous=True)
                 for module in modules
@@ -421,7 +438,7 @@ def generate_stepwise(
             outputs = [run[1] for run in runs]
             x = runs[0][2]
             trackers = _error_trackers(modules, runs, fixed, error_correlations, dtype, device)
-            deviations = Deviations(_as_tensor(noise_correlation, dtype), generator)
+            deviations = Deviations(_as_tensor(noise_correlation, dtype), group_generator)
             for step in range(n_steps):
                 means, stds = _step_distributions(
                     modules, outputs, fixed, trackers, x, with_std=bool(noise_scale)
@@ -429,7 +446,7 @@ def generate_stepwise(
                 previous, x = x, means.mean(dim=0)
                 if noise_scale and draw == "members":
                     sample = _draw_from_one_member(
-                        modules, outputs, stds, means, previous, generator, deviations
+                        modules, outputs, stds, means, previous, group_generator, deviations
                     )
                     x = x + noise_scale * (sample - x)
                 elif noise_scale:
