@@ -299,7 +299,7 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
                 "fit without y, or use error_model='independent'."
             )
         if mixture is None:
-            mixture = self.loss == "gaussian_mixture"
+            mixture = fitting.outputs_mixture(self)
         if mixture:
             raise ValueError(
                 "error_model='ar1' is for loss='huber', 'squared_error' or 'gaussian'; this "
@@ -446,6 +446,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
         if not self._is_mixture():
             true, mean, std, owner = self._scored_rows(seqs, y, method, with_std=True)
             return true, np.zeros((len(true), 1)), mean[:, None], std[:, None], owner
+        # Refuses an error model that a mixture cannot have, as predict does.
+        self._error_correlation()
         true, target_type, counts = self._scored_targets(seqs, y, method)
         with devices.torch_threads(self.n_threads):
             parts = inference.forward_mixture(

@@ -204,13 +204,14 @@ def _check_calibration(estimator, validating):
     """Refuse ``calibrate_std=True`` where there is nothing to calibrate, or nothing to do it on."""
     if not estimator.calibrate_std:
         return
-    if estimator.loss != "gaussian":
+    gaussian, n_components = _output_kind(estimator)
+    if not gaussian or n_components > 1:
         raise ValueError(
             "calibrate_std=True scales a Gaussian network's predicted deviations, "
             f"but loss={estimator.loss!r} "
             + (
                 "outputs a mixture, whose components' deviations have no one scale"
-                if estimator.loss == "gaussian_mixture"
+                if gaussian
                 else "predicts no deviations"
             )
             + '; use loss="gaussian", or calibrate_std=False.'
@@ -372,6 +373,14 @@ def _output_kind(estimator):
     if estimator.loss == "gaussian_mixture":
         return True, estimator.n_components
     return estimator.loss == "gaussian", 1
+
+
+def outputs_mixture(estimator):
+    """Whether ``estimator``'s loss trains a mixture of several Gaussians.
+
+    A mixture of one component is the network of ``loss="gaussian"``.
+    """
+    return _output_kind(estimator)[1] > 1
 
 
 def _build_module(estimator, n_features, n_outputs, samples, generator, resolved):

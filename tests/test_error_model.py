@@ -290,6 +290,20 @@ def test_the_error_model_needs_one_gaussian(walks):
         model.set_params(error_model="ar1").fit(walks)
 
 
+def test_a_mixture_of_one_component_carries_errors_as_one_gaussian(walks):
+    # n_components=1 trains the network of loss="gaussian", which can carry
+    # its errors and be calibrated, at fit time as after it.
+    params = {"hidden_size": 4, "max_iter": 2, "random_state": 0, "early_stopping": True}
+    params = {**params, "error_model": "ar1", "calibrate_std": True}
+    one = GRUSequenceRegressor(loss="gaussian_mixture", n_components=1, **params)
+    gaussian = GRUSequenceRegressor(loss="gaussian", **params)
+    one, gaussian = _quiet_fit(one, walks), _quiet_fit(gaussian, walks)
+    assert one.error_model_ == "ar1"
+    for a, b in zip(one.predict(walks, return_std=True), gaussian.predict(walks, return_std=True)):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(one.score_samples(walks), gaussian.score_samples(walks))
+
+
 def test_set_after_a_fit_with_targets_it_refuses_to_predict(walks):
     model = _quiet_fit(GRUSequenceRegressor(hidden_size=4, max_iter=2), walks, walks[:, :, :1])
     model.set_params(error_model="ar1")
@@ -341,8 +355,17 @@ def test_a_fitted_models_network_decides_whether_it_can_carry_errors(walks):
         walks,
     )
     mixture.set_params(error_model="ar1", loss="squared_error")
+    for method in (mixture.predict, mixture.score_samples, mixture.score):
+        with pytest.raises(ValueError, match="network is a mixture"):
+            method(walks)
+    member = GRUSequenceRegressor(
+        hidden_size=4, max_iter=2, loss="gaussian_mixture", n_components=2
+    )
+    ensemble = _quiet_fit(SeedEnsembleRegressor(member, n_estimators=2, random_state=0), walks)
+    for fitted in ensemble.estimators_:
+        fitted.set_params(error_model="ar1")
     with pytest.raises(ValueError, match="network is a mixture"):
-        mixture.predict(walks)
+        ensemble.score_samples(walks)
     single = _model(walks, loss="gaussian")
     expected = _as(single, "ar1").predict(walks)
     changed = _as(single, "ar1").set_params(loss="gaussian_mixture")
