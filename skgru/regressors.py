@@ -191,7 +191,7 @@ _SHARED_PARAMETERS = """
         network learns in. Unused with the other losses.
     n_components : int, default=5
         The number of Gaussians of ``loss="gaussian_mixture"``; unused with
-        the other losses.
+        the other losses. 1 trains the network of ``loss="gaussian"``.
     calibrate_std : bool, default=False
         With ``loss="gaussian"``: after training, multiply each output's
         predicted standard deviation by the root mean square of its
@@ -329,8 +329,9 @@ _ATTRIBUTES = """
     residual_autocorrelation_ : ndarray of shape (`n_outputs_`,)
         Each output's correlation between the one-step errors of consecutive
         steps (in units of the predicted standard deviation with a Gaussian
-        output), on the held-out steps when the fit held some out, else on
-        the training steps; 0 where no two consecutive steps are scored.
+        output), on the held-out steps when the fit held some out (in their
+        whole sequences, as ``predict`` runs them), else on the training
+        steps; 0 where no two consecutive steps are scored.
         What ``sample(noise_correlation="fitted")`` draws with.
 """
 

@@ -444,6 +444,16 @@ def test_errors_are_one_line_messages(trained, tmp_path, capsys):
         == 1
     )
     assert "bad.bvh, line" in capsys.readouterr().err
+    # a file of one frame, which has no step to learn or to start the root from
+    one = tmp_path / "one.bvh"
+    write_bvh(one, *_walk(1, 30.0), 30.0, ground_invariant=False)
+    argv = ["train", str(one), "--out", str(tmp_path / "m.skgru"), *TINY]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert f"{one}: it has 1 frame(s) at 30 fps, fewer than the 2 needed" in err
+    argv = ["generate", str(model), "--seed", str(one), "--seed-frames", "1", "--frames", "3"]
+    assert main([*argv, "--out", str(tmp_path / "x.bvh")]) == 1
+    assert "the seed has 1 frame" in capsys.readouterr().err
 
 
 def test_generate_motion_in_python(trained):
@@ -764,6 +774,13 @@ def test_a_model_saved_in_python_with_motion_metadata_generates_from_the_command
         (
             {k: v for k, v in motion_metadata(motion).items() if k != "end_sites"},
             "motion metadata lacks end_sites",
+        ),
+        *(
+            (
+                {**motion_metadata(motion), "frame_rate": rate},
+                f"gives the frame rate {rate!r}, not a positive number",
+            )
+            for rate in (0, -30.0, "30", None)
         ),
     ):
         save(model, saved, metadata=metadata)

@@ -297,6 +297,12 @@ def test_write_bad_input(mit, tmp_path):
         )
     with pytest.raises(ValueError, match=r"shape \(n_frames, 108\)"):
         write_bvh(tmp_path / "x.bvh", skeleton, motions[0][:, :49], 30.0, ground_invariant=True)
+    # Finite channels too large for angles: refused, and no file written.
+    absolute = skeleton.rest_channels(3)
+    absolute[2, 6] = 1e300
+    with pytest.raises(ValueError, match="frame 2 are too large to write as BVH"):
+        write_bvh(tmp_path / "huge.bvh", skeleton, absolute, 30.0, ground_invariant=False)
+    assert not (tmp_path / "huge.bvh").exists()
 
 
 def test_errors_name_the_file(tmp_path):

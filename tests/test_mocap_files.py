@@ -258,14 +258,53 @@ def test_read_motions_needs_one_skeleton(tmp_path):
     with pytest.raises(MotionFileError) as info:
         read_motions([first, other], 30.0)
     assert str(info.value) == (
-        f"{other}: its skeleton (2 joints) is not that of {first} (3 joints); "
+        f"{other}: its skeleton is not that of {first} (it lacks the joint(s) 'foot'); "
         "the motions must share one skeleton"
     )
     # the same joints under other names are another skeleton too
     renamed = tmp_path / "renamed.bvh"
-    write_bvh(renamed, *_walk(10, 30.0, names=("a", "b", "c")), 30.0, ground_invariant=False)
-    with pytest.raises(MotionFileError, match="renamed.bvh: its skeleton"):
+    write_bvh(renamed, *_walk(10, 30.0, names=("hips", "b", "c")), 30.0, ground_invariant=False)
+    with pytest.raises(
+        MotionFileError, match="renamed.bvh: its skeleton .*joint 1 is 'b', not 'knee'"
+    ):
         read_motions([first, renamed], 30.0)
+
+
+def _with_frame_time(path, text):
+    lines = path.read_text().splitlines()
+    at = next(i for i, line in enumerate(lines) if line.startswith("Frame Time:"))
+    lines[at] = f"Frame Time: {text}"
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_a_frame_time_written_with_few_decimals_is_the_rate_itself(tmp_path):
+    # 0.033333 is 30.0003 frames a second: the file's 30 fps, kept frame for
+    # frame, where resampling would interpolate every frame and drop the last.
+    path = tmp_path / "walk.bvh"
+    write_bvh(path, *_walk(90, 30.0), 30.0, ground_invariant=False)
+    _with_frame_time(path, "0.033333")
+    [motion] = read_motions([path], 30.0)
+    assert motion.n_frames == 90 and motion.frame_rate == 30.0
+    np.testing.assert_array_equal(motion.channels, read_bvh(path).channels)
+    # A rate 0.3% away is another rate, and is resampled.
+    _with_frame_time(path, "0.0334448")
+    [slower] = read_motions([path], 30.0)
+    np.testing.assert_allclose(slower.channels, resample(read_bvh(path), 30.0).channels)
+    assert not np.allclose(slower.channels, read_bvh(path).channels)
+
+
+def test_read_motions_refuses_motion_shorter_than_asked(tmp_path):
+    fast, short = tmp_path / "fast.bvh", tmp_path / "short.bvh"
+    write_bvh(fast, *_walk(3, 120.0), 120.0, ground_invariant=False)
+    write_bvh(short, *_walk(1, 30.0), 30.0, ground_invariant=False)
+    with pytest.raises(MotionFileError) as info:
+        read_motions([fast], 30.0, min_frames=2)
+    assert str(info.value) == (
+        f"{fast}: it has 1 frame(s) at 30 fps (3 at its 120 fps), fewer than the 2 needed"
+    )
+    with pytest.raises(MotionFileError, match=r"short.bvh: it has 1 frame\(s\) at 30 fps, fewer"):
+        read_motions([short], 30.0, min_frames=2)
+    assert read_motions([short], 30.0)[0].n_frames == 1
 
 
 def test_same_tree_compares_joints_and_parents_not_lengths():
@@ -278,3 +317,19 @@ def test_same_tree_compares_joints_and_parents_not_lengths():
     assert a.same_tree(longer) and longer.same_tree(a) and a != longer
     assert not a.same_tree(other_parents)
     assert not a.same_tree(renamed)
+
+
+def test_tree_difference_names_the_first_joint_that_differs():
+    from skgru.mocap import Skeleton
+
+    a = Skeleton(["root", "hip", "knee"], [-1, 0, 1], np.ones((3, 3)))
+    assert (
+        a.tree_difference(Skeleton(["root", "hip", "knee"], [-1, 0, 1], np.zeros((3, 3)))) is None
+    )
+    other_parents = Skeleton(["root", "hip", "knee"], [-1, 0, 0], np.ones((3, 3)))
+    assert a.tree_difference(other_parents) == "joint 'knee' has the parent 'root', not 'hip'"
+    renamed = Skeleton(["root", "hip", "shin"], [-1, 0, 1], np.ones((3, 3)))
+    assert a.tree_difference(renamed) == "joint 2 is 'shin', not 'knee'"
+    longer = Skeleton(["root", "hip", "knee", "foot"], [-1, 0, 1, 2], np.ones((4, 3)))
+    assert a.tree_difference(longer) == "it also has the joint(s) 'foot'"
+    assert longer.tree_difference(a) == "it lacks the joint(s) 'foot'"

@@ -99,8 +99,8 @@ def _seed_motion(args, trained, metadata):
     seed = read_motions([args.seed], trained.frame_rate, **options)[0]
     if not seed.skeleton.same_tree(trained.skeleton):
         raise CommandError(
-            f"--seed {args.seed}: its skeleton ({seed.skeleton.n_joints} joints) is not the one "
-            f"the model was trained on ({trained.skeleton.n_joints} joints)"
+            f"--seed {args.seed}: its skeleton is not the one the model was trained on "
+            f"({trained.skeleton.tree_difference(seed.skeleton)})"
         )
     seed = dataclasses.replace(trained, channels=seed.channels)
     if seed.n_frames < args.seed_frames:

@@ -72,7 +72,10 @@ def train(args, out=print):
     params = dict(parse_param(p) for p in args.param)
     # Before the files are read: a mistyped --param is found at once.
     model = make_model(params, random_state=args.random_state, verbose=not args.quiet)
-    motions = read_motions(args.files, args.frame_rate, units=args.units, **reading_options(args))
+    # Each file's frames are learnt from the steps between them.
+    motions = read_motions(
+        args.files, args.frame_rate, min_frames=2, units=args.units, **reading_options(args)
+    )
     n_frames = sum(m.n_frames for m in motions)
     out(
         f"{len(motions)} motion(s), {n_frames} frames at {args.frame_rate:g} fps, "

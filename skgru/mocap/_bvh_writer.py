@@ -131,6 +131,12 @@ def write_bvh(
         Digits after the decimal point for angles (degrees) and positions,
         0 to 17.
 
+    Raises
+    ------
+    ValueError
+        If the channels do not fit the skeleton, or are too large to give
+        finite angles and positions; no file is written then.
+
     Notes
     -----
     Every joint is written with three rotation channels, so rotations of leaf
@@ -178,12 +184,23 @@ def write_bvh(
         for j in range(n_joints)
     ]
     columns = []
-    for j in _depth_first(skeleton):
-        if moving[j]:
-            columns.append(per_joint[:, j, 3:6] @ Q.T)
-        R_file = Q @ expmap_to_matrix(per_joint[:, j, 0:3]) @ Q.T
-        columns.append(matrix_to_euler(R_file, orders[j], degrees=True))
+    # Refused below, as a whole, where the values overflow.
+    with np.errstate(over="ignore", invalid="ignore"):
+        for j in _depth_first(skeleton):
+            if moving[j]:
+                columns.append(per_joint[:, j, 3:6] @ Q.T)
+            R_file = Q @ expmap_to_matrix(per_joint[:, j, 0:3]) @ Q.T
+            columns.append(matrix_to_euler(R_file, orders[j], degrees=True))
     values = np.concatenate(columns, axis=1) if columns else np.empty((n_frames, 0))
+    # Finite channels can still be too large to turn into angles and
+    # positions (rotations near the float limit), and a file of nan reads
+    # back as no motion.
+    if not np.all(np.isfinite(values)):
+        frame = int(np.flatnonzero(~np.isfinite(values).all(axis=1))[0])
+        raise ValueError(
+            f"channels of frame {frame} are too large to write as BVH angles and "
+            "positions (they give values that are not finite)"
+        )
 
     fmt = f"{{:.{int(decimals)}f}}"
     out = ["HIERARCHY"]

@@ -7,6 +7,7 @@ any of them is used the same way; :func:`read_motions` reads several files of
 one skeleton at one frame rate, as a model is trained on them.
 """
 
+import dataclasses
 import os
 from pathlib import Path
 
@@ -25,6 +26,12 @@ __all__ = ["MotionFileError", "find_asf", "read_motion_file", "read_motions"]
 
 # The extensions read_motion_file knows, in the order its messages list them.
 _SUFFIXES = (".bvh", ".amc", ".mat")
+
+#: Frame rates this close (relatively) are one rate. A frame time written
+#: with six decimals (0.033333 for 30 frames a second) is 1e-5 off, four
+#: significant digits 1e-4; motion played 0.1% faster or slower looks the
+#: same, where resampling would interpolate every frame and can drop the last.
+SAME_RATE_RTOL = 1e-3
 
 # The MIT file gives no channel layout; these are the BVH channels its motion
 # is written back with (root position, then a ZXY rotation per joint).
@@ -178,7 +185,7 @@ def read_motion_file(path, *, asf=None, up_axis="y", amc_frame_rate=120.0, units
     return _mit_motions(path)
 
 
-def read_motions(paths, frame_rate, **options):
+def read_motions(paths, frame_rate, *, min_frames=1, **options):
     """Read motion files of one skeleton, all at one frame rate.
 
     Parameters
@@ -187,7 +194,11 @@ def read_motions(paths, frame_rate, **options):
         The files, in any of the formats of :func:`read_motion_file`.
     frame_rate : float
         Frames per second of the result; motion at another rate is
-        resampled (:func:`~skgru.mocap.resample`).
+        resampled (:func:`~skgru.mocap.resample`). A rate within 0.1% of it
+        (a frame time written with few decimals) is taken as this rate, and
+        its frames kept as they are.
+    min_frames : int, default=1
+        The fewest frames that each motion must have at ``frame_rate``.
     **options
         Keyword arguments of :func:`read_motion_file` (``asf``, ``up_axis``,
         ``amc_frame_rate``, ``units``), the same for every file.
@@ -201,7 +212,8 @@ def read_motions(paths, frame_rate, **options):
     ------
     MotionFileError
         If a file's skeleton (its joint names and tree) is not that of the
-        first file, or for the reasons :func:`read_motion_file` gives.
+        first file, if a motion has fewer than ``min_frames`` frames at
+        ``frame_rate``, or for the reasons :func:`read_motion_file` gives.
     OSError, ValueError
         As :func:`read_motion_file` raises them.
 
@@ -225,11 +237,25 @@ def read_motions(paths, frame_rate, **options):
                 first = (path, motion.skeleton)
             elif not motion.skeleton.same_tree(first[1]):
                 raise MotionFileError(
-                    f"{os.fspath(path)}: its skeleton ({motion.skeleton.n_joints} joints) is not "
-                    f"that of {os.fspath(first[0])} ({first[1].n_joints} joints); the motions "
-                    "must share one skeleton"
+                    f"{os.fspath(path)}: its skeleton is not that of {os.fspath(first[0])} "
+                    f"({first[1].tree_difference(motion.skeleton)}); the motions must share "
+                    "one skeleton"
                 )
-            if not np.isclose(motion.frame_rate, frame_rate, rtol=1e-9):
+            recorded = motion
+            resampled = not np.isclose(motion.frame_rate, frame_rate, rtol=SAME_RATE_RTOL, atol=0.0)
+            if resampled:
                 motion = resample(motion, frame_rate)
+            else:
+                motion = dataclasses.replace(motion, frame_time=1.0 / float(frame_rate))
+            if motion.n_frames < min_frames:
+                before = (
+                    f" ({recorded.n_frames} at its {recorded.frame_rate:g} fps)"
+                    if resampled
+                    else ""
+                )
+                raise MotionFileError(
+                    f"{os.fspath(path)}: it has {motion.n_frames} frame(s) at "
+                    f"{float(frame_rate):g} fps{before}, fewer than the {min_frames} needed"
+                )
             motions.append(motion)
     return motions

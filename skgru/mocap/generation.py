@@ -134,6 +134,13 @@ def generate_motion(
         raise ValueError(
             f"the seed has {channels.shape[0]} frames, fewer than seed_frames={seed_frames}"
         )
+    if channels.shape[0] < 2 and any(
+        getattr(step, "root_transform", False) for _, step in preprocessing.steps
+    ):
+        raise ValueError(
+            "the seed has 1 frame, and the model's root_transform makes the root's "
+            "steps from one frame to the next: it needs a seed of at least 2 frames"
+        )
     _start_at_seed(preprocessing, channels[0])
     # The whole seed is transformed, so its last used frame still sees the
     # step to the frame after it.

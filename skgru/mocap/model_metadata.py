@@ -5,6 +5,8 @@ with :func:`motion_metadata` as its metadata is one that ``skgru generate``
 can use as well.
 """
 
+import math
+
 import numpy as np
 
 from .motion import Motion
@@ -109,10 +111,21 @@ def motion_from_metadata(metadata):
             f"the model file's motion metadata gives the channels of {len(specs)} joints "
             f"for a skeleton of {skeleton.n_joints}"
         )
+    frame_rate = metadata["frame_rate"]
+    if (
+        isinstance(frame_rate, bool)
+        or not isinstance(frame_rate, (int, float))
+        or not math.isfinite(frame_rate)
+        or frame_rate <= 0
+    ):
+        raise ValueError(
+            f"the model file's motion metadata gives the frame rate {frame_rate!r}, "
+            "not a positive number of frames per second"
+        )
     return Motion(
         skeleton,
         skeleton.rest_channels(1),
-        1.0 / float(metadata["frame_rate"]),
+        1.0 / float(frame_rate),
         specs,
         end_sites,
         metadata["up_axis"],

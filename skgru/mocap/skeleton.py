@@ -283,6 +283,45 @@ class Skeleton:
         """
         return self.names == other.names and np.array_equal(self.parents, other.parents)
 
+    def tree_difference(self, other):
+        """Where ``other``'s tree first differs from this one, in words; None if it does not.
+
+        The first joint, in order, whose name or parent is not this
+        skeleton's, or the joints one skeleton has beyond the other's; what
+        :meth:`same_tree` compares.
+
+        Parameters
+        ----------
+        other : Skeleton
+
+        Returns
+        -------
+        difference : str or None
+
+        Examples
+        --------
+        >>> from skgru.mocap import Skeleton
+        >>> a = Skeleton(["hips", "knee"], [-1, 0], [[0, 0, 0], [0, 0, -40]])
+        >>> b = Skeleton(["hips", "shin"], [-1, 0], [[0, 0, 0], [0, 0, -40]])
+        >>> a.tree_difference(b)
+        "joint 1 is 'shin', not 'knee'"
+        >>> a.tree_difference(a) is None
+        True
+        """
+        for j, (mine, theirs) in enumerate(zip(self.names, other.names)):
+            if mine != theirs:
+                return f"joint {j} is {theirs!r}, not {mine!r}"
+            if self.parents[j] != other.parents[j]:
+                parent = "none" if other.parents[j] < 0 else repr(other.names[other.parents[j]])
+                expected = "none" if self.parents[j] < 0 else repr(self.names[self.parents[j]])
+                return f"joint {mine!r} has the parent {parent}, not {expected}"
+        if len(other.names) != len(self.names):
+            longer, shorter = (other, self) if len(other.names) > len(self.names) else (self, other)
+            extra = ", ".join(repr(n) for n in longer.names[len(shorter.names) :])
+            which = "it also has" if longer is other else "it lacks"
+            return f"{which} the joint(s) {extra}"
+        return None
+
     def __eq__(self, other):
         if not isinstance(other, Skeleton):
             return NotImplemented
