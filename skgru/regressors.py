@@ -234,7 +234,11 @@ _SHARED_PARAMETERS = """
         returned in float64 whatever this is.
     device : str, default="cpu"
         "cpu", "cuda", "cuda:N" or "auto" (CUDA when available). A pickled model
-        always holds CPU tensors and loads on machines without CUDA.
+        always holds CPU tensors and loads on machines without CUDA. On CUDA
+        the recurrent layers run in cuDNN, whose kernels are not always
+        deterministic and may compute float32 in TF32 (as torch's settings
+        say): a fit repeated there may differ in its last digits, where on
+        the CPU it is bit for bit the same.
     n_threads : int or None, default=1
         torch intra-op threads used during fit, predict and sample, restored
         afterwards; -1 uses one per CPU core (as does any count above it) and
