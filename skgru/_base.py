@@ -9,7 +9,6 @@ validates what ``fit`` receives, :mod:`~skgru._fitting` trains,
 :class:`~skgru._sequence_member.SequenceMember`.
 """
 
-import warnings
 from numbers import Integral, Real
 
 import numpy as np
@@ -26,6 +25,7 @@ from ._fit_input import validate_fit_input
 from ._nn import devices, inference
 from ._nn.error_model import correct_steps
 from ._nn.network import SequenceNetwork
+from ._saved_version import check_saved_version, stamped
 from ._scoring import gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from
 from ._sequence_member import Generation, sampling_noise
@@ -37,8 +37,7 @@ from ._sequences import (
     validate_on_copy,
 )
 from ._validation import FiniteInterval, StrictInterval, validate_method_params
-from ._version import __version__
-from .exceptions import VersionMismatchWarning
+from .exceptions import VersionMismatchWarning  # noqa: F401 (its import path before 0.2.0)
 
 # What sample() accepts, shared with the ensembles of these regressors.
 SAMPLE_PARAMETERS = {
@@ -741,17 +740,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             state["module_"] = devices.to_cpu_copy(module)
             if state.get("_optimizer_state") is not None:
                 state["_optimizer_state"] = devices.to_cpu_state(state["_optimizer_state"])
-        state["_skgru_version"] = __version__
-        return state
+        return stamped(state)
 
     def __setstate__(self, state):
-        saved = state.pop("_skgru_version", None)
-        if saved is not None and saved != __version__:
-            warnings.warn(
-                f"This {type(self).__name__} was saved by skgru {saved} and is loaded "
-                f"by skgru {__version__}; it may not behave the same.",
-                VersionMismatchWarning,
-            )
+        check_saved_version(self, state)
         # Models saved before the attribute was renamed.
         if "_target_kind" in state:
             state["_target_type"] = state.pop("_target_kind")

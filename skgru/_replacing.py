@@ -9,6 +9,9 @@ import secrets
 import stat
 from contextlib import contextmanager
 
+#: The bytes of the destination's name that a temporary name keeps.
+_ROOT_BYTES = 64
+
 
 @contextmanager
 def replacing(path):
@@ -24,6 +27,9 @@ def replacing(path):
     if not os.path.isdir(folder):
         raise FileNotFoundError(f"Cannot write {path!r}: the folder {folder!r} does not exist.")
     root, suffix = os.path.splitext(os.path.basename(path))
+    # The root shortened: a destination name near the file system's limit
+    # (255 bytes) must leave room for the marks of a temporary name.
+    root = root.encode("utf-8")[:_ROOT_BYTES].decode("utf-8", "ignore")
     temporary = os.path.join(folder, f".{root}.{secrets.token_hex(8)}.part{suffix}")
     try:
         yield temporary

@@ -452,7 +452,7 @@ class _Decoder:
             )
         # Layers draw initial weights from the global generator, which a load
         # must leave as it was; the weights are replaced at once anyway.
-        with torch.random.fork_rng(devices=[]):
+        with torch.random.fork_rng(devices=[]), torch.device("cpu"):
             network = SequenceNetwork(**config).to(dtype=dtype)
         network.load_state_dict(tensors)
         return network.train(node["training"])
@@ -503,6 +503,8 @@ class _Decoder:
             model._validate_params()
         except (TypeError, ValueError) as exc:
             raise InvalidModelData(f"{where} has an invalid parameter: {exc}") from None
+        if cls is Pipeline:
+            _check_pipeline_steps(model.steps, where)
         check = getattr(model, "_check_fitted_state", None)
         if check is not None:
             try:
@@ -510,6 +512,25 @@ class _Decoder:
             except ValueError as exc:
                 raise InvalidModelData(f"{where}: {exc}") from None
         return model
+
+
+def _check_pipeline_steps(steps, where):
+    """Refuse a Pipeline whose steps are not named estimators the format loads.
+
+    Pipeline checks its steps only when it is fitted or used, where a
+    damaged file would fail with an error about some attribute.
+    """
+    loaded = tuple(ESTIMATORS.values())
+    named = isinstance(steps, list) and all(
+        isinstance(step, tuple) and len(step) == 2 and isinstance(step[0], str) for step in steps
+    )
+    _expect(named and steps, where, "has steps that are not (name, estimator) pairs")
+    _expect(
+        all(isinstance(e, loaded) or e in ("passthrough", None) for _, e in steps),
+        where,
+        "has a step that is not an estimator",
+    )
+    _expect(isinstance(steps[-1][1], loaded), where, "ends in a step that is not an estimator")
 
 
 def _hashable(key):

@@ -28,9 +28,10 @@ from sklearn.utils._param_validation import HasMethods, StrOptions
 from sklearn.utils.parallel import Parallel, delayed
 from sklearn.utils.validation import check_is_fitted
 
-from ._base import SAMPLE_PARAMETERS
+from ._base import SAMPLE_PARAMETERS, BaseSequenceRegressor
 from ._finite_outputs import check_finite_outputs
 from ._nn import devices, inference
+from ._saved_version import check_saved_version, stamped
 from ._scoring import gaussian_log_density, gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from, seeds_from
 from ._sequence_member import sampling_noise
@@ -170,6 +171,40 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         tags.input_tags = member_tags.input_tags
         tags.target_tags = member_tags.target_tags
         return tags
+
+    def __getstate__(self):
+        return stamped(super().__getstate__())
+
+    def __setstate__(self, state):
+        state = dict(state)
+        check_saved_version(self, state)
+        super().__setstate__(state)
+
+    def _check_fitted_state(self):
+        """Raise ValueError where fitted attributes do not fit together (see the members')."""
+        members = getattr(self, "estimators_", None)
+        if members is None:
+            return
+        # Not checked against n_estimators or estimator, which set_params
+        # may have changed since the fit without changing what it fitted.
+        if (
+            not isinstance(members, list)
+            or not members
+            or not all(isinstance(m, BaseSequenceRegressor) for m in members)
+        ):
+            raise ValueError("estimators_ is not a list of skgru sequence regressors")
+        for member in members:
+            check_is_fitted(member)
+        seeds = getattr(self, "seeds_", None)
+        if not (
+            isinstance(seeds, np.ndarray)
+            and seeds.shape == (len(members),)
+            and seeds.dtype.kind in "iu"
+        ):
+            raise ValueError(f"seeds_ is not {len(members)} integer seeds, one per member")
+        n_in = getattr(self, "n_features_in_", None)
+        if any(m.n_features_in_ != n_in for m in members):
+            raise ValueError(f"n_features_in_={n_in!r} is not every member's")
 
     # --------------------------------------------------------------- fitting
 

@@ -34,12 +34,14 @@ import json
 import math
 import os
 import pickle
+import warnings
 
 from sklearn.utils._param_validation import StrOptions, validate_params
 
 from . import _safe_format
 from ._replacing import replacing
 from ._version import __version__
+from .exceptions import VersionMismatchWarning
 
 __all__ = ["save", "load", "read_metadata"]
 
@@ -409,6 +411,21 @@ def load(path, *, allow_pickle=False):
     """
     path = os.fspath(path)
     header, payload = _read_verified(path)
+    # One warning for the file, from its header, which every file has,
+    # rather than one for each estimator in it that recorded its version.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VersionMismatchWarning)
+        model = _rebuild(path, header, payload, allow_pickle)
+    if header["skgru_version"] != __version__:
+        warnings.warn(
+            f"{path!r} was saved by skgru {header['skgru_version']} and is loaded by "
+            f"skgru {__version__}; the model may not behave the same.",
+            VersionMismatchWarning,
+        )
+    return model
+
+
+def _rebuild(path, header, payload, allow_pickle):
     if header["encoding"] == "pickle":
         return _unpickle(path, header, payload, allow_pickle)
     try:

@@ -13,6 +13,7 @@ import json
 import os
 import pathlib
 import pickle
+import re
 import stat
 import struct
 import subprocess
@@ -29,6 +30,7 @@ import torch
 from conftest import small_mocap_pipeline
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from sklearn.base import clone
 from sklearn.model_selection import GridSearchCV
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
@@ -1072,6 +1074,15 @@ def _leftovers(folder):
     return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
 
 
+def test_a_file_name_near_the_limit_saves(saved, tmp_path):
+    # The partial file's name is not longer than the file system allows
+    # (255 bytes) for a destination that is within it.
+    model, _ = saved
+    long = tmp_path / ("m" * 240 + ".skgru")
+    load(save(model, long))
+    assert _leftovers(tmp_path) == []
+
+
 def test_a_save_over_a_file_keeps_its_permissions(saved, tmp_path):
     model, path = saved
     copy = tmp_path / "private.skgru"
@@ -1171,26 +1182,131 @@ def test_a_saved_model_loads_in_a_fresh_process_with_identical_predictions(seqs,
 
 def test_the_version_warning_is_public_and_keeps_its_old_import_path():
     import skgru._base
+    import skgru._saved_version
     import skgru.exceptions
 
     assert skgru.exceptions.VersionMismatchWarning is VersionMismatchWarning
     assert skgru._base.VersionMismatchWarning is VersionMismatchWarning
+    assert skgru._saved_version.VersionMismatchWarning is VersionMismatchWarning
     assert issubclass(VersionMismatchWarning, UserWarning)
     assert "VersionMismatchWarning" in skgru.exceptions.__all__
 
 
+def _referenced_only(document, arrays):
+    """Drop the arrays that an edit left no node referring to."""
+    used = set(re.findall(r'"key": "(a\d+)"', json.dumps(document)))
+    for key in set(arrays) - used:
+        del arrays[key]
+
+
+@pytest.mark.parametrize(
+    "kind, part, name, value, message",
+    [
+        ("ensemble", "attributes", "estimators_", [1, 2], "estimators_ is not a list of skgru"),
+        ("ensemble", "attributes", "estimators_", [], "estimators_ is not a list of skgru"),
+        ("ensemble", "attributes", "seeds_", "x", "seeds_ is not 2 integer seeds"),
+        (
+            "pipeline",
+            "params",
+            "steps",
+            [{"type": "tuple", "items": ["a", 1]}],
+            "has a step that is not an estimator",
+        ),
+        (
+            "pipeline",
+            "params",
+            "steps",
+            [{"type": "tuple", "items": ["a", "passthrough"]}],
+            "ends in a step that is not an estimator",
+        ),
+        ("pipeline", "params", "steps", [], "steps that are not \\(name, estimator\\) pairs"),
+    ],
+)
+def test_ensembles_and_pipelines_that_do_not_fit_together_are_refused(
+    kind, part, name, value, message, seqs, tmp_path
+):
+    # Such files loaded, and failed later in predict with an AttributeError.
+    path = save(_fitted_models(seqs)[kind], tmp_path / "m.skgru")
+
+    def edit(document, arrays):
+        document["root"][part][name] = value
+        _referenced_only(document, arrays)
+
+    crafted = _rewrite(path, edit, tmp_path / "bad.skgru")
+    with pytest.raises(ValueError, match=message) as info:
+        load(crafted)
+    assert "intact" in str(info.value)
+
+
+def test_an_ensemble_whose_parameters_changed_after_its_fit_loads(seqs, tmp_path):
+    # n_estimators and the template may change after a fit without changing
+    # what was fitted: such a model is saved and loaded as it is.
+    ensemble = _fitted_models(seqs)["ensemble"]
+    ensemble.set_params(n_estimators=5, estimator=TanhSequenceRegressor())
+    loaded = load(save(ensemble, tmp_path / "m.skgru"))
+    np.testing.assert_array_equal(loaded.predict(seqs), ensemble.predict(seqs))
+
+
+def _running_version(monkeypatch, version):
+    monkeypatch.setattr("skgru._saved_version.__version__", version)
+    monkeypatch.setattr("skgru.persistence.__version__", version)
+
+
+def _fitted_models(seqs):
+    from skgru import SeedEnsembleRegressor
+
+    member = _small(GRUSequenceRegressor, {}, max_iter=2)
+    return {
+        "regressor": _small(GRUSequenceRegressor, {}).fit(seqs),
+        "normalizer": MocapNormalizer().fit(seqs),
+        "pipeline": Pipeline([("n", MocapNormalizer()), ("g", clone(member))]).fit(seqs),
+        "ensemble": SeedEnsembleRegressor(member, n_estimators=2, random_state=0).fit(seqs),
+    }
+
+
 @pytest.mark.parametrize("format", ["safe", "pickle"])
-def test_loading_a_file_saved_by_another_version_warns(format, seqs, tmp_path, monkeypatch):
-    model = _small(GRUSequenceRegressor, {}).fit(seqs)
+@pytest.mark.parametrize("kind", ["regressor", "normalizer", "pipeline", "ensemble"])
+def test_loading_a_file_saved_by_another_version_warns_once(
+    format, kind, seqs, tmp_path, monkeypatch
+):
+    model = _fitted_models(seqs)[kind]
     path = save(model, tmp_path / "model.skgru", format=format)
-    monkeypatch.setattr("skgru._base.__version__", "9.9.9")
-    with pytest.warns(VersionMismatchWarning, match="9.9.9"):
+    _running_version(monkeypatch, "9.9.9")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         loaded = load(path, allow_pickle=True)
-    np.testing.assert_array_equal(loaded.predict(seqs), model.predict(seqs))
+    mismatches = [w for w in caught if issubclass(w.category, VersionMismatchWarning)]
+    assert len(mismatches) == 1 and "9.9.9" in str(mismatches[0].message)
+    answer = loaded.transform(seqs) if kind == "normalizer" else loaded.predict(seqs)
+    expected = model.transform(seqs) if kind == "normalizer" else model.predict(seqs)
+    np.testing.assert_array_equal(answer, expected)
     with warnings.catch_warnings():
         warnings.simplefilter("error", VersionMismatchWarning)
         monkeypatch.undo()
         load(path, allow_pickle=True)
+
+
+@pytest.mark.parametrize("kind", ["normalizer", "ensemble"])
+def test_a_pickle_of_another_version_warns(kind, seqs, monkeypatch):
+    model = _fitted_models(seqs)[kind]
+    _running_version(monkeypatch, "0.0.1")
+    blob = pickle.dumps(model)
+    monkeypatch.undo()
+    with pytest.warns(VersionMismatchWarning, match="saved by skgru 0.0.1"):
+        pickle.loads(blob)
+
+
+def test_a_file_whose_estimators_recorded_no_version_warns_from_its_header(
+    seqs, tmp_path, monkeypatch
+):
+    # Normalisers saved before 0.2.0 recorded no version of their own.
+    normalizer = MocapNormalizer().fit(seqs)
+    monkeypatch.setattr("skgru.persistence.__version__", "0.1.0")
+    monkeypatch.setattr("skgru.preprocessing.stamped", lambda state: state)
+    path = save(normalizer, tmp_path / "old.skgru")
+    monkeypatch.undo()
+    with pytest.warns(VersionMismatchWarning, match="saved by skgru 0.1.0"):
+        load(path)
 
 
 def test_a_model_saved_from_a_gpu_loads_on_the_cpu(seqs, tmp_path, monkeypatch):
