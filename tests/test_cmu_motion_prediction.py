@@ -587,6 +587,28 @@ def test_fetch_without_download(tmp_path, served):
     assert _files(tmp_path) == []
 
 
+def test_fetch_refuses_takes_the_benchmark_does_not_have(tmp_path, served):
+    # The loader reads every take of the folders; the fetcher returned them
+    # too, a benchmark with a sixth walking take and other statistics.
+    fetch_cmu_motion_prediction(tmp_path, base_url=served.url, timeout=10)
+    folder = tmp_path / "cmu_motion_prediction"
+    extra = folder / "train/walking/walking_9.txt"
+    extra.write_bytes((folder / "train/walking/walking_1.txt").read_bytes())
+    with pytest.raises(ValueError, match="walking_9.txt is not a file of the CMU"):
+        fetch_cmu_motion_prediction(tmp_path, download_if_missing=False)
+    assert load_cmu_motion_prediction(folder).train_takes["walking"][-1] == 9
+
+
+@pytest.mark.parametrize("where", ["cmu_motion_prediction", "cmu_motion_prediction/train"])
+def test_fetch_refuses_a_file_where_the_cache_needs_a_folder(tmp_path, served, where):
+    (tmp_path / where).parent.mkdir(parents=True, exist_ok=True)
+    (tmp_path / where).write_text("in the way")
+    for options in ({"download_if_missing": False}, {"base_url": served.url, "timeout": 10}):
+        with pytest.raises(NotADirectoryError, match=f"{where} is a file where the CMU"):
+            fetch_cmu_motion_prediction(tmp_path, **options)
+    assert served.requests == []
+
+
 def test_fetch_damaged_cache(tmp_path, served):
     fetch_cmu_motion_prediction(tmp_path, base_url=served.url, timeout=10)
     damaged = tmp_path / "cmu_motion_prediction" / "train/running/running_2.txt"

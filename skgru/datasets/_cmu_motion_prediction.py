@@ -677,6 +677,7 @@ def fetch_cmu_motion_prediction(
     """
     folder = get_cmu_motion_prediction_path(data_home)
     base_url = base_url.rstrip("/")
+    _check_cache_folders(folder)
     # Every file is checked before anything is downloaded, so that
     # download_if_missing=False fails without having changed the cache.
     missing, damaged = [], []
@@ -718,4 +719,33 @@ def fetch_cmu_motion_prediction(
             expected=f"the benchmark's {relative}",
             hint=_HINT,
         )
+    _check_no_other_takes(folder)
     return load_cmu_motion_prediction(folder)
+
+
+def _check_cache_folders(folder):
+    """Refuse a cache where a file stands in the place of one of its folders."""
+    needed = {folder} | {(folder / relative).parent for relative in _MANIFEST}
+    for path in sorted(needed | {p for n in needed for p in n.parents if folder in p.parents}):
+        if path.exists() and not path.is_dir():
+            raise NotADirectoryError(
+                f"{path} is a file where the CMU motion-prediction cache needs a folder; "
+                "move it away, or give another data_home."
+            )
+
+
+def _check_no_other_takes(folder):
+    """Refuse takes in the cache that the benchmark does not have.
+
+    The loader reads every take of the folders; the fetcher returns the
+    benchmark whose files it checked, and nothing added to them.
+    """
+    listed = {folder / relative for relative in _MANIFEST}
+    for part in sorted({(folder / relative).parent for relative in _MANIFEST}):
+        for entry in sorted(part.iterdir()):
+            if entry.suffix == ".txt" and not entry.name.startswith(".") and entry not in listed:
+                raise ValueError(
+                    f"{entry} is not a file of the CMU motion-prediction benchmark, whose "
+                    f"files fetch_cmu_motion_prediction checks and returns; move it out of "
+                    f"{folder}, or read your folder with load_cmu_motion_prediction."
+                )
