@@ -403,7 +403,10 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             returned when ``return_std`` is True.
         """
         check_is_fitted(self)
-        seqs = check_sequences(self, X, reset=False)
+        return self._predict_sequences(check_sequences(self, X, reset=False), return_std)
+
+    def _predict_sequences(self, seqs, return_std=False):
+        """:meth:`predict` of sequences already checked. One of the methods that ensembles call."""
         if not return_std:
             return self._in_target_structure(seqs, self._forward(seqs))
         mean, std = self._forward(seqs, with_std=True)

@@ -102,6 +102,13 @@ def with_noise_correlation(generations, correlation):
 class SequenceMember(Protocol):
     """The private methods of a fitted member that an ensemble calls."""
 
+    def _predict_sequences(self, seqs, return_std=False):
+        """``predict`` of validated sequences (``check_sequences(member, X, reset=False)``).
+
+        Returns what ``predict(X, return_std)`` returns for the ``X`` they
+        were validated from.
+        """
+
     def _scored_rows(self, seqs, y, method, with_std=False):
         """Targets and outputs (and stds) at every scored step, and the sequence of each.
 

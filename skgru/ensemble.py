@@ -292,11 +292,13 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
             Only returned when ``return_std`` is True.
         """
         check_is_fitted(self)
-        # Checked here first, so that bad input is named as the ensemble's.
-        check_sequences(self, X, reset=False)
+        # Checked once, as the ensemble's input: the members answer for the
+        # sequences so checked, and a problem (feature names that are not
+        # those of the fit, say) is named once, as the ensemble's.
+        seqs = check_sequences(self, X, reset=False)
         if not return_std:
-            return _mean_of([m.predict(X) for m in self.estimators_])
-        pairs = [m.predict(X, return_std=True) for m in self.estimators_]
+            return _mean_of([m._predict_sequences(seqs) for m in self.estimators_])
+        pairs = [m._predict_sequences(seqs, return_std=True) for m in self.estimators_]
         means, stds = [p[0] for p in pairs], [p[1] for p in pairs]
         mean = _mean_of(means)
         return mean, mixture_std(means, stds, mean)

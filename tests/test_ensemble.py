@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+import warnings
 
 import joblib
 import numpy as np
@@ -410,7 +411,13 @@ def test_the_ensemble_calls_only_the_members_documented_private_methods():
         for name, value in vars(SequenceMember).items()
         if inspect.isfunction(value) and not name.startswith("__")
     }
-    assert interface == {"_scored_rows", "_scored_mixture", "_generation", "_check_score_samples"}
+    assert interface == {
+        "_predict_sequences",
+        "_scored_rows",
+        "_scored_mixture",
+        "_generation",
+        "_check_score_samples",
+    }
     for name in interface:
         expected = inspect.signature(getattr(SequenceMember, name))
         for cls in (GRUSequenceRegressor, skgru.TanhSequenceRegressor):
@@ -632,6 +639,23 @@ def test_a_refit_without_column_names_drops_the_old_ones():
     assert list(ensemble.feature_names_in_) == ["a", "b"]
     ensemble.fit(_sines())
     assert not hasattr(ensemble, "feature_names_in_")
+
+
+def test_input_without_the_fits_column_names_is_warned_of_once():
+    pd = pytest.importorskip("pandas")
+    rng = np.random.default_rng(0)
+    frame, y = pd.DataFrame(rng.normal(size=(8, 2)), columns=["a", "b"]), rng.normal(size=8)
+    ensemble = _ensemble(n_estimators=3, max_iter=2).fit(frame, y)
+    for call in (
+        lambda: ensemble.predict(frame.values),
+        lambda: ensemble.predict(frame.values, return_std=True),
+        lambda: ensemble.score(frame.values, y),
+    ):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            call()
+        named = [str(w.message) for w in caught if "feature names" in str(w.message)]
+        assert len(named) == 1 and "SeedEnsembleRegressor" in named[0], named
 
 
 def test_bad_input_is_named_as_the_ensembles():
