@@ -242,7 +242,9 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
     def fit(self, X, y=None):
         """Fit ``n_estimators`` clones of the estimator, each with its own seed.
 
-        And with its own ``member_params``, when they are given.
+        And with its own ``member_params``, when they are given. Every fit
+        starts from fresh clones, so the estimator's ``warm_start`` does not
+        carry a fit of the ensemble over to the next.
 
         Parameters
         ----------
