@@ -23,6 +23,10 @@ def replacing(path):
     new file, and the rename, are synced to disk.
     """
     path = os.fspath(path)
+    # A link is written through, as open() writes through it: replacing the
+    # link itself would leave its target with the old contents.
+    if os.path.islink(path):
+        path = os.path.realpath(path)
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise FileNotFoundError(f"Cannot write {path!r}: the folder {folder!r} does not exist.")

@@ -1074,6 +1074,19 @@ def _leftovers(folder):
     return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
 
 
+def test_a_save_to_a_link_writes_its_target(saved, tmp_path):
+    model, _ = saved
+    target = tmp_path / "models" / "current.skgru"
+    target.parent.mkdir()
+    target.write_bytes(b"old")
+    link = tmp_path / "link.skgru"
+    link.symlink_to(target)
+    save(model, link)
+    assert link.is_symlink() and link.resolve() == target.resolve()
+    np.testing.assert_array_equal(load(target).residual_std_, model.residual_std_)
+    assert _leftovers(tmp_path) == [] and _leftovers(target.parent) == []
+
+
 def test_a_file_name_near_the_limit_saves(saved, tmp_path):
     # The partial file's name is not longer than the file system allows
     # (255 bytes) for a destination that is within it.
