@@ -297,11 +297,12 @@ def test_write_bad_input(mit, tmp_path):
         )
     with pytest.raises(ValueError, match=r"shape \(n_frames, 108\)"):
         write_bvh(tmp_path / "x.bvh", skeleton, motions[0][:, :49], 30.0, ground_invariant=True)
-    # Finite channels too large for angles: refused, and no file written.
-    absolute = skeleton.rest_channels(3)
-    absolute[2, 6] = 1e300
+    # Finite channels whose positions overflow once integrated: refused,
+    # and no file written.
+    huge = motions[0][:3].copy()
+    huge[:, 3] = 1.5e308  # the root's forward step, u
     with pytest.raises(ValueError, match="frame 2 are too large to write as BVH"):
-        write_bvh(tmp_path / "huge.bvh", skeleton, absolute, 30.0, ground_invariant=False)
+        write_bvh(tmp_path / "huge.bvh", skeleton, huge, 30.0, ground_invariant=True)
     assert not (tmp_path / "huge.bvh").exists()
 
 

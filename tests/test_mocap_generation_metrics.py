@@ -316,3 +316,21 @@ def test_sample_coverage_rejects_bad_shapes(samples, real, match):
 def test_npss_validates_its_arguments_by_name():
     with pytest.raises(TypeError, match="'real' parameter of npss must be an array-like"):
         npss(object(), np.zeros((4, 1)))
+
+
+def test_the_measures_hold_for_extreme_magnitudes():
+    # Finite values whose powers or differences overflow (or vanish) in
+    # float64 give the measures of the same motion at an ordinary scale.
+    rng = np.random.default_rng(0)
+    t = np.arange(64)[:, None]
+    real = np.sin(2 * np.pi * 3 * t / 64) + 0.1 * rng.normal(size=(64, 2))
+    generated = np.sin(2 * np.pi * 4 * t / 64) + 0.1 * rng.normal(size=(64, 2))
+    expected = npss(real, generated)
+    for scale in (1e160, 1e-170):
+        np.testing.assert_allclose(npss(real * scale, generated), expected, rtol=1e-9)
+        np.testing.assert_allclose(npss(real, generated * scale), expected, rtol=1e-9)
+    samples = rng.normal(size=(5, 10, 3))
+    np.testing.assert_allclose(
+        sample_diversity(samples * 1e160), 1e160 * sample_diversity(samples), rtol=1e-12
+    )
+    assert sample_coverage(np.array([[-1.7e308], [1.7e308]]), np.array([0.0]), level=0.9) == 1.0

@@ -120,6 +120,11 @@ def test_root_transform_bad_input():
         ground_invariant_to_absolute(np.zeros((3, 6)), initial_position=(1.0,))
     with pytest.raises(TypeError, match="numeric"):
         absolute_to_ground_invariant(np.array([["a"] * 6] * 2))
+    # Finite positions whose steps overflow.
+    far = np.zeros((3, 6))
+    far[:, 3] = [1.7e308, -1.7e308, 0.0]
+    with pytest.raises(ValueError, match="too large for the step from frame 0 to 1"):
+        absolute_to_ground_invariant(far)
 
 
 # --------------------------------------------------------------------------
@@ -198,3 +203,25 @@ def test_euler_bad_order():
         euler_to_matrix(np.zeros(3), "XYX")
     with pytest.raises(ValueError, match="trailing shape"):
         matrix_to_euler(np.eye(2), "XYZ")
+
+
+def test_rotation_conversions_refuse_values_that_are_not_finite():
+    for bad in (np.nan, np.inf):
+        with pytest.raises(ValueError, match="r contains NaN or infinite values"):
+            expmap_to_matrix([0.0, bad, 0.0])
+        with pytest.raises(ValueError, match="contains NaN or infinite values"):
+            matrix_to_expmap(np.full((3, 3), bad))
+        with pytest.raises(ValueError, match="contains NaN or infinite values"):
+            euler_to_matrix([bad, 0.0, 0.0])
+        with pytest.raises(ValueError, match="contains NaN or infinite values"):
+            matrix_to_euler(np.full((3, 3), bad))
+
+
+@pytest.mark.parametrize("angle", [1e160, 1e200, 1e300])
+def test_an_exponential_map_of_a_huge_angle_is_still_a_rotation(angle):
+    # Its angle squared overflowed, which gave a matrix of NaN.
+    axis = np.array([0.6, 0.0, 0.8])
+    R = expmap_to_matrix(angle * axis)
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-12)
+    np.testing.assert_allclose(R @ axis, axis, atol=1e-12)  # about its own axis

@@ -174,9 +174,11 @@ def write_bvh(
     n_joints = skeleton.n_joints
     orders = _orders_per_joint(order, n_joints)
     if ground_invariant:
-        arr = ground_invariant_to_absolute(
-            arr, initial_heading=initial_heading, initial_position=initial_position
-        )
+        # Refused below, as a whole, where the integrated path overflows.
+        with np.errstate(over="ignore", invalid="ignore"):
+            arr = ground_invariant_to_absolute(
+                arr, initial_heading=initial_heading, initial_position=initial_position
+            )
     n_frames = arr.shape[0]
     per_joint = arr.reshape(n_frames, n_joints, 6)
     moving = [

@@ -132,10 +132,17 @@ def absolute_to_ground_invariant(channels):
     psi = np.unwrap(np.arctan2(forward[:, 1], forward[:, 0]))
     dpsi = np.diff(psi)
 
-    step = np.diff(arr[:, 3:5], axis=0)
-    cos_psi, sin_psi = np.cos(psi[:-1]), np.sin(psi[:-1])
-    u = step[:, 0] * cos_psi + step[:, 1] * sin_psi
-    v = step[:, 0] * sin_psi - step[:, 1] * cos_psi
+    with np.errstate(over="ignore", invalid="ignore"):
+        step = np.diff(arr[:, 3:5], axis=0)
+        cos_psi, sin_psi = np.cos(psi[:-1]), np.sin(psi[:-1])
+        u = step[:, 0] * cos_psi + step[:, 1] * sin_psi
+        v = step[:, 0] * sin_psi - step[:, 1] * cos_psi
+    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(v))):
+        frame = int(np.flatnonzero(~(np.isfinite(u) & np.isfinite(v)))[0])
+        raise ValueError(
+            f"channels has root positions too large for the step from frame {frame} to "
+            f"{frame + 1} to be computed in float64"
+        )
 
     out[:, 0] = phi
     out[:, 1] = theta

@@ -34,6 +34,8 @@ def _as_float_array(x, name, last_shape):
     arr = np.asarray(x, dtype=np.float64)
     if arr.ndim < len(last_shape) or arr.shape[-len(last_shape) :] != last_shape:
         raise ValueError(f"{name} must have trailing shape {last_shape}, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or infinite values")
     return arr
 
 
@@ -80,17 +82,24 @@ def expmap_to_matrix(r):
     array([0., 1., 0.])
     """
     r = _as_float_array(r, "r", (3,))
-    theta2 = np.sum(r * r, axis=-1)
-    theta = np.sqrt(theta2)
+    theta = _norm(r)
     small = theta < _SMALL_ANGLE
+    theta2 = np.where(small, theta, 0.0) ** 2
     safe = np.where(small, 1.0, theta)
-    a = np.where(small, 1.0 - theta2 / 6.0 + theta2 * theta2 / 120.0, np.sin(safe) / safe)
-    b = np.where(
-        small, 0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0, (1.0 - np.cos(safe)) / (safe * safe)
-    )
-    K = _skew(r)
+    # Away from 0 the formula is written for the unit axis K / t, whose
+    # square cannot overflow where the angle is large.
+    a = np.where(small, 1.0 - theta2 / 6.0 + theta2 * theta2 / 120.0, np.sin(safe))
+    b = np.where(small, 0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0, 1.0 - np.cos(safe))
+    K = _skew(r / safe[..., None])
     eye = np.broadcast_to(np.eye(3), K.shape)
     return eye + a[..., None, None] * K + b[..., None, None] * (K @ K)
+
+
+def _norm(v):
+    """Euclidean norms over the last axis, without overflow for large entries."""
+    largest = np.max(np.abs(v), axis=-1)
+    scale = np.where(largest > 0, largest, 1.0)
+    return scale * np.sqrt(np.sum((v / scale[..., None]) ** 2, axis=-1))
 
 
 def _matrix_to_quaternion(R):
@@ -207,13 +216,14 @@ def quaternion_to_expmap(q):
 def expmap_to_quaternion(r):
     """Unit quaternions ``(w, x, y, z)`` of exponential maps (shape (..., 3))."""
     r = _as_float_array(r, "r", (3,))
-    theta2 = np.sum(r * r, axis=-1)
-    theta = np.sqrt(theta2)
+    theta = _norm(r)
     small = theta < _SMALL_ANGLE
+    theta2 = np.where(small, theta, 0.0) ** 2
     safe = np.where(small, 1.0, theta)
-    # sin(t/2)/t, by its series near 0
-    half_sinc = np.where(small, 0.5 - theta2 / 48.0, np.sin(0.5 * safe) / safe)
-    return np.concatenate([np.cos(0.5 * theta)[..., None], half_sinc[..., None] * r], axis=-1)
+    # sin(t/2)/t by its series near 0; away from 0, sin(t/2) times the unit axis.
+    half_sinc = np.where(small, 0.5 - theta2 / 48.0, np.sin(0.5 * safe))
+    axis = r / safe[..., None]
+    return np.concatenate([np.cos(0.5 * theta)[..., None], half_sinc[..., None] * axis], axis=-1)
 
 
 def slerp(q0, q1, fraction):

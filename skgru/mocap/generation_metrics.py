@@ -43,6 +43,19 @@ def _normalised_cumulative_power(power, total):
     return np.where(moving[:, None, :], cumulative, 1.0)
 
 
+def _scaled_to_one(values, bound=1.0):
+    """``values`` scaled so that the largest magnitude is ``bound``, and the factor undone.
+
+    Returns ``(scaled, scale)`` with ``values == scaled * scale``; values
+    that are all 0 are returned as they are, with scale 1.
+    """
+    largest = float(np.abs(values).max()) if values.size else 0.0
+    if largest == 0:
+        return values, 1.0
+    scale = largest / bound
+    return values / scale, scale
+
+
 def _one_sided_power(values):
     """The power spectrum over frequencies 0 to Nyquist along axis 1, by Parseval.
 
@@ -178,8 +191,11 @@ def npss(real, generated):
     if n_sequences == 0 or n_features == 0:
         raise ValueError(f"real and generated have no sequence or no feature (shape {real.shape})")
 
-    real_power = _one_sided_power(real)
-    generated_power = _one_sided_power(generated)
+    # NPSS does not change when either motion is scaled: each scaled to at
+    # most 1, so that the powers of extreme values neither overflow nor
+    # vanish.
+    real_power = _one_sided_power(_scaled_to_one(real)[0])
+    generated_power = _one_sided_power(_scaled_to_one(generated)[0])
     weight = real_power.sum(axis=1)
     if not np.any(weight > 0):
         raise ValueError(
@@ -251,13 +267,16 @@ def sample_diversity(samples):
         raise ValueError(f"sample_diversity needs at least 2 samples, got {n_samples}")
     if n_frames == 0 or n_features == 0:
         raise ValueError(f"samples have no frame or no feature (shape {samples.shape})")
+    # Distances scale with the samples: computed on samples scaled to at
+    # most 0.5, whose differences cannot overflow, then scaled back.
+    samples, scale = _scaled_to_one(samples, 0.5)
     total = 0.0
     # Each sample against the later ones only: every pair once, in memory of
     # n_samples frames at a time rather than n_samples squared.
     for i in range(n_samples - 1):
         distances = np.linalg.norm(samples[i + 1 :] - samples[i], axis=-1)
         total += distances.mean(axis=1).sum()
-    return float(total / (n_samples * (n_samples - 1) / 2))
+    return float(scale * (total / (n_samples * (n_samples - 1) / 2)))
 
 
 @validate_params(
@@ -343,6 +362,11 @@ def sample_coverage(samples, real, *, level=0.95):
         raise ValueError(f"sample_coverage needs at least 2 samples, got {samples.shape[0]}")
     if real.size == 0:
         raise ValueError(f"samples have no frame or no feature (shape {samples.shape})")
+    # Which values are inside does not change when all are scaled alike; at
+    # most 0.5, the quantiles' interpolation between samples cannot overflow.
+    scale = max(float(np.abs(samples).max()), float(np.abs(real).max()))
+    if scale > 0:
+        samples, real = samples * (0.5 / scale), real * (0.5 / scale)
     low, high = np.quantile(samples, [(1 - level) / 2, (1 + level) / 2], axis=0)
     inside = (real >= low) & (real <= high)
     return float(inside.mean())
