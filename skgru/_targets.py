@@ -132,7 +132,7 @@ def hold_out_tails(samples, fraction):
     return train, validation
 
 
-def cut_windows(samples, window_length, stride=None):
+def cut_windows(samples, window_length, stride=None, lengths=None):
     """Cut samples into windows of ``window_length`` steps that train together.
 
     Each window starts from a zero state (truncated back-propagation through
@@ -140,12 +140,18 @@ def cut_windows(samples, window_length, stride=None):
     a sample is zero-padded and masked. Windows start every ``stride`` steps
     (None: ``window_length``, so they do not overlap); a shorter stride gives
     overlapping windows, whose zero-state starts fall at different steps.
+
+    ``lengths`` are the samples' own lengths (default: the padded length of
+    all): a sample is cut as it would be on its own, so that overlapping
+    windows do not run on into the padding that longer samples give it.
     """
     length = samples.inputs.shape[1]
     if window_length is None or length <= window_length:
         return samples
     if stride is not None and stride != window_length:
-        return _overlapping_windows(samples, window_length, stride)
+        if lengths is None:
+            lengths = np.full(len(samples), length)
+        return _overlapping_windows(samples, window_length, stride, lengths)
     n_windows = -(-length // window_length)
     pad = n_windows * window_length - length
 
@@ -158,9 +164,14 @@ def cut_windows(samples, window_length, stride=None):
     return windows.take(np.flatnonzero(windows.mask.any(axis=1)))
 
 
-def _overlapping_windows(samples, window_length, stride):
+def _windows_of(length, window_length, stride):
+    """How many overlapping windows a sample of ``length`` steps is cut into."""
+    return -(-np.maximum(length - window_length, 0) // stride) + 1
+
+
+def _overlapping_windows(samples, window_length, stride, lengths):
     length = samples.inputs.shape[1]
-    n_windows = -(-max(length - window_length, 0) // stride) + 1
+    n_windows = int(_windows_of(length, window_length, stride))
     pad = (n_windows - 1) * stride + window_length - length
     steps = stride * np.arange(n_windows)[:, None] + np.arange(window_length)
 
@@ -170,7 +181,12 @@ def _overlapping_windows(samples, window_length, stride):
         return a.reshape((a.shape[0] * n_windows, window_length) + a.shape[3:])
 
     windows = TrainingSamples(split(samples.inputs), split(samples.targets), split(samples.mask))
-    return windows.take(np.flatnonzero(windows.mask.any(axis=1)))
+    # A sample's own windows: those it would be cut into alone.
+    own = (
+        np.arange(n_windows)[None, :]
+        < _windows_of(np.asarray(lengths), window_length, stride)[:, None]
+    )
+    return windows.take(np.flatnonzero(windows.mask.any(axis=1) & own.reshape(-1)))
 
 
 def scored_targets(y, X_seqs, *, name, method, n_outputs, outputs_match_inputs, target_type):

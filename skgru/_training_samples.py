@@ -29,6 +29,10 @@ def training_and_held_out(
     ``predict`` does. Both held-out parts are None without early stopping.
     """
     per_sequence = target_type in targets.ONE_PER_SEQUENCE
+    # Each sequence's own length, before its end is held out: its windows
+    # are those it would be cut into alone.
+    real = samples.mask > 0
+    lengths = np.where(real.any(axis=1), real.shape[1] - np.argmax(real[:, ::-1], axis=1), 0)
     train, held_out = samples, None
     if early_stopping is not False:
         train, held_out = _hold_out(samples, per_sequence, validation_fraction, rng)
@@ -49,8 +53,8 @@ def training_and_held_out(
         return train, held_out, held_out
     whole = held_out
     if held_out is not None:
-        held_out = targets.cut_windows(held_out, window_length, window_stride)
-    return targets.cut_windows(train, window_length, window_stride), held_out, whole
+        held_out = targets.cut_windows(held_out, window_length, window_stride, lengths)
+    return targets.cut_windows(train, window_length, window_stride, lengths), held_out, whole
 
 
 def _hold_out(samples, per_sequence, validation_fraction, rng):

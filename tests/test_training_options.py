@@ -491,6 +491,39 @@ def test_window_stride_cuts_overlapping_windows():
     np.testing.assert_array_equal(short.inputs[2, :6, 0], X[0, 16:22, 0])
 
 
+def test_overlapping_windows_cut_each_sequence_as_it_would_be_alone():
+    # Padded to a longer sequence's length, a short one was cut into more
+    # windows than alone: the last ran on into its padding and trained (or
+    # scored) its end again from a zero state.
+    from skgru import _targets
+    from skgru._sequences import check_sequences
+    from skgru._training_samples import training_and_held_out
+
+    rng = np.random.default_rng(0)
+    short, long = rng.normal(size=(61, 2)), rng.normal(size=(251, 2))
+
+    def parts(X, early_stopping):
+        seqs = check_sequences(GRUSequenceRegressor(), X)
+        samples = _targets.build_samples(_targets.NEXT_STEP, seqs, None)
+        train, held_out, _ = training_and_held_out(
+            samples,
+            _targets.NEXT_STEP,
+            np.random.default_rng(0),
+            early_stopping=early_stopping,
+            validation_fraction=0.1,
+            window_length=100,
+            window_stride=50,
+        )
+        return [p for p in (train, held_out) if p is not None]
+
+    for early_stopping in (False, True):
+        together = parts([short, long], early_stopping)
+        for k, part in enumerate(together):
+            alone = parts([short], early_stopping)[k], parts([long], early_stopping)[k]
+            assert len(part) == sum(len(a) for a in alone)
+            assert part.mask.sum() == sum(a.mask.sum() for a in alone)
+
+
 def test_window_stride_reaches_the_estimator():
     X = _walks(n=2, length=40)
     with warnings.catch_warnings():
