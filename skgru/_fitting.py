@@ -484,9 +484,14 @@ def _run_epochs(estimator, trainer, start, monitor, rng, validation, resolved):
         history.n_iter = max(history.n_iter, 1)
     else:
         if not monitor.converged:
+            why = (
+                "early stopping waits for the weight average: it stops from epoch "
+                f"{monitor.min_epochs} on"
+                if monitor.n_stalled >= monitor.n_iter_no_change
+                else "no n_iter_no_change epochs without improvement"
+            )
             warnings.warn(
-                f"{name} reached max_iter={estimator.max_iter} without "
-                "converging (no n_iter_no_change epochs without improvement).",
+                f"{name} reached max_iter={estimator.max_iter} without converging ({why}).",
                 ConvergenceWarning,
             )
 

@@ -283,7 +283,9 @@ _ATTRIBUTES = """
         from the current input) pooled over the outputs in the targets' own
         units, so that each output counts by its spread on the held-out
         steps, as in the squared errors of its predictions; the reference
-        is the mean of the held-out targets (or changes).
+        is the mean of the held-out targets (or changes). A single held-out
+        target has no R^2: its score is then the negated mean squared error,
+        which ranks the epochs alike.
     best_validation_score_ : float or None
         Best validation R^2 with early stopping (that of the starting weights
         included), else None.

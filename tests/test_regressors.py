@@ -498,6 +498,30 @@ def test_verbose_shows_a_progress_bar(seqs, capsys):
     assert capsys.readouterr().err == ""
 
 
+def test_the_progress_bar_ends_at_the_epochs_trained(seqs, capsys, monkeypatch):
+    # Stopped early, the bar ended one epoch short of n_iter_; without a
+    # standard error (some GUI launchers), verbose stays silent.
+    model = GRUSequenceRegressor(
+        hidden_size=4, max_iter=50, n_iter_no_change=2, tol=10.0, verbose=True, random_state=0
+    ).fit(seqs)
+    assert model.n_iter_ < 50
+    assert f"{model.n_iter_}/50" in capsys.readouterr().err.splitlines()[-1].split("\r")[-1]
+    monkeypatch.setattr("sys.stderr", None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert GRUSequenceRegressor(hidden_size=4, max_iter=2, verbose=True).fit(seqs).n_iter_ == 2
+
+
+def test_the_max_iter_warning_says_why_early_stopping_had_not_stopped(seqs):
+    # Every epoch stalled (tol is large), but the weight average holds early
+    # stopping back for its first epochs.
+    model = GRUSequenceRegressor(
+        hidden_size=4, max_iter=6, tol=10.0, n_iter_no_change=2, ema_momentum=0.99, random_state=0
+    )
+    with pytest.warns(ConvergenceWarning, match="waits for the weight average: it stops from"):
+        model.fit(np.concatenate([seqs] * 4))
+
+
 # ------------------------------------------------------------------ devices
 
 
