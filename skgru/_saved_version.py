@@ -27,3 +27,19 @@ def check_saved_version(estimator, state):
             f"by skgru {__version__}; it may not behave the same.",
             VersionMismatchWarning,
         )
+
+
+class SavedVersionMixin:
+    """Pickled state that records the skgru version, and warns when another one loads it.
+
+    For estimators whose state needs nothing else; put it before
+    ``BaseEstimator`` among the bases.
+    """
+
+    def __getstate__(self):
+        return stamped(super().__getstate__())
+
+    def __setstate__(self, state):
+        state = dict(state)
+        check_saved_version(self, state)
+        super().__setstate__(state)

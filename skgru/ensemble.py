@@ -31,7 +31,7 @@ from sklearn.utils.validation import check_is_fitted
 from ._base import SAMPLE_PARAMETERS, BaseSequenceRegressor
 from ._finite_outputs import check_finite_outputs
 from ._nn import devices, inference
-from ._saved_version import check_saved_version, stamped
+from ._saved_version import SavedVersionMixin
 from ._scoring import gaussian_log_density, gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from, seeds_from
 from ._sequence_member import sampling_noise
@@ -71,7 +71,7 @@ def member_variants(member_params, n_estimators):
     return [variants[i % len(variants)] for i in range(n_estimators)]
 
 
-class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
+class SeedEnsembleRegressor(SavedVersionMixin, RegressorMixin, BaseEstimator):
     """One recurrent regressor fitted with several random seeds, its predictions averaged.
 
     Each member is a clone of ``estimator`` fitted on all the data with its
@@ -171,14 +171,6 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
         tags.input_tags = member_tags.input_tags
         tags.target_tags = member_tags.target_tags
         return tags
-
-    def __getstate__(self):
-        return stamped(super().__getstate__())
-
-    def __setstate__(self, state):
-        state = dict(state)
-        check_saved_version(self, state)
-        super().__setstate__(state)
 
     def _check_fitted_state(self):
         """Raise ValueError where fitted attributes do not fit together (see the members')."""

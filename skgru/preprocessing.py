@@ -19,7 +19,7 @@ from sklearn.utils.validation import (
     check_is_fitted,
 )
 
-from ._saved_version import check_saved_version, stamped
+from ._saved_version import SavedVersionMixin
 from ._sequences import adopt_input_attributes, check_sequences, real_steps_finite, validate_on_copy
 from .mocap._root import (
     absolute_to_ground_invariant,
@@ -119,7 +119,7 @@ class _TableOutputFor2DMixin:
         return self.fit(X, y).transform(X)
 
 
-class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
+class MocapNormalizer(SavedVersionMixin, _TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
     """Invertible normalisation of motion-capture channels.
 
     The preprocessing of Taylor, Hinton & Roweis (2006) for the MIT walking
@@ -271,14 +271,6 @@ class MocapNormalizer(_TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
         tags.transformer_tags.preserves_dtype = ["float64", "float32"]
         tags.target_tags.required = False
         return tags
-
-    def __getstate__(self):
-        return stamped(super().__getstate__())
-
-    def __setstate__(self, state):
-        state = dict(state)
-        check_saved_version(self, state)
-        super().__setstate__(state)
 
     def _check_root_input(self, data, inverse=False):
         """Refuse input that the root transform cannot be applied to."""

@@ -1315,7 +1315,7 @@ def test_a_file_whose_estimators_recorded_no_version_warns_from_its_header(
     # Normalisers saved before 0.2.0 recorded no version of their own.
     normalizer = MocapNormalizer().fit(seqs)
     monkeypatch.setattr("skgru.persistence.__version__", "0.1.0")
-    monkeypatch.setattr("skgru.preprocessing.stamped", lambda state: state)
+    monkeypatch.setattr("skgru._saved_version.stamped", lambda state: state)
     path = save(normalizer, tmp_path / "old.skgru")
     monkeypatch.undo()
     with pytest.warns(VersionMismatchWarning, match="saved by skgru 0.1.0"):
