@@ -25,7 +25,7 @@ from ._fit_input import validate_fit_input
 from ._nn import devices, inference
 from ._nn.error_model import correct_steps
 from ._nn.network import SequenceNetwork
-from ._saved_version import check_saved_version, stamped
+from ._saved_version import SavedVersionMixin
 from ._scoring import gaussian_mixture_log_density, score_r2
 from ._seeding import seed_from
 from ._sequence_member import Generation, sampling_noise
@@ -53,7 +53,7 @@ SAMPLE_PARAMETERS = {
 _DEFAULT_CHUNK = 1000
 
 
-class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
+class BaseSequenceRegressor(SavedVersionMixin, RegressorMixin, BaseEstimator):
     """Base class of the recurrent regressors; subclasses choose the cell.
 
     Not to be used directly: see :class:`~skgru.GRUSequenceRegressor` and
@@ -734,8 +734,8 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             raise ValueError("its fitted attributes do not fit together: " + "; ".join(problems))
 
     def __getstate__(self):
-        # A copy: BaseEstimator hands back the instance's own __dict__, and the
-        # edits below must not move the live model to the CPU.
+        # A copy, whatever the bases hand back (BaseEstimator, the instance's
+        # own __dict__): the edits below must not move the live model to the CPU.
         state = dict(super().__getstate__())
         module = state.get("module_")
         if module is not None and devices.module_device(module).type != "cpu":
@@ -743,10 +743,9 @@ class BaseSequenceRegressor(RegressorMixin, BaseEstimator):
             state["module_"] = devices.to_cpu_copy(module)
             if state.get("_optimizer_state") is not None:
                 state["_optimizer_state"] = devices.to_cpu_state(state["_optimizer_state"])
-        return stamped(state)
+        return state
 
     def __setstate__(self, state):
-        check_saved_version(self, state)
         # Models saved before the attribute was renamed.
         if "_target_kind" in state:
             state["_target_type"] = state.pop("_target_kind")

@@ -32,8 +32,9 @@ def check_saved_version(estimator, state):
 class SavedVersionMixin:
     """Pickled state that records the skgru version, and warns when another one loads it.
 
-    For estimators whose state needs nothing else; put it before
-    ``BaseEstimator`` among the bases.
+    Put it before ``BaseEstimator`` among the bases; a class that edits its
+    state calls ``super()`` for the stamped state and, once its edits to a
+    loaded state are done, to restore it.
     """
 
     def __getstate__(self):
