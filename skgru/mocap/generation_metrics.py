@@ -43,17 +43,20 @@ def _normalised_cumulative_power(power, total):
     return np.where(moving[:, None, :], cumulative, 1.0)
 
 
-def _scaled_to_one(values, bound=1.0):
-    """``values`` scaled so that the largest magnitude is ``bound``, and the factor undone.
+def _scaled_together(*arrays, bound=1.0):
+    """``arrays`` divided by one factor, so that their largest magnitude is ``bound``.
 
-    Returns ``(scaled, scale)`` with ``values == scaled * scale``; values
-    that are all 0 are returned as they are, with scale 1.
+    Returns the scaled arrays and the factor (``array == scaled * scale``);
+    arrays that are all 0 come back as they are, with scale 1. The measures
+    below do not change (or change by the factor) when motion is scaled, and
+    computed at that scale their powers and differences neither overflow nor
+    vanish.
     """
-    largest = float(np.abs(values).max()) if values.size else 0.0
+    largest = max((float(np.abs(a).max()) for a in arrays if a.size), default=0.0)
     if largest == 0:
-        return values, 1.0
+        return (*arrays, 1.0)
     scale = largest / bound
-    return values / scale, scale
+    return (*(a / scale for a in arrays), scale)
 
 
 def _one_sided_power(values):
@@ -191,11 +194,9 @@ def npss(real, generated):
     if n_sequences == 0 or n_features == 0:
         raise ValueError(f"real and generated have no sequence or no feature (shape {real.shape})")
 
-    # NPSS does not change when either motion is scaled: each scaled to at
-    # most 1, so that the powers of extreme values neither overflow nor
-    # vanish.
-    real_power = _one_sided_power(_scaled_to_one(real)[0])
-    generated_power = _one_sided_power(_scaled_to_one(generated)[0])
+    # NPSS does not change when either motion is scaled: each at its own.
+    real_power = _one_sided_power(_scaled_together(real)[0])
+    generated_power = _one_sided_power(_scaled_together(generated)[0])
     weight = real_power.sum(axis=1)
     if not np.any(weight > 0):
         raise ValueError(
@@ -267,9 +268,9 @@ def sample_diversity(samples):
         raise ValueError(f"sample_diversity needs at least 2 samples, got {n_samples}")
     if n_frames == 0 or n_features == 0:
         raise ValueError(f"samples have no frame or no feature (shape {samples.shape})")
-    # Distances scale with the samples: computed on samples scaled to at
-    # most 0.5, whose differences cannot overflow, then scaled back.
-    samples, scale = _scaled_to_one(samples, 0.5)
+    # Distances scale with the samples: at most 0.5, no difference of two
+    # can overflow, and the mean distance is scaled back.
+    samples, scale = _scaled_together(samples, bound=0.5)
     total = 0.0
     # Each sample against the later ones only: every pair once, in memory of
     # n_samples frames at a time rather than n_samples squared.
@@ -364,9 +365,7 @@ def sample_coverage(samples, real, *, level=0.95):
         raise ValueError(f"samples have no frame or no feature (shape {samples.shape})")
     # Which values are inside does not change when all are scaled alike; at
     # most 0.5, the quantiles' interpolation between samples cannot overflow.
-    scale = max(float(np.abs(samples).max()), float(np.abs(real).max()))
-    if scale > 0:
-        samples, real = samples * (0.5 / scale), real * (0.5 / scale)
+    samples, real, _ = _scaled_together(samples, real, bound=0.5)
     low, high = np.quantile(samples, [(1 - level) / 2, (1 + level) / 2], axis=0)
     inside = (real >= low) & (real <= high)
     return float(inside.mean())
