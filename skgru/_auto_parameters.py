@@ -36,11 +36,6 @@ _LEARNING_RATE_TARGETS = 0.01
 # choosing-parameters page has the figures).
 _MEAN_REVERSION_DISTRIBUTION = 0.05
 _DISTRIBUTION_LOSSES = ("gaussian", "gaussian_mixture")
-# error_model="auto": on new frames a next-step network's errors persist for
-# a few frames, and a point forecaster gains from carrying the last one
-# over; a network with a distribution to draw from is made to be sampled,
-# and its samples stray further from the data when their errors carry over
-# (the choosing-parameters page has the figures).
 
 
 @dataclass(frozen=True)
@@ -130,6 +125,11 @@ def error_model(value, target_type, *, gaussian, mixture):
     """
     if value != "auto":
         return value
+    # On new frames a next-step network's errors persist for a few frames,
+    # and a point forecaster gains from carrying the last one over; a
+    # network with a distribution to draw from is made to be sampled, and
+    # its samples stray further from the data when their errors carry over
+    # (the choosing-parameters page has the figures).
     point = not gaussian and not mixture
     return "ar1" if point and target_type == targets.NEXT_STEP else "independent"
 
