@@ -725,8 +725,9 @@ def fetch_cmu_motion_prediction(
 
 def _check_cache_folders(folder):
     """Refuse a cache where a file stands in the place of one of its folders."""
-    needed = {folder} | {(folder / relative).parent for relative in _MANIFEST}
-    for path in sorted(needed | {p for n in needed for p in n.parents if folder in p.parents}):
+    # The folder itself and every folder that a file of the manifest lies in.
+    needed = {folder / parent for relative in _MANIFEST for parent in Path(relative).parents}
+    for path in sorted(needed):
         if path.exists() and not path.is_dir():
             raise NotADirectoryError(
                 f"{path} is a file where the CMU motion-prediction cache needs a folder; "
