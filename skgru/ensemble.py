@@ -51,8 +51,10 @@ def mixture_std(means, stds, mean):
     """The standard deviation of an equal mixture of Gaussians with ``mean`` its mean."""
     if isinstance(mean, list):
         return [mixture_std(m, s, c) for m, s, c in zip(zip(*means), zip(*stds), mean)]
-    second_moment = np.mean(np.square(stds) + np.square(means), axis=0)
-    return np.sqrt(np.maximum(second_moment - np.square(mean), 0.0))
+    # The mean member variance plus the members' spread about the mean, not
+    # the second moment less the squared mean, which cancels far from zero.
+    means = np.asarray(means)
+    return np.sqrt(np.mean(np.square(stds), axis=0) + np.mean(np.square(means - mean), axis=0))
 
 
 def mixture_log_density(true, means, stds):

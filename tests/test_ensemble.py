@@ -75,8 +75,7 @@ def last_target(X):
 
 def _mixture_std_by_hand(means, stds):
     means, stds = np.asarray(means), np.asarray(stds)
-    mean = means.mean(axis=0)
-    return np.sqrt(np.mean(stds**2 + means**2, axis=0) - mean**2)
+    return np.sqrt(np.mean(stds**2, axis=0) + np.var(means, axis=0))
 
 
 # ---------------------------------------------------------------- the seeds
@@ -190,6 +189,18 @@ def test_predict_std_is_the_std_of_the_members_mixture(X, ragged, model, request
         np.testing.assert_allclose(
             std_list[i], _mixture_std_by_hand(means_i, stds_i), rtol=1e-9, atol=1e-12
         )
+
+
+def test_predict_std_keeps_the_members_spread_far_from_zero(X):
+    # Sequences about 1e7 whose members' deviations are about 0.05: the
+    # second moment less the squared mean cancelled to nothing there.
+    far = X + 1e7
+    ensemble = _ensemble().fit(far)
+    mean, std = ensemble.predict(far, return_std=True)
+    pairs = [m.predict(far, return_std=True) for m in ensemble.estimators_]
+    means, stds = [p[0] for p in pairs], [p[1] for p in pairs]
+    np.testing.assert_allclose(std, _mixture_std_by_hand(means, stds), rtol=1e-9)
+    assert (std >= np.sqrt(np.mean(np.square(stds), axis=0)) - 1e-12).all()
 
 
 # ------------------------------------------------------------------ scoring
@@ -362,11 +373,13 @@ def test_sample_drawn_from_the_members_follows_their_mixture(X, gaussian):
 def test_sample_drawn_from_the_members_follows_its_definition_step_by_step(X, gaussian):
     """Each frame: every member draws from its Gaussian given the frames so far, one is kept."""
     from skgru._nn.devices import make_generator
+    from skgru._nn.inference import group_generator
     from skgru._seeding import seed_from
 
     seed = X[:, :12]
     frames = gaussian.sample(seed, 4, noise_scale=1.0, draw="members", random_state=3)
-    generator = make_generator(seed_from(3))
+    # The seeds run in one group, whose first row is 0.
+    generator = group_generator(make_generator(seed_from(3)), 0)
     history, rows = seed, np.arange(N_SEQ)
     for step in range(4):
         draws = []

@@ -222,6 +222,18 @@ def test_squared_error_samples_draw_standard_normal_innovations(walks):
     np.testing.assert_allclose(slope, RHO, atol=0.05)
 
 
+def test_samples_keep_their_spread_far_from_zero(walks):
+    # Frames of 1e7 with steps of about 0.3: a spread taken as the second
+    # moment less the squared mean cancelled to nothing there.
+    far = walks + 1e7
+    ar1 = _as(_model(far, loss="squared_error"), "ar1")
+    seeds = np.repeat(far[:1, :SEED_LENGTH], 400, axis=0)
+    frames = ar1.sample(seeds, 1, noise_scale=1.0, random_state=0)
+    mean, std = ar1.predict(seeds, return_std=True)
+    z = (frames[:, 0] - mean[:, -1]) / std[:, -1]
+    assert 0.85 < z.std() < 1.15
+
+
 # ---------------------------------------------------------------- ensembles
 
 

@@ -75,6 +75,23 @@ def test_the_dominant_period_is_of_one_signal_at_any_scale():
     assert np.isnan(dominant_period(np.zeros(400)))
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_the_metrics_refuse_real_frames_that_are_not_finite(frames, bad):
+    broken = frames.copy()
+    broken[120, 1] = bad
+    with pytest.raises(ValueError, match="signal contains NaN or infinite"):
+        dominant_period(broken[:, 1])
+    with pytest.raises(ValueError, match="frames contains NaN or infinite"):
+        teacher_forced_mse(ZeroVelocity().next_step, broken)
+    with pytest.raises(ValueError, match="frames contains NaN or infinite"):
+        rollout_windows(broken)
+    with pytest.raises(ValueError, match=r"sequences\[0\] contains NaN or infinite"):
+        RidgeAR(order=2, alpha=1.0).fit([broken])
+    # A generation that diverged is measured as a blow-up, not refused.
+    stats = long_generation_stats(np.tile(broken, (4, 1)), np.ones(3), 0)
+    assert stats["blow_up"] and np.isnan(stats["std_ratio_median"])
+
+
 def test_long_generation_stats_needs_the_whole_window_and_a_feature_of_it():
     t = np.arange(1000)
     generated = np.stack([np.sin(2 * np.pi * t / 40), np.cos(2 * np.pi * t / 40)], axis=1)

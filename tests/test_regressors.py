@@ -219,6 +219,23 @@ def test_sampled_frames_do_not_depend_on_how_many_are_drawn_in_several_batches(p
     assert not np.allclose(frames[0], frames[64])
 
 
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"loss": "squared_error", "error_model": "independent"},
+        {"loss": "squared_error", "error_model": "ar1"},
+        {"loss": "gaussian"},
+    ],
+)
+def test_a_seeds_samples_do_not_depend_on_how_long_the_other_seeds_are(params, seqs):
+    # A seed of 6 frames beside one shorter and one longer than itself: the
+    # longer one changes the order in which the batches run.
+    model = GRUSequenceRegressor(**{**FAST, **params}).fit(seqs)
+    beside_shorter = model.sample([seqs[0, :4], seqs[1, :6]], 3, noise_scale=1.0, random_state=0)
+    beside_longer = model.sample([seqs[0, :8], seqs[1, :6]], 3, noise_scale=1.0, random_state=0)
+    np.testing.assert_allclose(beside_longer[1], beside_shorter[1], rtol=1e-10)
+
+
 @pytest.mark.parametrize("draw", ["moments", "members"])
 def test_an_ensembles_samples_do_not_depend_on_how_many_are_drawn_in_several_batches(draw, seqs):
     member = GRUSequenceRegressor(**{**FAST, "loss": "gaussian", "batch_size": 1})

@@ -116,18 +116,20 @@ def _seed_groups(lengths, batch_size):
 def _noisy_seed_groups(lengths, batch_size, generator):
     """:func:`_seed_groups`, each group with the generator that draws its noise.
 
-    The first group draws from ``generator`` itself; each later one from a
-    generator of its own, seeded from ``generator``'s seed and the group's
-    first row. Drawn from one generator in turn, a later group's noise would
-    start where the groups before it stopped, and so change with
-    ``n_steps`` and with how long the other seeds are.
+    Each group draws from a generator of its own, seeded from
+    ``generator``'s seed and the group's first row. Drawn from one generator
+    in turn, a group's noise would start where the groups before it stopped,
+    and so change with ``n_steps`` and with how long the other seeds are
+    (which decides the order of the groups).
     """
-    for k, (length, rows) in enumerate(_seed_groups(lengths, batch_size)):
-        if generator is None or k == 0:
-            yield length, rows, generator
-            continue
-        key = np.random.SeedSequence([generator.initial_seed(), int(rows[0])])
-        yield length, rows, make_generator(int(key.generate_state(1, dtype=np.uint64)[0]))
+    for length, rows in _seed_groups(lengths, batch_size):
+        yield length, rows, None if generator is None else group_generator(generator, rows[0])
+
+
+def group_generator(generator, first_row):
+    """The generator of the group of seeds whose first row is ``first_row``."""
+    key = np.random.SeedSequence([generator.initial_seed(), int(first_row)])
+    return make_generator(int(key.generate_state(1, dtype=np.uint64)[0]))
 
 
 def generate(
@@ -450,8 +452,11 @@ def generate_stepwise(
                     )
                     x = x + noise_scale * (sample - x)
                 elif noise_scale:
-                    second = (stds**2 + means**2).mean(dim=0)
-                    spread = torch.sqrt(torch.clamp(second - x**2, min=0.0))
+                    # The mixture's variance as the mean member variance plus
+                    # the spread of the members' means about theirs: the second
+                    # moment less the squared mean cancels to nothing where the
+                    # frames lie far from zero.
+                    spread = torch.sqrt((stds**2).mean(dim=0) + ((means - x) ** 2).mean(dim=0))
                     eps = deviations.draw(x.shape, x.dtype, device)
                     x = x + noise_scale * spread * eps
                 result[rows, step] = x[:, 0].cpu().numpy()

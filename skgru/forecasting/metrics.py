@@ -26,10 +26,13 @@ LONG_WINDOW = (300, 1000)
 BLOW_UP = 10.0
 
 
-def _check_frames(frames, name="frames"):
+def _check_frames(frames, name="frames", *, finite=True):
+    """``frames`` as a 2D float64 array; with ``finite``, refused if a value is NaN or infinite."""
     frames = np.asarray(frames, dtype=np.float64)
     if frames.ndim != 2:
         raise ValueError(f"{name} must be 2D (n_frames, n_features), got shape {frames.shape}.")
+    if finite and not np.all(np.isfinite(frames)):
+        raise ValueError(f"{name} contains NaN or infinite values.")
     return frames
 
 
@@ -247,6 +250,8 @@ def dominant_period(signal, *, min_lag=8, max_lag=120):
             f"signal must be one value per frame, shape (n_frames,), got shape {x.shape}; "
             "pass one feature's column."
         )
+    if not np.all(np.isfinite(x)):
+        raise ValueError("signal contains NaN or infinite values.")
     # Constant to within the rounding of its values, however small they are.
     rounding = 1e-9 * float(np.max(np.abs(x))) if x.size else 0.0
     x = x - x.mean()
@@ -314,7 +319,8 @@ def long_generation_stats(
     >>> round(stats["std_ratio_median"], 2), round(stats["gait_period"], 1), stats["blow_up"]
     (1.0, 40.0, False)
     """
-    generated = _check_frames(generated, "generated")
+    # A generation that diverged is measured (as a blow-up), not refused.
+    generated = _check_frames(generated, "generated", finite=False)
     start, stop = window
     if not 0 <= start < stop - 1 or generated.shape[0] < stop:
         raise ValueError(
