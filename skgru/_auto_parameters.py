@@ -120,8 +120,7 @@ def error_model(value, target_type, *, gaussian, mixture):
 
     ``gaussian`` and ``mixture`` describe the fitted network (which outputs a
     deviation, which a mixture), since ``loss`` may have changed since the
-    fit. An explicit value is returned as it is, to be checked where it is
-    used.
+    fit. An explicit value is returned as it is (the estimator validates it).
     """
     if value != "auto":
         return value

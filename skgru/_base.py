@@ -14,7 +14,11 @@ from numbers import Integral, Real
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, _fit_context
 from sklearn.utils._available_if import available_if
-from sklearn.utils._param_validation import Interval, Options, StrOptions
+from sklearn.utils._param_validation import (
+    Options,
+    StrOptions,
+    validate_parameter_constraints,
+)
 from sklearn.utils.validation import _check_feature_names, check_is_fitted
 
 from . import _auto_parameters as auto_parameters
@@ -44,13 +48,19 @@ SAMPLE_PARAMETERS = {
     "X": ["array-like"],
     "n_steps": [StrictInterval(Integral, 1, None, closed="left")],
     "noise_scale": [FiniteInterval(Real, 0, None, closed="left")],
-    "noise_correlation": [Interval(Real, -1, 1, closed="both"), StrOptions({"fitted"})],
+    "noise_correlation": [StrictInterval(Real, -1, 1, closed="both"), StrOptions({"fitted"})],
     "random_state": ["random_state"],
 }
 
 # Sequences longer than this are run in chunks at inference when no
 # window_length is set, to bound torch's memory.
 _DEFAULT_CHUNK = 1000
+#: The largest learning rate and weight decay: torch's optimisers hand them
+#: to float32 kernels, which cannot hold more.
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+#: The parameters that predictions, scores and samples read, which may be
+#: changed after a fit.
+_INFERENCE_PARAMETERS = ("error_model", "batch_size", "window_length", "n_threads")
 
 
 class BaseSequenceRegressor(SavedVersionMixin, RegressorMixin, BaseEstimator):
@@ -82,19 +92,22 @@ class BaseSequenceRegressor(SavedVersionMixin, RegressorMixin, BaseEstimator):
     _parameter_constraints = {
         "hidden_size": [StrictInterval(Integral, 1, None, closed="left")],
         "num_layers": [StrictInterval(Integral, 1, None, closed="left")],
-        "learning_rate_init": [Interval(Real, 0, None, closed="neither"), StrOptions({"auto"})],
+        "learning_rate_init": [
+            StrictInterval(Real, 0, _FLOAT32_MAX, closed="neither"),
+            StrOptions({"auto"}),
+        ],
         "learning_rate": [StrOptions({"constant", "cosine", "adaptive"})],
         "solver": [StrOptions({"adam", "sgd"})],
-        "momentum": [Interval(Real, 0, 1, closed="both")],
+        "momentum": [StrictInterval(Real, 0, 1, closed="both")],
         "max_iter": [StrictInterval(Integral, 1, None, closed="left")],
         "batch_size": [StrOptions({"auto"}), StrictInterval(Integral, 1, None, closed="left")],
-        "tol": [Interval(Real, 0, None, closed="left")],
+        "tol": [StrictInterval(Real, 0, None, closed="left")],
         "n_iter_no_change": [StrictInterval(Integral, 1, None, closed="left")],
         "early_stopping": ["boolean", StrOptions({"auto"})],
-        "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
-        "max_grad_norm": [Interval(Real, 0, None, closed="neither"), None],
-        "alpha": [Interval(Real, 0, None, closed="left")],
-        "ema_momentum": [Interval(Real, 0, 1, closed="left")],
+        "validation_fraction": [StrictInterval(Real, 0, 1, closed="neither")],
+        "max_grad_norm": [StrictInterval(Real, 0, None, closed="neither"), None],
+        "alpha": [StrictInterval(Real, 0, _FLOAT32_MAX, closed="both")],
+        "ema_momentum": [StrictInterval(Real, 0, 1, closed="left")],
         "window_length": [StrictInterval(Integral, 1, None, closed="left"), None],
         "window_stride": [
             StrictInterval(Integral, 1, None, closed="left"),
@@ -103,15 +116,15 @@ class BaseSequenceRegressor(SavedVersionMixin, RegressorMixin, BaseEstimator):
         ],
         "burn_in": [StrictInterval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
         "residual": ["boolean", StrOptions({"auto"})],
-        "mean_reversion": [Interval(Real, 0, 1, closed="left"), StrOptions({"auto"})],
+        "mean_reversion": [StrictInterval(Real, 0, 1, closed="left"), StrOptions({"auto"})],
         "input_differences": ["boolean", StrOptions({"auto", "only"})],
-        "input_noise": [Interval(Real, 0, None, closed="left")],
+        "input_noise": [StrictInterval(Real, 0, None, closed="left")],
         "rollout_steps": [StrictInterval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
-        "rollout_weight": [Interval(Real, 0, None, closed="left")],
-        "rollout_noise_scale": [Interval(Real, 0, None, closed="left")],
-        "rollout_noise_correlation": [Interval(Real, -1, 1, closed="both")],
+        "rollout_weight": [StrictInterval(Real, 0, None, closed="left")],
+        "rollout_noise_scale": [StrictInterval(Real, 0, None, closed="left")],
+        "rollout_noise_correlation": [StrictInterval(Real, -1, 1, closed="both")],
         "loss": [StrOptions({"huber", "squared_error", "gaussian", "gaussian_mixture"})],
-        "epsilon": [Interval(Real, 0, None, closed="neither")],
+        "epsilon": [StrictInterval(Real, 0, None, closed="neither")],
         "n_components": [StrictInterval(Integral, 1, None, closed="left")],
         "calibrate_std": ["boolean"],
         "error_model": [StrOptions({"auto", "independent", "ar1"})],
@@ -310,11 +323,26 @@ class BaseSequenceRegressor(SavedVersionMixin, RegressorMixin, BaseEstimator):
     def error_model_(self):
         """What ``error_model`` resolves to for this fit: "ar1" or "independent"."""
         check_is_fitted(self)
+        self._check_inference_parameters()
         return auto_parameters.error_model(
             self.error_model,
             self._target_type,
             gaussian=self._is_gaussian(),
             mixture=self._is_mixture(),
+        )
+
+    def _check_inference_parameters(self):
+        """Validate the parameters that inference reads, as fit validates them.
+
+        They may be set after a fit (``set_params`` does not validate), and
+        every prediction, score and sample resolves :attr:`error_model_`
+        first, which calls this.
+        """
+        names = _INFERENCE_PARAMETERS
+        validate_parameter_constraints(
+            {name: self._parameter_constraints[name] for name in names},
+            {name: getattr(self, name) for name in names},
+            caller_name=type(self).__name__,
         )
 
     def _error_correlation(self):
@@ -488,7 +516,7 @@ class BaseSequenceRegressor(SavedVersionMixin, RegressorMixin, BaseEstimator):
         if y is None or is_sequence_input(y):
             true, pred, _ = self._scored_rows(seqs, y, "score")
             return score_r2(true, pred)
-        pred = self.predict(X)
+        pred = self._predict_sequences(seqs)
         if isinstance(pred, list) or ndim(pred) == 3:
             raise ValueError(targets.PER_STEP_MODEL)
         return score_r2(y, pred)

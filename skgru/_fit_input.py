@@ -12,12 +12,19 @@ import numpy as np
 from sklearn.utils.validation import check_array, validate_data
 
 from . import _targets as targets
-from ._sequences import check_sequences, is_sequence_input, positive_strides
+from ._sequences import (
+    check_dimensions,
+    check_sequences,
+    is_sequence_input,
+    positive_strides,
+    rows_as_sequences,
+)
 
 
 def validate_fit_input(estimator, X, y):
     """Return (sequences, type of target, targets as needed by build_samples)."""
     name = type(estimator).__name__
+    check_dimensions(X, name)
     if y is None:
         if not is_sequence_input(X):
             # Validate first so that 1D, sparse or empty X get sklearn's errors.
@@ -51,7 +58,9 @@ def validate_fit_input(estimator, X, y):
         X, y = validate_data(
             estimator, X, y, multi_output=True, y_numeric=True, dtype=(np.float64, np.float32)
         )
-        seqs = check_sequences(estimator, X, reset=False)
+        # Already validated with y: checked once more, a DataFrame's names
+        # would be compared with the array validate_data made of it.
+        seqs = rows_as_sequences(X)
     target_type = targets.LAST_1D if y.ndim == 1 else targets.LAST_2D
     y = y.reshape(y.shape[0], -1).astype(np.float64, copy=False)
     return seqs, target_type, positive_strides(y)

@@ -16,7 +16,12 @@ result can be handed back in the structure the caller used.
 from dataclasses import dataclass
 
 import numpy as np
-from sklearn.utils.validation import check_array, validate_data
+from sklearn.utils.validation import (
+    _check_feature_names,
+    _get_feature_names,
+    check_array,
+    validate_data,
+)
 
 FLOAT_DTYPES = (np.float64, np.float32)
 
@@ -130,7 +135,16 @@ def ndim(X):
     return 0
 
 
-def _check_dimensions(X, name):
+def _holds_arrays(X):
+    """Whether ``X`` is a 1D object array (or pandas Series) of arrays."""
+    dtype = getattr(X, "dtype", None)
+    if getattr(dtype, "kind", None) != "O" or ndim(X) != 1 or len(X) == 0:
+        return False
+    first = X.iloc[0] if hasattr(X, "iloc") else X[0]
+    return ndim(first) >= 1
+
+
+def check_dimensions(X, name):
     """Refuse input that no reading of skgru's data convention fits, saying why."""
     if isinstance(X, (list, tuple)):
         if len(X) == 0:
@@ -144,6 +158,12 @@ def _check_dimensions(X, name):
                     f"X is a list of sequences, but X[{other}] has {ndim(X[other])} "
                     "dimensions; each sequence must be a 2D array (n_timesteps, n_features)."
                 )
+    elif _holds_arrays(X):
+        raise ValueError(
+            f"X is one-dimensional and its elements are arrays ({type(X).__name__} of "
+            f"dtype object); {name} takes sequences of different lengths as a list of "
+            "2D arrays (n_timesteps, n_features): pass list(X)."
+        )
     else:
         dims, where, most = ndim(X), "an array with", 3
     if dims > most:
@@ -152,6 +172,25 @@ def _check_dimensions(X, name):
             "n_features), a 3D array (n_sequences, n_timesteps, n_features) or a "
             "list of 2D arrays (n_timesteps, n_features)."
         )
+
+
+def _named_sequence(X):
+    """The first sequence of list ``X`` if its sequences have column names, else None.
+
+    Every sequence must then have the same names in the same order.
+    """
+    names = [_get_feature_names(x) for x in X]
+    first = names[0]
+    for i, other in enumerate(names):
+        if (other is None) != (first is None) or (
+            first is not None and not np.array_equal(other, first)
+        ):
+            raise ValueError(
+                f"X[{i}] and X[0] do not have the same column names: the sequences of "
+                "a list must all have the same feature names, in the same order (or "
+                "all none)."
+            )
+    return None if first is None else X[0]
 
 
 def _check_width(estimator, n_features, reset):
@@ -247,6 +286,12 @@ def positive_strides(array):
     return array.copy() if any(stride < 0 for stride in array.strides) else array
 
 
+def rows_as_sequences(X):
+    """A validated 2D ``X`` as sequences of one step each (scikit-learn's rows)."""
+    X = positive_strides(X)
+    return Sequences(X[:, None, :], np.ones(X.shape[0], dtype=np.int64), structure="2d")
+
+
 def check_sequences(
     estimator,
     X,
@@ -283,12 +328,16 @@ def check_sequences(
     Sequences
     """
     name = type(estimator).__name__
-    _check_dimensions(X, name)
+    check_dimensions(X, name)
     if is_sequence_list(X):
         arrays = check_sequence_list(X, name=name, dtype=dtype, ensure_all_finite=ensure_all_finite)
         # Mixed float32/float64 sequences: keep the widest.
         data = Sequences(*pad(arrays), structure="list")
         _check_width(estimator, data.n_features, reset)
+        named = _named_sequence(X)
+        if named is not None:
+            # DataFrames' columns: recorded, or checked as a 2D DataFrame's are.
+            _check_feature_names(estimator, named, reset=reset)
     elif ndim(X) == 3 and not hasattr(X, "iloc"):
         X = check_array(
             X,
@@ -317,8 +366,7 @@ def check_sequences(
             ensure_all_finite=ensure_all_finite,
             copy=copy,
         )
-        X = positive_strides(X)
-        data = Sequences(X[:, None, :], np.ones(X.shape[0], dtype=np.int64), structure="2d")
+        data = rows_as_sequences(X)
     too_short = np.flatnonzero(data.lengths < min_length)
     if too_short.size:
         raise ValueError(

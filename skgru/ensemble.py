@@ -208,6 +208,13 @@ class SeedEnsembleRegressor(SavedVersionMixin, RegressorMixin, BaseEstimator):
     def _members(self, seeds):
         """Unfitted members: the estimator with each member's parameters and seed."""
         member = self.estimator if self.estimator is not None else GRUSequenceRegressor()
+        # The ensemble combines its members below their public methods (see
+        # _sequence_member), which only skgru's regressors implement.
+        if not isinstance(member, BaseSequenceRegressor):
+            raise TypeError(
+                "estimator must be a GRUSequenceRegressor or a TanhSequenceRegressor, "
+                f"got {type(member).__name__}."
+            )
         variants = self.member_params if self.member_params is not None else [{}]
         if not variants or not all(isinstance(v, dict) for v in variants):
             raise ValueError(

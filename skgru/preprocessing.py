@@ -11,7 +11,6 @@ from numbers import Real
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin, _fit_context
-from sklearn.utils._param_validation import Interval
 from sklearn.utils._set_output import _wrap_data_with_container
 from sklearn.utils.validation import (
     _check_feature_names_in,
@@ -21,6 +20,7 @@ from sklearn.utils.validation import (
 
 from ._saved_version import SavedVersionMixin
 from ._sequences import adopt_input_attributes, check_sequences, real_steps_finite, validate_on_copy
+from ._validation import StrictInterval
 from .mocap._root import (
     absolute_to_ground_invariant,
     frames_not_upright,
@@ -244,9 +244,9 @@ class MocapNormalizer(SavedVersionMixin, _TableOutputFor2DMixin, TransformerMixi
 
     _parameter_constraints: dict = {
         "drop_constant": ["boolean"],
-        "constant_tol": [Interval(Real, 0, None, closed="left")],
+        "constant_tol": [StrictInterval(Real, 0, None, closed="left")],
         "root_transform": ["boolean"],
-        "initial_heading": [Interval(Real, None, None, closed="neither")],
+        "initial_heading": [StrictInterval(Real, None, None, closed="neither")],
         "initial_position": ["array-like"],
     }
 

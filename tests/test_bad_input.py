@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from conftest import MODELS
 from sklearn.exceptions import NotFittedError
+from sklearn.utils._param_validation import InvalidParameterError
 
 from skgru import GRUSequenceRegressor
 
@@ -177,6 +178,41 @@ def test_score_with_y_none_needs_a_next_step_model(X):
         model.score(X)
 
 
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [("error_model", "AR1"), ("error_model", None), ("batch_size", -1), ("window_length", 0)]
+    + [("n_threads", -3)],
+)
+def test_inference_parameters_set_after_the_fit_are_validated(X, name, value):
+    # set_params does not validate; an error model of "AR1" predicted with
+    # independent errors before.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = GRUSequenceRegressor(hidden_size=3, max_iter=1).fit(X)
+    model.set_params(**{name: value})
+    calls = (model.predict, model.score, model.score_samples, lambda X: model.sample(X, 2))
+    for call in calls:
+        with pytest.raises(InvalidParameterError, match=f"The '{name}' parameter"):
+            call(X)
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["alpha", "learning_rate_init", "momentum", "tol", "input_noise", "epsilon", "rollout_weight"],
+)
+def test_real_parameters_refuse_booleans(X, name):
+    # alpha=True reached torch's optimiser, which refused a boolean weight
+    # decay from deep inside; learning_rate_init=True trained at 1.0.
+    with pytest.raises(InvalidParameterError, match=f"The '{name}' parameter"):
+        GRUSequenceRegressor(max_iter=1, **{name: True}).fit(X)
+
+
+@pytest.mark.parametrize("name", ["alpha", "learning_rate_init"])
+def test_a_learning_rate_or_weight_decay_beyond_float32_is_refused_by_name(X, name):
+    with pytest.raises(InvalidParameterError, match=f"The '{name}' parameter"):
+        GRUSequenceRegressor(max_iter=1, **{name: 1e39}).fit(X)
+
+
 def test_input_changes_near_the_float_limit_give_finite_outputs_not_nan():
     # Changes between huge values of opposite sign overflow to inf; a network
     # fed its input differences keeps them finite, so the gates saturate
@@ -336,6 +372,68 @@ def test_a_warm_start_on_wider_x_names_the_features(fitted, X):
     with pytest.raises(ValueError, match="X has 3, the model was fitted on 2"):
         fitted.set_params(warm_start=True).fit(wider)
     assert fitted.n_features_in_ == 2
+
+
+def test_a_list_of_dataframes_has_its_column_names_checked_as_a_dataframe_has():
+    pd = pytest.importorskip("pandas")
+    rng = np.random.RandomState(0)
+    frames = [pd.DataFrame(rng.normal(size=(n, 3)), columns=["a", "b", "c"]) for n in (12, 9)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = GRUSequenceRegressor(hidden_size=3, max_iter=2, random_state=0).fit(frames)
+    np.testing.assert_array_equal(model.feature_names_in_, ["a", "b", "c"])
+    # Reordered columns predicted silently wrong before.
+    with pytest.raises(ValueError, match="same order as they were in fit"):
+        model.predict([f[["b", "a", "c"]] for f in frames])
+    with pytest.raises(ValueError, match=r"X\[1\] and X\[0\] do not have the same column names"):
+        model.predict([frames[0], frames[1][["c", "b", "a"]]])
+    with pytest.raises(ValueError, match=r"X\[1\] and X\[0\] do not have the same column"):
+        model.predict([frames[0], frames[1].to_numpy()])
+    np.testing.assert_array_equal(
+        model.predict(frames)[1], model.predict([f.to_numpy() for f in frames])[1]
+    )
+    # Refitted on arrays, the model has no names, and DataFrames get the warning.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model.fit([f.to_numpy() for f in frames])
+    assert not hasattr(model, "feature_names_in_")
+    with pytest.warns(UserWarning, match="fitted without feature names"):
+        model.predict(frames)
+
+
+def test_input_without_the_fits_column_names_is_warned_of_once():
+    pd = pytest.importorskip("pandas")
+    rng = np.random.RandomState(0)
+    frame, y = pd.DataFrame(rng.normal(size=(8, 2)), columns=["a", "b"]), rng.normal(size=8)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model = GRUSequenceRegressor(hidden_size=3, max_iter=2, random_state=0).fit(frame, y)
+    # The fit validates a DataFrame once: it warned that X had no names.
+    assert not [w for w in caught if "feature names" in str(w.message)]
+    for call in (lambda: model.predict(frame.values), lambda: model.score(frame.values, y)):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            call()
+        named = [str(w.message) for w in caught if "feature names" in str(w.message)]
+        assert len(named) == 1, named
+
+
+def test_an_object_array_of_sequences_is_refused_with_the_convention():
+    pd = pytest.importorskip("pandas")
+    rng = np.random.RandomState(0)
+    seqs = [rng.normal(size=(n, 2)) for n in (5, 7)]
+    packed = np.empty(2, dtype=object)
+    packed[:] = seqs
+    model = GRUSequenceRegressor(hidden_size=3, max_iter=1)
+    for X in (packed, pd.Series(seqs)):
+        for y in (None, np.ones(2)):
+            with pytest.raises(ValueError, match=r"elements are arrays .*pass list\(X\)"):
+                model.fit(X, y)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model.fit(seqs)
+    with pytest.raises(ValueError, match=r"elements are arrays .*pass list\(X\)"):
+        model.predict(packed)
 
 
 def test_a_warm_start_refuses_other_column_names():

@@ -544,6 +544,20 @@ def test_an_estimator_that_cannot_sample_is_refused(X, estimator):
     assert not hasattr(ensemble, "estimators_")
 
 
+def test_an_estimator_that_samples_but_is_not_a_sequence_regressor_is_refused(X):
+    # GaussianMixture has fit, predict and sample; a nested ensemble too. The
+    # ensemble combines its members below those methods, so they fitted and
+    # then failed in predict.
+    from sklearn.mixture import GaussianMixture
+
+    nested = SeedEnsembleRegressor(_member(), n_estimators=2)
+    for estimator in (GaussianMixture(), nested):
+        ensemble = SeedEnsembleRegressor(estimator, n_estimators=2, random_state=0)
+        with pytest.raises(TypeError, match="GRUSequenceRegressor or a TanhSequenceRegressor"):
+            ensemble.fit(X)
+        assert not hasattr(ensemble, "estimators_")
+
+
 # -------------------------------------------------------------- persistence
 
 

@@ -11,6 +11,7 @@ import functools
 
 import pytest
 from sklearn.utils.estimator_checks import (
+    check_dataframe_column_names_consistency,
     check_param_validation,
     estimator_checks_generator,
     parametrize_with_checks,
@@ -88,3 +89,13 @@ def test_every_numeric_check_runs_on_each_variant():
 @pytest.mark.parametrize("estimator", ESTIMATORS + VARIANTS, ids=lambda e: repr(e))
 def test_param_validation(estimator):
     check_param_validation(type(estimator).__name__, estimator)
+
+
+# Not among the checks that parametrize_with_checks runs: scikit-learn runs it
+# on its own estimators only. A fit on a DataFrame with y must not warn that
+# X has no feature names.
+@pytest.mark.filterwarnings("ignore:GRUSequenceRegressor reached max_iter=15")
+@pytest.mark.parametrize("estimator", ESTIMATORS, ids=lambda e: repr(e))
+def test_dataframe_column_names_consistency(estimator):
+    pytest.importorskip("pandas")
+    check_dataframe_column_names_consistency(type(estimator).__name__, estimator)
