@@ -123,6 +123,7 @@ def _public_names():
         "skgru.recipes",
         "skgru.forecasting",
         "skgru.exceptions",
+        "skgru.reproduce",
     )
     for module_name in modules:
         module = importlib.import_module(module_name)
