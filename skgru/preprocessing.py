@@ -95,7 +95,9 @@ class _TableOutputFor2DMixin:
             or a list of ``(n_timesteps_i, n_features_out_)``. The dtype of
             ``X`` is kept for float32 and float64 input.
         """
-        Xt = self._transform(X)
+        return self._wrapped(X, self._transform(X, check_new_frames=True))
+
+    def _wrapped(self, X, Xt):
         if isinstance(Xt, np.ndarray) and Xt.ndim == 2:
             return _wrap_data_with_container("transform", Xt, X, self)
         return Xt
@@ -116,7 +118,8 @@ class _TableOutputFor2DMixin:
         Xt : ndarray or list of ndarray
             The transformed ``X``, as returned by :meth:`transform`.
         """
-        return self.fit(X, y).transform(X)
+        # The frames were just fitted: fit has warned of what transform would.
+        return self._wrapped(X, self.fit(X, y)._transform(X, check_new_frames=False))
 
 
 class MocapNormalizer(SavedVersionMixin, _TableOutputFor2DMixin, TransformerMixin, BaseEstimator):
@@ -432,13 +435,43 @@ class MocapNormalizer(SavedVersionMixin, _TableOutputFor2DMixin, TransformerMixi
                 f"{n_out} feature columns"
             )
 
-    def _transform(self, X):
+    def _transform(self, X, *, check_new_frames):
         check_is_fitted(self)
         data = check_sequences(self, X, reset=False)
         self._check_root_input(data)
+        if check_new_frames and self.root_transform:
+            _warn_of_frames_not_upright(data)
         work = self._ground_invariant(data)
+        if check_new_frames:
+            self._warn_of_constants_that_move(work, data)
         Xt = (work[..., self.feature_columns_] - self.mean_) / self.scale_
         return data.restore(_finite_result(Xt, data, "transform"))
+
+    def _warn_of_constants_that_move(self, work, data):
+        """Warn where a channel dropped as constant in fit is not constant in ``work``.
+
+        transform drops it and inverse_transform gives back its fitted value,
+        so what it does in these frames would be lost without a word.
+        """
+        if self.constant_columns_.size == 0:
+            return
+        frames = work[..., self.constant_columns_][data.real_steps()]
+        if frames.size == 0:
+            return
+        departure = np.max(np.abs(frames - self.constant_values_), axis=0)
+        bound = self.constant_tol * np.maximum(1.0, np.abs(self.constant_values_))
+        moved = self.constant_columns_[departure > bound]
+        if moved.size:
+            listed = ", ".join(str(c) for c in moved[:10]) + (", ..." if moved.size > 10 else "")
+            warnings.warn(
+                f"MocapNormalizer: {moved.size} channel(s) that were constant in fit "
+                f"vary in these frames (columns {listed}, by up to "
+                f"{float(np.max(departure)):.3g}); transform drops them and "
+                "inverse_transform gives back their fitted values. Fit on frames where "
+                "they move, or pass drop_constant=False.",
+                UserWarning,
+                stacklevel=4,
+            )
 
     def _check_inverse_input(self, X):
         """Validate features given to inverse_transform.

@@ -300,6 +300,43 @@ def test_the_defaults_table_without_the_mit_file_has_the_memory_rows():
     assert "memory task, hidden_size=7" in text and text.count("\n|") == 6  # header, rule, 4 rows
 
 
+def test_the_defaults_motion_rows_measure_a_short_generation(mit_path, monkeypatch):
+    # --quick generates 400 frames, which the protocol's window (frames 300 to
+    # 1000) does not fit: its long-generation measures take the last half.
+    from sklearn.pipeline import Pipeline
+
+    from benchmarks.studies import defaults
+    from skgru import GRUSequenceRegressor, MocapNormalizer
+    from skgru.datasets import load_mit_walking
+    from skgru.forecasting import protocol_data
+
+    def tiny(seed):
+        network = GRUSequenceRegressor(hidden_size=4, max_iter=2, random_state=seed)
+        return Pipeline([("normalize", MocapNormalizer()), ("gru", network)])
+
+    monkeypatch.setattr(defaults, "_default_pipeline", tiny)
+    result = defaults.motion_protocol(protocol_data(load_mit_walking(mit_path)), 0, n_generate=400)
+    assert np.isfinite(result["std_ratio"]) and result["blow_up"] in (True, False)
+
+
+def test_the_cmu_samples_std_ratios_leave_out_the_takes_first_frames():
+    # Each take's first frame is the release's artifact (tens of deviations
+    # off): counted, it made still channels move and widened the others.
+    from benchmarks.studies.cmu_generation import MEASURED_FROM, long_sample_measures
+
+    rng = np.random.default_rng(0)
+    takes = [rng.normal(size=(400, 3)) for _ in range(2)]
+    takes[1][:, 2] = 0.0
+    for take in takes:
+        take[0] = 30.0
+    # Samples that move as the takes do, and not at all in the still channel.
+    long = rng.normal(size=(4, MEASURED_FROM + 2000, 3))
+    long[..., 2] = 0.0
+    measures = long_sample_measures(long, takes, takes)
+    assert measures["std_ratio"] == pytest.approx([1.0] * 4, abs=0.05)
+    assert measures["blow_ups"] == 0 and measures["beyond_data"] == 0
+
+
 @pytest.mark.slow
 def test_a_memory_draw_is_the_memory_row_of_the_same_seed():
     # The table reuses the seeds' memory fits as the uniform draws of the same k.
@@ -1041,7 +1078,10 @@ def test_the_cmu_generation_measures_of_a_known_sampler():
 
     d, n_samples, n_frames = 3, 5, 400
     alternating = np.where(np.arange(600) % 2, 1.0, -1.0)[:, None] * np.ones(d)
-    train = [alternating[:300], alternating[300:]]  # std 1 in every column
+    # Std 1 in every column after each take's first frame, the artifact of
+    # the release, which the measures leave out.
+    artifact = np.full((1, d), 30.0)
+    train = [np.vstack([artifact, alternating[:300]]), np.vstack([artifact, alternating[300:]])]
     rng = np.random.RandomState(0)
     test = rng.normal(size=(120, d))
     windows = rng.normal(size=(8, 75, d))

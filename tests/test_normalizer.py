@@ -157,6 +157,30 @@ def test_constant_tolerance():
     assert MocapNormalizer(constant_tol=0.0).fit(X).constant_columns_.tolist() == []
 
 
+def test_a_channel_constant_in_fit_that_moves_at_transform_is_warned_of():
+    # transform drops it and inverse_transform gives back the fitted value: a
+    # straight training walk would give back a turning test walk straight.
+    import warnings
+
+    rng = np.random.RandomState(3)
+    train, test = rng.normal(size=(30, 3)), rng.normal(size=(10, 3))
+    train[:, 1] = 7.0
+    norm = MocapNormalizer().fit(train)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        norm.transform(train)
+        norm.fit_transform(train)
+        test[:, 1] = 7.0 + 1e-13  # within the tolerance
+        norm.transform(test)
+    test[3, 1] = 9.5
+    with pytest.warns(
+        UserWarning,
+        match=r"1 channel\(s\) that were constant in fit vary .*columns 1, by up to 2.5",
+    ):
+        Z = norm.transform(test)
+    assert norm.inverse_transform(Z)[3, 1] == 7.0
+
+
 def test_every_channel_constant_raises():
     with pytest.raises(ValueError, match="Every one of the 3 channels is constant"):
         MocapNormalizer().fit(np.ones((5, 3)))
@@ -276,12 +300,23 @@ def test_root_transform_warns_of_frames_it_cannot_give_back(absolute_walks):
     upside_down = np.cos(roll) < 1e-2
     with pytest.warns(UserWarning, match=f"in {upside_down.sum()} of {n} frames .* mirrored"):
         norm = MocapNormalizer(root_transform=True).fit([rolling])
-    back = norm.inverse_transform(norm.transform([rolling]))[0]
+    # New frames are warned of as the fitted ones were; fit_transform warns once.
+    with pytest.warns(UserWarning, match=f"in {upside_down.sum()} of {n} frames .* mirrored"):
+        Z = norm.transform([rolling])
+    back = norm.inverse_transform(Z)[0]
     wrong = np.abs(expmap_to_matrix(back[:, :3]) - expmap_to_matrix(rolling[:, :3])).max(
         axis=(1, 2)
     )
     assert np.all(wrong[~upside_down] < 1e-9)
     assert np.all(wrong[upside_down & (np.cos(roll) < -0.1)] > 0.1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        MocapNormalizer(root_transform=True).fit_transform([rolling])
+    assert len([w for w in caught if "mirrored" in str(w.message)]) == 1
+    upright = MocapNormalizer(root_transform=True).fit(absolute_walks)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        upright.transform(absolute_walks)
 
 
 def test_root_transform_refuses_2d(absolute_walks):

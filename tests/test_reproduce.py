@@ -765,6 +765,26 @@ def test_the_two_tasks_together():
     partly = long_term_claim(paper, result(0.0, gru_at_400=0.5))
     assert "bears the claim out up to T = 50" in partly and "within this training budget" in partly
     assert "was not run" in long_term_claim(paper, None)
+    # A GRU that fails at a length between two it solves does not solve the
+    # task "up to" the longer one.
+    gap = _summaries(
+        {
+            "gru_reset_after": {50: [1.0], 100: [1.0], 200: [1.0], 400: [0.2]},
+            "gru_reset_before": {50: [1.0], 100: [0.3], 200: [0.99], 400: [0.2]},
+            "tanh": {50: [0.0], 100: [0.0], 200: [0.0], 400: [0.0]},
+        }
+    )
+    holes = AddingResult(
+        lengths=(50, 100, 200, 400),
+        heldout_r2=gap,
+        heldout_nmse=gap,
+        train_r2=gap,
+        fit_time_s=gap,
+        diverged={},
+        finding=adding_finding(gap),
+    )
+    claim = long_term_claim(paper, holes)
+    assert "bears the claim out up to T = 50:" in claim and "T = 200" not in claim
 
 
 def test_results_become_json_by_their_fields():
@@ -1022,6 +1042,22 @@ def test_the_recipe_s_rollout_networks_feed_back_draws_and_its_teacher_forced_on
     assert draws.shape == (4, 10, 3) and np.all(np.isfinite(draws))
     means = model[-1].sample(seed, n_steps=10)
     assert not np.allclose(draws, means)
+
+
+def test_a_parameter_given_to_the_recipe_holds_for_every_network():
+    # The members' variants set input_noise and rollout_steps: given by the
+    # caller, they reached only the networks whose variant left them alone.
+    from skgru.recipes import make_motion_pipeline
+
+    ensemble = make_motion_pipeline(n_estimators=6, input_noise=0.2)[-1]
+    assert ensemble.estimator.input_noise == 0.2
+    assert ensemble.member_params == [{"rollout_steps": 0}, {"rollout_steps": 0}, {}]
+    plain = make_motion_pipeline(n_estimators=6)[-1]
+    assert plain.member_params == [
+        {"rollout_steps": 0, "input_noise": 0.05},
+        {"rollout_steps": 0, "input_noise": 0.05},
+        {},
+    ]
 
 
 def test_the_generation_measures_of_a_known_sampler():

@@ -399,6 +399,9 @@ def test_rollout_noise_fits_are_reproducible_and_differ_from_mean_rollouts():
             loss="gaussian",
             rollout_steps=4,
             rollout_noise_scale=scale,
+            # Three epochs on six short walks may keep the start, which
+            # would hide how they trained.
+            early_stopping=False,
             random_state=1,
         )
         with warnings.catch_warnings():
@@ -928,8 +931,15 @@ def test_a_huber_fit_leans_less_on_an_outlying_step_than_a_squared_error_fit():
     glitched[:, 60] += 40.0
     errors = {}
     for loss in ("huber", "squared_error"):
+        # Windows that do not overlap: each holds the glitch once, and the
+        # loss alone differs between the fits.
         model = GRUSequenceRegressor(
-            hidden_size=8, max_iter=60, loss=loss, early_stopping=False, random_state=0
+            hidden_size=8,
+            max_iter=60,
+            loss=loss,
+            early_stopping=False,
+            window_stride=None,
+            random_state=0,
         )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)

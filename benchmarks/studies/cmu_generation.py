@@ -164,10 +164,11 @@ def long_sample_measures(long, train, fitted):
     a channel that the takes ``fitted`` keep within it (without their first
     frames). Each sample's std ratio is the median, over the channels that
     move in the takes ``train``, of its std from frame ``MEASURED_FROM`` on
-    over theirs.
+    over theirs (without their first frames too, whose artifact would move
+    still channels and widen others).
     """
     within = _largest_per_channel(fitted) <= metrics.BLOW_UP
-    train_std = np.concatenate(train).std(axis=0)
+    train_std = np.concatenate([take[1:] for take in train]).std(axis=0)
     moving = train_std > 1e-6
     finite = np.isfinite(long).all(axis=(1, 2))
     part = long[:, MEASURED_FROM:, moving]

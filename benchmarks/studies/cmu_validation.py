@@ -18,8 +18,10 @@ scored on 8 windows of the held-out take (50 seed frames, 25 to predict,
 drawn as :func:`benchmarks.studies.cmu.validation_windows` draws them), by
 the benchmark's Euler-angle error relative to zero velocity's. The figure of
 a parameter set is the mean over actions and folds of that ratio, averaged
-over 80-400 ms and at 1000 ms. The test windows are never read. It writes
-``DIR/cmu_validation.md`` and ``.json``.
+over 80-400 ms and at 1000 ms. The test windows are never read. The units
+are the protocol's (its means, deviations and modelled columns, over all
+the training files, the held-out take's included), as the benchmark fixes
+them for every model. It writes ``DIR/cmu_validation.md`` and ``.json``.
 
 With ``--setting "all actions"`` each fold trains one model on every
 training file of the benchmark but the held-out take of each scored action,

@@ -94,7 +94,14 @@ def motion_protocol(data, seed, n_generate=1000):
     curve = metrics.rollout_mse(forecaster.rollout, data.test)
     zero = metrics.rollout_mse(ZeroVelocity().rollout, data.test)
     generated = forecaster.rollout(data.test[None, : metrics.CONTEXT], n_generate)[0]
-    long = metrics.long_generation_stats(generated, data.real_std, data.gait_feature)
+    # The protocol's window (frames 300 to 1000), or the last half of a
+    # shorter generation (--quick).
+    window = (
+        metrics.LONG_WINDOW
+        if n_generate >= metrics.LONG_WINDOW[1]
+        else (n_generate // 2, n_generate)
+    )
+    long = metrics.long_generation_stats(generated, data.real_std, data.gait_feature, window=window)
     return {
         "next_step": metrics.teacher_forced_mse(forecaster.next_step, data.test),
         "h25": float(curve[24]),

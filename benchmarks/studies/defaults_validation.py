@@ -12,8 +12,10 @@ fold and seed and writes ``DIR/defaults_validation.md`` and ``.json``. Each
 fold holds out one block of 550 frames of the training part's long recording
 (sequence 3, frames 0 to 2,502) and trains on the rest of the training part;
 the block is scored as the protocol scores its test part (next-step MSE, and
-the rollout error 25 frames ahead from every seed point). The test part is
-never read.
+the rollout error 25 frames ahead from every seed point). The fits never
+read the test part; the protocol's units that the scores are in are
+Taylor's z-scores over the whole file (the test part included), as the
+protocol fixes them.
 
 The 500-frame validation tail alone is the end of one recording, and
 defaults chosen on it did worse on the test part; four blocks from the whole

@@ -122,6 +122,8 @@ class AddingFinding:
     #: Model key -> the lengths T at which it solves the task.
     solved_lengths: dict
     text: str
+    #: The lengths T tried, shortest first.
+    lengths: tuple = ()
 
 
 def _fails(summary):
@@ -232,6 +234,7 @@ def adding_finding(heldout_r2, diverged=None):
         solved_at_longest={m: longest in lengths for m, lengths in solved_lengths.items()},
         solved_lengths=solved_lengths,
         text=" ".join(t for t in text if t),
+        lengths=tuple(sorted(next(iter(heldout_r2.values())))),
     )
 
 
@@ -263,22 +266,29 @@ def long_term_claim(paper, adding):
         return first + "; the adding problem was not run."
     finding = adding.finding
     tanh_fails = finding.fails_from.get("tanh")
-    both = sorted(set.intersection(*(set(finding.solved_lengths.get(m, ())) for m in _GRUS)))
+    both = set.intersection(*(set(finding.solved_lengths.get(m, ())) for m in _GRUS))
+    # The longest T up to which both GRUs solve every length tried: one that
+    # fails between does not solve it "up to there".
+    upto = None
+    for length in finding.lengths or sorted(both):
+        if length not in both:
+            break
+        upto = length
     if tanh_fails is None:
         second = (
             f"on the adding problem the tanh RNN does not fail at T = "
             f"{finding.longest}, so the claim is not borne out at the lengths tried"
         )
-    elif both and both[-1] == finding.longest:
+    elif upto == finding.longest:
         second = (
             f"the adding problem, built for the question, bears the claim out: the tanh "
             f"RNN fails from T = {tanh_fails} while both GRUs still solve it at "
             f"T = {finding.longest}"
         )
-    elif both and both[-1] >= tanh_fails:
+    elif upto is not None and upto >= tanh_fails:
         second = (
             f"the adding problem, built for the question, bears the claim out up to "
-            f"T = {both[-1]}: the tanh RNN fails from T = {tanh_fails} while both GRUs "
+            f"T = {upto}: the tanh RNN fails from T = {tanh_fails} while both GRUs "
             f"solve it up to there; at T = {finding.longest} they do not both solve it "
             "within this training budget"
         )
