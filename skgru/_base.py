@@ -323,7 +323,6 @@ class BaseSequenceRegressor(SavedVersionMixin, RegressorMixin, BaseEstimator):
     def error_model_(self):
         """What ``error_model`` resolves to for this fit: "ar1" or "independent"."""
         check_is_fitted(self)
-        self._check_inference_parameters()
         return auto_parameters.error_model(
             self.error_model,
             self._target_type,
@@ -335,7 +334,7 @@ class BaseSequenceRegressor(SavedVersionMixin, RegressorMixin, BaseEstimator):
         """Validate the parameters that inference reads, as fit validates them.
 
         They may be set after a fit (``set_params`` does not validate), and
-        every prediction, score and sample resolves :attr:`error_model_`
+        every prediction, score and sample asks :meth:`_error_correlation`
         first, which calls this.
         """
         names = _INFERENCE_PARAMETERS
@@ -347,6 +346,7 @@ class BaseSequenceRegressor(SavedVersionMixin, RegressorMixin, BaseEstimator):
 
     def _error_correlation(self):
         """The fitted ``rho`` of the "ar1" error model, or None for independent errors."""
+        self._check_inference_parameters()
         resolved = self.error_model_
         if resolved != "ar1":
             return None

@@ -174,7 +174,7 @@ def check_dimensions(X, name):
         )
 
 
-def _named_sequence(X):
+def named_sequence(X):
     """The first sequence of list ``X`` if its sequences have column names, else None.
 
     Every sequence must then have the same names in the same order.
@@ -334,7 +334,7 @@ def check_sequences(
         # Mixed float32/float64 sequences: keep the widest.
         data = Sequences(*pad(arrays), structure="list")
         _check_width(estimator, data.n_features, reset)
-        named = _named_sequence(X)
+        named = named_sequence(X)
         if named is not None:
             # DataFrames' columns: recorded, or checked as a 2D DataFrame's are.
             _check_feature_names(estimator, named, reset=reset)

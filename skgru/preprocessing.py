@@ -19,7 +19,14 @@ from sklearn.utils.validation import (
 )
 
 from ._saved_version import SavedVersionMixin
-from ._sequences import adopt_input_attributes, check_sequences, real_steps_finite, validate_on_copy
+from ._sequences import (
+    adopt_input_attributes,
+    check_sequences,
+    is_sequence_list,
+    named_sequence,
+    real_steps_finite,
+    validate_on_copy,
+)
 from ._validation import StrictInterval
 from .mocap._root import (
     absolute_to_ground_invariant,
@@ -481,8 +488,14 @@ class MocapNormalizer(SavedVersionMixin, _TableOutputFor2DMixin, TransformerMixi
         """
         checker = copy.copy(self)
         checker.n_features_in_ = self.n_features_out_
-        # Names are checked only against names seen in fit, as in transform.
-        if _get_feature_names(X) is not None and hasattr(self, "feature_names_in_"):
+        # Names are checked only against names seen in fit, as in transform;
+        # a list of sequences has those of its (first) DataFrame.
+        named = named_sequence(X) if is_sequence_list(X) else X
+        if (
+            named is not None
+            and _get_feature_names(named) is not None
+            and hasattr(self, "feature_names_in_")
+        ):
             checker.feature_names_in_ = self.get_feature_names_out()
         elif hasattr(checker, "feature_names_in_"):
             del checker.feature_names_in_

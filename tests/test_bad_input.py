@@ -194,6 +194,9 @@ def test_inference_parameters_set_after_the_fit_are_validated(X, name, value):
     for call in calls:
         with pytest.raises(InvalidParameterError, match=f"The '{name}' parameter"):
             call(X)
+    # The fitted attribute says what the value resolves to, without raising.
+    if name == "error_model":
+        assert model.error_model_ == value
 
 
 @pytest.mark.parametrize(

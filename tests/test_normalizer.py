@@ -181,6 +181,27 @@ def test_a_channel_constant_in_fit_that_moves_at_transform_is_warned_of():
     assert norm.inverse_transform(Z)[3, 1] == 7.0
 
 
+def test_a_list_of_dataframes_has_its_names_checked_both_ways():
+    pd = pytest.importorskip("pandas")
+    import warnings
+
+    rng = np.random.RandomState(4)
+    frames = [pd.DataFrame(rng.normal(size=(n, 3)), columns=["a", "b", "c"]) for n in (8, 5)]
+    frames[0]["b"] = frames[1]["b"] = 2.0  # constant: dropped
+    norm = MocapNormalizer().fit(frames)
+    out = list(norm.get_feature_names_out())
+    assert out == ["a", "c"]
+    Z = [pd.DataFrame(z, columns=out) for z in norm.transform(frames)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        back = norm.inverse_transform(Z)
+    np.testing.assert_allclose(back[1], frames[1].to_numpy())
+    with pytest.raises(ValueError, match="same order as they were in fit"):
+        norm.inverse_transform([z[["c", "a"]] for z in Z])
+    with pytest.raises(ValueError, match="same order as they were in fit"):
+        norm.transform([f[["c", "b", "a"]] for f in frames])
+
+
 def test_every_channel_constant_raises():
     with pytest.raises(ValueError, match="Every one of the 3 channels is constant"):
         MocapNormalizer().fit(np.ones((5, 3)))

@@ -227,9 +227,10 @@ def test_sampled_frames_do_not_depend_on_how_many_are_drawn_in_several_batches(p
         {"loss": "gaussian"},
     ],
 )
-def test_a_seeds_samples_do_not_depend_on_how_long_the_other_seeds_are(params, seqs):
+def test_a_seeds_samples_do_not_depend_on_seeds_of_other_lengths(params, seqs):
     # A seed of 6 frames beside one shorter and one longer than itself: the
-    # longer one changes the order in which the batches run.
+    # longer one changes the order in which the batches run. (Seeds of one
+    # length run in one batch, whose draws are the batch's.)
     model = GRUSequenceRegressor(**{**FAST, **params}).fit(seqs)
     beside_shorter = model.sample([seqs[0, :4], seqs[1, :6]], 3, noise_scale=1.0, random_state=0)
     beside_longer = model.sample([seqs[0, :8], seqs[1, :6]], 3, noise_scale=1.0, random_state=0)

@@ -119,8 +119,9 @@ def _noisy_seed_groups(lengths, batch_size, generator):
     Each group draws from a generator of its own, seeded from
     ``generator``'s seed and the group's first row. Drawn from one generator
     in turn, a group's noise would start where the groups before it stopped,
-    and so change with ``n_steps`` and with how long the other seeds are
-    (which decides the order of the groups).
+    and so change with ``n_steps`` and with the lengths of the seeds in
+    other groups (which decide the order of the groups). The seeds of one
+    group share its draws, which follow the group's rows.
     """
     for length, rows in _seed_groups(lengths, batch_size):
         yield length, rows, None if generator is None else group_generator(generator, rows[0])
