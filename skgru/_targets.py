@@ -141,25 +141,17 @@ def cut_windows(samples, window_length, stride=None, lengths=None):
     (None: ``window_length``, so they do not overlap); a shorter stride gives
     overlapping windows, whose zero-state starts fall at different steps.
 
-    With overlapping windows, each sample is also cut once more ``stride``
-    steps before its end: its last steps are then learnt from a fresh start,
-    as a forecast starts from a short seed, however the sample's length falls
-    on the stride. ``lengths`` are the samples' own lengths (default: the
-    padded length of all): a sample is cut as it would be on its own, so that
-    overlapping windows do not run on into the padding that longer samples
-    give it.
+    ``lengths`` are the samples' own lengths (default: the padded length of
+    all): a sample is cut as it would be on its own, so that overlapping
+    windows do not run on into the padding that longer samples give it.
     """
     length = samples.inputs.shape[1]
-    if window_length is None:
+    if window_length is None or length <= window_length:
         return samples
     if stride is not None and stride != window_length:
-        lengths = np.full(len(samples), length) if lengths is None else np.asarray(lengths)
-        # Samples no longer than a window are each one window (themselves),
-        # and those longer than a stride one more at their end.
-        if length > window_length or (lengths > stride).any():
-            return _overlapping_windows(samples, min(window_length, length), stride, lengths)
-    if length <= window_length:
-        return samples
+        if lengths is None:
+            lengths = np.full(len(samples), length)
+        return _overlapping_windows(samples, window_length, stride, lengths)
     n_windows = -(-length // window_length)
     pad = n_windows * window_length - length
 
@@ -179,28 +171,22 @@ def _windows_of(length, window_length, stride):
 
 def _overlapping_windows(samples, window_length, stride, lengths):
     length = samples.inputs.shape[1]
-    lengths = np.asarray(lengths)
     n_windows = int(_windows_of(length, window_length, stride))
-    # Row i of the samples is cut at starts[i, j]: every stride steps, and
-    # once more stride steps before the sample's own end.
-    regular = np.broadcast_to(stride * np.arange(n_windows), (len(samples), n_windows))
-    own = np.arange(n_windows)[None, :] < _windows_of(lengths, window_length, stride)[:, None]
-    end = np.maximum(lengths - stride, 0)
-    last_regular = (_windows_of(lengths, window_length, stride) - 1) * stride
-    # The window at the end is a new one unless a regular window starts there.
-    new_end = ~((end % stride == 0) & (end <= last_regular))
-    starts = np.concatenate([regular, end[:, None]], axis=1)
-    keep = np.concatenate([own, new_end[:, None]], axis=1)
-    rows, columns = np.nonzero(keep)
-    steps = starts[rows, columns][:, None] + np.arange(window_length)
-    pad = int(steps.max()) + 1 - length
+    pad = (n_windows - 1) * stride + window_length - length
+    steps = stride * np.arange(n_windows)[:, None] + np.arange(window_length)
 
     def split(a):
-        a = np.pad(a, [(0, 0), (0, max(pad, 0))] + [(0, 0)] * (a.ndim - 2))
-        return a[rows[:, None], steps]
+        a = np.pad(a, [(0, 0), (0, pad)] + [(0, 0)] * (a.ndim - 2))
+        a = a[:, steps]  # (n, n_windows, window_length, ...)
+        return a.reshape((a.shape[0] * n_windows, window_length) + a.shape[3:])
 
     windows = TrainingSamples(split(samples.inputs), split(samples.targets), split(samples.mask))
-    return windows.take(np.flatnonzero(windows.mask.any(axis=1)))
+    # A sample's own windows: those it would be cut into alone.
+    own = (
+        np.arange(n_windows)[None, :]
+        < _windows_of(np.asarray(lengths), window_length, stride)[:, None]
+    )
+    return windows.take(np.flatnonzero(windows.mask.any(axis=1) & own.reshape(-1)))
 
 
 def scored_targets(y, X_seqs, *, name, method, n_outputs, outputs_match_inputs, target_type):

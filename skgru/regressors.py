@@ -78,11 +78,7 @@ _SHARED_PARAMETERS = """
         ``window_length``. None is ``window_length``: windows do not overlap.
         "auto" is half a window: overlapping windows (more of them per epoch),
         so every step is also learnt far from a window's zero-state start,
-        which generalises better on small data sets. With overlapping
-        windows, every sequence longer than the stride (however short) also
-        has a window that starts a stride before its end, so that its last
-        steps are learnt from a fresh start too, as a forecast starts from a
-        short seed.
+        which generalises better on small data sets.
     burn_in : int or "auto", default="auto"
         The first steps of every training window (or sequence) that the
         network runs through before their targets count in the loss: it

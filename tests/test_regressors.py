@@ -725,9 +725,8 @@ def test_fitted_attributes_give_what_each_auto_parameter_resolved_to(y_kind):
     assert model.early_stopping_ is True
     # The default Huber loss: point forecasts of the next step carry their errors over.
     assert model.error_model_ == ("ar1" if next_step else "independent")
-    # Windows of 8 steps every 4, and one 4 steps before each end: 3 windows
-    # per 11- or 12-step sequence.
-    assert model.batch_size_ == round(np.sqrt(90))
+    # Windows of 8 steps every 4: 2 windows per 11- or 12-step sequence.
+    assert model.batch_size_ == round(np.sqrt(60))
     explicit = GRUSequenceRegressor(
         hidden_size=4,
         max_iter=2,

@@ -483,27 +483,15 @@ def test_window_stride_cuts_overlapping_windows():
     ):
         np.testing.assert_array_equal(a, b)
     windows = _targets.cut_windows(samples, 10, 4)
-    # Starts 0, 4, 8 and 12 for each sequence, and 18, a stride before its
-    # end (padded past step 22).
-    assert windows.inputs.shape == (10, 10, 1)
+    # Starts 0, 4, 8 and 12 (the last padded past step 22) for each sequence.
+    assert windows.inputs.shape == (8, 10, 1)
     np.testing.assert_array_equal(windows.inputs[1, :, 0], X[0, 4:14, 0])
-    np.testing.assert_array_equal(windows.targets[6, :, 0], X[1, 5:15, 0])
+    np.testing.assert_array_equal(windows.targets[5, :, 0], X[1, 5:15, 0])
     np.testing.assert_array_equal(windows.mask[3], [1] * 10)
-    np.testing.assert_array_equal(windows.mask[8], [1] * 10)
-    np.testing.assert_array_equal(windows.inputs[4, :4, 0], X[0, 18:22, 0])
-    np.testing.assert_array_equal(windows.mask[9], [1] * 4 + [0] * 6)
-    short = _targets.cut_windows(samples, 10, 8)  # starts 0, 8, 16 and 14
+    np.testing.assert_array_equal(windows.mask[7], [1] * 10)
+    short = _targets.cut_windows(samples, 10, 8)  # starts 0, 8, 16: the last half padded
     np.testing.assert_array_equal(short.mask[2], [1] * 6 + [0] * 4)
     np.testing.assert_array_equal(short.inputs[2, :6, 0], X[0, 16:22, 0])
-    np.testing.assert_array_equal(short.mask[3], [1] * 8 + [0] * 2)
-    np.testing.assert_array_equal(short.inputs[3, :8, 0], X[0, 14:22, 0])
-    # Where a regular window already starts a stride before the end, there
-    # is no other: 24 steps at a stride of 8 start at 0, 8 and 16.
-    longer = np.arange(25, dtype=float).reshape(1, 25, 1)
-    steps = _targets.build_samples(
-        _targets.NEXT_STEP, check_sequences(GRUSequenceRegressor(), longer), None
-    )
-    np.testing.assert_array_equal(_targets.cut_windows(steps, 10, 8).inputs[:, 0, 0], [0, 8, 16])
 
 
 def test_overlapping_windows_cut_each_sequence_as_it_would_be_alone():
@@ -537,30 +525,6 @@ def test_overlapping_windows_cut_each_sequence_as_it_would_be_alone():
             alone = parts([short], early_stopping)[k], parts([long], early_stopping)[k]
             assert len(part) == sum(len(a) for a in alone)
             assert part.mask.sum() == sum(a.mask.sum() for a in alone)
-
-
-def test_each_sequence_has_a_window_over_its_last_stride_steps():
-    # However its length falls on the stride, a sequence's last steps are also
-    # learnt from a fresh start, as a forecast starts from a short seed.
-    from skgru import _targets
-    from skgru._sequences import check_sequences
-
-    X = [np.arange(61.0)[:, None], np.arange(20.0)[:, None]]
-    samples = _targets.build_samples(
-        _targets.NEXT_STEP, check_sequences(GRUSequenceRegressor(), X), None
-    )
-    # 60 and 19 steps, both within one window of 100: the first is itself
-    # and a window from step 10; the second, shorter than the stride, itself.
-    windows = _targets.cut_windows(samples, 100, 50, lengths=np.array([60, 19]))
-    np.testing.assert_array_equal(windows.inputs[:, 0, 0], [0, 10, 0])
-    np.testing.assert_array_equal(windows.mask.sum(axis=1), [60, 50, 19])
-    # Without overlapping windows, or with every sequence within a stride,
-    # nothing changes.
-    for cut in (
-        _targets.cut_windows(samples, 100),
-        _targets.cut_windows(samples.take([1]), 100, 50, lengths=np.array([19])),
-    ):
-        assert cut.inputs.shape[1] == 60 and cut.mask.sum(axis=1).tolist() in ([60, 19], [19])
 
 
 def test_window_stride_reaches_the_estimator():
