@@ -740,22 +740,25 @@ def test_the_two_tasks_together():
         "adam": {"gru_reset_before": FitScores(1.0, 0.995, 9), "tanh": FitScores(1.0, 0.98, 9)}
     }
 
-    def result(tanh_at_400, gru_at_400=0.98):
-        r2 = _summaries(
-            {
-                "gru_reset_after": {50: [1.0], 400: [0.99]},
-                "gru_reset_before": {50: [1.0], 400: [gru_at_400]},
-                "tanh": {50: [0.0], 400: [tanh_at_400]},
-            }
-        )
+    def adding(by_model):
+        r2 = _summaries(by_model)
         return AddingResult(
-            lengths=(50, 400),
+            lengths=tuple(sorted(next(iter(by_model.values())))),
             heldout_r2=r2,
             heldout_nmse=r2,
             train_r2=r2,
             fit_time_s=r2,
             diverged={},
             finding=adding_finding(r2),
+        )
+
+    def result(tanh_at_400, gru_at_400=0.98):
+        return adding(
+            {
+                "gru_reset_after": {50: [1.0], 400: [0.99]},
+                "gru_reset_before": {50: [1.0], 400: [gru_at_400]},
+                "tanh": {50: [0.0], 400: [tanh_at_400]},
+            }
         )
 
     text = long_term_claim(paper, result(0.0))
@@ -767,21 +770,12 @@ def test_the_two_tasks_together():
     assert "was not run" in long_term_claim(paper, None)
     # A GRU that fails at a length between two it solves does not solve the
     # task "up to" the longer one.
-    gap = _summaries(
+    holes = adding(
         {
             "gru_reset_after": {50: [1.0], 100: [1.0], 200: [1.0], 400: [0.2]},
             "gru_reset_before": {50: [1.0], 100: [0.3], 200: [0.99], 400: [0.2]},
             "tanh": {50: [0.0], 100: [0.0], 200: [0.0], 400: [0.0]},
         }
-    )
-    holes = AddingResult(
-        lengths=(50, 100, 200, 400),
-        heldout_r2=gap,
-        heldout_nmse=gap,
-        train_r2=gap,
-        fit_time_s=gap,
-        diverged={},
-        finding=adding_finding(gap),
     )
     claim = long_term_claim(paper, holes)
     assert "bears the claim out up to T = 50:" in claim and "T = 200" not in claim
