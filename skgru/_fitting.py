@@ -87,17 +87,23 @@ def train(estimator, seqs, target_type, y_values):
         ),
     )
     first_epoch = start.history.n_iter
+    first_recorded = len(start.history.loss_curve)
     _run_epochs(estimator, trainer, start, monitor, rng, validation, resolved)
     if monitor.best_weights is not None:
         start.module.load_state_dict(monitor.best_weights)
-    best_epoch = (
-        first_epoch + monitor.best_epoch if validation is not None else start.history.n_iter
-    )
+    if validation is None:
+        best_epoch = start.history.n_iter
+    elif monitor.best_epoch == 0 and start.continued:
+        # The weights continued from: those of the previous fit's best epoch.
+        best_epoch = getattr(estimator, "best_epoch_", None) or first_epoch
+    else:
+        best_epoch = first_epoch + monitor.best_epoch
     if validation is not None and monitor.best_epoch == 0:
         _warn_kept_start(
             estimator,
             first_epoch > 0,
-            start.history.n_iter - first_epoch,
+            # The epochs completed: an interrupt in the first one counts as none.
+            len(start.history.loss_curve) - first_recorded,
             target_type,
             resolved,
         )
@@ -360,11 +366,11 @@ def _start_training(estimator, seqs, samples, target_type, n_outputs, generator,
     # must leave the fitted model's state as it was.
     same_solver = getattr(estimator, "_optimizer_solver", "adam") == estimator.solver
     optimizer_state = copy.deepcopy(estimator._optimizer_state) if same_solver else None
-    history = TrainingHistory(
-        list(estimator.loss_curve_),
-        list(getattr(estimator, "validation_scores_", None) or []),
-        estimator.n_iter_,
-    )
+    # Epochs of earlier fits trained without early stopping have no score:
+    # NaN keeps validation_scores_[k] the score of epoch k + 1.
+    scores = list(getattr(estimator, "validation_scores_", None) or [])
+    scores = [float("nan")] * (estimator.n_iter_ - len(scores)) + scores
+    history = TrainingHistory(list(estimator.loss_curve_), scores, estimator.n_iter_)
     return TrainingStart(devices.copy_module(estimator.module_), optimizer_state, True, history)
 
 

@@ -285,16 +285,18 @@ _ATTRIBUTES = """
         steps, as in the squared errors of its predictions; the reference
         is the mean of the held-out targets (or changes). A single held-out
         target has no R^2: its score is then the negated mean squared error,
-        which ranks the epochs alike.
+        which ranks the epochs alike. With ``warm_start``, epochs of earlier
+        fits trained without early stopping have NaN, so that item ``k``
+        stays the score of epoch ``k + 1``.
     best_validation_score_ : float or None
         Best validation R^2 with early stopping (that of the starting weights
         included), else None.
     best_epoch_ : int
         The epoch whose weights the model holds, counted as ``n_iter_``
         counts: with early stopping the best-scoring one, where 0 (or, with
-        ``warm_start``, the ``n_iter_`` that the fit continued from) means
-        that no epoch improved on the starting weights, which the fit warns
-        about; ``n_iter_`` without early stopping.
+        ``warm_start``, the ``best_epoch_`` of the fit it continued from)
+        means that no epoch improved on the starting weights, which the fit
+        warns about; ``n_iter_`` without early stopping.
     learning_rate_init_ : float
         The initial learning rate the fit used (``learning_rate_init`` with
         "auto" resolved).

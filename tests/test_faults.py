@@ -7,6 +7,7 @@ of test_persistence.py.
 """
 
 import pickle
+import warnings
 
 import numpy as np
 import pytest
@@ -132,6 +133,18 @@ def test_an_interrupted_fit_keeps_a_consistent_partial_model(
     assert np.isfinite(model.residual_std_).all()
     np.testing.assert_array_equal(pickle.loads(pickle.dumps(model)).predict(seqs), pred)
     np.testing.assert_array_equal(load(save(model, tmp_path / "m.skgru")).predict(seqs), pred)
+
+
+def test_an_interrupt_in_the_first_epoch_is_warned_of_as_no_epoch(seqs, monkeypatch):
+    # The kept-start warning counted the first epoch, cut short, as one.
+    _interrupt_batch(monkeypatch, 1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        _small(GRUSequenceRegressor, {}, batch_size=3, early_stopping=True).fit(seqs)
+    messages = [str(w.message) for w in caught]
+    assert any("interrupted after 0 complete epoch(s)" in m for m in messages), messages
+    kept = [m for m in messages if "kept its starting weights" in m]
+    assert kept and all("in 0 epoch(s)" in m for m in kept), kept
 
 
 def test_an_interrupted_warm_start_continues_from_where_it_stopped(seqs, monkeypatch):

@@ -680,6 +680,47 @@ def test_best_epoch_counts_on_from_a_warm_start():
     assert first <= 3 and (model.best_epoch_ == first or 3 < model.best_epoch_ <= 6)
 
 
+def test_a_warm_start_that_keeps_its_weights_keeps_their_best_epoch():
+    # The warm start trains a copy of the previous fit's best weights; when no
+    # new epoch improves on them, they are still those of that fit's best
+    # epoch, not of its last.
+    X = np.cumsum(np.random.default_rng(0).normal(size=(4, 20, 3)), axis=1) * 0.3
+    model = GRUSequenceRegressor(
+        hidden_size=4,
+        max_iter=5,
+        early_stopping=True,
+        validation_fraction=0.3,
+        ema_momentum=0.0,
+        n_iter_no_change=2,
+        learning_rate_init=0.05,
+        warm_start=True,
+        random_state=0,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model.fit(X)
+        first_best, first_n_iter = model.best_epoch_, model.n_iter_
+        assert first_best < first_n_iter  # the first fit ended past its best epoch
+        model.set_params(learning_rate_init=1e-9, max_iter=2).fit(X)
+    assert model.n_iter_ == first_n_iter + 2
+    assert model.best_epoch_ == first_best
+    assert model.validation_scores_[model.best_epoch_ - 1] == model.best_validation_score_
+
+
+def test_a_warm_start_that_turns_early_stopping_on_keeps_the_scores_by_epoch():
+    X = np.cumsum(np.random.default_rng(0).normal(size=(6, 40, 3)), axis=1) * 0.3
+    model = GRUSequenceRegressor(
+        hidden_size=4, max_iter=3, early_stopping=False, warm_start=True, random_state=0
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model.fit(X)
+        model.set_params(early_stopping=True).fit(X)
+    assert model.n_iter_ == len(model.loss_curve_) == len(model.validation_scores_) == 6
+    assert np.isnan(model.validation_scores_[:3]).all()
+    assert model.validation_scores_[model.best_epoch_ - 1] == model.best_validation_score_
+
+
 def test_the_validation_score_is_pooled_and_measures_the_change():
     # A residual network's held-out R^2 measures the change from the current
     # frame, pooled over outputs: an output that barely moves on the held-out
@@ -773,12 +814,13 @@ def test_a_warm_start_that_keeps_the_weights_it_continued_from_says_so():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit(X)
-    before = model.predict(X)
+    before, first_best = model.predict(X), model.best_epoch_
     # Steps this large only make the held-out score worse.
     model.set_params(learning_rate_init=5.0, max_grad_norm=None)
     with pytest.warns(ConvergenceWarning, match="kept the fitted weights it continued from"):
         model.fit(X)
-    assert model.best_epoch_ == 2 and model.n_iter_ == 4
+    # The weights are those of the first fit's best epoch.
+    assert model.best_epoch_ == first_best and model.n_iter_ == 4
     np.testing.assert_allclose(model.predict(X), before)
 
 
