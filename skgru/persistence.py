@@ -295,6 +295,8 @@ def _check_header(header, path):
 
 def _read_verified(path):
     """The header and the payload of the file at ``path``, both verified."""
+    if os.path.isdir(path):
+        raise ValueError(f"Cannot load {path!r}: it is a folder, not a model file.")
     if not os.path.isfile(path):
         raise ValueError(f"Cannot load {path!r}: no such file.")
     with open(path, "rb") as stream:

@@ -782,6 +782,17 @@ def test_a_model_saved_in_python_with_motion_metadata_generates_from_the_command
             )
             for rate in (0, -30.0, "30", None)
         ),
+        (
+            {**motion_metadata(motion), "end_sites": [[0.0, 1.0, 0.0]]},
+            "gives end_sites of type list, not a mapping",
+        ),
+        (
+            {**motion_metadata(motion), "channel_specs": 7},
+            "gives channel_specs of type int, not a list per joint",
+        ),
+        # A frame rate far beyond any motion's: the seed would be resampled
+        # into more frames than memory holds.
+        ({**motion_metadata(motion), "frame_rate": 1e308}, "would make more than 1000 frames"),
     ):
         save(model, saved, metadata=metadata)
         assert main([*argv, "--seed-frames", "20", "--overwrite"]) == 1

@@ -51,6 +51,14 @@ def test_constant_speed_rotation_is_resampled_exactly(rate, n_out):
     _assert_same_motion(out, _spinning(np.arange(n_out) * 120.0 / rate))
 
 
+@pytest.mark.parametrize(("source", "target"), [(120.0, 1e12), (120.0, 1e308), (1e-300, 30.0)])
+def test_a_rate_that_would_make_frames_without_end_is_refused(source, target):
+    # 1e12 frames per second asked for terabytes; 1e308 overflowed.
+    channels = np.zeros((5, 6))
+    with pytest.raises(ValueError, match="would make more than 1000 frames of each one"):
+        resample(channels, target, source_rate=source, ground_invariant=False)
+
+
 def test_whole_factor_keeps_every_nth_frame():
     rng = np.random.default_rng(0)
     channels = rng.normal(size=(41, 18))

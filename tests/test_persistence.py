@@ -861,6 +861,8 @@ def test_read_metadata_verifies_the_file(seqs, tmp_path):
         read_metadata(damaged)
     with pytest.raises(ValueError, match="no such file"):
         read_metadata(tmp_path / "missing.skgru")
+    with pytest.raises(ValueError, match="it is a folder, not a model file"):
+        read_metadata(tmp_path)
 
 
 # ------------------------------------------ damaged files, property-based

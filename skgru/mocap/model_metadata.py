@@ -104,6 +104,13 @@ def motion_from_metadata(metadata):
     if missing:
         raise ValueError(f"the model file's motion metadata lacks {', '.join(missing)}")
     skeleton = Skeleton.from_dict(metadata["skeleton"])
+    for key, kind in (("end_sites", dict), ("channel_specs", (list, tuple))):
+        if not isinstance(metadata[key], kind):
+            raise ValueError(
+                f"the model file's motion metadata gives {key} of type "
+                f"{type(metadata[key]).__name__}, not a "
+                f"{'mapping of joints to offsets' if kind is dict else 'list per joint'}"
+            )
     end_sites = {int(k): np.asarray(v, dtype=np.float64) for k, v in metadata["end_sites"].items()}
     specs = tuple(tuple(spec) for spec in metadata["channel_specs"])
     if len(specs) != skeleton.n_joints:

@@ -34,6 +34,23 @@ def _check_layout(channels):
     return arr
 
 
+#: The most new frames per old frame that resampling makes: more is no
+#: motion's frame rate, and the frames would not fit in memory.
+_MAX_UPSAMPLING = 1000.0
+
+
+def _step(source_rate, frame_rate):
+    """Old frames per new frame, refused where it would make frames without end."""
+    step = float(source_rate) / float(frame_rate)
+    if not (np.isfinite(step) and step > 0 and 1.0 / step <= _MAX_UPSAMPLING):
+        raise ValueError(
+            f"resampling from {float(source_rate):.6g} to {float(frame_rate):.6g} frames per "
+            f"second would make more than {_MAX_UPSAMPLING:.0f} frames of each one: check "
+            "the frame rates"
+        )
+    return step
+
+
 def _frame_times(n_frames, step):
     """Positions of the new frames on the old frames' axis (0 .. n_frames - 1)."""
     n_out = int(np.floor((n_frames - 1) / step + _TIME_TOL)) + 1
@@ -132,7 +149,7 @@ def resample(motion, frame_rate, *, source_rate=None, ground_invariant=None):
                 "and ground_invariant only with arrays"
             )
         channels = _resample_absolute(
-            _check_layout(motion.channels), motion.frame_rate / frame_rate
+            _check_layout(motion.channels), _step(motion.frame_rate, frame_rate)
         )
         return dataclasses.replace(motion, channels=channels, frame_time=1.0 / float(frame_rate))
 
@@ -142,7 +159,7 @@ def resample(motion, frame_rate, *, source_rate=None, ground_invariant=None):
             "ground-invariant (ground_invariant=True or False)"
         )
     channels = _check_layout(motion)
-    step = float(source_rate) / float(frame_rate)
+    step = _step(source_rate, frame_rate)
     if not ground_invariant:
         return _resample_absolute(channels, step)
     if channels.shape[0] < 2 or _frame_times(channels.shape[0], step).size < 2:
