@@ -167,9 +167,12 @@ def make_motion_pipeline(*, n_estimators=1, root_transform=False, random_state=N
     random_state : int, RandomState instance or None, default=None
         The network's seed, or the ensemble's, which draws its members'.
     **params
-        Parameters of the network that replace the recipe's. For an
-        ensemble they are every network's: they replace what
-        :func:`motion_member_params` changes too.
+        Parameters of the network that replace the recipe's (for an
+        ensemble, of its template ``estimator``). The members' variants,
+        :func:`motion_member_params`, are set over them: with 6 networks, a
+        ``rollout_steps`` or ``input_noise`` given here holds for the 2 whose
+        variant leaves it alone; set ``member_params`` on the ensemble to
+        change that.
 
     Returns
     -------
@@ -193,12 +196,7 @@ def make_motion_pipeline(*, n_estimators=1, root_transform=False, random_state=N
         regressor = SeedEnsembleRegressor(
             GRUSequenceRegressor(**network_params),
             n_estimators=n_estimators,
-            # What the caller sets holds for every network, not only for
-            # those whose variant leaves it alone.
-            member_params=[
-                {name: value for name, value in changes.items() if name not in params}
-                for changes in motion_member_params()
-            ],
+            member_params=motion_member_params(),
             random_state=random_state,
         )
     normalizer = MocapNormalizer(root_transform=root_transform)
