@@ -24,7 +24,6 @@ from ._sequences import (
 def validate_fit_input(estimator, X, y):
     """Return (sequences, type of target, targets as needed by build_samples)."""
     name = type(estimator).__name__
-    check_dimensions(X, name)
     if y is None:
         if not is_sequence_input(X):
             # Validate first so that 1D, sparse or empty X get sklearn's errors.
@@ -55,6 +54,8 @@ def validate_fit_input(estimator, X, y):
                 f"X has {seqs.n_sequences} sequences but y has {y.shape[0]} rows; they must match."
             )
     else:
+        # The other branches check X's dimensions in check_sequences.
+        check_dimensions(X, name)
         X, y = validate_data(
             estimator, X, y, multi_output=True, y_numeric=True, dtype=(np.float64, np.float32)
         )

@@ -491,11 +491,7 @@ class MocapNormalizer(SavedVersionMixin, _TableOutputFor2DMixin, TransformerMixi
         # Names are checked only against names seen in fit, as in transform;
         # a list of sequences has those of its (first) DataFrame.
         named = named_sequence(X) if is_sequence_list(X) else X
-        if (
-            named is not None
-            and _get_feature_names(named) is not None
-            and hasattr(self, "feature_names_in_")
-        ):
+        if _get_feature_names(named) is not None and hasattr(self, "feature_names_in_"):
             checker.feature_names_in_ = self.get_feature_names_out()
         elif hasattr(checker, "feature_names_in_"):
             del checker.feature_names_in_

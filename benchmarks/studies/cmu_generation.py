@@ -168,7 +168,7 @@ def long_sample_measures(long, train, fitted):
     still channels and widen others).
     """
     within = _largest_per_channel(fitted) <= metrics.BLOW_UP
-    train_std = np.concatenate([take[1:] for take in train]).std(axis=0)
+    train_std = _after_first_frames(train).std(axis=0)
     moving = train_std > 1e-6
     finite = np.isfinite(long).all(axis=(1, 2))
     part = long[:, MEASURED_FROM:, moving]
@@ -224,9 +224,14 @@ def nearest_action(data, action):
     return lambda x: labeller.predict(x) == action
 
 
+def _after_first_frames(takes):
+    """The frames of ``takes`` without each take's first frame (the release's artifact)."""
+    return np.concatenate([take[1:] for take in takes])
+
+
 def _largest_per_channel(takes):
     """Each channel's largest |value| over ``takes``, without their first frames (the artifact)."""
-    return np.abs(np.concatenate([take[1:] for take in takes])).max(axis=0)
+    return np.abs(_after_first_frames(takes)).max(axis=0)
 
 
 def _finite_or_nan(measure_of, *arrays):

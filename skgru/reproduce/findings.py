@@ -121,9 +121,9 @@ class AddingFinding:
     solved_at_longest: dict
     #: Model key -> the lengths T at which it solves the task.
     solved_lengths: dict
-    text: str
     #: The lengths T tried, shortest first.
-    lengths: tuple = ()
+    lengths: tuple
+    text: str
 
 
 def _fails(summary):
@@ -211,7 +211,8 @@ def adding_finding(heldout_r2, diverged=None):
     -------
     finding : AddingFinding
     """
-    longest = max(next(iter(heldout_r2.values())))
+    lengths = tuple(sorted(next(iter(heldout_r2.values()))))
+    longest = lengths[-1]
     diverged = diverged or {}
     solved_lengths = {
         model: [
@@ -233,8 +234,8 @@ def adding_finding(heldout_r2, diverged=None):
         fails_from=fails_from,
         solved_at_longest={m: longest in lengths for m, lengths in solved_lengths.items()},
         solved_lengths=solved_lengths,
+        lengths=lengths,
         text=" ".join(t for t in text if t),
-        lengths=tuple(sorted(next(iter(heldout_r2.values())))),
     )
 
 
@@ -270,7 +271,7 @@ def long_term_claim(paper, adding):
     # The longest T up to which both GRUs solve every length tried: one that
     # fails between does not solve it "up to there".
     upto = None
-    for length in finding.lengths or sorted(both):
+    for length in finding.lengths:
         if length not in both:
             break
         upto = length
